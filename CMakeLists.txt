@@ -1,0 +1,147 @@
+cmake_minimum_required(VERSION 3.22)
+project(gmapp VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "GPU-accelerated multi-agent reactive motion planning and perception")
+
+include(CheckLanguage)
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+find_program(GMAPP_CCACHE ccache)
+if(GMAPP_CCACHE)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${GMAPP_CCACHE})
+  set(CMAKE_CUDA_COMPILER_LAUNCHER ${GMAPP_CCACHE})
+endif()
+
+# --- options: compile time decides what exists -------------------------------------------------
+check_language(CUDA)
+set(_cuda_default OFF)
+if(CMAKE_CUDA_COMPILER)
+  set(_cuda_default ON)
+endif()
+find_package(fcl QUIET)
+set(_fcl_default OFF)
+if(fcl_FOUND)
+  set(_fcl_default ON)
+endif()
+option(GMAPP_WITH_CUDA "Build the CUDA backend" ${_cuda_default})
+option(GMAPP_WITH_FCL "Use FCL for collision validation" ${_fcl_default})
+option(GMAPP_BUILD_TESTS "Build the tests" ON)
+option(GMAPP_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(GMAPP_BUILD_EXAMPLES "Build the examples" ON)
+option(GMAPP_BUILD_TOOLS "Build the gmapp command-line tool" ON)
+
+if(GMAPP_WITH_CUDA)
+  if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES)
+    set(CMAKE_CUDA_ARCHITECTURES 90)
+  endif()
+  enable_language(CUDA)
+  set(CMAKE_CUDA_STANDARD 17)
+  find_package(CUDAToolkit REQUIRED)
+endif()
+if(GMAPP_WITH_FCL)
+  find_package(fcl REQUIRED)
+endif()
+find_package(OpenMP)
+
+set(GMAPP_WARNINGS -Wall -Wextra -Wpedantic)
+
+# --- the library ----------------------------------------------------------------------------------
+add_library(gmapp
+  src/world/sphere_world.cpp
+  src/world/primitives.cpp
+  src/world/grid_index.cpp
+  src/world/snapshot.cpp
+  src/heuristics/registry.cpp
+  src/exec/policy.cpp
+  src/exec/cpu_scalar.cpp
+  src/exec/force_engine.cpp
+  src/io/world_json.cpp
+)
+add_library(gmapp::gmapp ALIAS gmapp)
+target_include_directories(gmapp PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(gmapp PUBLIC cxx_std_17)
+target_compile_options(gmapp PRIVATE $<$<COMPILE_LANGUAGE:CXX>:${GMAPP_WARNINGS}>)
+set_target_properties(gmapp PROPERTIES EXPORT_NAME gmapp)
+
+# nlohmann_json parses world files inside the library only (never in public headers).
+find_package(nlohmann_json 3.9 REQUIRED)
+target_link_libraries(gmapp PRIVATE nlohmann_json::nlohmann_json)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(gmapp PRIVATE OpenMP::OpenMP_CXX)
+endif()
+
+# SIMD loops: one object library per instruction set, flags private to these files; the best one
+# is picked at run time, so one binary runs on any x86-64.
+set(GMAPP_SIMD_TARGETS sse2)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+  set(GMAPP_SIMD_FLAGS_avx2 -mavx2 -mfma)
+  set(GMAPP_SIMD_FLAGS_avx512 -mavx512f -mavx512vl -mavx512bw -mavx512dq -mavx2 -mfma -mprefer-vector-width=512)
+  list(APPEND GMAPP_SIMD_TARGETS avx2 avx512)
+endif()
+foreach(t IN LISTS GMAPP_SIMD_TARGETS)
+  add_library(gmapp_simd_${t} OBJECT src/exec/simd_kernels.cpp)
+  target_include_directories(gmapp_simd_${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src/exec)
+  target_compile_definitions(gmapp_simd_${t} PRIVATE GMAPP_SIMD_NS=${t})
+  # GCC 12's AVX-512 intrinsics headers warn about their own _mm512_undefined_* inside libstdc++'s
+  # simd; the warning is in the system header, not in gmapp.
+  target_compile_options(gmapp_simd_${t} PRIVATE ${GMAPP_WARNINGS} ${GMAPP_SIMD_FLAGS_${t}}
+                         $<$<STREQUAL:${t},avx512>:-Wno-uninitialized -Wno-maybe-uninitialized>)
+  target_sources(gmapp PRIVATE $<TARGET_OBJECTS:gmapp_simd_${t}>)
+  if(NOT t STREQUAL "sse2")
+    string(TOUPPER ${t} T)
+    target_compile_definitions(gmapp PRIVATE GMAPP_HAVE_${T}_TARGET)
+  endif()
+endforeach()
+
+if(GMAPP_WITH_CUDA)
+  target_sources(gmapp PRIVATE cuda/device.cu)
+  target_compile_definitions(gmapp PRIVATE GMAPP_WITH_CUDA)
+  target_link_libraries(gmapp PRIVATE CUDA::cudart_static)
+  set_target_properties(gmapp PROPERTIES CUDA_SEPARABLE_COMPILATION OFF)
+endif()
+if(GMAPP_WITH_FCL)
+  target_compile_definitions(gmapp PUBLIC GMAPP_WITH_FCL)
+  target_link_libraries(gmapp PRIVATE fcl)
+endif()
+
+# --- tool, tests, benchmarks, examples --------------------------------------------------------------
+if(GMAPP_BUILD_TOOLS)
+  add_executable(gmapp_cli src/cli/main.cpp src/cli/forces.cpp)
+  set_target_properties(gmapp_cli PROPERTIES OUTPUT_NAME gmapp)
+  target_compile_options(gmapp_cli PRIVATE ${GMAPP_WARNINGS})
+  find_package(CLI11 REQUIRED)
+  target_link_libraries(gmapp_cli PRIVATE gmapp nlohmann_json::nlohmann_json CLI11::CLI11)
+  install(TARGETS gmapp_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
+if(GMAPP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(GMAPP_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
+if(GMAPP_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+
+# --- install and export (gmapp::gmapp) ------------------------------------------------------------
+install(TARGETS gmapp EXPORT gmappTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/gmapp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT gmappTargets NAMESPACE gmapp:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gmapp)
+configure_package_config_file(src/cmake/gmappConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/gmappConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gmapp)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/gmappConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/gmappConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/gmappConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gmapp)

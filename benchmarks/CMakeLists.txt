@@ -1,0 +1,7 @@
+find_package(benchmark REQUIRED)
+add_library(gmapp_bench_support INTERFACE)
+target_include_directories(gmapp_bench_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+
+add_executable(bench_forces bench_forces.cpp)
+target_compile_options(bench_forces PRIVATE ${GMAPP_WARNINGS})
+target_link_libraries(bench_forces PRIVATE gmapp gmapp_bench_support benchmark::benchmark)

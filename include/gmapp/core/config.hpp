@@ -1,0 +1,19 @@
+// gmapp/core/config.hpp — the host/device annotation and build-time facts.
+// Public headers never include CUDA headers: GMAPP_HD expands to __host__ __device__ only
+// when the translation unit is compiled by nvcc.
+#pragma once
+
+#if defined(__CUDACC__)
+#define GMAPP_HD __host__ __device__
+#define GMAPP_DEVICE_CODE 1
+#else
+#define GMAPP_HD
+#endif
+
+#if defined(__CUDA_ARCH__)
+#define GMAPP_ON_DEVICE 1
+#endif
+
+#define GMAPP_VERSION_MAJOR 0
+#define GMAPP_VERSION_MINOR 1
+#define GMAPP_VERSION_PATCH 0

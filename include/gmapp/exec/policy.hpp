@@ -1,0 +1,72 @@
+// gmapp/exec/policy.hpp — where a force reduction runs is a value; what exists is a build option.
+//
+//   ForceEngine engine(exec::cpu_simd);            // SIMD brute force over all spheres
+//   ForceEngine engine(exec::cpu_grid);            // SIMD over the cells within the cutoff
+//   ForceEngine engine(exec::cuda.on(stream));     // the CUDA backend (needs GMAPP_WITH_CUDA)
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace gmapp::exec {
+
+enum class Backend {
+  cpu_scalar,         ///< Algorithm 1 semantics over all spheres, one at a time, in float: the oracle
+  cpu_scalar_double,  ///< the same loop evaluated in double: the reference the tests compare against
+  cpu_simd,           ///< SIMD over all spheres (best instruction set chosen at run time)
+  cpu_grid,           ///< SIMD over the grid cells within the cutoff: the same answer, less work
+  cuda,               ///< the CUDA backend
+};
+
+/// SIMD instruction sets the CPU loops are compiled for. `best` picks the widest the CPU supports.
+enum class SimdTarget { best, sse2, avx2, avx512 };
+
+struct Policy {
+  Backend backend = Backend::cpu_simd;
+  SimdTarget simd = SimdTarget::best;
+  int threads = 0;        ///< CPU threads for batches; 0 = all hardware threads
+  void* stream = nullptr; ///< cudaStream_t for Backend::cuda (nullptr = the engine's own stream)
+
+  /// The same policy on a given CUDA stream.
+  Policy on(void* cuda_stream) const {
+    Policy p = *this;
+    p.stream = cuda_stream;
+    return p;
+  }
+  Policy with_threads(int n) const {
+    Policy p = *this;
+    p.threads = n;
+    return p;
+  }
+  Policy with_simd(SimdTarget t) const {
+    Policy p = *this;
+    p.simd = t;
+    return p;
+  }
+};
+
+inline constexpr Policy cpu_scalar{Backend::cpu_scalar};
+inline constexpr Policy cpu_scalar_double{Backend::cpu_scalar_double};
+inline constexpr Policy cpu_simd{Backend::cpu_simd};
+inline constexpr Policy cpu_grid{Backend::cpu_grid};
+inline constexpr Policy cuda{Backend::cuda};
+
+const char* to_string(Backend b);
+const char* to_string(SimdTarget t);
+/// "scalar", "scalar_double", "simd", "grid", "cuda"; throws gmapp::Error listing the valid names.
+Backend backend_from_name(const std::string& name);
+
+/// Instruction sets this binary was built for and this CPU runs, narrowest first.
+std::vector<SimdTarget> simd_targets_available();
+/// The target `best` resolves to on this CPU (the environment variable GMAPP_SIMD=sse2|avx2|avx512
+/// caps it, for testing).
+SimdTarget simd_target_resolved(SimdTarget requested);
+/// Lanes of a float pack for a target.
+int simd_lanes(SimdTarget t);
+
+/// True when the library was built with CUDA and a CUDA device is present.
+bool cuda_available();
+/// Why cuda_available() is false (empty when it is true).
+std::string cuda_unavailable_reason();
+
+}  // namespace gmapp::exec

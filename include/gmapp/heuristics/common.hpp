@@ -1,0 +1,102 @@
+// gmapp/heuristics/common.hpp — what every heuristic sees, and the shared per-pair geometry of
+// Algorithm 1 (lines 5-8), written once for all backends.
+#pragma once
+
+#include <cstdint>
+
+#include "gmapp/core/config.hpp"
+#include "gmapp/core/scalar_ops.hpp"
+#include "gmapp/core/vec3.hpp"
+
+namespace gmapp {
+
+/// Parameters shared by all heuristics. Units: metres, the gain k_f in the heuristic's own units.
+struct HeuristicParams {
+  float k_f = 1e-3f;     ///< repulsion gain k_f (Algorithm 1, line 10)
+  float r_d = 0.3f;      ///< detection radius r_d: spheres whose surface distance d_O > r_d are ignored
+  float r_a = 0.02f;     ///< agent radius r_a
+  float eps = 1e-5f;     ///< clamp ε of the surface distance (Algorithm 1, line 6)
+  float f_max = 0.0f;    ///< clip of the summed force magnitude, N; 0 = no clip
+  std::uint32_t seed = 0;  ///< seed of the random heuristic's per-obstacle vectors
+};
+
+/// The agent as the formulas see it (world frame). T is float, double or a SIMD pack.
+template <class T>
+struct AgentView {
+  Vec3<T> p;  ///< control-point position, m
+  Vec3<T> v;  ///< linear velocity relative to the (static) obstacles, m/s (ḋ of eq. 2)
+  Vec3<T> g;  ///< goal position, m
+  T k_f, r_d, r_a, eps;
+  typename ScalarOps<T>::uint_type seed;
+};
+
+/// One obstacle sphere as the formulas see it.
+template <class T>
+struct SphereView {
+  Vec3<T> c;   ///< centre p_O, m
+  T r;         ///< radius r_O, m
+  Vec3<T> nn;  ///< p_nn − p_O: offset to the nearest other sphere centre (zero when none or unused)
+};
+
+/// Geometry of one agent–sphere pair (Algorithm 1, lines 5-8).
+template <class T>
+struct PairGeometry {
+  Vec3<T> d;      ///< p − p_O, from the obstacle centre to the agent
+  T dist;         ///< ‖d‖
+  T clearance;    ///< ‖d‖ − (r_a + r_O), signed surface distance (negative when penetrating)
+  T d_o;          ///< max(clearance, ε), line 6
+  Vec3<T> n;      ///< unit vector from the agent to the obstacle centre; zero when coincident
+  typename ScalarOps<T>::mask_type active;  ///< d_o <= r_d, line 8
+};
+
+/// Smallest length treated as non-zero when normalising.
+template <class T>
+GMAPP_HD inline T tiny() { return T(1e-12f); }
+
+template <class T>
+GMAPP_HD inline PairGeometry<T> pair_geometry(const AgentView<T>& a, const SphereView<T>& s) {
+  PairGeometry<T> g;
+  g.d = a.p - s.c;
+  g.dist = norm(g.d);
+  g.clearance = ScalarOps<T>::clearance(g.d.x, g.d.y, g.d.z, g.dist, a.r_a, s.r);
+  g.d_o = ops::max(g.clearance, a.eps);
+  g.n = normalize_or_zero(-g.d, tiny<T>());
+  g.active = g.d_o <= a.r_d;
+  return g;
+}
+
+/// One sphere's repulsive contribution, k_f · CALC_HEURISTIC (Algorithm 1, lines 9-10). Valid where
+/// g.active; callers mask (SIMD, CUDA) or branch (scalar reference) on it.
+template <class H, class T>
+GMAPP_HD inline Vec3<T> contribution(const AgentView<T>& a, const SphereView<T>& s,
+                                     const PairGeometry<T>& g) {
+  return H::direction(a, s, g) * a.k_f;
+}
+
+/// The circular-field force of the multi-agent framework for a unit current ĉ:
+/// (1/d_O²) · v̂ × (ĉ × v̂), zero when the agent does not move, and skipped for an obstacle behind
+/// the agent (relative to the goal) while the agent moves away from it.
+template <class T>
+GMAPP_HD inline Vec3<T> circular_field(const AgentView<T>& a, const PairGeometry<T>& g,
+                                       const Vec3<T>& c_hat) {
+  const Vec3<T> v_hat = normalize_or_zero(a.v, tiny<T>());
+  const Vec3<T> g_hat = normalize_or_zero(a.g - a.p, tiny<T>());
+  const auto behind = (dot(g.n, g_hat) < T(-0.01f)) && (dot(g.n, a.v) * g.dist < T(-0.01f));
+  const Vec3<T> f = cross(v_hat, cross(c_hat, v_hat)) * (T(1) / (g.d_o * g.d_o));
+  return select(behind, Vec3<T>(), f);
+}
+
+/// Component of u tangent to the sphere seen along unit n: u − n (n·u).
+template <class T>
+GMAPP_HD inline Vec3<T> tangential(const Vec3<T>& u, const Vec3<T>& n) {
+  return u - n * dot(n, u);
+}
+
+/// The framework's rotation-vector construction: r = normalize(c × n̂), ĉ = normalize(n̂ × r).
+template <class T>
+GMAPP_HD inline Vec3<T> current_from(const Vec3<T>& c, const Vec3<T>& n) {
+  const Vec3<T> r = normalize_or_zero(cross(c, n), tiny<T>());
+  return normalize_or_zero(cross(n, r), tiny<T>());
+}
+
+}  // namespace gmapp

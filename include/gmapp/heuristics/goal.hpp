@@ -1,0 +1,23 @@
+// gmapp/heuristics/goal.hpp — circular field with the goal current of the multi-agent framework:
+//   ĉ = normalize(g − n̂ (n̂·g)),  g = p_goal − p;   f = k_f / d_O² · v̂ × (ĉ × v̂).
+#pragma once
+
+#include "gmapp/heuristics/common.hpp"
+
+namespace gmapp::heuristics {
+
+struct GoalCurrent {
+  static constexpr const char* kName = "goal";
+  static constexpr const char* kSummary = "circular field, current = goal direction tangent to the obstacle";
+  static constexpr bool kUsesNeighbour = false;
+  static constexpr bool kUsesSeed = false;
+  static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0};
+
+  template <class T>
+  GMAPP_HD static Vec3<T> direction(const AgentView<T>& a, const SphereView<T>&, const PairGeometry<T>& g) {
+    const Vec3<T> c_hat = normalize_or_zero(tangential(a.g - a.p, g.n), tiny<T>());
+    return circular_field(a, g, c_hat);
+  }
+};
+
+}  // namespace gmapp::heuristics

@@ -1,0 +1,25 @@
+// gmapp/heuristics/goal_obstacle.hpp — circular field with the goal-obstacle current:
+//   c = normalize(g − n̂(n̂·g)) + normalize(n̂(n̂·o) − o),  then r = normalize(c × n̂),
+//   ĉ = normalize(n̂ × r), as the obstacle heuristic does.
+#pragma once
+
+#include "gmapp/heuristics/common.hpp"
+
+namespace gmapp::heuristics {
+
+struct GoalObstacleCurrent {
+  static constexpr const char* kName = "goal_obstacle";
+  static constexpr const char* kSummary = "circular field, current = unit goal current + unit obstacle current";
+  static constexpr bool kUsesNeighbour = true;
+  static constexpr bool kUsesSeed = false;
+  static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0};
+
+  template <class T>
+  GMAPP_HD static Vec3<T> direction(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g) {
+    const Vec3<T> goal_c = normalize_or_zero(tangential(a.g - a.p, g.n), tiny<T>());
+    const Vec3<T> obst_c = normalize_or_zero(-tangential(s.nn, g.n), tiny<T>());
+    return circular_field(a, g, current_from(goal_c + obst_c, g.n));
+  }
+};
+
+}  // namespace gmapp::heuristics

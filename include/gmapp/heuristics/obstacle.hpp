@@ -1,0 +1,24 @@
+// gmapp/heuristics/obstacle.hpp — circular field with the nearest-obstacle current:
+//   o = p_nn − p_O,  c₀ = n̂ (n̂·o) − o,  r = normalize(c₀ × n̂),  ĉ = normalize(n̂ × r),
+// so the agent swirls around the obstacle on the side away from its nearest neighbour.
+#pragma once
+
+#include "gmapp/heuristics/common.hpp"
+
+namespace gmapp::heuristics {
+
+struct ObstacleCurrent {
+  static constexpr const char* kName = "obstacle";
+  static constexpr const char* kSummary = "circular field, current away from the obstacle's nearest neighbour";
+  static constexpr bool kUsesNeighbour = true;
+  static constexpr bool kUsesSeed = false;
+  static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0};
+
+  template <class T>
+  GMAPP_HD static Vec3<T> direction(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g) {
+    const Vec3<T> c0 = -tangential(s.nn, g.n);
+    return circular_field(a, g, current_from(c0, g.n));
+  }
+};
+
+}  // namespace gmapp::heuristics

@@ -1,0 +1,53 @@
+// gmapp/heuristics/random.hpp — circular field with a random current:
+//   r = ĝ × r_i,  ĉ = normalize(n̂ × r),
+// r_i a unit vector drawn per obstacle from an integer hash of (seed, the obstacle centre quantised
+// to 1/1024 m). The hash is exact in float, double, SIMD and CUDA, so r_i is the same on every
+// backend and stable for an obstacle that does not move, across world snapshots.
+#pragma once
+
+#include "gmapp/heuristics/common.hpp"
+
+namespace gmapp::heuristics {
+
+namespace detail {
+template <class U>
+GMAPP_HD inline U hash_mix(U h) {
+  h ^= h >> 16;
+  h *= 0x7feb352du;
+  h ^= h >> 15;
+  h *= 0x846ca68bu;
+  h ^= h >> 16;
+  return h;
+}
+}  // namespace detail
+
+/// The seeded per-obstacle random vector r_i (uniform in [−1,1]³, normalised; zero if degenerate).
+template <class T>
+GMAPP_HD inline Vec3<T> obstacle_random_vector(const Vec3<T>& c, const typename ScalarOps<T>::uint_type& seed) {
+  using Ops = ScalarOps<T>;
+  using U = typename Ops::uint_type;
+  U h = detail::hash_mix<U>(Ops::quantize(c.x) ^ seed);
+  h = detail::hash_mix<U>(h ^ Ops::quantize(c.y));
+  h = detail::hash_mix<U>(h ^ Ops::quantize(c.z));
+  const Vec3<T> r(Ops::unit_from_bits(detail::hash_mix<U>(h ^ U(0x68e31da4u))),
+                  Ops::unit_from_bits(detail::hash_mix<U>(h ^ U(0xb5297a4du))),
+                  Ops::unit_from_bits(detail::hash_mix<U>(h ^ U(0x1b56c4e9u))));
+  return normalize_or_zero(r, T(1e-6f));
+}
+
+struct RandomCurrent {
+  static constexpr const char* kName = "random";
+  static constexpr const char* kSummary = "circular field, current from a seeded random vector per obstacle";
+  static constexpr bool kUsesNeighbour = false;
+  static constexpr bool kUsesSeed = true;
+  static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0};
+
+  template <class T>
+  GMAPP_HD static Vec3<T> direction(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g) {
+    const Vec3<T> g_hat = normalize_or_zero(a.g - a.p, tiny<T>());
+    const Vec3<T> r = cross(g_hat, obstacle_random_vector(s.c, a.seed));
+    return circular_field(a, g, normalize_or_zero(cross(g.n, r), tiny<T>()));
+  }
+};
+
+}  // namespace gmapp::heuristics

@@ -1,0 +1,23 @@
+// Shared pieces of the gmapp command-line tool (not installed).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "gmapp/math/motor.hpp"
+
+namespace gmapp::cli {
+
+/// Exit codes: 0 ok, 1 internal failure, 2 bad arguments or input files.
+constexpr int kExitUsage = 2;
+
+/// Parses "a,b,c" into exactly one of the allowed counts of finite numbers; throws gmapp::Error
+/// naming the option.
+std::vector<double> parse_numbers(const std::string& option, const std::string& text, std::vector<std::size_t> counts);
+/// x,y,z or x,y,z,qw,qx,qy,qz (the quaternion is normalised; zero is rejected).
+Motorf parse_pose(const std::string& option, const std::string& text);
+
+int run_forces(int argc, char** argv);
+int run_heuristics(int argc, char** argv);
+
+}  // namespace gmapp::cli

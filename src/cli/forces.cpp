@@ -1,0 +1,184 @@
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "cli.hpp"
+#include "gmapp/core/error.hpp"
+#include "gmapp/exec/force_engine.hpp"
+#include "gmapp/heuristics/registry.hpp"
+#include "gmapp/world/world_io.hpp"
+
+namespace gmapp::cli {
+
+std::vector<double> parse_numbers(const std::string& option, const std::string& text, std::vector<std::size_t> counts) {
+  std::vector<double> v;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    std::size_t used = 0;
+    double d = 0;
+    try {
+      d = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    while (used < item.size() && std::isspace(static_cast<unsigned char>(item[used]))) ++used;
+    if (item.empty() || used != item.size()) throw Error(option + ": '" + item + "' is not a number (in '" + text + "')");
+    if (!std::isfinite(d)) throw Error(option + ": '" + item + "' is not finite");
+    v.push_back(d);
+  }
+  if (!text.empty() && text.back() == ',') throw Error(option + ": trailing comma in '" + text + "'");
+  for (std::size_t c : counts)
+    if (v.size() == c) return v;
+  std::string want;
+  for (std::size_t i = 0; i < counts.size(); ++i) want += (i ? " or " : "") + std::to_string(counts[i]);
+  throw Error(option + ": expected " + want + " comma-separated numbers, got " + std::to_string(v.size()) + " ('" + text + "')");
+}
+
+Motorf parse_pose(const std::string& option, const std::string& text) {
+  const auto v = parse_numbers(option, text, {3, 7});
+  const Vec3<float> t(static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2]));
+  if (v.size() == 3) return Motorf::from_translation(t);
+  const double n = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
+  if (!(n > 1e-9)) throw Error(option + ": the quaternion (qw,qx,qy,qz) must not be zero");
+  return Motor<double>(Rotor<double>(v[3] / n, v[4] / n, v[5] / n, v[6] / n), Vec3<double>(v[0], v[1], v[2])).cast<float>();
+}
+
+namespace {
+nlohmann::json params_json(const HeuristicParams& p) {
+  return {{"k_f", p.k_f}, {"r_d", p.r_d}, {"r_a", p.r_a}, {"eps", p.eps}, {"f_max", p.f_max}, {"seed", p.seed}};
+}
+
+int parse_or_exit(CLI::App& app, int argc, char** argv, bool& done) {
+  done = false;
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::cout << app.help();
+    done = true;
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    std::cerr << app.get_name() << ": " << e.what() << "\n";
+    done = true;
+    return kExitUsage;
+  }
+  return 0;
+}
+}  // namespace
+
+int run_forces(int argc, char** argv) {
+  CLI::App app("Repulsive force on one agent in a sphere world", "gmapp forces");
+  std::string world_path, heuristic, pose_s, twist_s = "0,0,0,0,0,0", goal_s, backend_s = "grid";
+  std::vector<std::string> params;
+  bool json = false;
+  app.add_option("--world", world_path, "world file (JSON: {\"spheres\": [[x,y,z,r],...]})")->required();
+  app.add_option("--heuristic", heuristic, "heuristic name (gmapp heuristics lists them)")->required();
+  app.add_option("--param", params, "NAME=VALUE, repeatable (k_f, r_d, r_a, eps, f_max, seed)");
+  app.add_option("--pose", pose_s, "agent pose x,y,z[,qw,qx,qy,qz]")->required();
+  app.add_option("--twist", twist_s, "body twist wx,wy,wz,vx,vy,vz (default 0)");
+  app.add_option("--goal", goal_s, "goal pose x,y,z[,qw,qx,qy,qz] (default: the agent's pose)");
+  app.add_option("--backend", backend_s, "scalar | scalar_double | simd | grid | cuda (default grid)");
+  app.add_flag("--json", json, "print one JSON object");
+  bool done = false;
+  const int rc = parse_or_exit(app, argc, argv, done);
+  if (done) return rc;
+
+  exec::AgentQuery q;
+  exec::Policy policy;
+  std::shared_ptr<const world::WorldSnapshot> snap;
+  try {
+    q.heuristic = heuristic_from_name(heuristic);
+    q.params = heuristic_info(q.heuristic).defaults;
+    for (const std::string& p : params) {
+      const auto eq = p.find('=');
+      if (eq == std::string::npos || eq == 0) throw Error("--param: expected NAME=VALUE, got '" + p + "'");
+      const std::string name = p.substr(0, eq);
+      const auto v = parse_numbers("--param " + name, p.substr(eq + 1), {1});
+      set_param(q.params, name, v[0]);
+    }
+    q.pose = parse_pose("--pose", pose_s);
+    const auto tw = parse_numbers("--twist", twist_s, {6});
+    q.twist = Twist<float>(Vec3<float>(float(tw[0]), float(tw[1]), float(tw[2])), Vec3<float>(float(tw[3]), float(tw[4]), float(tw[5])));
+    q.goal = goal_s.empty() ? q.pose : parse_pose("--goal", goal_s);
+    policy.backend = exec::backend_from_name(backend_s);
+    const world::SphereWorld w = world::load_world_json(world_path);
+    world::SnapshotOptions opt;
+    opt.nearest_neighbours = heuristic_info(q.heuristic).uses_neighbour;
+    snap = world::make_snapshot(w, opt);
+  } catch (const Error& e) {
+    std::cerr << "gmapp forces: " << e.what() << "\n";
+    return kExitUsage;
+  }
+  try {
+    exec::ForceEngine engine(policy);
+    engine.set_world(snap);
+    const auto t0 = std::chrono::steady_clock::now();
+    const exec::ForceResult r = engine.reduce_one(q);
+    const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+    const Vec3<float>& f = r.wrench.force;
+    const bool simd = policy.backend == exec::Backend::cpu_simd || policy.backend == exec::Backend::cpu_grid;
+    if (json) {
+      nlohmann::json j;
+      j["force"] = {f.x, f.y, f.z};
+      j["min_distance"] = std::isfinite(r.min_distance) ? nlohmann::json(r.min_distance) : nlohmann::json(nullptr);
+      j["contributing"] = r.contributing;
+      j["heuristic"] = heuristic_info(q.heuristic).name;
+      j["params"] = params_json(q.params);
+      j["backend"] = exec::to_string(policy.backend);
+      if (simd) j["simd_target"] = exec::to_string(engine.simd_target());
+      j["spheres"] = snap->size();
+      j["time_us"] = us;
+      std::cout << j.dump() << "\n";
+    } else {
+      std::printf("heuristic     %s\n", heuristic_info(q.heuristic).name);
+      std::printf("backend       %s%s%s\n", exec::to_string(policy.backend), simd ? " / " : "",
+                  simd ? exec::to_string(engine.simd_target()) : "");
+      std::printf("spheres       %zu\n", snap->size());
+      std::printf("force         [%.9g, %.9g, %.9g] N\n", f.x, f.y, f.z);
+      if (std::isfinite(r.min_distance))
+        std::printf("min_distance  %.9g m\n", r.min_distance);
+      else
+        std::printf("min_distance  none within r_d = %g m\n", q.params.r_d);
+      std::printf("contributing  %u\n", r.contributing);
+      std::printf("time          %.1f us\n", us);
+    }
+  } catch (const Error& e) {
+    std::cerr << "gmapp forces: " << e.what() << "\n";
+    return kExitUsage;
+  }
+  return 0;
+}
+
+int run_heuristics(int argc, char** argv) {
+  CLI::App app("List the heuristics with their parameters and defaults", "gmapp heuristics");
+  bool json = false;
+  app.add_flag("--json", json, "print JSON");
+  bool done = false;
+  const int rc = parse_or_exit(app, argc, argv, done);
+  if (done) return rc;
+  if (json) {
+    nlohmann::json j = nlohmann::json::array();
+    for (const auto& h : heuristic_infos()) {
+      j.push_back({{"name", h.name}, {"summary", h.summary}, {"defaults", params_json(h.defaults)},
+                   {"uses_neighbour", h.uses_neighbour}, {"uses_seed", h.uses_seed}});
+    }
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  for (const auto& h : heuristic_infos()) {
+    const HeuristicParams& d = h.defaults;
+    std::printf("%-14s %s\n", h.name, h.summary);
+    std::printf("%-14s k_f=%g r_d=%g r_a=%g eps=%g f_max=%g%s\n", "", d.k_f, d.r_d, d.r_a, d.eps, d.f_max,
+                h.uses_seed ? (" seed=" + std::to_string(d.seed)).c_str() : "");
+  }
+  std::printf("\nparameters: k_f gain, r_d detection radius (m), r_a agent radius (m), eps distance clamp (m),\n"
+              "f_max clip of the summed force (0 = none), seed (random heuristic). Set with --param NAME=VALUE.\n");
+  return 0;
+}
+
+}  // namespace gmapp::cli

@@ -1,0 +1,55 @@
+// The scalar reference: Algorithm 1 over all spheres, one sphere at a time, literally branching on
+// the detection test (line 8). Instantiated in float (the cpu_scalar backend) and in double (the
+// oracle every other backend is tested against).
+#include <algorithm>
+#include <limits>
+
+#include "gmapp/heuristics/list.hpp"
+#include "kernels.hpp"
+
+namespace gmapp::exec::detail {
+namespace {
+
+template <class H, class T>
+void reduce_scalar_impl(const PreparedQuery& q, const WorldView& w, Partial& out) {
+  AgentView<T> a;
+  a.p = Vec3<T>(T(q.px), T(q.py), T(q.pz));
+  a.v = Vec3<T>(T(q.vx), T(q.vy), T(q.vz));
+  a.g = Vec3<T>(T(q.gx), T(q.gy), T(q.gz));
+  a.k_f = T(q.k_f);
+  a.r_d = T(q.r_d);
+  a.r_a = T(q.r_a);
+  a.eps = T(q.eps);
+  a.seed = q.seed;
+  Vec3<T> f;
+  T min_c = std::numeric_limits<T>::infinity();
+  std::uint32_t count = 0;
+  for (std::size_t i = 0; i < w.n; ++i) {
+    SphereView<T> s;
+    s.c = Vec3<T>(T(w.x[i]), T(w.y[i]), T(w.z[i]));
+    s.r = T(w.r[i]);
+    if constexpr (H::kUsesNeighbour) s.nn = Vec3<T>(T(w.nnx[i]), T(w.nny[i]), T(w.nnz[i]));
+    const PairGeometry<T> g = pair_geometry(a, s);
+    if (g.active) {
+      f += contribution<H>(a, s, g);
+      min_c = std::min(min_c, g.clearance);
+      ++count;
+    }
+  }
+  out.fx += static_cast<double>(f.x);
+  out.fy += static_cast<double>(f.y);
+  out.fz += static_cast<double>(f.z);
+  out.min_clearance = std::min(out.min_clearance, static_cast<float>(min_c));
+  out.count += count;
+}
+
+}  // namespace
+
+void reduce_scalar_float(const PreparedQuery& q, const WorldView& w, Partial& out) {
+  visit_heuristic(q.heuristic, [&](auto h) { reduce_scalar_impl<decltype(h), float>(q, w, out); });
+}
+void reduce_scalar_double(const PreparedQuery& q, const WorldView& w, Partial& out) {
+  visit_heuristic(q.heuristic, [&](auto h) { reduce_scalar_impl<decltype(h), double>(q, w, out); });
+}
+
+}  // namespace gmapp::exec::detail

@@ -1,0 +1,35 @@
+find_package(GTest REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+
+add_executable(gmapp_tests
+  math/test_motor.cpp
+  world/test_world.cpp
+  world/test_world_json.cpp
+  heuristics/test_heuristics.cpp
+  exec/test_force_engine.cpp
+)
+target_include_directories(gmapp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(gmapp_tests PRIVATE ${GMAPP_WARNINGS})
+target_link_libraries(gmapp_tests PRIVATE gmapp GTest::gtest GTest::gtest_main Eigen3::Eigen)
+include(GoogleTest)
+gtest_discover_tests(gmapp_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cpu)
+
+# Every public header compiles on its own.
+file(GLOB_RECURSE GMAPP_PUBLIC_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/include/gmapp/*.hpp)
+list(FILTER GMAPP_PUBLIC_HEADERS EXCLUDE REGEX "detail/simd_ops.hpp")
+set(_hdr_srcs)
+foreach(h IN LISTS GMAPP_PUBLIC_HEADERS)
+  string(MAKE_C_IDENTIFIER ${h} id)
+  set(f ${CMAKE_CURRENT_BINARY_DIR}/headers/${id}.cpp)
+  file(WRITE ${f}.in "#include <${h}>\n#include <${h}>\n")
+  configure_file(${f}.in ${f} COPYONLY)
+  list(APPEND _hdr_srcs ${f})
+endforeach()
+add_library(gmapp_header_check OBJECT ${_hdr_srcs})
+target_link_libraries(gmapp_header_check PRIVATE gmapp)
+target_compile_options(gmapp_header_check PRIVATE ${GMAPP_WARNINGS})
+
+# The command-line tool: exit codes and output.
+if(GMAPP_BUILD_TOOLS)
+  add_subdirectory(cli)
+endif()

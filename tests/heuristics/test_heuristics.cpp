@@ -1,0 +1,216 @@
+// Properties of each heuristic formula, evaluated through the double reference engine.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "gmapp/core/error.hpp"
+#include "gmapp/exec/force_engine.hpp"
+#include "gmapp/heuristics/registry.hpp"
+
+namespace gmapp {
+namespace {
+
+using exec::AgentQuery;
+using exec::ForceResult;
+
+world::SnapshotPtr one_sphere(float x, float y, float z, float r) {
+  world::SphereWorld w;
+  w.add(x, y, z, r);
+  return world::make_snapshot(w);
+}
+
+ForceResult force(const world::SnapshotPtr& s, const AgentQuery& q, exec::Policy p = exec::cpu_scalar_double) {
+  exec::ForceEngine e(p);
+  e.set_world(s);
+  return e.reduce_one(q);
+}
+
+AgentQuery at(HeuristicId h, Vec3<float> p, Vec3<float> v = {}, Vec3<float> goal = {0, 2, 0}) {
+  AgentQuery q;
+  q.heuristic = h;
+  q.params = heuristic_info(h).defaults;
+  q.pose = Motorf::from_translation(p);
+  q.twist = Twist<float>({}, v);
+  q.goal = Motorf::from_translation(goal);
+  return q;
+}
+
+TEST(Registry, NamesDefaultsAndParams) {
+  EXPECT_EQ(heuristic_infos().size(), static_cast<std::size_t>(kHeuristicCount));
+  for (const auto& h : heuristic_infos()) {
+    EXPECT_EQ(heuristic_from_name(h.name), h.id);
+    EXPECT_NO_THROW(validate(h.defaults)) << h.name;
+  }
+  EXPECT_EQ(std::string(heuristic_info(HeuristicId::apf).name), "apf");
+  try {
+    heuristic_from_name("apff");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("valid: apf, mfi"), std::string::npos) << e.what();
+  }
+  HeuristicParams p;
+  set_param(p, "r_d", 0.5);
+  EXPECT_FLOAT_EQ(p.r_d, 0.5f);
+  set_param(p, "seed", 17);
+  EXPECT_EQ(p.seed, 17u);
+  EXPECT_THROW(set_param(p, "r_d", -1), Error);
+  EXPECT_THROW(set_param(p, "r_d", std::nan("")), Error);
+  EXPECT_THROW(set_param(p, "seed", 1.5), Error);
+  EXPECT_THROW(set_param(p, "eps", 0), Error);
+  EXPECT_THROW(set_param(p, "nope", 1), Error);
+  EXPECT_FLOAT_EQ(p.r_d, 0.5f) << "a rejected value must leave the parameters unchanged";
+}
+
+TEST(Apf, RepulsiveAndMatchingEquationOne) {
+  const auto s = one_sphere(0, 0, 0, 0.02f);
+  AgentQuery q = at(HeuristicId::apf, {0.1f, 0, 0});
+  const ForceResult r = force(s, q);
+  const double d_o = 0.1 - 0.04, k = q.params.k_f, rd = q.params.r_d;
+  EXPECT_NEAR(r.wrench.force.x, k * (1 / d_o - 1 / rd) / (d_o * d_o), 1e-6 * k / (d_o * d_o * d_o));
+  EXPECT_NEAR(r.wrench.force.y, 0, 1e-9);
+  EXPECT_NEAR(r.min_distance, d_o, 1e-6);
+  EXPECT_EQ(r.contributing, 1u);
+  EXPECT_EQ(r.wrench.torque.x, 0.0f);
+}
+
+TEST(Apf, RepulsiveEverywhereInsideAndContinuousAtTheCutoff) {
+  const auto s = one_sphere(0, 0, 0, 0.02f);
+  const float cut = 0.3f + 0.04f;  // centre distance where d_O = r_d
+  double prev = std::numeric_limits<double>::infinity();
+  for (float x = 0.041f; x < cut - 1e-4f; x += 0.003f) {
+    const double f = force(s, at(HeuristicId::apf, {x, 0, 0})).wrench.force.x;
+    EXPECT_GT(f, 0) << "attractive at x=" << x;
+    EXPECT_LT(f, prev) << "not decreasing at x=" << x;
+    prev = f;
+  }
+  const double just_in = force(s, at(HeuristicId::apf, {cut - 1e-4f, 0, 0})).wrench.force.x;
+  const ForceResult out = force(s, at(HeuristicId::apf, {cut + 1e-4f, 0, 0}));
+  EXPECT_GE(just_in, 0);
+  EXPECT_LT(just_in, 1e-4);  // → 0 at the cutoff
+  EXPECT_EQ(out.wrench.force.x, 0.0f);
+  EXPECT_EQ(out.contributing, 0u);
+  EXPECT_TRUE(std::isinf(out.min_distance));
+}
+
+TEST(Mfi, ZeroWithoutVelocityAndPerpendicularToIt) {
+  const auto s = one_sphere(0, 0, 0, 0.02f);
+  const ForceResult still = force(s, at(HeuristicId::mfi, {0, -0.15f, 0}));
+  EXPECT_EQ(still.wrench.force.x, 0.0f);
+  EXPECT_EQ(still.wrench.force.y, 0.0f);
+  EXPECT_EQ(still.contributing, 1u);
+  // Moving towards the sphere with a sideways component: the force is ⊥ to the velocity and
+  // points along the tangential part of it (the swirl), with a component away from the sphere.
+  const Vec3<float> v(0.3f, 1.0f, 0);
+  const ForceResult r = force(s, at(HeuristicId::mfi, {0, -0.15f, 0}, v));
+  const Vec3<float>& f = r.wrench.force;
+  EXPECT_NEAR(dot(f, v), 0, 1e-6 * norm(f) * norm(v));
+  EXPECT_GT(f.x, 0);
+  EXPECT_LT(f.y, 0);
+  // Eq. 2 magnitude: k/d_O · |v̂ × (c × v)| = k/d_O · |c|·|v|·|sin(angle(c, v))|... checked in full:
+  const double d_o = 0.15 - 0.04, k = heuristic_info(HeuristicId::mfi).defaults.k_f;
+  const Vec3<double> vd(0.3, 1.0, 0), c(0.3, 0, 0);
+  const Vec3<double> expect = cross(vd * (1 / norm(vd)), cross(c, vd)) * (k / d_o);
+  EXPECT_NEAR(f.x, expect.x, 1e-6);
+  EXPECT_NEAR(f.y, expect.y, 1e-6);
+}
+
+TEST(CircularFields, SwirlTowardsTheirCurrent) {
+  const auto s = one_sphere(0, 0, 0, 0.02f);
+  // Agent below the sphere heading up; goal up and to the right: the goal current is +x.
+  const AgentQuery q = at(HeuristicId::goal, {0, -0.15f, 0}, {0, 1, 0}, {1, 2, 0});
+  const Vec3<float> f = force(s, q).wrench.force;
+  EXPECT_GT(f.x, 0);
+  EXPECT_NEAR(f.y, 0, 1e-7);
+  // Circular fields: magnitude k/d_O² for a current ⊥ to the velocity.
+  const double d_o = 0.11, k = q.params.k_f;
+  EXPECT_NEAR(norm(f), k / (d_o * d_o), 1e-4 * k / (d_o * d_o));
+  // An obstacle behind the agent (relative to the goal) while moving away is skipped.
+  const AgentQuery away = at(HeuristicId::goal, {0, 0.15f, 0}, {0, 1, 0}, {0, 2, 0});
+  EXPECT_EQ(norm(force(s, away).wrench.force), 0.0f);
+}
+
+TEST(CircularFields, ObstacleCurrentPointsAwayFromTheNeighbour) {
+  world::SphereWorld w;
+  w.add(0, 0, 0, 0.02f);
+  w.add(-0.04f, 0, 0, 0.02f);  // neighbour on −x
+  const auto s = world::make_snapshot(w);
+  AgentQuery q = at(HeuristicId::obstacle, {0.0f, -0.15f, 0}, {0, 1, 0});
+  q.params.r_d = 0.112f;  // sees only the first sphere (d_O 0.110; the neighbour's is 0.115)
+  const ForceResult r = force(s, q);
+  ASSERT_EQ(r.contributing, 1u);
+  EXPECT_GT(r.wrench.force.x, 0) << "should swirl to +x, away from the neighbour";
+  // goal_obstacle with the goal current also +x agrees.
+  q.heuristic = HeuristicId::goal_obstacle;
+  q.goal = Motorf::from_translation({1, 2, 0});
+  EXPECT_GT(force(s, q).wrench.force.x, 0);
+}
+
+TEST(RandomCurrent, SeededStableAndSeedDependent) {
+  const auto s = one_sphere(0, 0, 0, 0.02f);
+  AgentQuery q = at(HeuristicId::random, {0.01f, -0.15f, 0.02f}, {0, 1, 0});
+  const Vec3<float> a = force(s, q).wrench.force, b = force(s, q).wrench.force;
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.z, b.z);
+  EXPECT_GT(norm(a), 0.0f);
+  q.params.seed = 99;
+  const Vec3<float> c = force(s, q).wrench.force;
+  EXPECT_GT(norm(c - a), 1e-6f * norm(a));
+  // The per-obstacle vector is unit length and identical in float and double.
+  for (float x : {0.0f, 0.013f, -1.7f, 123.456f}) {
+    const Vec3<float> rf = heuristics::obstacle_random_vector<float>({x, 0.5f, -x}, 7u);
+    const Vec3<double> rd = heuristics::obstacle_random_vector<double>({double(x), 0.5, -double(x)}, 7u);
+    EXPECT_NEAR(norm(rf), 1.0f, 1e-6f);
+    EXPECT_NEAR(rf.x, rd.x, 1e-6);
+    EXPECT_NEAR(rf.y, rd.y, 1e-6);
+  }
+}
+
+class Degenerate : public ::testing::TestWithParam<HeuristicId> {};
+
+TEST_P(Degenerate, InputsStayFinite) {
+  const HeuristicId h = GetParam();
+  world::SphereWorld w;
+  w.add(0, 0, 0, 0.05f);
+  w.add(0, 0, 0, 0.05f);      // coincident spheres
+  w.add(0.3f, 0, 0, 0.02f);
+  const auto s = world::make_snapshot(w);
+  const auto empty = world::make_snapshot(world::SphereWorld());
+  const Vec3<float> cases[] = {{0, 0, 0}, {0.01f, 0, 0}, {0.3f, 0, 0}, {0.3f, 0.02f, 0}};
+  for (auto backend : {exec::cpu_scalar, exec::cpu_scalar_double, exec::cpu_simd, exec::cpu_grid}) {
+    for (const Vec3<float>& p : cases) {
+      for (const Vec3<float>& v : {Vec3<float>(), Vec3<float>(0, 1, 0), Vec3<float>(-1, 0, 0)}) {
+        for (const Vec3<float>& g : {p, Vec3<float>(0, 2, 0)}) {  // goal at the agent, and away
+          const AgentQuery q = at(h, p, v, g);
+          const ForceResult r = force(s, q, backend);
+          EXPECT_TRUE(std::isfinite(r.wrench.force.x) && std::isfinite(r.wrench.force.y) && std::isfinite(r.wrench.force.z))
+              << heuristic_info(h).name << " at " << p.x << "," << p.y << " backend " << exec::to_string(backend.backend);
+          EXPECT_TRUE(std::isfinite(r.min_distance));
+          EXPECT_LE(r.min_distance, q.params.r_d);
+        }
+      }
+      const ForceResult e = force(empty, at(h, p, {0, 1, 0}), backend);
+      EXPECT_EQ(norm(e.wrench.force), 0.0f);
+      EXPECT_EQ(e.contributing, 0u);
+      EXPECT_TRUE(std::isinf(e.min_distance));
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(AllHeuristics, Degenerate,
+                         ::testing::Values(HeuristicId::apf, HeuristicId::mfi, HeuristicId::goal, HeuristicId::obstacle,
+                                           HeuristicId::goal_obstacle, HeuristicId::random),
+                         [](const auto& info) { return std::string(heuristic_info(info.param).name); });
+
+TEST(ForceClip, LimitsTheSummedMagnitude) {
+  const auto s = one_sphere(0, 0, 0, 0.02f);
+  AgentQuery q = at(HeuristicId::apf, {0.045f, 0, 0});
+  const float free_mag = norm(force(s, q).wrench.force);
+  q.params.f_max = 0.5f * free_mag;
+  const Vec3<float> f = force(s, q).wrench.force;
+  EXPECT_NEAR(norm(f), 0.5f * free_mag, 1e-5f * free_mag);
+  EXPECT_GT(f.x, 0);
+}
+
+}  // namespace
+}  // namespace gmapp
