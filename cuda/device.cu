@@ -13,15 +13,8 @@ namespace gmapp::exec {
 namespace {
 template <class H>
 __global__ void formula_compile_check(const float* in, float* out) {
-  AgentView<float> a;
-  a.p = Vec3<float>(in[0], in[1], in[2]);
-  a.v = Vec3<float>(in[3], in[4], in[5]);
-  a.g = Vec3<float>(in[6], in[7], in[8]);
-  a.k_f = in[9];
-  a.r_d = in[10];
-  a.r_a = in[11];
-  a.eps = in[12];
-  a.seed = 7u;
+  const AgentView<float> a = make_agent_view<float>(Vec3<float>(in[0], in[1], in[2]), Vec3<float>(in[3], in[4], in[5]),
+                                                    Vec3<float>(in[6], in[7], in[8]), in[9], in[10], in[11], in[12], 7u);
   SphereView<float> s;
   s.c = Vec3<float>(in[13], in[14], in[15]);
   s.r = in[16];

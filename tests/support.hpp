@@ -39,16 +39,11 @@ inline exec::AgentQuery random_query(HeuristicId h, std::mt19937& rng, float ext
 /// Σ_i ‖f_i‖ over the spheres within the cutoff, in double: the scale of the parity bound.
 inline double magnitude_sum(const exec::AgentQuery& q, const world::WorldSnapshot& s) {
   const auto& g = s.grid();
-  AgentView<double> a;
   const Vec3<float> v = q.pose.rotate(q.twist.linear);
-  a.p = Vec3<double>::cast(q.pose.translation);
-  a.v = Vec3<double>::cast(v);
-  a.g = Vec3<double>::cast(q.goal.translation);
-  a.k_f = q.params.k_f;
-  a.r_d = q.params.r_d;
-  a.r_a = q.params.r_a;
-  a.eps = q.params.eps;
-  a.seed = q.params.seed;
+  const AgentView<double> a = make_agent_view<double>(Vec3<double>::cast(q.pose.translation), Vec3<double>::cast(v),
+                                                      Vec3<double>::cast(q.goal.translation), double(q.params.k_f),
+                                                      double(q.params.r_d), double(q.params.r_a), double(q.params.eps),
+                                                      q.params.seed);
   double sum = 0;
   for (std::size_t i = 0; i < g.size(); ++i) {
     SphereView<double> sv;

@@ -12,15 +12,8 @@ namespace {
 
 template <class H, class T>
 void reduce_scalar_impl(const PreparedQuery& q, const WorldView& w, Partial& out) {
-  AgentView<T> a;
-  a.p = Vec3<T>(T(q.px), T(q.py), T(q.pz));
-  a.v = Vec3<T>(T(q.vx), T(q.vy), T(q.vz));
-  a.g = Vec3<T>(T(q.gx), T(q.gy), T(q.gz));
-  a.k_f = T(q.k_f);
-  a.r_d = T(q.r_d);
-  a.r_a = T(q.r_a);
-  a.eps = T(q.eps);
-  a.seed = q.seed;
+  const AgentView<T> a = make_agent_view<T>(Vec3<float>(q.px, q.py, q.pz), Vec3<float>(q.vx, q.vy, q.vz),
+                                            Vec3<float>(q.gx, q.gy, q.gz), q.k_f, q.r_d, q.r_a, q.eps, q.seed);
   Vec3<T> f;
   T min_c = std::numeric_limits<T>::infinity();
   std::uint32_t count = 0;

@@ -23,12 +23,13 @@ constexpr std::size_t kParallelPairs = 1u << 16;   // below this much work, thre
 
 bool finite3(const Vec3<float>& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
 
+// Messages are built only on failure: this runs for every query of every call.
 void check_motor(const Motorf& m, std::size_t i, const char* what) {
-  const std::string where = "query " + std::to_string(i) + ": " + what;
   if (!finite3(m.translation) || !std::isfinite(m.rotor.w) || !std::isfinite(m.rotor.x) || !std::isfinite(m.rotor.y) ||
       !std::isfinite(m.rotor.z))
-    throw Error(where + " is not finite");
-  if (std::fabs(m.rotor.squared_norm() - 1.0f) > 1e-3f) throw Error(where + " rotor is not a unit quaternion");
+    throw Error("query " + std::to_string(i) + ": " + what + " is not finite");
+  if (std::fabs(m.rotor.squared_norm() - 1.0f) > 1e-3f)
+    throw Error("query " + std::to_string(i) + ": " + what + " rotor is not a unit quaternion");
 }
 
 detail::PreparedQuery prepare(const AgentQuery& q, std::size_t i, bool have_nn) {
@@ -103,7 +104,12 @@ struct ForceEngine::Impl {
   };
   std::vector<Task> tasks;
   std::vector<detail::Partial> partials;
-  std::vector<std::vector<std::uint32_t>> runs;  // one buffer per thread (grid path)
+  // One run buffer per thread (grid path), each on its own cache lines so that threads appending
+  // runs do not share a line.
+  struct alignas(64) RunBuffer {
+    std::vector<std::uint32_t> v;
+  };
+  std::vector<RunBuffer> runs;
   std::vector<detail::Partial> totals;
   std::vector<ForceResult> staged;
 };
@@ -188,7 +194,7 @@ void ForceEngine::reduce(const AgentQuery* queries, std::size_t n, ForceResult* 
   auto run_task = [&](std::size_t t, int thread) {
     const Impl::Task& task = m.tasks[t];
     const detail::PreparedQuery& q = m.prepared[task.query];
-    detail::Partial& part = m.partials[t];
+    detail::Partial part = m.partials[t];  // accumulate locally: neighbouring tasks share cache lines
     switch (backend) {
       case Backend::cpu_scalar:
         detail::reduce_scalar_float(q, wv, part);
@@ -202,7 +208,7 @@ void ForceEngine::reduce(const AgentQuery* queries, std::size_t n, ForceResult* 
         break;
       }
       case Backend::cpu_grid: {
-        std::vector<std::uint32_t>& runs = m.runs[static_cast<std::size_t>(thread)];
+        std::vector<std::uint32_t>& runs = m.runs[static_cast<std::size_t>(thread)].v;
         runs.clear();
         const float reach = q.r_d + q.r_a + grid.max_radius();
         grid.for_each_run({q.px, q.py, q.pz}, reach, [&](std::uint32_t b, std::uint32_t e) {
@@ -215,8 +221,10 @@ void ForceEngine::reduce(const AgentQuery* queries, std::size_t n, ForceResult* 
       default:
         break;
     }
+    m.partials[t] = part;
   };
 
+  // Grid queries visit about a thousand spheres each: worth a second thread from a few queries on.
   const std::size_t work = brute ? n * n_o : n * 2048;
   const bool parallel = nt > 1 && m.tasks.size() > 1 && work >= kParallelPairs;
 #if defined(_OPENMP)

@@ -41,7 +41,11 @@ void reduce_scalar_double(const PreparedQuery& q, const WorldView& w, Partial& o
 /// which the snapshot's padding provides.
 struct SimdKernels {
   int lanes;
+  /// Over runs of the whole world: skips packs with no sphere in range by a cheap pre-test.
   void (*reduce_runs)(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs,
+                      std::size_t n_runs, Partial& out);
+  /// Over grid runs (spheres already near the query): no pre-test.
+  void (*reduce_near)(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs,
                       std::size_t n_runs, Partial& out);
 };
 

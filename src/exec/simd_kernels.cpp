@@ -24,26 +24,13 @@ constexpr int L = static_cast<int>(V::size());
 // Lane sums are flushed to double every kFlush spheres to bound float accumulation error.
 constexpr std::uint32_t kFlush = 2048;
 
-struct Acc {
-  Vec3<V> f;
-  V min_c;
-  int count;
-};
-
 V load(const float* p) { return V(p, stdx::element_aligned); }
 
-template <class H>
+template <class H, bool kPrefilter>
 void reduce_runs_impl(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs,
                       Partial& out) {
-  AgentView<V> a;
-  a.p = Vec3<V>(V(q.px), V(q.py), V(q.pz));
-  a.v = Vec3<V>(V(q.vx), V(q.vy), V(q.vz));
-  a.g = Vec3<V>(V(q.gx), V(q.gy), V(q.gz));
-  a.k_f = V(q.k_f);
-  a.r_d = V(q.r_d);
-  a.r_a = V(q.r_a);
-  a.eps = V(q.eps);
-  a.seed = typename ScalarOps<V>::uint_type(q.seed);
+  const AgentView<V> a = make_agent_view<V>(Vec3<float>(q.px, q.py, q.pz), Vec3<float>(q.vx, q.vy, q.vz),
+                                            Vec3<float>(q.gx, q.gy, q.gz), q.k_f, q.r_d, q.r_a, q.eps, q.seed);
   // Conservative pre-test on squared centre distance, so packs with no sphere in range skip the
   // heuristic entirely; the exact test is pair_geometry's, shared with every backend.
   const V reach = V(q.r_d + q.r_a);
@@ -51,50 +38,64 @@ void reduce_runs_impl(const PreparedQuery& q, const WorldView& w, const std::uin
   const V lane([](int i) { return static_cast<float>(i); });
   const V inf = V(std::numeric_limits<float>::infinity());
 
-  Acc acc{Vec3<V>(), inf, 0};
+  Vec3<V> acc_f;
+  V acc_min = inf, acc_count = V(0.0f);  // counts are exact in float up to 2^24 per lane
   std::uint32_t since_flush = 0;
   auto flush = [&] {
-    out.fx += static_cast<double>(stdx::reduce(acc.f.x));
-    out.fy += static_cast<double>(stdx::reduce(acc.f.y));
-    out.fz += static_cast<double>(stdx::reduce(acc.f.z));
-    acc.f = Vec3<V>();
+    out.fx += static_cast<double>(stdx::reduce(acc_f.x));
+    out.fy += static_cast<double>(stdx::reduce(acc_f.y));
+    out.fz += static_cast<double>(stdx::reduce(acc_f.z));
+    acc_f = Vec3<V>();
     since_flush = 0;
   };
-
-  for (std::size_t k = 0; k < n_runs; ++k) {
-    const std::uint32_t b = runs[2 * k], e = runs[2 * k + 1];
-    for (std::uint32_t i = b; i < e; i += L) {
-      SphereView<V> s;
-      s.c = Vec3<V>(load(w.x + i), load(w.y + i), load(w.z + i));
-      s.r = load(w.r + i);
+  // One pack of spheres starting at i; `valid` masks the lanes past a run's end.
+  auto step = [&](std::uint32_t i, const M& valid) __attribute__((always_inline)) {
+    SphereView<V> s;
+    s.c = Vec3<V>(load(w.x + i), load(w.y + i), load(w.z + i));
+    s.r = load(w.r + i);
+    M near = valid;
+    if constexpr (kPrefilter) {
       const Vec3<V> d = a.p - s.c;
       const V lim = (reach + s.r) * (reach + s.r) * slack;
-      M near = squared_norm(d) <= lim;
-      if (e - i < static_cast<std::uint32_t>(L)) near = near && (lane < V(static_cast<float>(e - i)));
-      if (!stdx::any_of(near)) continue;
-      if constexpr (H::kUsesNeighbour) s.nn = Vec3<V>(load(w.nnx + i), load(w.nny + i), load(w.nnz + i));
-      const PairGeometry<V> g = pair_geometry(a, s);
-      const M active = g.active && near;
-      const Vec3<V> f = contribution<H>(a, s, g);
-      acc.f += select(active, f, Vec3<V>());
-      acc.min_c = stdx::min(acc.min_c, ScalarOps<V>::select(active, g.clearance, inf));
-      acc.count += stdx::popcount(active);
-      since_flush += L;
-      if (since_flush >= kFlush) flush();
+      near = near && (squared_norm(d) <= lim);
+      if (!stdx::any_of(near)) return;
     }
+    if constexpr (H::kUsesNeighbour) s.nn = Vec3<V>(load(w.nnx + i), load(w.nny + i), load(w.nnz + i));
+    const PairGeometry<V> g = pair_geometry(a, s);
+    const M active = g.active && near;
+    const Vec3<V> f = contribution<H>(a, s, g);
+    acc_f += select(active, f, Vec3<V>());
+    stdx::where(active, acc_min) = stdx::min(acc_min, g.clearance);
+    stdx::where(active, acc_count) += V(1.0f);
+  };
+
+  const M all(true);
+  for (std::size_t k = 0; k < n_runs; ++k) {
+    const std::uint32_t b = runs[2 * k], e = runs[2 * k + 1];
+    std::uint32_t i = b;
+    for (; i + L <= e; i += L) step(i, all);
+    if (i < e) step(i, lane < V(static_cast<float>(e - i)));
+    since_flush += e - b;
+    if (since_flush >= kFlush) flush();
   }
   flush();
-  const float m = stdx::hmin(acc.min_c);  // plain compare: no non-template inline code in this file
+  const float m = stdx::hmin(acc_min);  // plain compare: no non-template inline code in this file
   if (m < out.min_clearance) out.min_clearance = m;
-  out.count += static_cast<std::uint32_t>(acc.count);
+  out.count += static_cast<std::uint32_t>(stdx::reduce(acc_count));
 }
 
-void reduce_runs(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs,
+// Brute force: most packs hold no sphere in range, so a cheap squared-distance test skips them.
+void reduce_all(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs,
+                Partial& out) {
+  visit_heuristic(q.heuristic, [&](auto h) { reduce_runs_impl<decltype(h), true>(q, w, runs, n_runs, out); });
+}
+// Grid runs hold spheres near the query already: no pre-test.
+void reduce_near(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs,
                  Partial& out) {
-  visit_heuristic(q.heuristic, [&](auto h) { reduce_runs_impl<decltype(h)>(q, w, runs, n_runs, out); });
+  visit_heuristic(q.heuristic, [&](auto h) { reduce_runs_impl<decltype(h), false>(q, w, runs, n_runs, out); });
 }
 
-const SimdKernels kKernels{L, &reduce_runs};
+const SimdKernels kKernels{L, &reduce_all, &reduce_near};
 
 }  // namespace
 

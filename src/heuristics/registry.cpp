@@ -40,8 +40,8 @@ const std::vector<std::string>& param_names() {
 }
 
 namespace {
-void check(bool ok, const std::string& name, double v, const char* rule) {
-  if (!ok) throw Error("parameter " + name + " = " + std::to_string(v) + ": " + rule);
+void check(bool ok, const char* name, double v, const char* rule) {
+  if (!ok) throw Error(std::string("parameter ") + name + " = " + std::to_string(v) + ": " + rule);
 }
 }  // namespace
 

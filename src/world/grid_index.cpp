@@ -68,9 +68,16 @@ GridIndex::GridIndex(const SphereWorld& w, float cell_size) : n_(w.size()), r_ma
   }
   for (std::size_t c = 0; c < ncells; ++c) cell_start_[c + 1] += cell_start_[c];
   std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
-  for (std::size_t i = 0; i < n_; ++i) {
-    const std::uint32_t k = fill[cell_of_sphere[i]]++;
-    order_[k] = static_cast<std::uint32_t>(i);
+  for (std::size_t i = 0; i < n_; ++i) order_[fill[cell_of_sphere[i]]++] = static_cast<std::uint32_t>(i);
+  // Within a cell, by x (ties by source index, so the order is deterministic).
+  const float* wx = w.x().data();
+  for (std::size_t c = 0; c < ncells; ++c) {
+    if (cell_start_[c + 1] - cell_start_[c] < 2) continue;
+    std::sort(order_.begin() + cell_start_[c], order_.begin() + cell_start_[c + 1],
+              [wx](std::uint32_t a, std::uint32_t b) { return wx[a] < wx[b] || (wx[a] == wx[b] && a < b); });
+  }
+  for (std::size_t k = 0; k < n_; ++k) {
+    const std::uint32_t i = order_[k];
     x_[k] = w.x()[i];
     y_[k] = w.y()[i];
     z_[k] = w.z()[i];

@@ -92,11 +92,8 @@ TEST(Grid, ContributorsAreExactlyTheBruteForceOnes) {
       const float c = q.params.r_d + q.params.r_a + g.r()[j];
       q.pose.translation = {g.x()[j] + c, g.y()[j], g.z()[j]};
     }
-    AgentView<float> a;
-    a.p = q.pose.translation;
-    a.r_a = q.params.r_a;
-    a.r_d = q.params.r_d;
-    a.eps = q.params.eps;
+    const AgentView<float> a = make_agent_view<float>(q.pose.translation, Vec3<float>(), Vec3<float>(), q.params.k_f,
+                                                      q.params.r_d, q.params.r_a, q.params.eps, 0u);
     std::set<std::uint32_t> visited;
     g.for_each_run(a.p, q.params.r_d + q.params.r_a + g.max_radius(), [&](std::uint32_t b, std::uint32_t e) {
       for (std::uint32_t i = b; i < e; ++i) visited.insert(i);

@@ -14,6 +14,16 @@
 #define GMAPP_ON_DEVICE 1
 #endif
 
+// The formula layer (vector ops, heuristics) must inline into the force loops: a call that passes
+// SIMD packs through memory costs more than the arithmetic it wraps.
+#if defined(__CUDACC__)
+#define GMAPP_INLINE __forceinline__
+#elif defined(__GNUC__) || defined(__clang__)
+#define GMAPP_INLINE __attribute__((always_inline)) inline
+#else
+#define GMAPP_INLINE inline
+#endif
+
 #define GMAPP_VERSION_MAJOR 0
 #define GMAPP_VERSION_MINOR 1
 #define GMAPP_VERSION_PATCH 0

@@ -23,15 +23,15 @@ struct ScalarOpsBase {
   using value_type = F;
   using mask_type = bool;
   using uint_type = std::uint32_t;
-  GMAPP_HD static F select(bool m, F a, F b) { return m ? a : b; }
-  GMAPP_HD static uint_type select_uint(bool m, uint_type a, uint_type b) { return m ? a : b; }
-  GMAPP_HD static F max(F a, F b) { return a > b ? a : b; }
-  GMAPP_HD static F min(F a, F b) { return a < b ? a : b; }
-  GMAPP_HD static bool any(bool m) { return m; }
-  GMAPP_HD static int count(bool m) { return m ? 1 : 0; }
+  GMAPP_HD GMAPP_INLINE static F select(bool m, F a, F b) { return m ? a : b; }
+  GMAPP_HD GMAPP_INLINE static uint_type select_uint(bool m, uint_type a, uint_type b) { return m ? a : b; }
+  GMAPP_HD GMAPP_INLINE static F max(F a, F b) { return a > b ? a : b; }
+  GMAPP_HD GMAPP_INLINE static F min(F a, F b) { return a < b ? a : b; }
+  GMAPP_HD GMAPP_INLINE static bool any(bool m) { return m; }
+  GMAPP_HD GMAPP_INLINE static int count(bool m) { return m ? 1 : 0; }
   /// floor(x * 1024) as an unsigned bit pattern: a millimetre-scale identity of a position that is
   /// the same in float and double (x * 1024 is exact in both).
-  GMAPP_HD static uint_type quantize(F x) {
+  GMAPP_HD GMAPP_INLINE static uint_type quantize(F x) {
 #if defined(GMAPP_ON_DEVICE)
     return static_cast<uint_type>(static_cast<std::int32_t>(::floor(x * F(1024))));
 #else
@@ -39,7 +39,7 @@ struct ScalarOpsBase {
 #endif
   }
   /// Maps 24 high bits of h to [-1, 1).
-  GMAPP_HD static F unit_from_bits(uint_type h) {
+  GMAPP_HD GMAPP_INLINE static F unit_from_bits(uint_type h) {
     return F(static_cast<std::int32_t>(h >> 8)) * F(1.0 / 8388608.0) - F(1);
   }
 };
@@ -48,14 +48,14 @@ struct ScalarOpsBase {
 template <>
 struct ScalarOps<float> : detail::ScalarOpsBase<float> {
 #if defined(GMAPP_ON_DEVICE)
-  GMAPP_HD static float sqrt(float x) { return ::sqrtf(x); }
+  GMAPP_HD GMAPP_INLINE static float sqrt(float x) { return ::sqrtf(x); }
 #else
-  static float sqrt(float x) { return std::sqrt(x); }
+  GMAPP_INLINE static float sqrt(float x) { return std::sqrt(x); }
 #endif
   /// ‖d‖ − (r_a + r), the signed surface distance. Near contact it is a small difference of large
   /// numbers, and float loses it (1 ulp of ‖d‖ is a 1e-4 relative error at 20 µm clearance, and the
   /// 1/d_O² fields amplify it), so it is evaluated in double and rounded once.
-  GMAPP_HD static float clearance(float dx, float dy, float dz, float /*dist*/, float r_a, float r) {
+  GMAPP_HD GMAPP_INLINE static float clearance(float dx, float dy, float dz, float /*dist*/, float r_a, float r) {
     const double d2 = double(dx) * dx + double(dy) * dy + double(dz) * dz;
 #if defined(GMAPP_ON_DEVICE)
     return static_cast<float>(::sqrt(d2) - (double(r_a) + double(r)));
@@ -68,11 +68,11 @@ struct ScalarOps<float> : detail::ScalarOpsBase<float> {
 template <>
 struct ScalarOps<double> : detail::ScalarOpsBase<double> {
 #if defined(GMAPP_ON_DEVICE)
-  GMAPP_HD static double sqrt(double x) { return ::sqrt(x); }
+  GMAPP_HD GMAPP_INLINE static double sqrt(double x) { return ::sqrt(x); }
 #else
-  static double sqrt(double x) { return std::sqrt(x); }
+  GMAPP_INLINE static double sqrt(double x) { return std::sqrt(x); }
 #endif
-  GMAPP_HD static double clearance(double, double, double, double dist, double r_a, double r) {
+  GMAPP_HD GMAPP_INLINE static double clearance(double, double, double, double dist, double r_a, double r) {
     return dist - (r_a + r);
   }
 };
@@ -80,18 +80,18 @@ struct ScalarOps<double> : detail::ScalarOpsBase<double> {
 /// Free-function spelling of ScalarOps, resolved when the formula is instantiated.
 namespace ops {
 template <class T>
-GMAPP_HD inline T sqrt(const T& x) { return ScalarOps<T>::sqrt(x); }
+GMAPP_HD GMAPP_INLINE T sqrt(const T& x) { return ScalarOps<T>::sqrt(x); }
 template <class T>
-GMAPP_HD inline T max(const T& a, const T& b) { return ScalarOps<T>::max(a, b); }
+GMAPP_HD GMAPP_INLINE T max(const T& a, const T& b) { return ScalarOps<T>::max(a, b); }
 template <class T>
-GMAPP_HD inline T min(const T& a, const T& b) { return ScalarOps<T>::min(a, b); }
+GMAPP_HD GMAPP_INLINE T min(const T& a, const T& b) { return ScalarOps<T>::min(a, b); }
 /// m ? a : b, lane by lane. Both a and b are evaluated; NaN in the unselected one is dropped.
 template <class T>
-GMAPP_HD inline T select(const typename ScalarOps<T>::mask_type& m, const T& a, const T& b) {
+GMAPP_HD GMAPP_INLINE T select(const typename ScalarOps<T>::mask_type& m, const T& a, const T& b) {
   return ScalarOps<T>::select(m, a, b);
 }
 template <class T>
-GMAPP_HD inline bool any(const typename ScalarOps<T>::mask_type& m) { return ScalarOps<T>::any(m); }
+GMAPP_HD GMAPP_INLINE bool any(const typename ScalarOps<T>::mask_type& m) { return ScalarOps<T>::any(m); }
 }  // namespace ops
 
 }  // namespace gmapp

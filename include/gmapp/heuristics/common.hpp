@@ -21,6 +21,7 @@ struct HeuristicParams {
 };
 
 /// The agent as the formulas see it (world frame). T is float, double or a SIMD pack.
+/// Build it with make_agent_view, which also fills the per-agent derived terms.
 template <class T>
 struct AgentView {
   Vec3<T> p;  ///< control-point position, m
@@ -28,7 +29,34 @@ struct AgentView {
   Vec3<T> g;  ///< goal position, m
   T k_f, r_d, r_a, eps;
   typename ScalarOps<T>::uint_type seed;
+  // Derived once per agent, not per sphere:
+  Vec3<T> v_hat;  ///< v / ‖v‖ (zero when the agent does not move)
+  Vec3<T> g_hat;  ///< (g − p) / ‖g − p‖ (zero at the goal)
+  T inv_r_d;      ///< 1 / r_d
 };
+
+/// Smallest length treated as non-zero when normalising.
+template <class T>
+GMAPP_HD GMAPP_INLINE T tiny() { return T(1e-12f); }
+
+/// An AgentView from plain numbers (each broadcast to T).
+template <class T, class S>
+GMAPP_HD GMAPP_INLINE AgentView<T> make_agent_view(const Vec3<S>& p, const Vec3<S>& v, const Vec3<S>& g, S k_f, S r_d,
+                                             S r_a, S eps, std::uint32_t seed) {
+  AgentView<T> a;
+  a.p = Vec3<T>(T(p.x), T(p.y), T(p.z));
+  a.v = Vec3<T>(T(v.x), T(v.y), T(v.z));
+  a.g = Vec3<T>(T(g.x), T(g.y), T(g.z));
+  a.k_f = T(k_f);
+  a.r_d = T(r_d);
+  a.r_a = T(r_a);
+  a.eps = T(eps);
+  a.seed = typename ScalarOps<T>::uint_type(seed);
+  a.v_hat = normalize_or_zero(a.v, tiny<T>());
+  a.g_hat = normalize_or_zero(a.g - a.p, tiny<T>());
+  a.inv_r_d = T(1) / a.r_d;
+  return a;
+}
 
 /// One obstacle sphere as the formulas see it.
 template <class T>
@@ -45,22 +73,25 @@ struct PairGeometry {
   T dist;         ///< ‖d‖
   T clearance;    ///< ‖d‖ − (r_a + r_O), signed surface distance (negative when penetrating)
   T d_o;          ///< max(clearance, ε), line 6
+  T inv_d_o;      ///< 1 / d_o
   Vec3<T> n;      ///< unit vector from the agent to the obstacle centre; zero when coincident
   typename ScalarOps<T>::mask_type active;  ///< d_o <= r_d, line 8
 };
 
-/// Smallest length treated as non-zero when normalising.
 template <class T>
-GMAPP_HD inline T tiny() { return T(1e-12f); }
-
-template <class T>
-GMAPP_HD inline PairGeometry<T> pair_geometry(const AgentView<T>& a, const SphereView<T>& s) {
+GMAPP_HD GMAPP_INLINE PairGeometry<T> pair_geometry(const AgentView<T>& a, const SphereView<T>& s) {
   PairGeometry<T> g;
   g.d = a.p - s.c;
   g.dist = norm(g.d);
   g.clearance = ScalarOps<T>::clearance(g.d.x, g.d.y, g.d.z, g.dist, a.r_a, s.r);
   g.d_o = ops::max(g.clearance, a.eps);
-  g.n = normalize_or_zero(-g.d, tiny<T>());
+  // Both reciprocals from one division: t = 1/(‖d‖·d_o) (d_o >= ε > 0; ‖d‖ clamped so the
+  // product stays > 0); a zero ‖d‖ (agent at the centre) gives n = 0.
+  const T dist_c = ops::max(g.dist, tiny<T>());
+  const T t = T(1) / (dist_c * g.d_o);
+  g.inv_d_o = dist_c * t;
+  const T inv_dist = ops::select(g.dist > tiny<T>(), g.d_o * t, T(0));
+  g.n = g.d * (-inv_dist);
   g.active = g.d_o <= a.r_d;
   return g;
 }
@@ -68,7 +99,7 @@ GMAPP_HD inline PairGeometry<T> pair_geometry(const AgentView<T>& a, const Spher
 /// One sphere's repulsive contribution, k_f · CALC_HEURISTIC (Algorithm 1, lines 9-10). Valid where
 /// g.active; callers mask (SIMD, CUDA) or branch (scalar reference) on it.
 template <class H, class T>
-GMAPP_HD inline Vec3<T> contribution(const AgentView<T>& a, const SphereView<T>& s,
+GMAPP_HD GMAPP_INLINE Vec3<T> contribution(const AgentView<T>& a, const SphereView<T>& s,
                                      const PairGeometry<T>& g) {
   return H::direction(a, s, g) * a.k_f;
 }
@@ -77,24 +108,22 @@ GMAPP_HD inline Vec3<T> contribution(const AgentView<T>& a, const SphereView<T>&
 /// (1/d_O²) · v̂ × (ĉ × v̂), zero when the agent does not move, and skipped for an obstacle behind
 /// the agent (relative to the goal) while the agent moves away from it.
 template <class T>
-GMAPP_HD inline Vec3<T> circular_field(const AgentView<T>& a, const PairGeometry<T>& g,
+GMAPP_HD GMAPP_INLINE Vec3<T> circular_field(const AgentView<T>& a, const PairGeometry<T>& g,
                                        const Vec3<T>& c_hat) {
-  const Vec3<T> v_hat = normalize_or_zero(a.v, tiny<T>());
-  const Vec3<T> g_hat = normalize_or_zero(a.g - a.p, tiny<T>());
-  const auto behind = (dot(g.n, g_hat) < T(-0.01f)) && (dot(g.n, a.v) * g.dist < T(-0.01f));
-  const Vec3<T> f = cross(v_hat, cross(c_hat, v_hat)) * (T(1) / (g.d_o * g.d_o));
+  const auto behind = (dot(g.n, a.g_hat) < T(-0.01f)) && (dot(g.n, a.v) * g.dist < T(-0.01f));
+  const Vec3<T> f = cross(a.v_hat, cross(c_hat, a.v_hat)) * (g.inv_d_o * g.inv_d_o);
   return select(behind, Vec3<T>(), f);
 }
 
 /// Component of u tangent to the sphere seen along unit n: u − n (n·u).
 template <class T>
-GMAPP_HD inline Vec3<T> tangential(const Vec3<T>& u, const Vec3<T>& n) {
+GMAPP_HD GMAPP_INLINE Vec3<T> tangential(const Vec3<T>& u, const Vec3<T>& n) {
   return u - n * dot(n, u);
 }
 
 /// The framework's rotation-vector construction: r = normalize(c × n̂), ĉ = normalize(n̂ × r).
 template <class T>
-GMAPP_HD inline Vec3<T> current_from(const Vec3<T>& c, const Vec3<T>& n) {
+GMAPP_HD GMAPP_INLINE Vec3<T> current_from(const Vec3<T>& c, const Vec3<T>& n) {
   const Vec3<T> r = normalize_or_zero(cross(c, n), tiny<T>());
   return normalize_or_zero(cross(n, r), tiny<T>());
 }

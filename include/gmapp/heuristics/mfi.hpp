@@ -19,11 +19,10 @@ struct Mfi {
   static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0};
 
   template <class T>
-  GMAPP_HD static Vec3<T> direction(const AgentView<T>& a, const SphereView<T>&, const PairGeometry<T>& g) {
+  GMAPP_HD GMAPP_INLINE static Vec3<T> direction(const AgentView<T>& a, const SphereView<T>&, const PairGeometry<T>& g) {
     const Vec3<T>& d_dot = a.v;
     const Vec3<T> c = tangential(d_dot, g.n);
-    const Vec3<T> v_hat = normalize_or_zero(d_dot, tiny<T>());
-    return cross(v_hat, cross(c, d_dot)) * (T(1) / g.d_o);
+    return cross(a.v_hat, cross(c, d_dot)) * g.inv_d_o;
   }
 };
 

@@ -11,7 +11,7 @@ namespace gmapp::heuristics {
 
 namespace detail {
 template <class U>
-GMAPP_HD inline U hash_mix(U h) {
+GMAPP_HD GMAPP_INLINE U hash_mix(U h) {
   h ^= h >> 16;
   h *= 0x7feb352du;
   h ^= h >> 15;
@@ -23,7 +23,7 @@ GMAPP_HD inline U hash_mix(U h) {
 
 /// The seeded per-obstacle random vector r_i (uniform in [−1,1]³, normalised; zero if degenerate).
 template <class T>
-GMAPP_HD inline Vec3<T> obstacle_random_vector(const Vec3<T>& c, const typename ScalarOps<T>::uint_type& seed) {
+GMAPP_HD GMAPP_INLINE Vec3<T> obstacle_random_vector(const Vec3<T>& c, const typename ScalarOps<T>::uint_type& seed) {
   using Ops = ScalarOps<T>;
   using U = typename Ops::uint_type;
   U h = detail::hash_mix<U>(Ops::quantize(c.x) ^ seed);
@@ -43,9 +43,8 @@ struct RandomCurrent {
   static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0};
 
   template <class T>
-  GMAPP_HD static Vec3<T> direction(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g) {
-    const Vec3<T> g_hat = normalize_or_zero(a.g - a.p, tiny<T>());
-    const Vec3<T> r = cross(g_hat, obstacle_random_vector(s.c, a.seed));
+  GMAPP_HD GMAPP_INLINE static Vec3<T> direction(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g) {
+    const Vec3<T> r = cross(a.g_hat, obstacle_random_vector(s.c, a.seed));
     return circular_field(a, g, normalize_or_zero(cross(g.n, r), tiny<T>()));
   }
 };

@@ -1,11 +1,13 @@
 // gmapp/world/grid_index.hpp — a uniform cell list over a sphere world.
 //
-// Spheres are counting-sorted by cell (x fastest, then y, then z; stable within a cell) into
-// struct-of-arrays copies padded for SIMD. A query box then covers, per (y, z) row of cells, one
-// contiguous run of sorted spheres. Build is O(N_O + cells). Queries are exact: the runs contain
+// Spheres are counting-sorted by cell (x fastest, then y, then z) and by x within a cell, into
+// struct-of-arrays copies padded for SIMD. A row of cells along x is then sorted by x, and a query
+// covers, per (y, z) row, one contiguous run trimmed to the query sphere's chord. Build is O(N_O + cells). Queries are exact: the runs contain
 // every sphere whose centre lies within the query radius, and the caller applies its own exact test.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -69,10 +71,17 @@ class GridIndex {
       const float dz = axis_gap(p.z, origin_.z, iz, nz_);
       for (int iy = lo[1]; iy <= hi[1]; ++iy) {
         const float dy = axis_gap(p.y, origin_.y, iy, ny_);
-        if (dy * dy + dz * dz > rr2) continue;
+        const float left = rr2 - (dy * dy + dz * dz);
+        if (left < 0.0f) continue;
+        // Only the cells of this row that the query sphere's chord reaches.
+        const float half = std::sqrt(left);
+        const float l = (p.x - half - origin_.x) / cell_, h = (p.x + half - origin_.x) / cell_;
+        const int x0 = l <= static_cast<float>(lo[0]) ? lo[0] : static_cast<int>(l);
+        const int x1 = h >= static_cast<float>(hi[0]) ? hi[0] : static_cast<int>(h);
+        if (x0 > x1) continue;
         const std::size_t row = (static_cast<std::size_t>(iz) * ny_ + iy) * nx_;
-        const std::uint32_t b = cell_start_[row + lo[0]];
-        const std::uint32_t e = cell_start_[row + hi[0] + 1];
+        const std::uint32_t b = cell_start_[row + x0];
+        const std::uint32_t e = cell_start_[row + x1 + 1];
         if (b < e) f(b, e);
       }
     }

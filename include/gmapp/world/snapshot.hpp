@@ -16,7 +16,7 @@
 namespace gmapp::world {
 
 struct SnapshotOptions {
-  float cell_size = 0.1f;         ///< grid cell edge, m
+  float cell_size = 0.14f;         ///< grid cell edge, m
   bool nearest_neighbours = true; ///< compute p_nn − p_O (needed by obstacle, goal_obstacle)
 };
 

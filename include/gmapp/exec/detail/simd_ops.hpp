@@ -18,38 +18,43 @@ struct ScalarOps<std::experimental::simd<F, Abi>> {
   using int_type = std::experimental::rebind_simd_t<std::int32_t, value_type>;
   using uint_type = std::experimental::rebind_simd_t<std::uint32_t, value_type>;
 
-  static value_type sqrt(const value_type& x) { return std::experimental::sqrt(x); }
-  static value_type max(const value_type& a, const value_type& b) { return std::experimental::max(a, b); }
-  static value_type min(const value_type& a, const value_type& b) { return std::experimental::min(a, b); }
-  static value_type select(const mask_type& m, const value_type& a, const value_type& b) {
+  GMAPP_INLINE static value_type sqrt(const value_type& x) { return std::experimental::sqrt(x); }
+  GMAPP_INLINE static value_type max(const value_type& a, const value_type& b) { return std::experimental::max(a, b); }
+  GMAPP_INLINE static value_type min(const value_type& a, const value_type& b) { return std::experimental::min(a, b); }
+  GMAPP_INLINE static value_type select(const mask_type& m, const value_type& a, const value_type& b) {
     value_type r = b;
     std::experimental::where(m, r) = a;
     return r;
   }
-  static bool any(const mask_type& m) { return std::experimental::any_of(m); }
+  GMAPP_INLINE static bool any(const mask_type& m) { return std::experimental::any_of(m); }
   /// ‖d‖ − (r_a + r) in F, with the lanes near contact (|clearance| < 1 mm, where F's rounding
   /// of ‖d‖ dominates) re-evaluated in double, as ScalarOps<float>::clearance does for every pair.
-  static value_type clearance(const value_type& dx, const value_type& dy, const value_type& dz, const value_type& dist,
+  GMAPP_INLINE static value_type clearance(const value_type& dx, const value_type& dy, const value_type& dz, const value_type& dist,
                               const value_type& r_a, const value_type& r) {
     namespace stdx = std::experimental;
     value_type c = dist - (r_a + r);
     if constexpr (std::is_same_v<F, float>) {
       const mask_type near = stdx::abs(c) < value_type(F(1e-3));
-      if (stdx::any_of(near)) {
-        using D = stdx::rebind_simd_t<double, value_type>;
-        const D x = stdx::static_simd_cast<D>(dx), y = stdx::static_simd_cast<D>(dy), z = stdx::static_simd_cast<D>(dz);
-        const D exact = stdx::sqrt(x * x + y * y + z * z) - (stdx::static_simd_cast<D>(r_a) + stdx::static_simd_cast<D>(r));
-        stdx::where(near, c) = stdx::static_simd_cast<value_type>(exact);
-      }
+      if (stdx::any_of(near)) refine_clearance(dx, dy, dz, r_a, r, near, c);
     }
     return c;
   }
-  static int count(const mask_type& m) { return std::experimental::popcount(m); }
-  static uint_type quantize(const value_type& x) {
+  // Cold path of clearance(): the near-contact lanes in double.
+  __attribute__((noinline)) static void refine_clearance(const value_type& dx, const value_type& dy,
+                                                         const value_type& dz, const value_type& r_a,
+                                                         const value_type& r, const mask_type& near, value_type& c) {
+    namespace stdx = std::experimental;
+    using D = stdx::rebind_simd_t<double, value_type>;
+    const D x = stdx::static_simd_cast<D>(dx), y = stdx::static_simd_cast<D>(dy), z = stdx::static_simd_cast<D>(dz);
+    const D exact = stdx::sqrt(x * x + y * y + z * z) - (stdx::static_simd_cast<D>(r_a) + stdx::static_simd_cast<D>(r));
+    stdx::where(near, c) = stdx::static_simd_cast<value_type>(exact);
+  }
+  GMAPP_INLINE static int count(const mask_type& m) { return std::experimental::popcount(m); }
+  GMAPP_INLINE static uint_type quantize(const value_type& x) {
     const value_type f = std::experimental::floor(x * value_type(F(1024)));
     return std::experimental::static_simd_cast<uint_type>(std::experimental::static_simd_cast<int_type>(f));
   }
-  static value_type unit_from_bits(const uint_type& h) {
+  GMAPP_INLINE static value_type unit_from_bits(const uint_type& h) {
     const int_type i = std::experimental::static_simd_cast<int_type>(h >> 8);
     return std::experimental::static_simd_cast<value_type>(i) * value_type(F(1.0 / 8388608.0)) - value_type(F(1));
   }
