@@ -22,7 +22,7 @@ int main() {
   const world::SnapshotPtr snap = world::make_snapshot(w);
   std::printf("sphere world: %zu spheres (wall %zu + cube %zu)\n", w.size(), world::sample(wall, 0.02f).size(),
               world::sample(cube, 0.02f).size());
-  std::printf("agent at (0.3, -0.25, 0.1) moving (0, 0.5, 0) m/s towards the wall, goal (0, 2, 0)\n\n");
+  std::printf("agent at (0.3, -0.25, 0.1) moving (0.2, 0.5, 0) m/s towards the wall, goal (0, 2, 0)\n\n");
 
   std::vector<exec::AgentQuery> queries;
   for (const HeuristicInfo& h : heuristic_infos()) {
@@ -30,7 +30,7 @@ int main() {
     q.heuristic = h.id;
     q.params = h.defaults;
     q.pose = Motorf::from_translation({0.3f, -0.25f, 0.1f});
-    q.twist = Twist<float>({}, {0.0f, 0.5f, 0.0f});
+    q.twist = Twist<float>({}, {0.2f, 0.5f, 0.0f});
     q.goal = Motorf::from_translation({0.0f, 2.0f, 0.0f});
     queries.push_back(q);
   }
@@ -60,13 +60,12 @@ int main() {
     std::printf("%-14s [%10.4g, %10.4g, %10.4g] %12.4f %6u\n", heuristic_info(queries[i].heuristic).name, f.x, f.y, f.z,
                 r.min_distance, r.contributing);
   }
-  double worst = 0;
+  // Backends agree to float rounding: the largest difference relative to the largest force shown.
+  double worst = 0, biggest = 1e-30;
+  for (std::size_t i = 0; i < queries.size(); ++i) biggest = std::max<double>(biggest, norm(results.back()[i].wrench.force));
   for (std::size_t b = 0; b + 1 < results.size(); ++b)
-    for (std::size_t i = 0; i < queries.size(); ++i) {
-      const Vec3<float> d = results[b][i].wrench.force - results.back()[i].wrench.force;
-      const double rel = norm(d) / std::max(1e-30f, norm(results.back()[i].wrench.force));
-      worst = std::max(worst, rel);
-    }
-  std::printf("\nlargest relative difference between backends: %.2e\n", worst);
+    for (std::size_t i = 0; i < queries.size(); ++i)
+      worst = std::max<double>(worst, norm(results[b][i].wrench.force - results.back()[i].wrench.force));
+  std::printf("\nlargest difference between backends: %.2e N (%.1e of the largest force)\n", worst, worst / biggest);
   return 0;
 }

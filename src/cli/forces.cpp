@@ -1,6 +1,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <sstream>
 
@@ -50,8 +51,19 @@ Motorf parse_pose(const std::string& option, const std::string& text) {
 }
 
 namespace {
+// The shortest decimal that reads back as the same float, so JSON shows 0.3, not 0.30000001192.
+double shortest(float f) {
+  char buf[32];
+  for (int prec = 6; prec <= 9; ++prec) {
+    std::snprintf(buf, sizeof buf, "%.*g", prec, static_cast<double>(f));
+    if (std::strtof(buf, nullptr) == f) break;
+  }
+  return std::strtod(buf, nullptr);
+}
+
 nlohmann::json params_json(const HeuristicParams& p) {
-  return {{"k_f", p.k_f}, {"r_d", p.r_d}, {"r_a", p.r_a}, {"eps", p.eps}, {"f_max", p.f_max}, {"seed", p.seed}};
+  return {{"k_f", shortest(p.k_f)}, {"r_d", shortest(p.r_d)}, {"r_a", shortest(p.r_a)},
+          {"eps", shortest(p.eps)}, {"f_max", shortest(p.f_max)}, {"seed", p.seed}};
 }
 
 int parse_or_exit(CLI::App& app, int argc, char** argv, bool& done) {
@@ -124,8 +136,8 @@ int run_forces(int argc, char** argv) {
     const bool simd = policy.backend == exec::Backend::cpu_simd || policy.backend == exec::Backend::cpu_grid;
     if (json) {
       nlohmann::json j;
-      j["force"] = {f.x, f.y, f.z};
-      j["min_distance"] = std::isfinite(r.min_distance) ? nlohmann::json(r.min_distance) : nlohmann::json(nullptr);
+      j["force"] = {shortest(f.x), shortest(f.y), shortest(f.z)};
+      j["min_distance"] = std::isfinite(r.min_distance) ? nlohmann::json(shortest(r.min_distance)) : nlohmann::json(nullptr);
       j["contributing"] = r.contributing;
       j["heuristic"] = heuristic_info(q.heuristic).name;
       j["params"] = params_json(q.params);
