@@ -35,19 +35,21 @@ struct ScalarOps<std::experimental::simd<F, Abi>> {
     value_type c = dist - (r_a + r);
     if constexpr (std::is_same_v<F, float>) {
       const mask_type near = stdx::abs(c) < value_type(F(1e-3));
-      if (stdx::any_of(near)) refine_clearance(dx, dy, dz, r_a, r, near, c);
+      if (stdx::any_of(near)) c = refine_clearance(dx, dy, dz, r_a, r, near, c);
     }
     return c;
   }
-  // Cold path of clearance(): the near-contact lanes in double.
-  __attribute__((noinline)) static void refine_clearance(const value_type& dx, const value_type& dy,
-                                                         const value_type& dz, const value_type& r_a,
-                                                         const value_type& r, const mask_type& near, value_type& c) {
+  // Cold path of clearance(): the near-contact lanes in double. Arguments by value, so that the hot
+  // path keeps its packs in registers (a reference would make them live in memory).
+  __attribute__((noinline, cold)) static value_type refine_clearance(value_type dx, value_type dy, value_type dz,
+                                                                     value_type r_a, value_type r, mask_type near,
+                                                                     value_type c) {
     namespace stdx = std::experimental;
     using D = stdx::rebind_simd_t<double, value_type>;
     const D x = stdx::static_simd_cast<D>(dx), y = stdx::static_simd_cast<D>(dy), z = stdx::static_simd_cast<D>(dz);
     const D exact = stdx::sqrt(x * x + y * y + z * z) - (stdx::static_simd_cast<D>(r_a) + stdx::static_simd_cast<D>(r));
     stdx::where(near, c) = stdx::static_simd_cast<value_type>(exact);
+    return c;
   }
   GMAPP_INLINE static int count(const mask_type& m) { return std::experimental::popcount(m); }
   GMAPP_INLINE static uint_type quantize(const value_type& x) {
