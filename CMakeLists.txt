@@ -49,7 +49,7 @@ endif()
 if(GMAPP_WITH_FCL)
   find_package(fcl REQUIRED)
 endif()
-find_package(OpenMP)
+find_package(Threads REQUIRED)
 
 set(GMAPP_WARNINGS -Wall -Wextra -Wpedantic)
 
@@ -63,6 +63,7 @@ add_library(gmapp
   src/exec/policy.cpp
   src/exec/cpu_scalar.cpp
   src/exec/force_engine.cpp
+  src/exec/worker_pool.cpp
   src/io/world_json.cpp
 )
 add_library(gmapp::gmapp ALIAS gmapp)
@@ -76,9 +77,7 @@ set_target_properties(gmapp PROPERTIES EXPORT_NAME gmapp)
 # nlohmann_json parses world files inside the library only (never in public headers).
 find_package(nlohmann_json 3.9 REQUIRED)
 target_link_libraries(gmapp PRIVATE nlohmann_json::nlohmann_json)
-if(OpenMP_CXX_FOUND)
-  target_link_libraries(gmapp PRIVATE OpenMP::OpenMP_CXX)
-endif()
+target_link_libraries(gmapp PRIVATE Threads::Threads)
 
 # SIMD loops: one object library per instruction set, flags private to these files; the best one
 # is picked at run time, so one binary runs on any x86-64.

@@ -7,10 +7,11 @@ add_executable(gmapp_tests
   world/test_world_json.cpp
   heuristics/test_heuristics.cpp
   exec/test_force_engine.cpp
+  exec/test_worker_pool.cpp
 )
-target_include_directories(gmapp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(gmapp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src/exec)
 target_compile_options(gmapp_tests PRIVATE ${GMAPP_WARNINGS})
-target_link_libraries(gmapp_tests PRIVATE gmapp GTest::gtest GTest::gtest_main Eigen3::Eigen)
+target_link_libraries(gmapp_tests PRIVATE gmapp GTest::gtest GTest::gtest_main Eigen3::Eigen Threads::Threads)
 include(GoogleTest)
 gtest_discover_tests(gmapp_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cpu)
 
