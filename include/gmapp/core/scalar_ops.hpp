@@ -77,6 +77,25 @@ struct ScalarOps<double> : detail::ScalarOpsBase<double> {
   }
 };
 
+/// Scalar transcendental functions for host and device (float and double overloads of the C library).
+namespace math {
+#if defined(GMAPP_ON_DEVICE)
+template <class T>
+GMAPP_HD GMAPP_INLINE T sin(T a) { return ::sin(a); }
+template <class T>
+GMAPP_HD GMAPP_INLINE T cos(T a) { return ::cos(a); }
+template <class T>
+GMAPP_HD GMAPP_INLINE T atan2(T a, T b) { return ::atan2(a, b); }
+#else
+template <class T>
+GMAPP_INLINE T sin(T a) { return std::sin(a); }
+template <class T>
+GMAPP_INLINE T cos(T a) { return std::cos(a); }
+template <class T>
+GMAPP_INLINE T atan2(T a, T b) { return std::atan2(a, b); }
+#endif
+}  // namespace math
+
 /// Free-function spelling of ScalarOps, resolved when the formula is instantiated.
 namespace ops {
 template <class T>

@@ -52,8 +52,8 @@ struct Rotor {
       return q.normalized();
     }
     const T h = theta / T(2);
-    const T s = sin_(h) / theta;
-    return Rotor(cos_(h), r.x * s, r.y * s, r.z * s);
+    const T s = math::sin(h) / theta;
+    return Rotor(math::cos(h), r.x * s, r.y * s, r.z * s);
   }
   /// Inverse of from_rotation_vector on the double cover: the angle lies in [0, 2π], so
   /// from_rotation_vector(to_rotation_vector()) returns this rotor, sign included.
@@ -66,7 +66,7 @@ struct Rotor {
       if (s > T(0)) return q * (T(2) * kPi() / s);
       return Vec3<T>(T(0), T(0), T(2) * kPi());
     }
-    const T angle = T(2) * atan2_(s, w);
+    const T angle = T(2) * math::atan2(s, w);
     return q * (angle / s);
   }
   /// 3×3 rotation matrix, row-major.
@@ -104,28 +104,6 @@ struct Rotor {
 
   GMAPP_HD static T kPi() { return T(3.14159265358979323846); }
 
- private:
-  GMAPP_HD static T sin_(T a) {
-#if defined(GMAPP_ON_DEVICE)
-    return ::sin(a);
-#else
-    return std::sin(a);
-#endif
-  }
-  GMAPP_HD static T cos_(T a) {
-#if defined(GMAPP_ON_DEVICE)
-    return ::cos(a);
-#else
-    return std::cos(a);
-#endif
-  }
-  GMAPP_HD static T atan2_(T a, T b) {
-#if defined(GMAPP_ON_DEVICE)
-    return ::atan2(a, b);
-#else
-    return std::atan2(a, b);
-#endif
-  }
 };
 
 template <class T>
@@ -178,8 +156,8 @@ struct Motor {
       a = T(0.5) - th2 / T(24);
       b = T(1) / T(6) - th2 / T(120);
     } else {
-      a = (T(1) - cos_(th)) / th2;
-      b = (th - sin_(th)) / (th2 * th);
+      a = (T(1) - math::cos(th)) / th2;
+      b = (th - math::sin(th)) / (th2 * th);
     }
     const Vec3<T> wv = cross(w, xi.linear);
     const Vec3<T> t = xi.linear + wv * a + cross(w, wv) * b;
@@ -195,7 +173,7 @@ struct Motor {
       c = T(1) / T(12) + th2 / T(720);
     } else {
       const T half = th / T(2);
-      c = (T(1) - half * cos_(half) / sin_(half)) / th2;
+      c = (T(1) - half * math::cos(half) / math::sin(half)) / th2;
     }
     const Vec3<T> wt = cross(w, translation);
     const Vec3<T> v = translation - wt * T(0.5) + cross(w, wt) * c;
@@ -275,21 +253,6 @@ struct Motor {
     return Motor<U>(Rotor<U>(U(rotor.w), U(rotor.x), U(rotor.y), U(rotor.z)), Vec3<U>::cast(translation));
   }
 
- private:
-  GMAPP_HD static T sin_(T a) {
-#if defined(GMAPP_ON_DEVICE)
-    return ::sin(a);
-#else
-    return std::sin(a);
-#endif
-  }
-  GMAPP_HD static T cos_(T a) {
-#if defined(GMAPP_ON_DEVICE)
-    return ::cos(a);
-#else
-    return std::cos(a);
-#endif
-  }
 };
 
 /// The gafro generator [e12, e13, e23, e1∞, e2∞, e3∞] of a twist: (ωz, −ωy, ωx, vx, vy, vz).
