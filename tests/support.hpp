@@ -33,6 +33,8 @@ inline exec::AgentQuery random_query(HeuristicId h, std::mt19937& rng, float ext
   a.params.r_d = std::uniform_real_distribution<float>(0.05f, 0.6f)(rng);
   a.params.r_a = 0.02f;
   a.params.seed = 42;
+  // Half the queries look for the nearest obstacle beyond the heuristic's reach (planner cost).
+  if (std::uniform_int_distribution<int>(0, 1)(rng) == 1) a.distance_cutoff = 2.0f * a.params.r_d;
   return a;
 }
 

@@ -37,6 +37,8 @@ detail::PreparedQuery prepare(const AgentQuery& q, std::size_t i, bool have_nn) 
   check_motor(q.pose, i, "pose");
   check_motor(q.goal, i, "goal");
   if (!finite3(q.twist.angular) || !finite3(q.twist.linear)) throw Error("query " + std::to_string(i) + ": twist is not finite");
+  if (!std::isfinite(q.distance_cutoff) || q.distance_cutoff < 0.0f || q.distance_cutoff > 1e3f)
+    throw Error("query " + std::to_string(i) + ": distance_cutoff must be finite, in [0, 1000] m");
   try {
     validate(q.params);
   } catch (const Error& e) {
@@ -61,6 +63,7 @@ detail::PreparedQuery prepare(const AgentQuery& q, std::size_t i, bool have_nn) 
   p.r_a = q.params.r_a;
   p.eps = q.params.eps;
   p.f_max = q.params.f_max;
+  p.reach = std::max(q.params.r_d, q.distance_cutoff);
   p.seed = q.params.seed;
   p.heuristic = q.heuristic;
   return p;
@@ -210,7 +213,7 @@ void ForceEngine::reduce(const AgentQuery* queries, std::size_t n, ForceResult* 
       case Backend::cpu_grid: {
         std::vector<std::uint32_t>& runs = m.runs[static_cast<std::size_t>(thread)].v;
         runs.clear();
-        const float reach = q.r_d + q.r_a + grid.max_radius();
+        const float reach = q.reach + q.r_a + grid.max_radius();
         grid.for_each_run({q.px, q.py, q.pz}, reach, [&](std::uint32_t b, std::uint32_t e) {
           runs.push_back(b);
           runs.push_back(e);

@@ -14,6 +14,7 @@ struct PreparedQuery {
   float vx, vy, vz;  ///< world-frame linear velocity
   float gx, gy, gz;  ///< goal position
   float k_f, r_d, r_a, eps, f_max;
+  float reach;  ///< max(r_d, distance_cutoff): the surface distance min_clearance looks over
   std::uint32_t seed;
   HeuristicId heuristic;
 };
@@ -31,6 +32,10 @@ struct Partial {
   float min_clearance;  ///< +inf when nothing was in range
   std::uint32_t count = 0;
 };
+
+/// One sphere's term k_f·direction evaluated in double (cpu_scalar.cpp, compiled for the baseline
+/// instruction set): what float loops use for a sphere whose float evaluation is ill-conditioned.
+void contribution_in_double(const PreparedQuery& q, const WorldView& w, std::uint32_t sphere, float out[3]);
 
 /// Scalar reference loops over all spheres (cpu_scalar.cpp), in float or in double.
 void reduce_scalar_float(const PreparedQuery& q, const WorldView& w, Partial& out);

@@ -26,6 +26,21 @@ constexpr std::uint32_t kFlush = 2048;
 
 V load(const float* p) { return V(p, stdx::element_aligned); }
 
+// Cold path: the lanes whose float evaluation was ill-conditioned, recomputed in double by the
+// baseline translation unit (no double-precision template is instantiated here).
+__attribute__((noinline, cold)) Vec3<V> redo_in_double(const PreparedQuery& q, const WorldView& w, std::uint32_t i,
+                                                       M ill, Vec3<V> f) {
+  for (int l = 0; l < L; ++l) {
+    if (!ill[l]) continue;
+    float d[3];
+    contribution_in_double(q, w, i + static_cast<std::uint32_t>(l), d);
+    f.x[l] = d[0];
+    f.y[l] = d[1];
+    f.z[l] = d[2];
+  }
+  return f;
+}
+
 template <class H, bool kPrefilter>
 void reduce_runs_impl(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs,
                       Partial& out) {
@@ -33,7 +48,8 @@ void reduce_runs_impl(const PreparedQuery& q, const WorldView& w, const std::uin
                                             Vec3<float>(q.gx, q.gy, q.gz), q.k_f, q.r_d, q.r_a, q.eps, q.seed);
   // Conservative pre-test on squared centre distance, so packs with no sphere in range skip the
   // heuristic entirely; the exact test is pair_geometry's, shared with every backend.
-  const V reach = V(q.r_d + q.r_a);
+  const V reach = V(q.reach + q.r_a);
+  const V dist_reach = V(q.reach);
   const V slack = V(1.0f + 1e-4f);
   const V lane([](int i) { return static_cast<float>(i); });
   const V inf = V(std::numeric_limits<float>::infinity());
@@ -63,9 +79,12 @@ void reduce_runs_impl(const PreparedQuery& q, const WorldView& w, const std::uin
     if constexpr (H::kUsesNeighbour) s.nn = Vec3<V>(load(w.nnx + i), load(w.nny + i), load(w.nnz + i));
     const PairGeometry<V> g = pair_geometry(a, s);
     const M active = g.active && near;
-    const Vec3<V> f = contribution<H>(a, s, g);
+    Conditioning<V> cond;
+    Vec3<V> f = contribution<H>(a, s, g, cond);
+    const M ill = active && (cond.worst2 < V(kIllConditioned2));
+    if (stdx::any_of(ill)) f = redo_in_double(q, w, i, ill, f);
     acc_f += select(active, f, Vec3<V>());
-    stdx::where(active, acc_min) = stdx::min(acc_min, g.clearance);
+    stdx::where((g.d_o <= dist_reach) && near, acc_min) = stdx::min(acc_min, g.clearance);
     stdx::where(active, acc_count) += V(1.0f);
   };
 

@@ -64,7 +64,7 @@ TEST_P(Parity, FloatBackendsAgreeWithTheDoubleReference) {
         EXPECT_LE(norm(Vec3<double>::cast(d)), 1e-5 * scale + 1e-30)
             << describe(p) << " " << heuristic_info(h).name << " n=" << n << " query " << i;
         EXPECT_EQ(got[i].contributing, want[i].contributing) << describe(p) << " n=" << n << " query " << i;
-        if (want[i].contributing > 0) {
+        if (std::isfinite(want[i].min_distance)) {
           EXPECT_NEAR(got[i].min_distance, want[i].min_distance, 1e-6) << describe(p) << " n=" << n;
         } else {
           EXPECT_TRUE(std::isinf(got[i].min_distance));
@@ -217,6 +217,58 @@ TEST(Engine, PolicyErrorsAreClear) {
   ASSERT_FALSE(avail.empty());
   EXPECT_EQ(avail.front(), SimdTarget::sse2);
   EXPECT_EQ(simd_target_resolved(SimdTarget::best), avail.back());
+}
+
+TEST(Engine, DistanceCutoffWidensOnlyTheMinimumDistance) {
+  world::SphereWorld w;
+  w.add(0.3f, 0, 0, 0.02f);
+  const auto snap = world::make_snapshot(w);
+  AgentQuery q;
+  q.params.r_d = 0.1f;
+  for (const Policy& p : float_backends()) {
+    ForceEngine e(p);
+    e.set_world(snap);
+    const ForceResult near_only = e.reduce_one(q);
+    EXPECT_TRUE(std::isinf(near_only.min_distance)) << describe(p);
+    q.distance_cutoff = 0.5f;
+    const ForceResult wide = e.reduce_one(q);
+    EXPECT_NEAR(wide.min_distance, 0.3f - 0.04f, 1e-6) << describe(p);
+    EXPECT_EQ(wide.contributing, 0u) << "the force still ignores spheres beyond r_d";
+    EXPECT_EQ(norm(wide.wrench.force), 0.0f);
+    q.distance_cutoff = 0.0f;
+  }
+  q.distance_cutoff = -1.0f;
+  ForceEngine e(cpu_grid);
+  e.set_world(snap);
+  EXPECT_THROW(e.reduce_one(q), Error);
+}
+
+// A goal almost straight behind the obstacle leaves a tiny tangential goal current: its direction in
+// float carries rounding amplified ~1e4 times. Float backends must re-evaluate such spheres in double.
+TEST(Engine, IllConditionedCurrentsMatchTheDoubleReference) {
+  world::SphereWorld w;
+  w.add(0, 0, 0, 0.02f);
+  w.add(0.04f, 0.0f, 0.0f, 0.02f);
+  const auto snap = world::make_snapshot(w);
+  for (HeuristicId h : {HeuristicId::goal, HeuristicId::goal_obstacle}) {
+    AgentQuery q;
+    q.heuristic = h;
+    q.params = heuristic_info(h).defaults;
+    q.pose = Motorf::from_translation({0.0f, -0.15f, 0.0f});
+    q.twist = Twist<float>({}, {0.3f, 1.0f, 0.1f});
+    q.goal = Motorf::from_translation({1e-4f, 2.0f, 3e-5f});
+    ForceEngine ref(cpu_scalar_double);
+    ref.set_world(snap);
+    const ForceResult want = ref.reduce_one(q);
+    ASSERT_GT(norm(want.wrench.force), 0.0f);
+    for (const Policy& p : float_backends()) {
+      ForceEngine e(p);
+      e.set_world(snap);
+      const ForceResult got = e.reduce_one(q);
+      EXPECT_LE(norm(got.wrench.force - want.wrench.force), 1e-5f * test::magnitude_sum(q, *snap))
+          << describe(p) << " " << heuristic_info(h).name;
+    }
+  }
 }
 
 TEST(Engine, OverflowIsReportedNotPassedOn) {

@@ -17,6 +17,9 @@ struct AgentQuery {
   Motorf goal;
   HeuristicId heuristic = HeuristicId::apf;
   HeuristicParams params = heuristics::Apf::kDefaults;
+  /// min_distance looks this far (surface distance, m) even where the heuristic's r_d is smaller,
+  /// for the planner's obstacle-distance cost. 0 = r_d.
+  float distance_cutoff = 0.0f;
 };
 
 /// One agent's answer.
@@ -24,8 +27,8 @@ struct ForceResult {
   /// Net repulsive wrench f_r in the world frame: the force part is the heuristic's sum (clipped to
   /// f_max when f_max > 0); the torque part is zero (the paper's repulsion is purely linear).
   Wrench<float> wrench;
-  /// Smallest signed surface distance ‖p − p_O‖ − (r_a + r_O) over the spheres within the
-  /// detection radius (negative: penetration); +infinity when no sphere is within r_d.
+  /// Smallest signed surface distance ‖p − p_O‖ − (r_a + r_O) over the spheres within
+  /// max(r_d, distance_cutoff) (negative: penetration); +infinity when there is none.
   float min_distance = std::numeric_limits<float>::infinity();
   /// Number of spheres within the detection radius (those Algorithm 1 line 8 admits).
   std::uint32_t contributing = 0;

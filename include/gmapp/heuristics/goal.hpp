@@ -14,8 +14,9 @@ struct GoalCurrent {
   static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0};
 
   template <class T>
-  GMAPP_HD GMAPP_INLINE static Vec3<T> direction(const AgentView<T>& a, const SphereView<T>&, const PairGeometry<T>& g) {
-    const Vec3<T> c_hat = normalize_or_zero(tangential(a.g - a.p, g.n), tiny<T>());
+  GMAPP_HD GMAPP_INLINE static Vec3<T> direction(const AgentView<T>& a, const SphereView<T>&, const PairGeometry<T>& g,
+                                                  Conditioning<T>& k) {
+    const Vec3<T> c_hat = unit(tangential(a.g - a.p, g.n), a.g_norm2, k);
     return circular_field(a, g, c_hat);
   }
 };

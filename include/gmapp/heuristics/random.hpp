@@ -43,9 +43,10 @@ struct RandomCurrent {
   static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0};
 
   template <class T>
-  GMAPP_HD GMAPP_INLINE static Vec3<T> direction(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g) {
+  GMAPP_HD GMAPP_INLINE static Vec3<T> direction(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g,
+                                                  Conditioning<T>& k) {
     const Vec3<T> r = cross(a.g_hat, obstacle_random_vector(s.c, a.seed));
-    return circular_field(a, g, normalize_or_zero(cross(g.n, r), tiny<T>()));
+    return circular_field(a, g, unit(cross(g.n, r), T(1), k));
   }
 };
 

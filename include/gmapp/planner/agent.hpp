@@ -1,0 +1,92 @@
+// gmapp/planner/agent.hpp — a virtual agent of the multi-agent planner and its point-mass dynamics
+// on Spin(3)⋉R³ (paper: "Approach Overview").
+//
+//   F = f_a + f_r,   f_a = K·log(ξ⁻¹ ξ_g) − D·v,   v̇ = 𝓘 F,
+//   v_k = v_{k−1} + ½ δt v̇_k,   ξ_{k+1} = ξ_k exp(δt v_k)
+//
+// All twists and wrenches here are in the agent's body frame, ordered [angular; linear].
+#pragma once
+
+#include <string>
+
+#include "gmapp/exec/query.hpp"
+#include "gmapp/math/motor.hpp"
+
+namespace gmapp::planner {
+
+/// K and D of the attractor as linear/angular pairs (K = diag(k_ang·I₃, k_lin·I₃), D likewise).
+struct AttractorGains {
+  float k_lin = 1.0f;  ///< N/m
+  float k_ang = 1.0f;  ///< N·m/rad
+  float d_lin = 2.5f;  ///< N·s/m
+  float d_ang = 2.5f;  ///< N·m·s/rad
+};
+
+/// The inertia tensor 𝓘 = diag(1/J·I₃, 1/m·I₃) (so v̇ = 𝓘 F), and optional speed limits.
+struct Inertia {
+  float mass = 1.0f;       ///< kg
+  float rot_inertia = 1.0f;  ///< kg·m²
+  /// Speed limits applied after each velocity update (0 = none). The paper's update has none; the
+  /// multi-agent framework's agents clip their speed, and without a limit an agent at ε from a wall
+  /// can cross it within one δt. Documented in docs/planner.md.
+  float v_max = 0.0f;      ///< m/s
+  float w_max = 0.0f;      ///< rad/s
+};
+
+/// One virtual agent: a heuristic (with r_a, r_d, k_f, ... in its params) + attractor + inertia.
+struct AgentConfig {
+  std::string name;
+  HeuristicId heuristic = HeuristicId::apf;
+  HeuristicParams params = heuristics::Apf::kDefaults;
+  AttractorGains gains;
+  Inertia inertia;
+};
+
+/// Pose ξ and body twist v of an agent.
+struct AgentState {
+  Motorf pose;
+  Twist<float> twist;
+};
+
+/// f_a = K·log(ξ⁻¹ ξ_g) − D·v in the body frame. The error uses the shorter of the two rotors of
+/// ξ⁻¹ξ_g (canonical()), so an agent never turns the long way round.
+inline Wrench<float> attractor(const AttractorGains& k, const AgentState& s, const Motorf& goal) {
+  const Twist<float> e = s.pose.between(goal).canonical().log();
+  return Wrench<float>(e.angular * k.k_ang - s.twist.angular * k.d_ang, e.linear * k.k_lin - s.twist.linear * k.d_lin);
+}
+
+/// The force query for this agent in state s.
+inline exec::AgentQuery make_query(const AgentConfig& a, const AgentState& s, const Motorf& goal) {
+  exec::AgentQuery q;
+  q.pose = s.pose;
+  q.twist = s.twist;
+  q.goal = goal;
+  q.heuristic = a.heuristic;
+  q.params = a.params;
+  return q;
+}
+
+/// One integration step given the repulsive wrench f_r (world frame, as the force engine returns).
+inline AgentState step_point_mass(const AgentConfig& a, const AgentState& s, const Motorf& goal,
+                                  const Wrench<float>& f_r_world, float dt) {
+  const Wrench<float> fa = attractor(a.gains, s, goal);
+  const Rotor<float> r_inv = s.pose.rotor.reverse();
+  const Vec3<float> f = fa.force + r_inv.rotate(f_r_world.force);
+  const Vec3<float> m = fa.torque + r_inv.rotate(f_r_world.torque);
+  const Vec3<float> acc_lin = f * (1.0f / a.inertia.mass);
+  const Vec3<float> acc_ang = m * (1.0f / a.inertia.rot_inertia);
+  AgentState n;
+  n.twist = Twist<float>(s.twist.angular + acc_ang * (0.5f * dt), s.twist.linear + acc_lin * (0.5f * dt));
+  auto clip = [](Vec3<float>& v, float lim) {
+    if (lim <= 0.0f) return;
+    const float l = norm(v);
+    if (l > lim) v = v * (lim / l);
+  };
+  clip(n.twist.linear, a.inertia.v_max);
+  clip(n.twist.angular, a.inertia.w_max);
+  n.pose = s.pose * Motorf::exp(n.twist * dt);
+  n.pose.rotor = n.pose.rotor.normalized();  // keep the rotor unit over long rollouts
+  return n;
+}
+
+}  // namespace gmapp::planner
