@@ -65,6 +65,8 @@ add_library(gmapp
   src/exec/force_engine.cpp
   src/exec/worker_pool.cpp
   src/io/world_json.cpp
+  src/planner/costs.cpp
+  src/planner/planner.cpp
 )
 add_library(gmapp::gmapp ALIAS gmapp)
 target_include_directories(gmapp PUBLIC

@@ -1,0 +1,83 @@
+// gmapp/planner/planner.hpp — the multi-agent planner (paper: "Approach Overview", "Cost
+// Functions", "Selection Mechanism"): every planning cycle copies the robot state into N_a agents,
+// rolls each out N_k steps (one batched force query per step for all agents), scores the rollouts
+// and selects the best agent with hysteresis.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "gmapp/exec/force_engine.hpp"
+#include "gmapp/planner/agent.hpp"
+#include "gmapp/planner/costs.hpp"
+
+namespace gmapp::planner {
+
+struct PlannerSettings {
+  int steps = 200;        ///< N_k
+  float dt = 0.02f;       ///< δt of the rollouts, s
+  float alpha = 0.9f;     ///< hysteresis α of the selection rule, (0, 1]
+  CostParams cost;        ///< cost.dt is set to dt
+  CostWeights weights;
+};
+
+/// The rollouts of one planning cycle: agent a's sample k is at index a·steps + k. Sample 0 is the
+/// robot state the cycle started from.
+struct Rollouts {
+  int agents = 0, steps = 0;
+  std::vector<Motorf> poses;
+  std::vector<Twist<float>> twists;
+  std::vector<float> clearance;  ///< min signed clearance to the sphere world (m, +inf beyond r_obs)
+  std::vector<Costs> costs;      ///< one per agent
+  const Motorf& pose(int a, int k) const { return poses[static_cast<std::size_t>(a) * steps + k]; }
+};
+
+struct PlanResult {
+  int best = -1;           ///< i*, the agent now in control
+  int previous = -1;       ///< the agent in control before this cycle (-1 at the first)
+  bool switched = false;   ///< best != previous (and previous >= 0)
+  Rollouts rollouts;
+};
+
+class Planner {
+ public:
+  /// Throws gmapp::Error on an empty agent list, invalid parameters, steps < 2, dt <= 0 or alpha
+  /// outside (0, 1].
+  Planner(std::vector<AgentConfig> agents, const PlannerSettings& settings, const exec::Policy& policy = exec::cpu_grid);
+
+  void set_world(world::SnapshotPtr snapshot) { engine_.set_world(std::move(snapshot)); }
+  const world::SnapshotPtr& world() const { return engine_.world(); }
+
+  /// One planning cycle from the robot state s towards goal. The result stays valid until the
+  /// next call. Throws gmapp::Error if no world is set or the state is not finite.
+  const PlanResult& plan(const AgentState& s, const Motorf& goal);
+
+  const std::vector<AgentConfig>& agents() const { return agents_; }
+  const PlannerSettings& settings() const { return settings_; }
+  int best() const { return result_.best; }
+  /// Forget the agent in control (the next cycle selects by plain argmin).
+  void reset() { result_.best = -1; }
+  exec::ForceEngine& engine() { return engine_; }
+
+ private:
+  std::vector<AgentConfig> agents_;
+  PlannerSettings settings_;
+  exec::ForceEngine engine_;
+  PlanResult result_;
+  std::vector<AgentState> states_;
+  std::vector<exec::AgentQuery> queries_;
+  std::vector<exec::ForceResult> forces_;
+  std::vector<Vec3<float>> positions_;
+  std::vector<float> totals_;
+};
+
+/// The paper's MULTI ensemble: each heuristic (apf, mfi, goal, obstacle, goal_obstacle, random)
+/// with a large and a small detection radius — 12 agents (docs/planner.md gives the values).
+std::vector<AgentConfig> multi_ensemble();
+/// Twin-agent planners: one heuristic with a large and a small detection radius.
+std::vector<AgentConfig> apf_pair();
+std::vector<AgentConfig> mfi_pair();
+/// By name: "multi", "apf", "mfi". Throws gmapp::Error naming the valid ones.
+std::vector<AgentConfig> ensemble(const std::string& name);
+
+}  // namespace gmapp::planner

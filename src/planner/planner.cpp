@@ -1,0 +1,132 @@
+#include "gmapp/planner/planner.hpp"
+
+#include <cmath>
+#include <string>
+
+#include "gmapp/core/error.hpp"
+#include "gmapp/heuristics/registry.hpp"
+
+namespace gmapp::planner {
+
+namespace {
+bool finite_state(const AgentState& s) {
+  const float v[13] = {s.pose.rotor.w,       s.pose.rotor.x,       s.pose.rotor.y,       s.pose.rotor.z,
+                       s.pose.translation.x, s.pose.translation.y, s.pose.translation.z, s.twist.angular.x,
+                       s.twist.angular.y,    s.twist.angular.z,    s.twist.linear.x,     s.twist.linear.y,
+                       s.twist.linear.z};
+  for (float x : v)
+    if (!std::isfinite(x)) return false;
+  return true;
+}
+}  // namespace
+
+Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& settings, const exec::Policy& policy)
+    : agents_(std::move(agents)), settings_(settings), engine_(policy) {
+  if (agents_.empty()) throw Error("planner: no agents");
+  if (settings_.steps < 2) throw Error("planner: steps (N_k) must be >= 2, got " + std::to_string(settings_.steps));
+  if (!(settings_.dt > 0.0f) || !std::isfinite(settings_.dt)) throw Error("planner: dt must be finite and > 0");
+  if (!(settings_.alpha > 0.0f && settings_.alpha <= 1.0f)) throw Error("planner: alpha must be in (0, 1]");
+  if (!(settings_.cost.r_goal > 0.0f) || !(settings_.cost.r_obs > 0.0f) || !(settings_.cost.a_max > 0.0f))
+    throw Error("planner: cost radii and a_max must be > 0");
+  settings_.cost.dt = settings_.dt;
+  for (std::size_t i = 0; i < agents_.size(); ++i) {
+    const AgentConfig& a = agents_[i];
+    try {
+      validate(a.params);
+    } catch (const Error& e) {
+      throw Error("planner: agent " + std::to_string(i) + " (" + a.name + "): " + e.what());
+    }
+    if (!(a.inertia.mass > 0.0f) || !(a.inertia.rot_inertia > 0.0f))
+      throw Error("planner: agent " + std::to_string(i) + " (" + a.name + "): mass and inertia must be > 0");
+  }
+  const std::size_t n = agents_.size(), k = static_cast<std::size_t>(settings_.steps);
+  queries_.resize(n);
+  forces_.resize(n);
+  positions_.resize(k);
+  totals_.resize(n);
+  Rollouts& r = result_.rollouts;
+  r.agents = static_cast<int>(n);
+  r.steps = settings_.steps;
+  r.poses.resize(n * k);
+  r.twists.resize(n * k);
+  r.clearance.resize(n * k);
+  r.costs.resize(n);
+}
+
+const PlanResult& Planner::plan(const AgentState& s, const Motorf& goal) {
+  if (!engine_.world()) throw Error("planner: no world set");
+  if (!finite_state(s)) throw Error("planner: the robot state is not finite");
+  Rollouts& r = result_.rollouts;
+  const int n = r.agents, steps = r.steps;
+  std::vector<AgentState>& state = states_;
+  state.assign(static_cast<std::size_t>(n), s);
+  for (int k = 0; k < steps; ++k) {
+    for (int a = 0; a < n; ++a) {
+      queries_[a] = make_query(agents_[a], state[a], goal);
+      queries_[a].distance_cutoff = settings_.cost.r_obs;
+    }
+    engine_.reduce(queries_.data(), queries_.size(), forces_.data());  // one batched call per step
+    for (int a = 0; a < n; ++a) {
+      const std::size_t at = static_cast<std::size_t>(a) * steps + k;
+      r.poses[at] = state[a].pose;
+      r.twists[at] = state[a].twist;
+      r.clearance[at] = forces_[a].min_distance;
+      if (k + 1 < steps) state[a] = step_point_mass(agents_[a], state[a], goal, forces_[a].wrench, settings_.dt);
+    }
+  }
+  for (int a = 0; a < n; ++a) {
+    for (int k = 0; k < steps; ++k) positions_[k] = r.pose(a, k).translation;
+    r.costs[a] = rollout_costs(positions_.data(), r.clearance.data() + static_cast<std::size_t>(a) * steps,
+                               static_cast<std::size_t>(steps), goal.translation, settings_.cost, settings_.weights);
+    totals_[a] = r.costs[a].total;
+  }
+  result_.previous = result_.best;
+  result_.best = select_best(totals_, result_.previous, settings_.alpha);
+  result_.switched = result_.previous >= 0 && result_.best != result_.previous;
+  return result_;
+}
+
+namespace {
+AgentConfig make(const char* name, HeuristicId h, float k_f, float r_d) {
+  AgentConfig a;
+  a.name = name;
+  a.heuristic = h;
+  a.params = heuristic_info(h).defaults;
+  a.params.k_f = k_f;
+  a.params.r_d = r_d;
+  a.params.r_a = 0.02f;
+  a.params.f_max = 100.0f;  // the public evaluation's force clip
+  a.params.seed = 7;
+  a.gains = AttractorGains{1.0f, 1.0f, 2.5f, 2.5f};
+  a.inertia = Inertia{0.5f, 0.5f, 1.0f, 3.0f};
+  return a;
+}
+}  // namespace
+
+std::vector<AgentConfig> apf_pair() {
+  return {make("apf_large", HeuristicId::apf, 2.5e-3f, 1.0f), make("apf_small", HeuristicId::apf, 1.0e-3f, 0.33f)};
+}
+std::vector<AgentConfig> mfi_pair() {
+  return {make("mfi_large", HeuristicId::mfi, 2.0e-2f, 1.0f), make("mfi_small", HeuristicId::mfi, 1.0e-2f, 0.3f)};
+}
+std::vector<AgentConfig> multi_ensemble() {
+  std::vector<AgentConfig> v = apf_pair();
+  for (const auto& a : mfi_pair()) v.push_back(a);
+  v.push_back(make("goal_large", HeuristicId::goal, 2.0e-2f, 1.0f));
+  v.push_back(make("goal_small", HeuristicId::goal, 1.0e-2f, 0.3f));
+  v.push_back(make("obstacle_large", HeuristicId::obstacle, 2.0e-2f, 1.0f));
+  v.push_back(make("obstacle_small", HeuristicId::obstacle, 1.0e-2f, 0.3f));
+  v.push_back(make("goal_obstacle_large", HeuristicId::goal_obstacle, 2.0e-2f, 1.0f));
+  v.push_back(make("goal_obstacle_small", HeuristicId::goal_obstacle, 1.0e-2f, 0.3f));
+  v.push_back(make("random_large", HeuristicId::random, 2.0e-2f, 1.0f));
+  v.push_back(make("random_small", HeuristicId::random, 1.0e-2f, 0.3f));
+  return v;
+}
+std::vector<AgentConfig> ensemble(const std::string& name) {
+  if (name == "multi") return multi_ensemble();
+  if (name == "apf") return apf_pair();
+  if (name == "mfi") return mfi_pair();
+  throw Error("unknown planner '" + name + "' (valid: apf, mfi, multi)");
+}
+
+}  // namespace gmapp::planner

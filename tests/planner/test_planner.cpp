@@ -1,0 +1,179 @@
+// Agents, costs, selection and the planning cycle.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "gmapp/core/error.hpp"
+#include "gmapp/planner/planner.hpp"
+#include "gmapp/world/primitives.hpp"
+
+namespace gmapp::planner {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+TEST(Costs, StraightLineAtConstantSpeed) {
+  // 11 samples from (0,0,0) towards the goal (0,2,0), 0.1 m apart: L = 1 < d1 = 2.
+  std::vector<Vec3<float>> p;
+  for (int k = 0; k < 11; ++k) p.push_back({0.0f, 0.1f * k, 0.0f});
+  std::vector<float> clear(11, kInf);
+  CostParams cp;
+  cp.r_goal = 0.5f;
+  cp.r_obs = 0.3f;
+  const Costs c = rollout_costs(p.data(), clear.data(), p.size(), {0, 2, 0}, cp, CostWeights{});
+  EXPECT_FLOAT_EQ(c.goal, 1.0f);             // always beyond r_goal: min(d, r)/r = 1
+  EXPECT_FLOAT_EQ(c.obs, 0.0f);              // nothing within r_obs
+  EXPECT_NEAR(c.path, 1.0f - 1.0f / 2.0f, 1e-6f);
+  EXPECT_NEAR(c.smooth, 0.0f, 1e-6f);        // constant velocity: no jerk
+  EXPECT_NEAR(c.total, c.goal + c.obs + c.path + c.smooth, 1e-6f);
+}
+
+TEST(Costs, GoalObstaclePathAndJerkTerms) {
+  std::vector<Vec3<float>> p = {{0, 0, 0}, {0.1f, 0, 0}, {0.1f, 0.1f, 0}, {0, 0.1f, 0}, {0, 0, 0}};
+  std::vector<float> clear = {0.15f, 0.0f, -0.01f, kInf, 0.3f};
+  CostParams cp;
+  cp.r_goal = 0.2f;
+  cp.r_obs = 0.3f;
+  cp.dt = 0.1f;
+  cp.a_max = 10.0f;
+  const Vec3<float> g(0.1f, 0.0f, 0.0f);
+  CostWeights w{1, 2, 3, 4};
+  const Costs c = rollout_costs(p.data(), clear.data(), p.size(), g, cp, w);
+  // goal: distances 0.1, 0, 0.1, 0.1414 (→ min with 0.2), 0.1 → /0.2, mean
+  EXPECT_NEAR(c.goal, (0.5f + 0.0f + 0.5f + std::sqrt(0.02f) / 0.2f + 0.5f) / 5.0f, 1e-6f);
+  // obs: 1 − min(d,r)/r with negative clearance as 0: 0.5, 1, 1, 0, 0 → 2.5/5
+  EXPECT_NEAR(c.obs, 0.5f, 1e-6f);
+  // path: L = 0.4 ≥ d1 = 0.1 → 1 − 0.1/0.4
+  EXPECT_NEAR(c.path, 0.75f, 1e-6f);
+  // jerk: k=4: p3 − 3p2 + 3p1 − p0 = (0,.1)−3(.1,.1)+3(.1,0) = (0, −0.2); k=5: p4−3p3+3p2−p1 = (0.2, 0)
+  const double j = 0.04 + 0.04;
+  EXPECT_NEAR(c.smooth, std::min(1.0, j / (5 * 1e-4 * 100)), 1e-6);
+  EXPECT_NEAR(c.total, c.goal + 2 * c.obs + 3 * c.path + 4 * c.smooth, 1e-5f);
+}
+
+TEST(Select, HysteresisKeepsTheAgentInControl) {
+  EXPECT_EQ(select_best({3, 1, 2}, -1, 0.9f), 1);           // no current: plain argmin
+  EXPECT_EQ(select_best({1.0f, 0.95f, 2}, 0, 0.9f), 0);     // 0.95 is not < 0.9·1.0
+  EXPECT_EQ(select_best({1.0f, 0.85f, 0.8f}, 0, 0.9f), 2);  // both beat 0.9, the argmin wins
+  EXPECT_EQ(select_best({1.0f, 0.85f, 0.8f}, 0, 1.0f), 2);
+  EXPECT_EQ(select_best({2, 2}, -1, 0.9f), 0);              // ties: lower index
+  EXPECT_EQ(select_best({kInf, 1}, 0, 0.9f), 1);            // a non-finite current gives way
+  EXPECT_EQ(select_best({}, -1, 0.9f), -1);
+  EXPECT_THROW(select_best({1}, 0, 0.0f), Error);
+  EXPECT_THROW(select_best({1}, 0, 1.5f), Error);
+}
+
+TEST(Agent, AttractorPullsTowardsTheGoalInTheBodyFrame) {
+  AttractorGains k{2, 3, 0.5f, 0.25f};
+  AgentState s;
+  EXPECT_EQ(norm(attractor(k, s, Motorf()).force), 0.0f);
+  // Agent rotated 90° about z, goal 1 m along world +x: in the body frame that is −y.
+  s.pose = Motorf(Rotor<float>::from_rotation_vector({0, 0, 1.5707963f}), {0, 0, 0});
+  const Wrench<float> f = attractor(k, s, Motorf::from_translation({1, 0, 0}));
+  EXPECT_NEAR(f.force.x, 0.0f, 1e-5f);
+  EXPECT_NEAR(f.force.y, -2.0f, 1e-5f);
+  EXPECT_NEAR(f.torque.z, 3.0f * -1.5707963f, 1e-4f);  // and turn back by −90°
+  // Damping opposes the body twist.
+  s.pose = Motorf();
+  s.twist = Twist<float>({0, 0, 1}, {1, 0, 0});
+  const Wrench<float> d = attractor(k, s, Motorf());
+  EXPECT_FLOAT_EQ(d.force.x, -0.5f);
+  EXPECT_FLOAT_EQ(d.torque.z, -0.25f);
+}
+
+TEST(Agent, PointMassStepIsThePapersUpdate) {
+  AgentConfig a;
+  a.gains = AttractorGains{1, 1, 0, 0};
+  a.inertia = Inertia{2.0f, 1.0f, 0.0f, 0.0f};
+  AgentState s;
+  s.twist = Twist<float>({}, {0.1f, 0, 0});
+  const Motorf goal = Motorf::from_translation({1, 0, 0});
+  const Wrench<float> f_r(Vec3<float>(), Vec3<float>(0, 0.4f, 0));
+  const float dt = 0.1f;
+  const AgentState n = step_point_mass(a, s, goal, f_r, dt);
+  // v̇ = F/m = ((1, 0.4, 0))/2; v = v0 + ½ δt v̇; ξ' = ξ exp(δt v).
+  EXPECT_NEAR(n.twist.linear.x, 0.1f + 0.5f * dt * 0.5f, 1e-6f);
+  EXPECT_NEAR(n.twist.linear.y, 0.5f * dt * 0.2f, 1e-6f);
+  EXPECT_NEAR(n.pose.translation.x, dt * n.twist.linear.x, 1e-6f);
+  EXPECT_NEAR(n.pose.translation.y, dt * n.twist.linear.y, 1e-6f);
+  // Speed limits clip the velocity.
+  a.inertia.v_max = 0.05f;
+  EXPECT_NEAR(norm(step_point_mass(a, s, goal, f_r, dt).twist.linear), 0.05f, 1e-6f);
+}
+
+TEST(Agent, FreeSpaceConvergesToTheGoal) {
+  AgentConfig a = apf_pair()[0];
+  AgentState s;
+  s.pose = Motorf::from_translation({0, -2, 0});
+  const Motorf goal(Rotor<float>::from_rotation_vector({0, 0, 0.5f}), {0, 2, 0});
+  for (int k = 0; k < 3000; ++k) s = step_point_mass(a, s, goal, Wrench<float>(), 0.02f);
+  EXPECT_LT(norm(s.pose.translation - goal.translation), 0.01f);
+  EXPECT_LT(norm(s.pose.between(goal).canonical().log().angular), 0.01f);
+}
+
+world::SnapshotPtr wall_world() {
+  world::Box wall;
+  wall.size = {1.0f, 0.16f, 1.0f};
+  return world::make_snapshot(world::sample(wall, 0.02f));
+}
+
+TEST(Planner, RolloutsStartAtTheStateAndAreScored) {
+  PlannerSettings st;
+  st.steps = 60;
+  Planner p(multi_ensemble(), st);
+  p.set_world(wall_world());
+  AgentState s;
+  s.pose = Motorf::from_translation({0, -0.6f, 0});
+  const Motorf goal = Motorf::from_translation({0, 2, 0});
+  const PlanResult& r = p.plan(s, goal);
+  ASSERT_EQ(r.rollouts.agents, 12);
+  ASSERT_GE(r.best, 0);
+  EXPECT_EQ(r.previous, -1);
+  EXPECT_FALSE(r.switched);
+  float best_cost = kInf;
+  for (int a = 0; a < r.rollouts.agents; ++a) {
+    EXPECT_EQ(r.rollouts.pose(a, 0).translation.y, -0.6f);
+    EXPECT_GT(norm(r.rollouts.pose(a, st.steps - 1).translation - s.pose.translation), 0.05f)
+        << p.agents()[a].name << " did not move";
+    best_cost = std::min(best_cost, r.rollouts.costs[a].total);
+    EXPECT_TRUE(std::isfinite(r.rollouts.costs[a].total));
+  }
+  EXPECT_EQ(r.rollouts.costs[r.best].total, best_cost);
+  // The wall is within r_obs = 0.3 m of some samples: the obstacle cost sees it.
+  bool saw_wall = false;
+  for (float c : r.rollouts.clearance) saw_wall |= std::isfinite(c);
+  EXPECT_TRUE(saw_wall);
+  // Deterministic.
+  std::vector<Motorf> first(r.rollouts.poses);
+  p.reset();
+  const PlanResult& again = p.plan(s, goal);
+  for (std::size_t i = 0; i < first.size(); ++i) ASSERT_EQ(first[i].translation.x, again.rollouts.poses[i].translation.x);
+}
+
+TEST(Planner, SettingsAndInputsAreValidated) {
+  EXPECT_THROW(Planner({}, PlannerSettings{}), Error);
+  PlannerSettings bad;
+  bad.steps = 1;
+  EXPECT_THROW(Planner(apf_pair(), bad), Error);
+  bad = PlannerSettings{};
+  bad.alpha = 0;
+  EXPECT_THROW(Planner(apf_pair(), bad), Error);
+  auto agents = apf_pair();
+  agents[1].inertia.mass = 0;
+  EXPECT_THROW(Planner(agents, PlannerSettings{}), Error);
+  agents = apf_pair();
+  agents[0].params.r_d = -1;
+  EXPECT_THROW(Planner(agents, PlannerSettings{}), Error);
+  Planner p(apf_pair(), PlannerSettings{});
+  EXPECT_THROW(p.plan(AgentState{}, Motorf()), Error) << "no world";
+  p.set_world(wall_world());
+  AgentState s;
+  s.pose.translation.x = std::nanf("");
+  EXPECT_THROW(p.plan(s, Motorf()), Error);
+  EXPECT_THROW(ensemble("nope"), Error);
+  EXPECT_EQ(ensemble("multi").size(), 12u);
+}
+
+}  // namespace
+}  // namespace gmapp::planner
