@@ -19,5 +19,8 @@ Motorf parse_pose(const std::string& option, const std::string& text);
 
 int run_forces(int argc, char** argv);
 int run_heuristics(int argc, char** argv);
+int run_plan(int argc, char** argv);
+int run_scenes(int argc, char** argv);
+int run_scene(int argc, char** argv);
 
 }  // namespace gmapp::cli

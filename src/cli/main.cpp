@@ -13,6 +13,9 @@ void usage(std::FILE* f) {
                "commands:\n"
                "  forces       repulsive force on one agent in a sphere world (gmapp forces --help)\n"
                "  heuristics   list the heuristics with their parameters and defaults\n"
+               "  plan         closed-loop planning trials in a scene (gmapp plan --help)\n"
+               "  scenes       list the built-in scenes\n"
+               "  scene        scene files: gmapp scene export NAME [--out FILE]\n"
                "  version      print the version\n");
 }
 }  // namespace
@@ -25,6 +28,9 @@ int main(int argc, char** argv) {
   const std::string cmd = argv[1];
   if (cmd == "forces") return gmapp::cli::run_forces(argc - 1, argv + 1);
   if (cmd == "heuristics") return gmapp::cli::run_heuristics(argc - 1, argv + 1);
+  if (cmd == "plan") return gmapp::cli::run_plan(argc - 1, argv + 1);
+  if (cmd == "scenes") return gmapp::cli::run_scenes(argc - 1, argv + 1);
+  if (cmd == "scene") return gmapp::cli::run_scene(argc - 1, argv + 1);
   if (cmd == "version" || cmd == "--version") {
     std::printf("gmapp %d.%d.%d\n", GMAPP_VERSION_MAJOR, GMAPP_VERSION_MINOR, GMAPP_VERSION_PATCH);
     return 0;

@@ -1,5 +1,6 @@
 #include "gmapp/planner/planner.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -78,6 +79,11 @@ const PlanResult& Planner::plan(const AgentState& s, const Motorf& goal) {
     for (int k = 0; k < steps; ++k) positions_[k] = r.pose(a, k).translation;
     r.costs[a] = rollout_costs(positions_.data(), r.clearance.data() + static_cast<std::size_t>(a) * steps,
                                static_cast<std::size_t>(steps), goal.translation, settings_.cost, settings_.weights);
+    if (settings_.min_clearance > 0.0f) {
+      const float* c = r.clearance.data() + static_cast<std::size_t>(a) * steps;
+      const float worst = *std::min_element(c, c + steps);
+      if (worst < settings_.min_clearance) r.costs[a].total += kCollisionPenalty + (settings_.min_clearance - worst);
+    }
     totals_[a] = r.costs[a].total;
   }
   result_.previous = result_.best;

@@ -19,7 +19,16 @@ struct PlannerSettings {
   float alpha = 0.9f;     ///< hysteresis α of the selection rule, (0, 1]
   CostParams cost;        ///< cost.dt is set to dt
   CostWeights weights;
+  /// Rollouts that come closer than this to the sphere world (m) are penalised by
+  /// kCollisionPenalty + their depth below it: a collision-free rollout always beats one that is
+  /// not. The paper's costs do not distinguish a rollout that touches an obstacle; 0 disables it.
+  /// The default covers the sphere world's discretisation: between lattice spheres of radius r_O
+  /// the true surface lies up to r_O(√3 − 1) ≈ 0.73 r_O (1.5 cm at r_O = 2 cm) outside them.
+  float min_clearance = 0.02f;
 };
+
+/// Added to the total cost of a rollout that violates PlannerSettings::min_clearance.
+constexpr float kCollisionPenalty = 100.0f;
 
 /// The rollouts of one planning cycle: agent a's sample k is at index a·steps + k. Sample 0 is the
 /// robot state the cycle started from.

@@ -1,0 +1,58 @@
+// gmapp/eval/simulate.hpp — closed-loop simulation of planner + controller against a scene.
+//
+// Simulated clock. A planning cycle starts from the robot state at time t with the world sensed at
+// t (the true geometry sampled to spheres); its measured wall time W is charged to the clock, so
+// its choice reaches the controller only at t + W (with --realtime the loop also sleeps to keep
+// pace). Between, the controller keeps steering with the agent chosen before, at its own rate:
+// each tick queries the force for the current pose with that agent's configuration and integrates
+// one step. Collisions are judged against the true geometry, swept between ticks.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "gmapp/eval/scene.hpp"
+#include "gmapp/planner/planner.hpp"
+
+namespace gmapp::eval {
+
+struct SimSettings {
+  float control_rate = 100.0f;  ///< Hz
+  float plan_period = 0.02f;    ///< s: a planning cycle starts at most this often (0 = back to back)
+  float goal_tolerance = 0.10f; ///< m
+  bool realtime = false;        ///< pace the loop to wall time
+  float sense_period = 0.0f;    ///< s between world updates of a dynamic scene (0 = every cycle)
+};
+
+struct TrialResult {
+  bool success = false;
+  bool collided = false;
+  bool timed_out = false;
+  float t_m = 0.0f;         ///< motion time until the goal (or the end), s
+  float l_min = 0.0f;       ///< minimum clearance to the true geometry over the motion, m
+  int switches = 0;         ///< N_sw
+  int cycles = 0;
+  std::vector<double> t_c_ms;  ///< wall time of each planning cycle
+  std::vector<Vec3<float>> path;  ///< the executed positions, one per control tick
+  std::vector<int> agent;         ///< agent in control at each tick (-1 before the first plan)
+};
+
+/// Optional per-cycle record for --trace.
+struct CycleTrace {
+  float t = 0.0f;        ///< sim time the cycle started
+  double wall_ms = 0.0;
+  int best = -1;
+  std::vector<planner::Costs> costs;
+  std::vector<std::vector<Vec3<float>>> rollouts;  ///< [agent][step] positions
+};
+
+/// Runs one trial. The planner's agents define the controller's agents too. `trace` (may be null)
+/// receives every cycle. Throws gmapp::Error on invalid settings.
+TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSettings& settings,
+                     std::vector<CycleTrace>* trace = nullptr);
+
+/// Whether collision checks use FCL (built with GMAPP_WITH_FCL) or the exact analytic distances.
+const char* collision_checker();
+
+}  // namespace gmapp::eval

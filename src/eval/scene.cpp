@@ -1,0 +1,455 @@
+#include "gmapp/eval/scene.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <random>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "gmapp/core/error.hpp"
+
+namespace gmapp::eval {
+
+void Scene::add(const world::Box& b, Motion m) {
+  boxes.push_back(b);
+  box_motion.push_back(m);
+}
+void Scene::add(const world::Sphere& s, Motion m) {
+  balls.push_back(s);
+  ball_motion.push_back(m);
+}
+void Scene::add(const world::Cylinder& c, Motion m) {
+  cylinders.push_back(c);
+  cylinder_motion.push_back(m);
+}
+bool Scene::dynamic() const {
+  for (const auto* v : {&box_motion, &ball_motion, &cylinder_motion})
+    for (const Motion& m : *v)
+      if (m.moving()) return true;
+  return false;
+}
+
+namespace {
+
+using V3 = Vec3<float>;
+
+world::Box box(V3 centre, V3 size, V3 rot = {}) {
+  world::Box b;
+  b.pose = Motorf(Rotor<float>::from_rotation_vector(rot), centre);
+  b.size = size;
+  return b;
+}
+
+// A wall in the x–z plane at y, of width w (x) and height h (z), thickness t, centred at (cx, cz),
+// with a rectangular hole of hw × hh centred at (hx, hz) (hw = 0: no hole).
+void wall_with_hole(Scene& s, float y, float cx, float cz, float w, float h, float t, float hx, float hz, float hw,
+                    float hh) {
+  const float x0 = cx - w / 2, x1 = cx + w / 2, z0 = cz - h / 2, z1 = cz + h / 2;
+  if (hw <= 0.0f) {
+    s.add(box({cx, y, cz}, {w, t, h}));
+    return;
+  }
+  const float hx0 = hx - hw / 2, hx1 = hx + hw / 2, hz0 = hz - hh / 2, hz1 = hz + hh / 2;
+  auto add = [&](float ax0, float ax1, float az0, float az1) {
+    if (ax1 - ax0 > 1e-4f && az1 - az0 > 1e-4f)
+      s.add(box({(ax0 + ax1) / 2, y, (az0 + az1) / 2}, {ax1 - ax0, t, az1 - az0}));
+  };
+  add(x0, hx0, z0, z1);      // left of the hole, full height
+  add(hx1, x1, z0, z1);      // right
+  add(hx0, hx1, hz1, z1);    // above
+  add(hx0, hx1, z0, hz0);    // below
+}
+
+// Cube cup of edge e centred at c, open towards −y; walls of thickness t.
+void cup(Scene& s, V3 c, float e, float t, Motion m) {
+  const float h = e / 2;
+  s.add(box({c.x, c.y + h, c.z}, {e, t, e}), m);                 // back (+y)
+  s.add(box({c.x - h, c.y, c.z}, {t, e, e}), m);                 // −x
+  s.add(box({c.x + h, c.y, c.z}, {t, e, e}), m);                 // +x
+  s.add(box({c.x, c.y, c.z - h}, {e, e, t}), m);                 // −z
+  s.add(box({c.x, c.y, c.z + h}, {e, e, t}), m);                 // +z
+}
+
+Scene trap() {
+  Scene s;
+  s.name = "trap";
+  cup(s, {0, 0, 0}, 1.0f, 0.08f, {});
+  return s;
+}
+
+Scene opening() {
+  Scene s;
+  s.name = "opening";
+  const float hx[3] = {-0.5f, 0.5f, -0.5f};
+  for (int i = 0; i < 3; ++i) wall_with_hole(s, -1.0f + i, 0, 0, 2.0f, 2.0f, 0.08f, hx[i], 0.0f, 0.5f, 0.5f);
+  return s;
+}
+
+Scene passage() {
+  Scene s;
+  s.name = "passage";
+  const float sx[3] = {-1.0f, 1.0f, -1.0f};
+  for (int i = 0; i < 3; ++i) wall_with_hole(s, -1.0f + i, 0, 0, 4.0f, 2.0f, 0.08f, sx[i], 0.0f, 0.5f, 2.0f);
+  return s;
+}
+
+Scene opening2() {
+  Scene s;
+  s.name = "opening2";
+  wall_with_hole(s, -0.5f, 0, 0, 2.0f, 2.0f, 0.08f, 0.5f, 0.5f, 0.4f, 0.4f);
+  wall_with_hole(s, 0.5f, 0, 0, 2.0f, 2.0f, 0.08f, -0.5f, -0.5f, 0.4f, 0.4f);
+  return s;
+}
+
+Scene cluttered() {
+  Scene s;
+  s.name = "cluttered";
+  std::mt19937 rng(20261212);
+  std::uniform_real_distribution<float> ux(-0.8f, 0.8f), uy(-1.2f, 1.2f), size(0.1f, 0.35f), ang(-1.5f, 1.5f);
+  int placed = 0;
+  while (placed < 36) {
+    const V3 c(ux(rng), uy(rng), ux(rng));
+    // keep the start and goal regions free
+    if (std::fabs(c.y) > 1.0f && std::hypot(c.x, c.z) < 0.5f) continue;
+    if (placed % 3 == 2) {
+      world::Cylinder cy;
+      cy.pose = Motorf(Rotor<float>::from_rotation_vector({ang(rng), ang(rng), 0}), c);
+      cy.radius = 0.5f * size(rng);
+      cy.height = 2.0f * size(rng);
+      s.add(cy);
+    } else {
+      s.add(box(c, {size(rng), size(rng), size(rng)}, {ang(rng), ang(rng), ang(rng)}));
+    }
+    ++placed;
+  }
+  return s;
+}
+
+Scene bookshelf() {
+  Scene s;
+  s.name = "bookshelf";
+  s.robot = "panda";
+  // A shelf in front of the robot (base at the origin): 1.0 m wide, 0.4 m deep, 1.2 m high,
+  // boards 4 layers thick, rows of books; the goal is inside the middle compartment.
+  const float t = 0.08f, x0 = 0.55f, w = 1.0f, d = 0.4f, h = 1.2f;
+  const float cx = x0 + d / 2;
+  s.add(box({cx, -w / 2, h / 2}, {d, t, h}));                 // sides
+  s.add(box({cx, w / 2, h / 2}, {d, t, h}));
+  s.add(box({x0 + d, 0, h / 2}, {t, w, h}));                  // back
+  for (int k = 0; k < 4; ++k) s.add(box({cx, 0, 0.04f + k * 0.38f}, {d, w, t}));  // boards
+  for (int k = 0; k < 3; ++k) {                                // books on the lower and upper boards
+    if (k == 1) continue;
+    s.add(box({cx + 0.05f, -0.25f, 0.08f + k * 0.38f + 0.14f}, {0.28f, 0.36f, 0.28f}));
+    s.add(box({cx + 0.05f, 0.25f, 0.08f + k * 0.38f + 0.14f}, {0.28f, 0.36f, 0.28f}));
+  }
+  s.add(box({cx + 0.05f, 0.3f, 0.46f + 0.14f}, {0.28f, 0.2f, 0.28f}));  // a block beside the goal
+  s.start = Motorf(Rotor<float>::from_rotation_vector({3.14159265f, 0, 0}), {0.3f, 0.0f, 0.5f});
+  s.goal = Motorf(Rotor<float>::from_rotation_vector({3.14159265f, 0, 0}), {0.75f, -0.1f, 0.6f});
+  s.time_limit = 60.0f;
+  return s;
+}
+
+Scene mobile_trap() {
+  Scene s = Scene();
+  s.name = "mobile_trap";
+  cup(s, {0, 0.3f, 0}, 1.0f, 0.08f, Motion{{0.05f, -0.05f, 0.0f}, {}});
+  return s;
+}
+
+Scene complex_scene() {
+  Scene s;
+  s.name = "complex";
+  // Four 3 m × 2 m walls, 4 layers thick, with narrow offset slots; a floor and a ceiling; two
+  // bars spinning in the gaps and two boxes drifting across: about 116k spheres.
+  const float slot[4] = {-0.9f, 0.6f, -0.3f, 0.9f};
+  for (int i = 0; i < 4; ++i) wall_with_hole(s, -1.2f + 0.8f * i, 0, 0, 3.0f, 2.0f, 0.16f, slot[i], 0.0f, 0.35f, 0.6f);
+  s.add(box({0, 0, -1.1f}, {3.0f, 3.2f, 0.08f}));
+  s.add(box({0, 0, 1.1f}, {3.0f, 3.2f, 0.08f}));
+  s.add(box({0.0f, -0.8f, 0.5f}, {1.2f, 0.08f, 0.08f}), Motion{{}, {0, 1.5f, 0}});
+  s.add(box({0.0f, 0.8f, -0.5f}, {1.2f, 0.08f, 0.08f}), Motion{{}, {0, -1.5f, 0}});
+  s.add(box({-1.2f, -0.4f, 0.0f}, {0.3f, 0.3f, 0.3f}), Motion{{0.4f, 0, 0}, {0, 0, 0.5f}});
+  s.add(box({1.2f, 0.4f, 0.2f}, {0.3f, 0.3f, 0.3f}), Motion{{-0.4f, 0, 0}, {0.5f, 0, 0}});
+  return s;
+}
+
+Motorf posed(const Motorf& m0, const Motion& mo, float t) {
+  const Rotor<float> r = Rotor<float>::from_rotation_vector(mo.angular * t) * m0.rotor;
+  return Motorf(r.normalized(), m0.translation + mo.linear * t);
+}
+
+float box_distance(const world::Box& b, const V3& p) {
+  const V3 q = b.pose.inverse().act(p);
+  const V3 d(std::fabs(q.x) - 0.5f * b.size.x, std::fabs(q.y) - 0.5f * b.size.y, std::fabs(q.z) - 0.5f * b.size.z);
+  const V3 o(std::max(d.x, 0.0f), std::max(d.y, 0.0f), std::max(d.z, 0.0f));
+  return norm(o) + std::min(std::max(d.x, std::max(d.y, d.z)), 0.0f);
+}
+float cylinder_distance(const world::Cylinder& c, const V3& p) {
+  const V3 q = c.pose.inverse().act(p);
+  const float dr = std::hypot(q.x, q.y) - c.radius, dz = std::fabs(q.z) - 0.5f * c.height;
+  return std::hypot(std::max(dr, 0.0f), std::max(dz, 0.0f)) + std::min(std::max(dr, dz), 0.0f);
+}
+
+}  // namespace
+
+const std::vector<std::string>& builtin_scene_names() {
+  static const std::vector<std::string> names{"trap",     "opening",   "cluttered",   "passage",
+                                              "opening2", "bookshelf", "mobile_trap", "complex"};
+  return names;
+}
+
+Scene builtin_scene(const std::string& name, std::uint32_t variation) {
+  Scene s;
+  if (name == "trap") s = trap();
+  else if (name == "opening") s = opening();
+  else if (name == "cluttered") s = cluttered();
+  else if (name == "passage") s = passage();
+  else if (name == "opening2") s = opening2();
+  else if (name == "bookshelf") s = bookshelf();
+  else if (name == "mobile_trap") s = mobile_trap();
+  else if (name == "complex") s = complex_scene();
+  else {
+    std::string valid;
+    for (const auto& n : builtin_scene_names()) valid += (valid.empty() ? "" : ", ") + n;
+    throw Error("unknown scene '" + name + "' (built-in: " + valid + "; or a .json scene file)");
+  }
+  if (variation > 0 && s.robot == "pointmass") {
+    std::mt19937 rng(variation * 7919u + 17u);
+    std::uniform_real_distribution<float> u(-0.5f, 0.5f);
+    s.start.translation.x += u(rng);
+    s.start.translation.z += u(rng);
+    s.goal.translation.x += u(rng);
+    s.goal.translation.z += u(rng);
+  }
+  return s;
+}
+
+world::SphereWorld sample_scene(const Scene& s, float t) {
+  world::SphereWorld w = s.raw;
+  for (std::size_t i = 0; i < s.boxes.size(); ++i) {
+    world::Box b = s.boxes[i];
+    b.pose = posed(b.pose, s.box_motion[i], t);
+    w.append(world::sample(b, s.r_o));
+  }
+  for (std::size_t i = 0; i < s.balls.size(); ++i) {
+    world::Sphere b = s.balls[i];
+    b.centre = posed(Motorf::from_translation(b.centre), s.ball_motion[i], t).translation;
+    w.append(world::sample(b, s.r_o));
+  }
+  for (std::size_t i = 0; i < s.cylinders.size(); ++i) {
+    world::Cylinder c = s.cylinders[i];
+    c.pose = posed(c.pose, s.cylinder_motion[i], t);
+    w.append(world::sample(c, s.r_o));
+  }
+  return w;
+}
+
+float distance_to_scene(const Scene& s, float t, const V3& p) {
+  float d = std::numeric_limits<float>::infinity();
+  for (std::size_t i = 0; i < s.boxes.size(); ++i) {
+    world::Box b = s.boxes[i];
+    b.pose = posed(b.pose, s.box_motion[i], t);
+    d = std::min(d, box_distance(b, p));
+  }
+  for (std::size_t i = 0; i < s.balls.size(); ++i) {
+    const V3 c = posed(Motorf::from_translation(s.balls[i].centre), s.ball_motion[i], t).translation;
+    d = std::min(d, norm(p - c) - s.balls[i].radius);
+  }
+  for (std::size_t i = 0; i < s.cylinders.size(); ++i) {
+    world::Cylinder c = s.cylinders[i];
+    c.pose = posed(c.pose, s.cylinder_motion[i], t);
+    d = std::min(d, cylinder_distance(c, p));
+  }
+  for (std::size_t i = 0; i < s.raw.size(); ++i) d = std::min(d, norm(p - s.raw.centre(i)) - s.raw.radius(i));
+  return d;
+}
+
+// ---- JSON -------------------------------------------------------------------------------------
+
+namespace {
+using nlohmann::json;
+
+struct Reader {
+  const std::string& src;
+  float num(const json& j, const std::string& where) const {
+    if (!j.is_number()) throw Error(src + ": " + where + " must be a number");
+    const double d = j.get<double>();
+    if (!std::isfinite(d) || std::fabs(d) > 1e9) throw Error(src + ": " + where + " must be a finite number");
+    return static_cast<float>(d);
+  }
+  V3 vec(const json& o, const char* key, const std::string& where, V3 def, bool required = false) const {
+    const auto it = o.find(key);
+    if (it == o.end()) {
+      if (required) throw Error(src + ": " + where + " needs \"" + key + "\": [x, y, z]");
+      return def;
+    }
+    if (!it->is_array() || it->size() != 3) throw Error(src + ": " + where + "." + key + " must be [x, y, z]");
+    return {num((*it)[0], where + "." + key + "[0]"), num((*it)[1], where + "." + key + "[1]"),
+            num((*it)[2], where + "." + key + "[2]")};
+  }
+  Rotor<float> quat(const json& o, const std::string& where) const {
+    const auto it = o.find("orientation");
+    if (it == o.end()) return Rotor<float>();
+    if (!it->is_array() || it->size() != 4) throw Error(src + ": " + where + ".orientation must be [qw, qx, qy, qz]");
+    const Rotor<float> q(num((*it)[0], where + ".orientation[0]"), num((*it)[1], where + ".orientation[1]"),
+                         num((*it)[2], where + ".orientation[2]"), num((*it)[3], where + ".orientation[3]"));
+    if (!(q.squared_norm() > 1e-12f)) throw Error(src + ": " + where + ".orientation must not be zero");
+    return q.normalized();
+  }
+  float positive(const json& o, const char* key, const std::string& where) const {
+    const auto it = o.find(key);
+    if (it == o.end()) throw Error(src + ": " + where + " needs \"" + key + "\"");
+    const float v = num(*it, where + "." + key);
+    if (!(v > 0.0f)) throw Error(src + ": " + where + "." + key + " must be > 0");
+    return v;
+  }
+  Motion motion(const json& o, const std::string& where) const {
+    return Motion{vec(o, "velocity", where, {}), vec(o, "angular_velocity", where, {})};
+  }
+  Motorf pose(const json& o, const char* key, Motorf def) const {
+    const auto it = o.find(key);
+    if (it == o.end()) return def;
+    if (!it->is_object()) throw Error(src + ": " + key + " must be an object {\"position\": [x,y,z], \"orientation\": [qw,qx,qy,qz]}");
+    return Motorf(quat(*it, key), vec(*it, "position", key, {}, true));
+  }
+};
+
+json vec_json(const V3& v) { return json::array({v.x, v.y, v.z}); }
+json quat_json(const Rotor<float>& r) { return json::array({r.w, r.x, r.y, r.z}); }
+json motion_json(json o, const Motion& m) {
+  if (squared_norm(m.linear) > 0) o["velocity"] = vec_json(m.linear);
+  if (squared_norm(m.angular) > 0) o["angular_velocity"] = vec_json(m.angular);
+  return o;
+}
+}  // namespace
+
+Scene parse_scene_json(const std::string& text, const std::string& source) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    std::size_t line = 1, col = 1;
+    for (std::size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
+      if (text[i] == '\n') {
+        ++line;
+        col = 1;
+      } else {
+        ++col;
+      }
+    }
+    throw Error(source + ": not valid JSON at line " + std::to_string(line) + ", column " + std::to_string(col));
+  }
+  if (!j.is_object()) throw Error(source + ": a scene must be a JSON object");
+  const Reader rd{source};
+  Scene s;
+  s.name = j.value("name", std::string("custom"));
+  if (j.contains("r_o")) s.r_o = rd.positive(j, "r_o", "scene");
+  if (j.contains("agent_radius")) s.agent_radius = rd.positive(j, "agent_radius", "scene");
+  if (j.contains("time_limit")) s.time_limit = rd.positive(j, "time_limit", "scene");
+  if (j.contains("robot")) {
+    if (!j["robot"].is_string()) throw Error(source + ": robot must be a string");
+    s.robot = j["robot"].get<std::string>();
+    if (s.robot != "pointmass" && s.robot != "panda") throw Error(source + ": robot must be \"pointmass\" or \"panda\"");
+  }
+  s.start = rd.pose(j, "start", s.start);
+  s.goal = rd.pose(j, "goal", s.goal);
+  auto list = [&](const char* key) -> const json* {
+    const auto it = j.find(key);
+    if (it == j.end()) return nullptr;
+    if (!it->is_array()) throw Error(source + ": \"" + key + "\" must be an array");
+    return &*it;
+  };
+  if (const json* a = list("boxes")) {
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      const json& o = (*a)[i];
+      const std::string w = "boxes[" + std::to_string(i) + "]";
+      if (!o.is_object()) throw Error(source + ": " + w + " must be an object");
+      world::Box b;
+      b.pose = Motorf(rd.quat(o, w), rd.vec(o, "centre", w, {}, true));
+      b.size = rd.vec(o, "size", w, {}, true);
+      if (!(b.size.x > 0 && b.size.y > 0 && b.size.z > 0)) throw Error(source + ": " + w + ".size must be > 0");
+      s.add(b, rd.motion(o, w));
+    }
+  }
+  if (const json* a = list("balls")) {
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      const json& o = (*a)[i];
+      const std::string w = "balls[" + std::to_string(i) + "]";
+      if (!o.is_object()) throw Error(source + ": " + w + " must be an object");
+      s.add(world::Sphere{rd.vec(o, "centre", w, {}, true), rd.positive(o, "radius", w)}, rd.motion(o, w));
+    }
+  }
+  if (const json* a = list("cylinders")) {
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      const json& o = (*a)[i];
+      const std::string w = "cylinders[" + std::to_string(i) + "]";
+      if (!o.is_object()) throw Error(source + ": " + w + " must be an object");
+      world::Cylinder c;
+      c.pose = Motorf(rd.quat(o, w), rd.vec(o, "centre", w, {}, true));
+      c.radius = rd.positive(o, "radius", w);
+      c.height = rd.positive(o, "height", w);
+      s.add(c, rd.motion(o, w));
+    }
+  }
+  if (const json* a = list("spheres")) {
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      const json& o = (*a)[i];
+      const std::string w = "spheres[" + std::to_string(i) + "]";
+      if (!o.is_array() || o.size() != 4) throw Error(source + ": " + w + " must be an array of 4 numbers [x, y, z, r]");
+      const float r = rd.num(o[3], w + "[3]");
+      if (!(r > 0)) throw Error(source + ": " + w + ": radius must be > 0");
+      s.raw.add(rd.num(o[0], w + "[0]"), rd.num(o[1], w + "[1]"), rd.num(o[2], w + "[2]"), r);
+    }
+  }
+  return s;
+}
+
+Scene load_scene(const std::string& name_or_path) {
+  const auto& names = builtin_scene_names();
+  if (std::find(names.begin(), names.end(), name_or_path) != names.end()) return builtin_scene(name_or_path);
+  std::ifstream f(name_or_path, std::ios::binary);
+  if (!f) {
+    std::string valid;
+    for (const auto& n : names) valid += (valid.empty() ? "" : ", ") + n;
+    throw Error("scene '" + name_or_path + "' is neither a built-in scene (" + valid + ") nor a readable file");
+  }
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return parse_scene_json(ss.str(), name_or_path);
+}
+
+std::string to_scene_json(const Scene& s) {
+  json j;
+  j["name"] = s.name;
+  j["robot"] = s.robot;
+  j["r_o"] = s.r_o;
+  j["agent_radius"] = s.agent_radius;
+  j["time_limit"] = s.time_limit;
+  j["start"] = {{"position", vec_json(s.start.translation)}, {"orientation", quat_json(s.start.rotor)}};
+  j["goal"] = {{"position", vec_json(s.goal.translation)}, {"orientation", quat_json(s.goal.rotor)}};
+  json boxes = json::array(), balls = json::array(), cyl = json::array(), raw = json::array();
+  for (std::size_t i = 0; i < s.boxes.size(); ++i)
+    boxes.push_back(motion_json({{"centre", vec_json(s.boxes[i].pose.translation)},
+                                 {"size", vec_json(s.boxes[i].size)},
+                                 {"orientation", quat_json(s.boxes[i].pose.rotor)}},
+                                s.box_motion[i]));
+  for (std::size_t i = 0; i < s.balls.size(); ++i)
+    balls.push_back(motion_json({{"centre", vec_json(s.balls[i].centre)}, {"radius", s.balls[i].radius}}, s.ball_motion[i]));
+  for (std::size_t i = 0; i < s.cylinders.size(); ++i)
+    cyl.push_back(motion_json({{"centre", vec_json(s.cylinders[i].pose.translation)},
+                               {"radius", s.cylinders[i].radius},
+                               {"height", s.cylinders[i].height},
+                               {"orientation", quat_json(s.cylinders[i].pose.rotor)}},
+                              s.cylinder_motion[i]));
+  for (std::size_t i = 0; i < s.raw.size(); ++i)
+    raw.push_back(json::array({s.raw.x()[i], s.raw.y()[i], s.raw.z()[i], s.raw.r()[i]}));
+  j["boxes"] = boxes;
+  j["balls"] = balls;
+  j["cylinders"] = cyl;
+  j["spheres"] = raw;
+  return j.dump(1) + "\n";
+}
+
+}  // namespace gmapp::eval

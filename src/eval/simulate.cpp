@@ -1,0 +1,104 @@
+#include "gmapp/eval/simulate.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <thread>
+
+#include "gmapp/core/error.hpp"
+
+namespace gmapp::eval {
+
+const char* collision_checker() { return "analytic"; }
+
+TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSettings& cfg,
+                     std::vector<CycleTrace>* trace) {
+  if (!(cfg.control_rate > 0.0f) || !std::isfinite(cfg.control_rate)) throw Error("simulate: control rate must be > 0");
+  if (cfg.plan_period < 0.0f || cfg.goal_tolerance <= 0.0f) throw Error("simulate: plan period >= 0 and goal tolerance > 0");
+  using clock = std::chrono::steady_clock;
+  const float dt_c = 1.0f / cfg.control_rate;
+  const auto& agents = planner.agents();
+  const bool dynamic = scene.dynamic();
+
+  TrialResult res;
+  res.l_min = std::numeric_limits<float>::infinity();
+  planner.reset();
+  world::SnapshotPtr snap = world::make_snapshot(sample_scene(scene, 0.0f));
+  planner.set_world(snap);
+  exec::ForceEngine control(exec::cpu_grid.with_threads(1));
+  control.set_world(snap);
+
+  planner::AgentState robot;
+  robot.pose = scene.start;
+  int in_control = -1;
+  float t = 0.0f, last_sense = 0.0f;
+  const auto wall0 = clock::now();
+  const float r_a = scene.agent_radius;
+
+  // Advances the controller from t to t_end with agent `a` (-1: hold still).
+  auto control_until = [&](float t_end) {
+    while (t + 0.5f * dt_c < t_end && !res.collided && !res.success) {
+      const Vec3<float> before = robot.pose.translation;
+      if (in_control >= 0) {
+        exec::AgentQuery q = planner::make_query(agents[in_control], robot, scene.goal);
+        const exec::ForceResult f = control.reduce_one(q);
+        robot = planner::step_point_mass(agents[in_control], robot, scene.goal, f.wrench, dt_c);
+      }
+      t += dt_c;
+      // Swept collision check against the true geometry, sub-sampled at r_a / 4.
+      const Vec3<float> after = robot.pose.translation;
+      const float len = norm(after - before);
+      const int sub = std::max(1, static_cast<int>(std::ceil(len / (0.25f * r_a))));
+      for (int k = 1; k <= sub; ++k) {
+        const float u = static_cast<float>(k) / sub;
+        const float clear = distance_to_scene(scene, t - dt_c + u * dt_c, before + (after - before) * u) - r_a;
+        res.l_min = std::min(res.l_min, clear);
+        if (clear < 0.0f) res.collided = true;
+      }
+      res.path.push_back(after);
+      res.agent.push_back(in_control);
+      if (norm(after - scene.goal.translation) <= cfg.goal_tolerance && !res.collided) res.success = true;
+      if (cfg.realtime) std::this_thread::sleep_until(wall0 + std::chrono::duration<double>(t));
+    }
+  };
+
+  while (t < scene.time_limit && !res.collided && !res.success) {
+    if (dynamic && t - last_sense >= cfg.sense_period) {
+      snap = world::make_snapshot(sample_scene(scene, t));
+      planner.set_world(snap);
+      control.set_world(snap);
+      last_sense = t;
+    }
+    const float t_start = t;
+    const auto w0 = clock::now();
+    const planner::PlanResult& plan = planner.plan(robot, scene.goal);
+    const double wall = std::chrono::duration<double>(clock::now() - w0).count();
+    res.t_c_ms.push_back(wall * 1e3);
+    ++res.cycles;
+    if (trace) {
+      CycleTrace c;
+      c.t = t_start;
+      c.wall_ms = wall * 1e3;
+      c.best = plan.best;
+      c.costs = plan.rollouts.costs;
+      for (int a = 0; a < plan.rollouts.agents; ++a) {
+        std::vector<Vec3<float>> p;
+        for (int k = 0; k < plan.rollouts.steps; ++k) p.push_back(plan.rollouts.pose(a, k).translation);
+        c.rollouts.push_back(std::move(p));
+      }
+      trace->push_back(std::move(c));
+    }
+    // The plan reaches the controller only after it was computed.
+    control_until(t_start + static_cast<float>(wall));
+    if (res.collided || res.success) break;
+    if (plan.best != in_control && in_control >= 0) ++res.switches;
+    in_control = plan.best;
+    control_until(std::max(t, t_start + cfg.plan_period));
+  }
+  res.t_m = t;
+  res.timed_out = !res.success && !res.collided;
+  return res;
+}
+
+}  // namespace gmapp::eval
