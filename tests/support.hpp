@@ -45,7 +45,7 @@ inline double magnitude_sum(const exec::AgentQuery& q, const world::WorldSnapsho
   const AgentView<double> a = make_agent_view<double>(Vec3<double>::cast(q.pose.translation), Vec3<double>::cast(v),
                                                       Vec3<double>::cast(q.goal.translation), double(q.params.k_f),
                                                       double(q.params.r_d), double(q.params.r_a), double(q.params.eps),
-                                                      q.params.seed);
+                                                      q.params.seed, double(q.params.k_r));
   double sum = 0;
   for (std::size_t i = 0; i < g.size(); ++i) {
     SphereView<double> sv;

@@ -63,7 +63,7 @@ double shortest(float f) {
 
 nlohmann::json params_json(const HeuristicParams& p) {
   return {{"k_f", shortest(p.k_f)}, {"r_d", shortest(p.r_d)}, {"r_a", shortest(p.r_a)},
-          {"eps", shortest(p.eps)}, {"f_max", shortest(p.f_max)}, {"seed", p.seed}};
+          {"eps", shortest(p.eps)}, {"f_max", shortest(p.f_max)}, {"seed", p.seed}, {"k_r", shortest(p.k_r)}};
 }
 
 int parse_or_exit(CLI::App& app, int argc, char** argv, bool& done) {
@@ -90,7 +90,7 @@ int run_forces(int argc, char** argv) {
   bool json = false;
   app.add_option("--world", world_path, "world file (JSON: {\"spheres\": [[x,y,z,r],...]})")->required();
   app.add_option("--heuristic", heuristic, "heuristic name (gmapp heuristics lists them)")->required();
-  app.add_option("--param", params, "NAME=VALUE, repeatable (k_f, r_d, r_a, eps, f_max, seed)");
+  app.add_option("--param", params, "NAME=VALUE, repeatable (k_f, r_d, r_a, eps, f_max, seed, k_r)");
   app.add_option("--pose", pose_s, "agent pose x,y,z[,qw,qx,qy,qz]")->required();
   app.add_option("--twist", twist_s, "body twist wx,wy,wz,vx,vy,vz (default 0)");
   app.add_option("--goal", goal_s, "goal pose x,y,z[,qw,qx,qy,qz] (default: the agent's pose)");
@@ -185,11 +185,12 @@ int run_heuristics(int argc, char** argv) {
   for (const auto& h : heuristic_infos()) {
     const HeuristicParams& d = h.defaults;
     std::printf("%-14s %s\n", h.name, h.summary);
-    std::printf("%-14s k_f=%g r_d=%g r_a=%g eps=%g f_max=%g%s\n", "", d.k_f, d.r_d, d.r_a, d.eps, d.f_max,
+    std::printf("%-14s k_f=%g r_d=%g r_a=%g eps=%g f_max=%g k_r=%g%s\n", "", d.k_f, d.r_d, d.r_a, d.eps, d.f_max, d.k_r,
                 h.uses_seed ? (" seed=" + std::to_string(d.seed)).c_str() : "");
   }
   std::printf("\nparameters: k_f gain, r_d detection radius (m), r_a agent radius (m), eps distance clamp (m),\n"
-              "f_max clip of the summed force (0 = none), seed (random heuristic). Set with --param NAME=VALUE.\n");
+              "f_max clip of the summed force (0 = none), seed (random heuristic), k_r repulsion gain added to the\n"
+              "circular fields (0 = none). Set with --param NAME=VALUE.\n");
   return 0;
 }
 

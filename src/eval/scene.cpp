@@ -149,6 +149,7 @@ Scene bookshelf() {
   s.start = Motorf(Rotor<float>::from_rotation_vector({3.14159265f, 0, 0}), {0.3f, 0.0f, 0.5f});
   s.goal = Motorf(Rotor<float>::from_rotation_vector({3.14159265f, 0, 0}), {0.75f, -0.1f, 0.6f});
   s.time_limit = 60.0f;
+  s.r_o = 0.01f;  // a finer lattice for the manipulator scene
   return s;
 }
 
@@ -162,16 +163,20 @@ Scene mobile_trap() {
 Scene complex_scene() {
   Scene s;
   s.name = "complex";
-  // Four 3 m × 2 m walls, 4 layers thick, with narrow offset slots; a floor and a ceiling; two
-  // bars spinning in the gaps and two boxes drifting across: about 116k spheres.
+  // Four 3 m × 2 m walls, 4 layers thick, with narrow offset slots; a floor, a ceiling and side
+  // walls; two bars spinning in the gaps and two boxes drifting across: about 116k spheres.
   const float slot[4] = {-0.9f, 0.6f, -0.3f, 0.9f};
   for (int i = 0; i < 4; ++i) wall_with_hole(s, -1.2f + 0.8f * i, 0, 0, 3.0f, 2.0f, 0.16f, slot[i], 0.0f, 0.35f, 0.6f);
-  s.add(box({0, 0, -1.1f}, {3.0f, 3.2f, 0.08f}));
-  s.add(box({0, 0, 1.1f}, {3.0f, 3.2f, 0.08f}));
+  s.add(box({0, 0, -1.1f}, {3.0f, 3.2f, 0.12f}));
+  s.add(box({0, 0, 1.1f}, {3.0f, 3.2f, 0.12f}));
+  s.add(box({-1.56f, 0, 0}, {0.08f, 3.2f, 2.0f}));
+  s.add(box({1.56f, 0, 0}, {0.08f, 3.2f, 2.0f}));
   s.add(box({0.0f, -0.8f, 0.5f}, {1.2f, 0.08f, 0.08f}), Motion{{}, {0, 1.5f, 0}});
   s.add(box({0.0f, 0.8f, -0.5f}, {1.2f, 0.08f, 0.08f}), Motion{{}, {0, -1.5f, 0}});
   s.add(box({-1.2f, -0.4f, 0.0f}, {0.3f, 0.3f, 0.3f}), Motion{{0.4f, 0, 0}, {0, 0, 0.5f}});
   s.add(box({1.2f, 0.4f, 0.2f}, {0.3f, 0.3f, 0.3f}), Motion{{-0.4f, 0, 0}, {0.5f, 0, 0}});
+  s.start = Motorf::from_translation({0.0f, -1.5f, 0.0f});
+  s.goal = Motorf::from_translation({0.0f, 1.5f, 0.0f});
   return s;
 }
 

@@ -90,7 +90,8 @@ TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSet
       trace->push_back(std::move(c));
     }
     // The plan reaches the controller only after it was computed.
-    control_until(t_start + static_cast<float>(wall));
+    const float charged = cfg.fixed_plan_time >= 0.0f ? cfg.fixed_plan_time : static_cast<float>(wall);
+    control_until(t_start + charged);
     if (res.collided || res.success) break;
     if (plan.best != in_control && in_control >= 0) ++res.switches;
     in_control = plan.best;

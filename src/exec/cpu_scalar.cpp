@@ -14,7 +14,7 @@ namespace {
 template <class H, class T>
 void reduce_scalar_impl(const PreparedQuery& q, const WorldView& w, Partial& out) {
   const AgentView<T> a = make_agent_view<T>(Vec3<float>(q.px, q.py, q.pz), Vec3<float>(q.vx, q.vy, q.vz),
-                                            Vec3<float>(q.gx, q.gy, q.gz), q.k_f, q.r_d, q.r_a, q.eps, q.seed);
+                                            Vec3<float>(q.gx, q.gy, q.gz), q.k_f, q.r_d, q.r_a, q.eps, q.seed, q.k_r);
   const T reach = T(q.reach);
   Vec3<T> f;
   T min_c = std::numeric_limits<T>::infinity();
@@ -50,7 +50,7 @@ template <class H>
 void contribution_double_impl(const PreparedQuery& q, const WorldView& w, std::uint32_t i, float out[3]) {
   const AgentView<double> a = make_agent_view<double>(Vec3<double>(q.px, q.py, q.pz), Vec3<double>(q.vx, q.vy, q.vz),
                                                       Vec3<double>(q.gx, q.gy, q.gz), double(q.k_f), double(q.r_d),
-                                                      double(q.r_a), double(q.eps), q.seed);
+                                                      double(q.r_a), double(q.eps), q.seed, double(q.k_r));
   SphereView<double> s;
   s.c = Vec3<double>(w.x[i], w.y[i], w.z[i]);
   s.r = w.r[i];

@@ -63,6 +63,7 @@ detail::PreparedQuery prepare(const AgentQuery& q, std::size_t i, bool have_nn) 
   p.r_a = q.params.r_a;
   p.eps = q.params.eps;
   p.f_max = q.params.f_max;
+  p.k_r = q.params.k_r;
   p.reach = std::max(q.params.r_d, q.distance_cutoff);
   p.seed = q.params.seed;
   p.heuristic = q.heuristic;

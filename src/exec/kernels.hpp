@@ -13,7 +13,7 @@ struct PreparedQuery {
   float px, py, pz;  ///< position
   float vx, vy, vz;  ///< world-frame linear velocity
   float gx, gy, gz;  ///< goal position
-  float k_f, r_d, r_a, eps, f_max;
+  float k_f, r_d, r_a, eps, f_max, k_r;
   float reach;  ///< max(r_d, distance_cutoff): the surface distance min_clearance looks over
   std::uint32_t seed;
   HeuristicId heuristic;

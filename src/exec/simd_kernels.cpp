@@ -45,7 +45,7 @@ template <class H, bool kPrefilter>
 void reduce_runs_impl(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs,
                       Partial& out) {
   const AgentView<V> a = make_agent_view<V>(Vec3<float>(q.px, q.py, q.pz), Vec3<float>(q.vx, q.vy, q.vz),
-                                            Vec3<float>(q.gx, q.gy, q.gz), q.k_f, q.r_d, q.r_a, q.eps, q.seed);
+                                            Vec3<float>(q.gx, q.gy, q.gz), q.k_f, q.r_d, q.r_a, q.eps, q.seed, q.k_r);
   // Conservative pre-test on squared centre distance, so packs with no sphere in range skip the
   // heuristic entirely; the exact test is pair_geometry's, shared with every backend.
   const V reach = V(q.reach + q.r_a);

@@ -35,7 +35,7 @@ HeuristicId heuristic_from_name(const std::string& name) {
 }
 
 const std::vector<std::string>& param_names() {
-  static const std::vector<std::string> names{"k_f", "r_d", "r_a", "eps", "f_max", "seed"};
+  static const std::vector<std::string> names{"k_f", "r_d", "r_a", "eps", "f_max", "seed", "k_r"};
   return names;
 }
 
@@ -51,6 +51,7 @@ void validate(const HeuristicParams& p) {
   check(std::isfinite(p.r_a) && p.r_a >= 0.0f && p.r_a <= 1e3f, "r_a", p.r_a, "must be finite, in [0, 1000] m");
   check(std::isfinite(p.eps) && p.eps >= 1e-9f && p.eps < p.r_d, "eps", p.eps, "must be finite, in [1e-9, r_d) m");
   check(std::isfinite(p.f_max) && p.f_max >= 0.0f, "f_max", p.f_max, "must be finite and >= 0 (0 = no clip)");
+  check(std::isfinite(p.k_r) && p.k_r >= 0.0f && p.k_r <= 1e6f, "k_r", p.k_r, "must be finite, in [0, 1e6]");
 }
 
 void set_param(HeuristicParams& p, const std::string& name, double value) {
@@ -61,12 +62,13 @@ void set_param(HeuristicParams& p, const std::string& name, double value) {
   else if (name == "r_a") q.r_a = static_cast<float>(value);
   else if (name == "eps") q.eps = static_cast<float>(value);
   else if (name == "f_max") q.f_max = static_cast<float>(value);
+  else if (name == "k_r") q.k_r = static_cast<float>(value);
   else if (name == "seed") {
     if (value < 0 || value >= 4294967296.0 || value != std::floor(value))
       throw Error("parameter seed = " + std::to_string(value) + ": must be an integer in [0, 2^32)");
     q.seed = static_cast<std::uint32_t>(value);
   } else {
-    throw Error("unknown parameter '" + name + "' (valid: k_f, r_d, r_a, eps, f_max, seed)");
+    throw Error("unknown parameter '" + name + "' (valid: k_f, r_d, r_a, eps, f_max, seed, k_r)");
   }
   validate(q);
   p = q;

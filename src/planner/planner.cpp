@@ -103,6 +103,7 @@ AgentConfig make(const char* name, HeuristicId h, float k_f, float r_d) {
   a.params.r_a = 0.02f;
   a.params.f_max = 100.0f;  // the public evaluation's force clip
   a.params.seed = 7;
+  a.params.k_r = 0.0f;  // measured: the repulsion lowered MULTI's success in trap and opening2 (docs/planner.md)
   a.gains = AttractorGains{1.0f, 1.0f, 2.5f, 2.5f};
   a.inertia = Inertia{0.5f, 0.5f, 1.0f, 3.0f};
   return a;

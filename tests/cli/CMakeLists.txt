@@ -29,3 +29,13 @@ cli_fails(bad_world "spheres\\[0\\] must be an array of 4" forces --world ${CMAK
 cli_fails(bad_backend "unknown backend 'gpu'" forces --world ${W} --heuristic apf --pose 0,0,0 --backend gpu)
 cli_fails(missing_option "pose is required" forces --world ${W} --heuristic apf)
 cli_fails(zero_quaternion "must not be zero" forces --world ${W} --heuristic apf --pose 0,0,0,0,0,0,0)
+
+cli_test(scenes "trap.*\n.*opening.*\n.*cluttered.*\n.*passage.*\n.*opening2.*\n.*bookshelf.*\n.*mobile_trap.*\n.*complex" scenes)
+cli_test(scene_export "\"boxes\": \\[" scene export trap)
+cli_test(plan_json "\"success_rate\":1\\.0.*" plan --scene ${CMAKE_CURRENT_SOURCE_DIR}/near_goal.json --planner apf --trials 2 --json)
+cli_fails(plan_unknown_scene "neither a built-in scene" plan --scene nope)
+cli_fails(plan_panda "Panda arm agent is not implemented" plan --scene trap --robot panda)
+cli_fails(plan_bad_agents "--agents must be in" plan --scene trap --agents 99)
+cli_fails(plan_bad_planner "unknown planner 'x'" plan --scene trap --planner x)
+cli_fails(plan_cuda "--device cuda" plan --scene trap --device cuda)
+cli_fails(scene_export_unknown "unknown scene 'nope'" scene export nope)

@@ -118,7 +118,8 @@ TEST(Mfi, ZeroWithoutVelocityAndPerpendicularToIt) {
 TEST(CircularFields, SwirlTowardsTheirCurrent) {
   const auto s = one_sphere(0, 0, 0, 0.02f);
   // Agent below the sphere heading up; goal up and to the right: the goal current is +x.
-  const AgentQuery q = at(HeuristicId::goal, {0, -0.15f, 0}, {0, 1, 0}, {1, 2, 0});
+  AgentQuery q = at(HeuristicId::goal, {0, -0.15f, 0}, {0, 1, 0}, {1, 2, 0});
+  q.params.k_r = 0.0f;  // the pure circular field
   const Vec3<float> f = force(s, q).wrench.force;
   EXPECT_GT(f.x, 0);
   EXPECT_NEAR(f.y, 0, 1e-7);
@@ -126,8 +127,27 @@ TEST(CircularFields, SwirlTowardsTheirCurrent) {
   const double d_o = 0.11, k = q.params.k_f;
   EXPECT_NEAR(norm(f), k / (d_o * d_o), 1e-4 * k / (d_o * d_o));
   // An obstacle behind the agent (relative to the goal) while moving away is skipped.
-  const AgentQuery away = at(HeuristicId::goal, {0, 0.15f, 0}, {0, 1, 0}, {0, 2, 0});
+  AgentQuery away = at(HeuristicId::goal, {0, 0.15f, 0}, {0, 1, 0}, {0, 2, 0});
+  away.params.k_r = 0.0f;
   EXPECT_EQ(norm(force(s, away).wrench.force), 0.0f);
+}
+
+TEST(CircularFields, RepulsionGainAddsTheApfTerm) {
+  const auto s = one_sphere(0, 0, 0, 0.02f);
+  for (HeuristicId h : {HeuristicId::mfi, HeuristicId::goal, HeuristicId::obstacle, HeuristicId::goal_obstacle,
+                        HeuristicId::random}) {
+    AgentQuery q = at(h, {0.03f, -0.15f, 0}, {0, 1, 0}, {1, 2, 0});
+    q.params.k_r = 0.0f;
+    const Vec3<float> cf = force(s, q).wrench.force;
+    q.params.k_r = 2e-3f;
+    const Vec3<float> both = force(s, q).wrench.force;
+    AgentQuery apf = at(HeuristicId::apf, {0.03f, -0.15f, 0});
+    apf.params = q.params;
+    apf.params.k_f = 2e-3f;
+    const Vec3<float> rep = force(s, apf).wrench.force;
+    EXPECT_NEAR(both.x, cf.x + rep.x, 1e-5f * norm(both)) << heuristic_info(h).name;
+    EXPECT_NEAR(both.y, cf.y + rep.y, 1e-5f * norm(both)) << heuristic_info(h).name;
+  }
 }
 
 TEST(CircularFields, ObstacleCurrentPointsAwayFromTheNeighbour) {

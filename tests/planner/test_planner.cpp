@@ -134,7 +134,7 @@ TEST(Planner, RolloutsStartAtTheStateAndAreScored) {
   float best_cost = kInf;
   for (int a = 0; a < r.rollouts.agents; ++a) {
     EXPECT_EQ(r.rollouts.pose(a, 0).translation.y, -0.6f);
-    EXPECT_GT(norm(r.rollouts.pose(a, st.steps - 1).translation - s.pose.translation), 0.05f)
+    EXPECT_GT(norm(r.rollouts.pose(a, st.steps - 1).translation - s.pose.translation), 0.005f)
         << p.agents()[a].name << " did not move";
     best_cost = std::min(best_cost, r.rollouts.costs[a].total);
     EXPECT_TRUE(std::isfinite(r.rollouts.costs[a].total));

@@ -19,10 +19,9 @@ struct Apf {
   static constexpr HeuristicParams kDefaults{1e-3f, 0.3f, 0.02f, 1e-5f, 0.0f, 0};
 
   template <class T>
-  GMAPP_HD GMAPP_INLINE static Vec3<T> direction(const AgentView<T>& a, const SphereView<T>&, const PairGeometry<T>& g,
-                                                  Conditioning<T>&) {
-    const T mag = (g.inv_d_o - a.inv_r_d) * g.inv_d_o * g.inv_d_o;
-    return (-g.n) * mag;
+  GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>&, const PairGeometry<T>& g,
+                                             Conditioning<T>&) {
+    return apf_term(a, g) * a.k_f;
   }
 };
 

@@ -18,6 +18,7 @@ struct HeuristicParams {
   float eps = 1e-5f;     ///< clamp ε of the surface distance (Algorithm 1, line 6)
   float f_max = 0.0f;    ///< clip of the summed force magnitude, N; 0 = no clip
   std::uint32_t seed = 0;  ///< seed of the random heuristic's per-obstacle vectors
+  float k_r = 0.0f;      ///< gain of the APF repulsion the circular-field agents add (the framework's repelForce); 0 = none
 };
 
 /// The agent as the formulas see it (world frame). T is float, double or a SIMD pack.
@@ -27,7 +28,7 @@ struct AgentView {
   Vec3<T> p;  ///< control-point position, m
   Vec3<T> v;  ///< linear velocity relative to the (static) obstacles, m/s (ḋ of eq. 2)
   Vec3<T> g;  ///< goal position, m
-  T k_f, r_d, r_a, eps;
+  T k_f, r_d, r_a, eps, k_r;
   typename ScalarOps<T>::uint_type seed;
   // Derived once per agent, not per sphere:
   Vec3<T> v_hat;  ///< v / ‖v‖ (zero when the agent does not move)
@@ -43,7 +44,7 @@ GMAPP_HD GMAPP_INLINE T tiny() { return T(1e-12f); }
 /// An AgentView from plain numbers (each broadcast to T).
 template <class T, class S>
 GMAPP_HD GMAPP_INLINE AgentView<T> make_agent_view(const Vec3<S>& p, const Vec3<S>& v, const Vec3<S>& g, S k_f, S r_d,
-                                             S r_a, S eps, std::uint32_t seed) {
+                                             S r_a, S eps, std::uint32_t seed, S k_r = S(0)) {
   AgentView<T> a;
   a.p = Vec3<T>(T(p.x), T(p.y), T(p.z));
   a.v = Vec3<T>(T(v.x), T(v.y), T(v.z));
@@ -52,6 +53,7 @@ GMAPP_HD GMAPP_INLINE AgentView<T> make_agent_view(const Vec3<S>& p, const Vec3<
   a.r_d = T(r_d);
   a.r_a = T(r_a);
   a.eps = T(eps);
+  a.k_r = T(k_r);
   a.seed = typename ScalarOps<T>::uint_type(seed);
   a.v_hat = normalize_or_zero(a.v, tiny<T>());
   a.g_hat = normalize_or_zero(a.g - a.p, tiny<T>());
@@ -118,12 +120,13 @@ GMAPP_HD GMAPP_INLINE Vec3<T> unit(const Vec3<T>& v, const T& scale2, Conditioni
   return normalize_or_zero(v, tiny<T>());
 }
 
-/// One sphere's repulsive contribution, k_f · CALC_HEURISTIC (Algorithm 1, lines 9-10). Valid where
-/// g.active; callers mask (SIMD, CUDA) or branch (scalar reference) on it.
+/// One sphere's repulsive contribution, k_f · CALC_HEURISTIC (Algorithm 1, lines 9-10): each
+/// heuristic's force() applies its own gains. Valid where g.active; callers mask (SIMD, CUDA) or
+/// branch (scalar reference) on it.
 template <class H, class T>
 GMAPP_HD GMAPP_INLINE Vec3<T> contribution(const AgentView<T>& a, const SphereView<T>& s,
                                      const PairGeometry<T>& g, Conditioning<T>& c) {
-  return H::direction(a, s, g, c) * a.k_f;
+  return H::force(a, s, g, c);
 }
 template <class H, class T>
 GMAPP_HD GMAPP_INLINE Vec3<T> contribution(const AgentView<T>& a, const SphereView<T>& s,
@@ -141,6 +144,19 @@ GMAPP_HD GMAPP_INLINE Vec3<T> circular_field(const AgentView<T>& a, const PairGe
   const auto behind = (dot(g.n, a.g_hat) < T(-0.01f)) && (dot(g.n, a.v) * g.dist < T(-0.01f));
   const Vec3<T> f = cross(a.v_hat, cross(c_hat, a.v_hat)) * (g.inv_d_o * g.inv_d_o);
   return select(behind, Vec3<T>(), f);
+}
+
+/// The APF term of eq. (1), without its gain: (1/d_O − 1/r_d)(1/d_O²) d̂ (docs/heuristics.md).
+template <class T>
+GMAPP_HD GMAPP_INLINE Vec3<T> apf_term(const AgentView<T>& a, const PairGeometry<T>& g) {
+  const T mag = (g.inv_d_o - a.inv_r_d) * g.inv_d_o * g.inv_d_o;
+  return g.n * (-mag);
+}
+
+/// A circular-field force with the framework's repulsion: k_f·cf + k_r·apf.
+template <class T>
+GMAPP_HD GMAPP_INLINE Vec3<T> with_repulsion(const AgentView<T>& a, const PairGeometry<T>& g, const Vec3<T>& cf) {
+  return cf * a.k_f + apf_term(a, g) * a.k_r;
 }
 
 /// Component of u tangent to the sphere seen along unit n: u − n (n·u).

@@ -12,14 +12,14 @@ struct GoalObstacleCurrent {
   static constexpr const char* kSummary = "circular field, current = unit goal current + unit obstacle current";
   static constexpr bool kUsesNeighbour = true;
   static constexpr bool kUsesSeed = false;
-  static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0};
+  static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0, 0.0f};
 
   template <class T>
-  GMAPP_HD GMAPP_INLINE static Vec3<T> direction(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g,
-                                                  Conditioning<T>& k) {
+  GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g,
+                                             Conditioning<T>& k) {
     const Vec3<T> goal_c = unit(tangential(a.g - a.p, g.n), a.g_norm2, k);
     const Vec3<T> obst_c = unit(-tangential(s.nn, g.n), squared_norm(s.nn), k);
-    return circular_field(a, g, current_from(goal_c + obst_c, g.n, T(4), k));
+    return with_repulsion(a, g, circular_field(a, g, current_from(goal_c + obst_c, g.n, T(4), k)));
   }
 };
 

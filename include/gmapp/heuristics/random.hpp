@@ -40,13 +40,13 @@ struct RandomCurrent {
   static constexpr const char* kSummary = "circular field, current from a seeded random vector per obstacle";
   static constexpr bool kUsesNeighbour = false;
   static constexpr bool kUsesSeed = true;
-  static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0};
+  static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0, 0.0f};
 
   template <class T>
-  GMAPP_HD GMAPP_INLINE static Vec3<T> direction(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g,
-                                                  Conditioning<T>& k) {
+  GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g,
+                                             Conditioning<T>& k) {
     const Vec3<T> r = cross(a.g_hat, obstacle_random_vector(s.c, a.seed));
-    return circular_field(a, g, unit(cross(g.n, r), T(1), k));
+    return with_repulsion(a, g, circular_field(a, g, unit(cross(g.n, r), T(1), k)));
   }
 };
 

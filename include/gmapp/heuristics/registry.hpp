@@ -23,7 +23,7 @@ const HeuristicInfo& heuristic_info(HeuristicId id);
 /// Throws gmapp::Error naming the unknown name and listing the valid ones.
 HeuristicId heuristic_from_name(const std::string& name);
 
-/// Sets one parameter by name ("k_f", "r_d", "r_a", "eps", "f_max", "seed"). Throws gmapp::Error
+/// Sets one parameter by name ("k_f", "r_d", "r_a", "eps", "f_max", "seed", "k_r"). Throws gmapp::Error
 /// for an unknown name or a value out of range (non-finite, k_f < 0, r_d <= 0, r_a < 0,
 /// eps <= 0, f_max < 0, seed not a non-negative integer below 2^32).
 void set_param(HeuristicParams& p, const std::string& name, double value);

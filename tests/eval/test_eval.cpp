@@ -1,0 +1,156 @@
+// Scenes (built-ins, sampling, true-geometry distances, JSON) and the closed-loop simulation.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "gmapp/core/error.hpp"
+#include "gmapp/eval/simulate.hpp"
+
+namespace gmapp::eval {
+namespace {
+
+TEST(Scenes, BuiltinsLoadWithTheirProperties) {
+  ASSERT_EQ(builtin_scene_names().size(), 8u);
+  for (const auto& n : builtin_scene_names()) {
+    const Scene s = builtin_scene(n);
+    EXPECT_EQ(s.name, n);
+    const world::SphereWorld w = sample_scene(s, 0.0f);
+    EXPECT_GT(w.size(), 1000u) << n;
+    EXPECT_EQ(s.dynamic(), n == "mobile_trap" || n == "complex") << n;
+    // Start and goal are free.
+    EXPECT_GT(distance_to_scene(s, 0, s.start.translation), s.agent_radius) << n;
+    EXPECT_GT(distance_to_scene(s, 0, s.goal.translation), s.agent_radius) << n;
+  }
+  EXPECT_GT(sample_scene(builtin_scene("complex"), 0).size(), 100000u);
+  EXPECT_THROW(builtin_scene("nope"), Error);
+}
+
+TEST(Scenes, VariationsMoveStartAndGoalWithinHalfAMetre) {
+  const Scene a = builtin_scene("opening");
+  for (std::uint32_t v = 1; v < 30; ++v) {
+    const Scene b = builtin_scene("opening", v);
+    EXPECT_LE(std::fabs(b.start.translation.x - a.start.translation.x), 0.5f);
+    EXPECT_LE(std::fabs(b.goal.translation.z - a.goal.translation.z), 0.5f);
+    EXPECT_EQ(b.start.translation.y, a.start.translation.y);
+  }
+  EXPECT_NE(builtin_scene("opening", 1).start.translation.x, builtin_scene("opening", 2).start.translation.x);
+}
+
+TEST(Scenes, SampledSpheresLieInsideTheTrueGeometry) {
+  for (const char* n : {"trap", "cluttered", "complex"}) {
+    const Scene s = builtin_scene(n);
+    const world::SphereWorld w = sample_scene(s, 0.7f);
+    for (std::size_t i = 0; i < w.size(); i += 7) EXPECT_LE(distance_to_scene(s, 0.7f, w.centre(i)), 1e-5f) << n;
+  }
+}
+
+TEST(Scenes, DistancesAreExact) {
+  Scene s;
+  world::Box b;
+  b.size = {2, 1, 0.5f};
+  b.pose = Motorf(Rotor<float>::from_rotation_vector({0, 0, 1.5707963f}), {1, 0, 0});  // long axis along y
+  s.add(b);
+  EXPECT_NEAR(distance_to_scene(s, 0, {1, 0, 0}), -0.25f, 1e-5f);   // centre: nearest face is z
+  EXPECT_NEAR(distance_to_scene(s, 0, {1, 1.5f, 0}), 0.5f, 1e-5f);  // beyond the end along y
+  EXPECT_NEAR(distance_to_scene(s, 0, {2, 1.5f, 0}), std::hypot(0.5f, 0.5f), 1e-5f);  // edge
+  Scene c;
+  world::Cylinder cy;
+  cy.radius = 0.5f;
+  cy.height = 1.0f;
+  c.add(cy, Motion{{1, 0, 0}, {}});
+  EXPECT_NEAR(distance_to_scene(c, 0, {1, 0, 0}), 0.5f, 1e-5f);
+  EXPECT_NEAR(distance_to_scene(c, 1.0f, {1, 0, 0}), -0.5f, 1e-5f);  // it moved onto the point
+  EXPECT_NEAR(distance_to_scene(c, 0, {0, 0, 1}), 0.5f, 1e-5f);
+  Scene e;
+  EXPECT_TRUE(std::isinf(distance_to_scene(e, 0, {0, 0, 0})));
+}
+
+TEST(SceneJson, RoundTripsAndNamesBadFields) {
+  const Scene a = builtin_scene("complex");
+  const Scene b = parse_scene_json(to_scene_json(a), "complex.json");
+  EXPECT_EQ(b.boxes.size(), a.boxes.size());
+  EXPECT_EQ(b.dynamic(), a.dynamic());
+  EXPECT_EQ(sample_scene(b, 1.0f).size(), sample_scene(a, 1.0f).size());
+  EXPECT_FLOAT_EQ(b.goal.translation.y, a.goal.translation.y);
+  // A plain sphere world is a scene with the default start and goal.
+  const Scene w = parse_scene_json("{\"spheres\": [[0, 0, 0, 0.1]]}");
+  EXPECT_EQ(sample_scene(w, 0).size(), 1u);
+  EXPECT_FLOAT_EQ(w.start.translation.y, -2.0f);
+  auto err = [](const std::string& t) {
+    try {
+      parse_scene_json(t, "s.json");
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(err("{\"boxes\": [{\"size\": [1,1,1]}]}").find("boxes[0] needs \"centre\""), std::string::npos);
+  EXPECT_NE(err("{\"boxes\": [{\"centre\": [0,0,0], \"size\": [1,0,1]}]}").find("size must be > 0"), std::string::npos);
+  EXPECT_NE(err("{\"balls\": [{\"centre\": [0,0,0]}]}").find("balls[0] needs \"radius\""), std::string::npos);
+  EXPECT_NE(err("{\"start\": {\"position\": [0, \"a\", 0]}}").find("start.position[1] must be a number"), std::string::npos);
+  EXPECT_NE(err("{\"cylinders\": [{\"centre\": [0,0,0], \"radius\": 1, \"height\": 1, \"orientation\": [0,0,0,0]}]}")
+                .find("must not be zero"), std::string::npos);
+  EXPECT_NE(err("{\"robot\": \"arm\"}").find("robot must be"), std::string::npos);
+  EXPECT_NE(err("{\"spheres\": [[0,0,0]]}").find("spheres[0] must be an array of 4"), std::string::npos);
+  EXPECT_NE(err("{").find("not valid JSON at line 1"), std::string::npos);
+  EXPECT_THROW(load_scene("/nonexistent/scene.json"), Error);
+}
+
+SimSettings reproducible() {
+  SimSettings s;
+  s.fixed_plan_time = 0.004f;
+  return s;
+}
+
+TEST(Simulate, MultiEscapesTheTrap) {
+  planner::PlannerSettings ps;
+  planner::Planner p(planner::multi_ensemble(), ps);
+  const TrialResult r = simulate(builtin_scene("trap"), p, reproducible());
+  EXPECT_TRUE(r.success);
+  EXPECT_FALSE(r.collided);
+  EXPECT_GT(r.l_min, 0.0f);
+  EXPECT_LT(r.t_m, 60.0f);
+  EXPECT_GT(r.cycles, 10);
+  EXPECT_EQ(r.path.size(), r.agent.size());
+  EXPECT_LE(norm(r.path.back() - builtin_scene("trap").goal.translation), 0.10f);
+  // Reproducible with a fixed planning time.
+  const TrialResult again = simulate(builtin_scene("trap"), p, reproducible());
+  EXPECT_EQ(again.t_m, r.t_m);
+  EXPECT_EQ(again.switches, r.switches);
+}
+
+TEST(Simulate, CollisionsAreJudgedAgainstTheTrueGeometry) {
+  // An agent with no repulsion driven straight at a wall.
+  Scene s;
+  world::Box wall;
+  wall.size = {1, 0.08f, 1};
+  s.add(wall);
+  s.start = Motorf::from_translation({0, -0.5f, 0});
+  s.goal = Motorf::from_translation({0, 0.5f, 0});
+  s.time_limit = 10;
+  auto agents = planner::apf_pair();
+  for (auto& a : agents) a.params.k_f = 0.0f;
+  planner::PlannerSettings ps;
+  ps.min_clearance = 0.0f;
+  planner::Planner p(agents, ps);
+  const TrialResult r = simulate(s, p, reproducible());
+  EXPECT_TRUE(r.collided);
+  EXPECT_FALSE(r.success);
+  EXPECT_LT(r.l_min, 0.0f);
+  EXPECT_LT(std::fabs(r.path.back().y), 0.04f + 0.02f + 0.011f) << "stops at the first contact";
+}
+
+TEST(Simulate, TimesOutAndValidatesSettings) {
+  Scene s = builtin_scene("opening");
+  s.time_limit = 0.3f;
+  planner::Planner p(planner::apf_pair(), planner::PlannerSettings{});
+  const TrialResult r = simulate(s, p, reproducible());
+  EXPECT_TRUE(r.timed_out);
+  EXPECT_FALSE(r.success);
+  SimSettings bad;
+  bad.control_rate = 0;
+  EXPECT_THROW(simulate(s, p, bad), Error);
+}
+
+}  // namespace
+}  // namespace gmapp::eval
