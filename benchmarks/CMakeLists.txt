@@ -5,3 +5,7 @@ target_include_directories(gmapp_bench_support INTERFACE ${CMAKE_CURRENT_SOURCE_
 add_executable(bench_forces bench_forces.cpp)
 target_compile_options(bench_forces PRIVATE ${GMAPP_WARNINGS})
 target_link_libraries(bench_forces PRIVATE gmapp gmapp_bench_support benchmark::benchmark)
+
+add_executable(bench_planner bench_planner.cpp)
+target_compile_options(bench_planner PRIVATE ${GMAPP_WARNINGS})
+target_link_libraries(bench_planner PRIVATE gmapp benchmark::benchmark)

@@ -36,3 +36,12 @@ target_compile_options(gmapp_header_check PRIVATE ${GMAPP_WARNINGS})
 if(GMAPP_BUILD_TOOLS)
   add_subdirectory(cli)
 endif()
+
+# One binary for every x86-64: no code built for one SIMD target may be shared with another.
+set(_simd_objs)
+foreach(t IN LISTS GMAPP_SIMD_TARGETS)
+  list(APPEND _simd_objs $<TARGET_OBJECTS:gmapp_simd_${t}>)
+endforeach()
+add_test(NAME simd_targets_share_no_code
+         COMMAND ${CMAKE_COMMAND} "-DOBJECTS=${_simd_objs}" -DNM=${CMAKE_NM} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_simd_symbols.cmake)
+set_tests_properties(simd_targets_share_no_code PROPERTIES LABELS cpu)

@@ -10,8 +10,8 @@ template <class T>
 struct Vec3 {
   T x, y, z;
 
-  GMAPP_HD Vec3() : x(0), y(0), z(0) {}
-  GMAPP_HD Vec3(const T& x_, const T& y_, const T& z_) : x(x_), y(y_), z(z_) {}
+  GMAPP_HD GMAPP_INLINE Vec3() : x(0), y(0), z(0) {}
+  GMAPP_HD GMAPP_INLINE Vec3(const T& x_, const T& y_, const T& z_) : x(x_), y(y_), z(z_) {}
   template <class U>
   GMAPP_HD GMAPP_INLINE static Vec3 cast(const Vec3<U>& o) {
     return Vec3(static_cast<T>(o.x), static_cast<T>(o.y), static_cast<T>(o.z));
