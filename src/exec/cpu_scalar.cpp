@@ -3,7 +3,6 @@
 // oracle every other backend is tested against).
 #include <algorithm>
 #include <limits>
-#include <type_traits>
 
 #include "gmapp/heuristics/list.hpp"
 #include "kernels.hpp"
@@ -26,15 +25,7 @@ void reduce_scalar_impl(const PreparedQuery& q, const WorldView& w, Partial& out
     if constexpr (H::kUsesNeighbour) s.nn = Vec3<T>(T(w.nnx[i]), T(w.nny[i]), T(w.nnz[i]));
     const PairGeometry<T> g = pair_geometry(a, s);
     if (g.active) {
-      Conditioning<T> c;
-      const Vec3<T> fi = contribution<H>(a, s, g, c);
-      if (std::is_same_v<T, float> && c.worst2 < T(kIllConditioned2)) {
-        float d[3];
-        contribution_in_double(q, w, static_cast<std::uint32_t>(i), d);
-        f += Vec3<T>(T(d[0]), T(d[1]), T(d[2]));
-      } else {
-        f += fi;
-      }
+      f += contribution<H>(a, s, g);
       ++count;
     }
     if (g.d_o <= reach) min_c = std::min(min_c, g.clearance);
@@ -46,27 +37,7 @@ void reduce_scalar_impl(const PreparedQuery& q, const WorldView& w, Partial& out
   out.count += count;
 }
 
-template <class H>
-void contribution_double_impl(const PreparedQuery& q, const WorldView& w, std::uint32_t i, float out[3]) {
-  const AgentView<double> a = make_agent_view<double>(Vec3<double>(q.px, q.py, q.pz), Vec3<double>(q.vx, q.vy, q.vz),
-                                                      Vec3<double>(q.gx, q.gy, q.gz), double(q.k_f), double(q.r_d),
-                                                      double(q.r_a), double(q.eps), q.seed, double(q.k_r));
-  SphereView<double> s;
-  s.c = Vec3<double>(w.x[i], w.y[i], w.z[i]);
-  s.r = w.r[i];
-  if constexpr (H::kUsesNeighbour) s.nn = Vec3<double>(w.nnx[i], w.nny[i], w.nnz[i]);
-  const PairGeometry<double> g = pair_geometry(a, s);
-  const Vec3<double> f = g.active ? contribution<H>(a, s, g) : Vec3<double>();
-  out[0] = static_cast<float>(f.x);
-  out[1] = static_cast<float>(f.y);
-  out[2] = static_cast<float>(f.z);
-}
-
 }  // namespace
-
-void contribution_in_double(const PreparedQuery& q, const WorldView& w, std::uint32_t sphere, float out[3]) {
-  visit_heuristic(q.heuristic, [&](auto h) { contribution_double_impl<decltype(h)>(q, w, sphere, out); });
-}
 
 void reduce_scalar_float(const PreparedQuery& q, const WorldView& w, Partial& out) {
   visit_heuristic(q.heuristic, [&](auto h) { reduce_scalar_impl<decltype(h), float>(q, w, out); });

@@ -230,9 +230,22 @@ void ForceEngine::reduce(const AgentQuery* queries, std::size_t n, ForceResult* 
 
   // A fork/join costs a few core-to-core round trips (0.65 µs each measured on the 2-core CI VM),
   // and a late worker arrives with cold caches. Brute-force chunks (16384 spheres, ~2 µs) pay for
-  // it; grid queries (~0.5 µs each) only in large batches: for 11 queries two threads measured
-  // slower than one there.
-  const std::size_t work = brute ? n * n_o : n * 2048;
+  // it. Grid work is estimated from the mean sphere density and each query's reach: 11 queries of
+  // ~1000 spheres measured slower on two cores than on one, the planner's large-shell agents
+  // (~10^4 spheres each) faster.
+  std::size_t work = 0;
+  if (brute) {
+    work = n * n_o;
+  } else {
+    const double volume = static_cast<double>(grid.nx()) * grid.ny() * grid.nz() * std::pow(double(grid.cell_size()), 3.0);
+    const double density = volume > 0 ? static_cast<double>(n_o) / volume : 0.0;
+    double est = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double r = double(m.prepared[i].reach) + m.prepared[i].r_a + grid.max_radius();
+      est += density * 4.18879 * r * r * r;
+    }
+    work = static_cast<std::size_t>(std::min(est, 1e15));
+  }
   const bool parallel = nt > 1 && m.tasks.size() > 1 && work >= kParallelPairs;
   if (parallel) {
     m.pool->run(m.tasks.size(), run_task);

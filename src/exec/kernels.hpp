@@ -33,10 +33,6 @@ struct Partial {
   std::uint32_t count = 0;
 };
 
-/// One sphere's term k_f·direction evaluated in double (cpu_scalar.cpp, compiled for the baseline
-/// instruction set): what float loops use for a sphere whose float evaluation is ill-conditioned.
-void contribution_in_double(const PreparedQuery& q, const WorldView& w, std::uint32_t sphere, float out[3]);
-
 /// Scalar reference loops over all spheres (cpu_scalar.cpp), in float or in double.
 void reduce_scalar_float(const PreparedQuery& q, const WorldView& w, Partial& out);
 void reduce_scalar_double(const PreparedQuery& q, const WorldView& w, Partial& out);

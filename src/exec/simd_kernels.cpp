@@ -26,30 +26,6 @@ constexpr std::uint32_t kFlush = 2048;
 
 V load(const float* p) { return V(p, stdx::element_aligned); }
 
-// Cold path: a pack with lanes whose float evaluation was ill-conditioned is evaluated again in
-// double packs (the same formula; double packs are types of this target, so nothing here can be
-// shared with code built for another instruction set), and those lanes take the double result.
-using D = stdx::rebind_simd_t<double, V>;
-
-template <class H>
-__attribute__((noinline, cold)) Vec3<V> redo_in_double(const PreparedQuery& q, const WorldView& w, std::uint32_t i,
-                                                       M ill, Vec3<V> f) {
-  const AgentView<D> a = make_agent_view<D>(Vec3<double>(q.px, q.py, q.pz), Vec3<double>(q.vx, q.vy, q.vz),
-                                            Vec3<double>(q.gx, q.gy, q.gz), double(q.k_f), double(q.r_d),
-                                            double(q.r_a), double(q.eps), q.seed, double(q.k_r));
-  auto widen = [](const float* p) { return stdx::static_simd_cast<D>(load(p)); };
-  SphereView<D> s;
-  s.c = Vec3<D>(widen(w.x + i), widen(w.y + i), widen(w.z + i));
-  s.r = widen(w.r + i);
-  if constexpr (H::kUsesNeighbour) s.nn = Vec3<D>(widen(w.nnx + i), widen(w.nny + i), widen(w.nnz + i));
-  const PairGeometry<D> g = pair_geometry(a, s);
-  const Vec3<D> fd = contribution<H>(a, s, g);
-  stdx::where(ill, f.x) = stdx::static_simd_cast<V>(fd.x);
-  stdx::where(ill, f.y) = stdx::static_simd_cast<V>(fd.y);
-  stdx::where(ill, f.z) = stdx::static_simd_cast<V>(fd.z);
-  return f;
-}
-
 template <class H, bool kPrefilter>
 void reduce_runs_impl(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs,
                       Partial& out) {
@@ -88,10 +64,7 @@ void reduce_runs_impl(const PreparedQuery& q, const WorldView& w, const std::uin
     if constexpr (H::kUsesNeighbour) s.nn = Vec3<V>(load(w.nnx + i), load(w.nny + i), load(w.nnz + i));
     const PairGeometry<V> g = pair_geometry(a, s);
     const M active = g.active && near;
-    Conditioning<V> cond;
-    Vec3<V> f = contribution<H>(a, s, g, cond);
-    const M ill = active && (cond.worst2 < V(kIllConditioned2));
-    if (stdx::any_of(ill)) f = redo_in_double<H>(q, w, i, ill, f);
+    const Vec3<V> f = contribution<H>(a, s, g);
     acc_f += select(active, f, Vec3<V>());
     stdx::where((g.d_o <= dist_reach) && near, acc_min) = stdx::min(acc_min, g.clearance);
     stdx::where(active, acc_count) += V(1.0f);

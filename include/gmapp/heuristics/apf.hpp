@@ -19,8 +19,7 @@ struct Apf {
   static constexpr HeuristicParams kDefaults{1e-3f, 0.3f, 0.02f, 1e-5f, 0.0f, 0};
 
   template <class T>
-  GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>&, const PairGeometry<T>& g,
-                                             Conditioning<T>&) {
+  GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>&, const PairGeometry<T>& g) {
     return apf_term(a, g) * a.k_f;
   }
 };

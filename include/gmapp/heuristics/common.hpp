@@ -33,7 +33,7 @@ struct AgentView {
   // Derived once per agent, not per sphere:
   Vec3<T> v_hat;  ///< v / ‖v‖ (zero when the agent does not move)
   Vec3<T> g_hat;  ///< (g − p) / ‖g − p‖ (zero at the goal)
-  T g_norm2;      ///< ‖g − p‖²
+  T g_norm;       ///< ‖g − p‖
   T inv_r_d;      ///< 1 / r_d
 };
 
@@ -57,7 +57,7 @@ GMAPP_HD GMAPP_INLINE AgentView<T> make_agent_view(const Vec3<S>& p, const Vec3<
   a.seed = typename ScalarOps<T>::uint_type(seed);
   a.v_hat = normalize_or_zero(a.v, tiny<T>());
   a.g_hat = normalize_or_zero(a.g - a.p, tiny<T>());
-  a.g_norm2 = squared_norm(a.g - a.p);
+  a.g_norm = norm(a.g - a.p);
   a.inv_r_d = T(1) / a.r_d;
   return a;
 }
@@ -100,24 +100,16 @@ GMAPP_HD GMAPP_INLINE PairGeometry<T> pair_geometry(const AgentView<T>& a, const
   return g;
 }
 
-/// How well conditioned a heuristic's normalisations were: the smallest ‖v‖²/scale² over the
-/// vectors it normalised (1 = fine). A unit vector taken of a small difference of larger vectors
-/// (a current nearly along n̂, two currents nearly opposite) carries float's rounding amplified by
-/// 1/‖v‖; float backends re-evaluate such a sphere in double (kIllConditioned2 below).
+/// A soft unit vector: v / max(‖v‖, δ·scale) with δ = kSoftUnit. It is v̂ where ‖v‖ ≥ δ·scale and
+/// shrinks linearly to 0 below. The circular fields normalise small differences of larger vectors
+/// (a current nearly along n̂, two currents nearly opposite); a hard normalisation there is
+/// discontinuous (the direction flips through 0) and carries float's rounding amplified by 1/‖v‖.
+/// The soft one is continuous and bounds that amplification by 1/δ (docs/heuristics.md).
+constexpr float kSoftUnit = 0.05f;
 template <class T>
-struct Conditioning {
-  T worst2 = T(1);
-};
-/// Below this ‖v‖²/scale² (‖v‖/scale < 0.05) a float evaluation may err by more than 1e-6
-/// relative, and float backends recompute the sphere's term in double.
-constexpr float kIllConditioned2 = 2.5e-3f;
-
-/// v / ‖v‖ (zero when ‖v‖ is tiny), recording ‖v‖²/scale2 in c.
-template <class T>
-GMAPP_HD GMAPP_INLINE Vec3<T> unit(const Vec3<T>& v, const T& scale2, Conditioning<T>& c) {
-  const T n2 = squared_norm(v);
-  c.worst2 = ops::min(c.worst2, ops::select(scale2 > tiny<T>(), n2 / ops::max(scale2, tiny<T>()), T(1)));
-  return normalize_or_zero(v, tiny<T>());
+GMAPP_HD GMAPP_INLINE Vec3<T> soft_unit(const Vec3<T>& v, const T& scale) {
+  const T n = norm(v);
+  return v * (T(1) / ops::max(n, ops::max(T(kSoftUnit) * scale, tiny<T>())));
 }
 
 /// One sphere's repulsive contribution, k_f · CALC_HEURISTIC (Algorithm 1, lines 9-10): each
@@ -125,14 +117,8 @@ GMAPP_HD GMAPP_INLINE Vec3<T> unit(const Vec3<T>& v, const T& scale2, Conditioni
 /// branch (scalar reference) on it.
 template <class H, class T>
 GMAPP_HD GMAPP_INLINE Vec3<T> contribution(const AgentView<T>& a, const SphereView<T>& s,
-                                     const PairGeometry<T>& g, Conditioning<T>& c) {
-  return H::force(a, s, g, c);
-}
-template <class H, class T>
-GMAPP_HD GMAPP_INLINE Vec3<T> contribution(const AgentView<T>& a, const SphereView<T>& s,
                                      const PairGeometry<T>& g) {
-  Conditioning<T> c;
-  return contribution<H>(a, s, g, c);
+  return H::force(a, s, g);
 }
 
 /// The circular-field force of the multi-agent framework for a unit current ĉ:
@@ -165,12 +151,13 @@ GMAPP_HD GMAPP_INLINE Vec3<T> tangential(const Vec3<T>& u, const Vec3<T>& n) {
   return u - n * dot(n, u);
 }
 
-/// The framework's rotation-vector construction: r = normalize(c × n̂), ĉ = normalize(n̂ × r).
-/// scale2 is the squared size of the inputs c was computed from.
+/// The framework's rotation-vector construction r = normalize(c × n̂), ĉ = normalize(n̂ × r), with
+/// the soft unit (scale: the size of the inputs c was computed from). r ⊥ n̂, so ‖n̂ × r‖ = ‖r‖ and
+/// the second normalisation is the identity on unit r.
 template <class T>
-GMAPP_HD GMAPP_INLINE Vec3<T> current_from(const Vec3<T>& c, const Vec3<T>& n, const T& scale2, Conditioning<T>& k) {
-  const Vec3<T> r = unit(cross(c, n), scale2, k);
-  return normalize_or_zero(cross(n, r), tiny<T>());
+GMAPP_HD GMAPP_INLINE Vec3<T> current_from(const Vec3<T>& c, const Vec3<T>& n, const T& scale) {
+  const Vec3<T> r = soft_unit(cross(c, n), scale);
+  return cross(n, r);
 }
 
 }  // namespace gmapp

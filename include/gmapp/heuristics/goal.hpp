@@ -14,9 +14,8 @@ struct GoalCurrent {
   static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0, 0.0f};
 
   template <class T>
-  GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>&, const PairGeometry<T>& g,
-                                             Conditioning<T>& k) {
-    const Vec3<T> c_hat = unit(tangential(a.g - a.p, g.n), a.g_norm2, k);
+  GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>&, const PairGeometry<T>& g) {
+    const Vec3<T> c_hat = soft_unit(tangential(a.g - a.p, g.n), a.g_norm);
     return with_repulsion(a, g, circular_field(a, g, c_hat));
   }
 };

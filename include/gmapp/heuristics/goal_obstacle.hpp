@@ -15,11 +15,10 @@ struct GoalObstacleCurrent {
   static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0, 0.0f};
 
   template <class T>
-  GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g,
-                                             Conditioning<T>& k) {
-    const Vec3<T> goal_c = unit(tangential(a.g - a.p, g.n), a.g_norm2, k);
-    const Vec3<T> obst_c = unit(-tangential(s.nn, g.n), squared_norm(s.nn), k);
-    return with_repulsion(a, g, circular_field(a, g, current_from(goal_c + obst_c, g.n, T(4), k)));
+  GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g) {
+    const Vec3<T> goal_c = soft_unit(tangential(a.g - a.p, g.n), a.g_norm);
+    const Vec3<T> obst_c = soft_unit(-tangential(s.nn, g.n), norm(s.nn));
+    return with_repulsion(a, g, circular_field(a, g, current_from(goal_c + obst_c, g.n, T(2))));
   }
 };
 

@@ -19,8 +19,7 @@ struct Mfi {
   static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0};
 
   template <class T>
-  GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>&, const PairGeometry<T>& g,
-                                             Conditioning<T>&) {
+  GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>&, const PairGeometry<T>& g) {
     const Vec3<T>& d_dot = a.v;
     const Vec3<T> c = tangential(d_dot, g.n);
     return with_repulsion(a, g, cross(a.v_hat, cross(c, d_dot)) * g.inv_d_o);

@@ -15,10 +15,9 @@ struct ObstacleCurrent {
   static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0, 0.0f};
 
   template <class T>
-  GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g,
-                                             Conditioning<T>& k) {
+  GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g) {
     const Vec3<T> c0 = -tangential(s.nn, g.n);
-    return with_repulsion(a, g, circular_field(a, g, current_from(c0, g.n, squared_norm(s.nn), k)));
+    return with_repulsion(a, g, circular_field(a, g, current_from(c0, g.n, norm(s.nn))));
   }
 };
 

@@ -43,10 +43,9 @@ struct RandomCurrent {
   static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0, 0.0f};
 
   template <class T>
-  GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g,
-                                             Conditioning<T>& k) {
+  GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g) {
     const Vec3<T> r = cross(a.g_hat, obstacle_random_vector(s.c, a.seed));
-    return with_repulsion(a, g, circular_field(a, g, unit(cross(g.n, r), T(1), k)));
+    return with_repulsion(a, g, circular_field(a, g, soft_unit(cross(g.n, r), T(1))));
   }
 };
 
