@@ -132,6 +132,26 @@ TEST(CircularFields, SwirlTowardsTheirCurrent) {
   EXPECT_EQ(norm(force(s, away).wrench.force), 0.0f);
 }
 
+// With the goal straight behind the obstacle the tangential goal current vanishes; the soft unit
+// makes the force go through zero continuously instead of flipping direction.
+TEST(CircularFields, ContinuousWhereTheCurrentVanishes) {
+  const auto s = one_sphere(0, 0, 0, 0.02f);
+  float prev_x = 0.0f;
+  bool first = true;
+  for (float gx = -4e-3f; gx <= 4e-3f; gx += 2.5e-4f) {
+    AgentQuery q = at(HeuristicId::goal, {0, -0.15f, 0}, {0, 1, 0}, {gx, 2, 0});
+    const Vec3<float> f = force(s, q).wrench.force;
+    EXPECT_TRUE(std::isfinite(f.x));
+    if (!first) {
+      EXPECT_LT(std::fabs(f.x - prev_x), 0.05f * q.params.k_f / (0.11f * 0.11f)) << "jump at gx=" << gx;
+    }
+    prev_x = f.x;
+    first = false;
+  }
+  AgentQuery on_axis = at(HeuristicId::goal, {0, -0.15f, 0}, {0, 1, 0}, {0, 2, 0});
+  EXPECT_NEAR(norm(force(s, on_axis).wrench.force), 0.0f, 1e-6f);
+}
+
 TEST(CircularFields, RepulsionGainAddsTheApfTerm) {
   const auto s = one_sphere(0, 0, 0, 0.02f);
   for (HeuristicId h : {HeuristicId::mfi, HeuristicId::goal, HeuristicId::obstacle, HeuristicId::goal_obstacle,
