@@ -73,7 +73,23 @@ WorldSnapshot::WorldSnapshot(const SphereWorld& w, const SnapshotOptions& opt)
   nn_x_.assign(grid_.padded_size(), 0.0f);
   nn_y_.assign(grid_.padded_size(), 0.0f);
   nn_z_.assign(grid_.padded_size(), 0.0f);
-  if (has_nn_) nearest_offsets(grid_, nn_x_, nn_y_, nn_z_);
+  if (has_nn_ && grid_.size() > 1) {
+    // A finer grid for the search (cells about one sphere diameter), so that the first ring of
+    // cells holds a lattice neighbour and few others; offsets are then mapped to grid_'s order.
+    SphereWorld sorted(std::vector<float>(grid_.x(), grid_.x() + grid_.size()),
+                       std::vector<float>(grid_.y(), grid_.y() + grid_.size()),
+                       std::vector<float>(grid_.z(), grid_.z() + grid_.size()),
+                       std::vector<float>(grid_.r(), grid_.r() + grid_.size()));
+    const GridIndex fine(sorted, std::max(2.02f * grid_.max_radius(), 1e-3f));
+    std::vector<float> fx(fine.padded_size(), 0.0f), fy(fine.padded_size(), 0.0f), fz(fine.padded_size(), 0.0f);
+    nearest_offsets(fine, fx, fy, fz);
+    const auto& back = fine.original_index();  // fine order -> grid_ order
+    for (std::size_t k = 0; k < fine.size(); ++k) {
+      nn_x_[back[k]] = fx[k];
+      nn_y_[back[k]] = fy[k];
+      nn_z_[back[k]] = fz[k];
+    }
+  }
 }
 
 }  // namespace gmapp::world

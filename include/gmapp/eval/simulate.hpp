@@ -22,7 +22,7 @@ struct SimSettings {
   float plan_period = 0.02f;    ///< s: a planning cycle starts at most this often (0 = back to back)
   float goal_tolerance = 0.10f; ///< m
   bool realtime = false;        ///< pace the loop to wall time
-  float sense_period = 0.0f;    ///< s between world updates of a dynamic scene (0 = every cycle)
+  float sense_period = 1.0f / 30.0f;  ///< s between world updates of a dynamic scene (a 30 FPS camera; 0 = every cycle)
   /// When >= 0, charge this planning time (s) to the clock instead of the measured wall time, so a
   /// trial is reproducible bit for bit (tests, comparisons across machines).
   float fixed_plan_time = -1.0f;
