@@ -349,7 +349,11 @@ Scene parse_scene_json(const std::string& text, const std::string& source) {
   if (!j.is_object()) throw Error(source + ": a scene must be a JSON object");
   const Reader rd{source};
   Scene s;
-  s.name = j.value("name", std::string("custom"));
+  s.name = "custom";
+  if (j.contains("name")) {
+    if (!j["name"].is_string()) throw Error(source + ": name must be a string");
+    s.name = j["name"].get<std::string>();
+  }
   if (j.contains("r_o")) s.r_o = rd.positive(j, "r_o", "scene");
   if (j.contains("agent_radius")) s.agent_radius = rd.positive(j, "agent_radius", "scene");
   if (j.contains("time_limit")) s.time_limit = rd.positive(j, "time_limit", "scene");

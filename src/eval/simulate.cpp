@@ -16,6 +16,8 @@ TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSet
                      std::vector<CycleTrace>* trace) {
   if (!(cfg.control_rate > 0.0f) || !std::isfinite(cfg.control_rate)) throw Error("simulate: control rate must be > 0");
   if (cfg.plan_period < 0.0f || cfg.goal_tolerance <= 0.0f) throw Error("simulate: plan period >= 0 and goal tolerance > 0");
+  if (!(scene.agent_radius > 0.0f) || !std::isfinite(scene.agent_radius)) throw Error("simulate: the scene's agent radius must be > 0");
+  if (!(scene.time_limit > 0.0f) || !std::isfinite(scene.time_limit)) throw Error("simulate: the scene's time limit must be > 0");
   using clock = std::chrono::steady_clock;
   const float dt_c = 1.0f / cfg.control_rate;
   const auto& agents = planner.agents();
@@ -49,7 +51,9 @@ TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSet
       // Swept collision check against the true geometry, sub-sampled at r_a / 4.
       const Vec3<float> after = robot.pose.translation;
       const float len = norm(after - before);
-      const int sub = std::max(1, static_cast<int>(std::ceil(len / (0.25f * r_a))));
+      // A step longer than 100 agent radii is already a failure of the dynamics: cap the sub-steps.
+      const float steps_f = std::min(std::ceil(len / (0.25f * r_a)), 400.0f);
+      const int sub = std::max(1, static_cast<int>(std::isfinite(steps_f) ? steps_f : 400.0f));
       for (int k = 1; k <= sub; ++k) {
         const float u = static_cast<float>(k) / sub;
         const float clear = distance_to_scene(scene, t - dt_c + u * dt_c, before + (after - before) * u) - r_a;
@@ -95,7 +99,7 @@ TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSet
     if (res.collided || res.success) break;
     if (plan.best != in_control && in_control >= 0) ++res.switches;
     in_control = plan.best;
-    control_until(std::max(t, t_start + cfg.plan_period));
+    control_until(std::max(t + dt_c, t_start + cfg.plan_period));  // at least one tick a cycle
   }
   res.t_m = t;
   res.timed_out = !res.success && !res.collided;

@@ -42,11 +42,9 @@ void reduce_scalar_double(const PreparedQuery& q, const WorldView& w, Partial& o
 /// which the snapshot's padding provides.
 struct SimdKernels {
   int lanes;
-  /// Over runs of the whole world: skips packs with no sphere in range by a cheap pre-test.
+  /// Over runs of sorted spheres (the whole world in chunks, or the grid's runs): packs with no
+  /// sphere in range are skipped by a cheap squared-distance pre-test.
   void (*reduce_runs)(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs,
-                      std::size_t n_runs, Partial& out);
-  /// Over grid runs (spheres already near the query): no pre-test.
-  void (*reduce_near)(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs,
                       std::size_t n_runs, Partial& out);
 };
 

@@ -21,7 +21,8 @@ namespace stdx = std::experimental;
 using V = stdx::native_simd<float>;
 using M = V::mask_type;
 constexpr int L = static_cast<int>(V::size());
-// Lane sums are flushed to double every kFlush spheres to bound float accumulation error.
+// Lane sums are flushed to double after a run once kFlush spheres have accumulated (a brute-force
+// chunk is one run of at most 16384 spheres: at most 4096 terms per lane at 4 lanes).
 constexpr std::uint32_t kFlush = 2048;
 
 V load(const float* p) { return V(p, stdx::element_aligned); }
@@ -85,18 +86,14 @@ void reduce_runs_impl(const PreparedQuery& q, const WorldView& w, const std::uin
   out.count += static_cast<std::uint32_t>(stdx::reduce(acc_count));
 }
 
-// Brute force: most packs hold no sphere in range, so a cheap squared-distance test skips them.
-void reduce_all(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs,
-                Partial& out) {
+// Most packs of a brute-force chunk hold no sphere in range, and a grid run's packs straddle its
+// cutoff sphere: the pre-test pays for itself in both (measured: the grid loop without it is slower).
+void reduce_runs(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs,
+                 Partial& out) {
   visit_heuristic(q.heuristic, [&](auto h) { reduce_runs_impl<decltype(h), true>(q, w, runs, n_runs, out); });
 }
-// Grid runs hold spheres near the query already: no pre-test.
-void reduce_near(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs,
-                 Partial& out) {
-  visit_heuristic(q.heuristic, [&](auto h) { reduce_runs_impl<decltype(h), false>(q, w, runs, n_runs, out); });
-}
 
-const SimdKernels kKernels{L, &reduce_all, &reduce_near};
+const SimdKernels kKernels{L, &reduce_runs};
 
 }  // namespace
 

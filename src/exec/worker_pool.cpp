@@ -32,10 +32,13 @@ WorkerPool::~WorkerPool() {
 
 std::uint32_t WorkerPool::drain(std::uint32_t epoch, int thread) {
   std::uint32_t ran = 0;
+  const std::uint64_t lim = job_.limit.load(std::memory_order_acquire);
+  if (static_cast<std::uint32_t>(lim >> 32) != epoch) return ran;
+  const std::uint32_t n = static_cast<std::uint32_t>(lim);
   std::uint64_t v = job_.next.load(std::memory_order_acquire);
   for (;;) {
     if (static_cast<std::uint32_t>(v >> 32) != epoch) return ran;
-    if (static_cast<std::uint32_t>(v) >= job_.n) return ran;
+    if (static_cast<std::uint32_t>(v) >= n) return ran;
     if (!job_.next.compare_exchange_weak(v, v + 1, std::memory_order_acq_rel, std::memory_order_acquire)) continue;
     // The batch cannot change while a claimed task of it is unfinished, so fn and ctx are its own.
     job_.fn(job_.ctx, static_cast<std::size_t>(static_cast<std::uint32_t>(v)), thread);
@@ -52,8 +55,8 @@ void WorkerPool::run_erased(std::size_t n, Fn fn, void* ctx) {
   ++epoch_;
   job_.fn = fn;
   job_.ctx = ctx;
-  job_.n = static_cast<std::uint32_t>(n);
   done_.store(0, std::memory_order_relaxed);
+  job_.limit.store((static_cast<std::uint64_t>(epoch_) << 32) | static_cast<std::uint32_t>(n), std::memory_order_release);
   job_.next.store(static_cast<std::uint64_t>(epoch_) << 32, std::memory_order_seq_cst);
   if (sleepers_.load() > 0) {  // seq_cst, pairing with the worker's increment: no lost wake-up
     std::lock_guard<std::mutex> lock(m_);
@@ -77,7 +80,8 @@ void WorkerPool::worker(int index) {
         if (std::chrono::steady_clock::now() > until) {
           std::unique_lock<std::mutex> lock(m_);
           sleepers_.fetch_add(1);
-          cv_.wait(lock, [&] { return stop_.load() || epoch_of() != seen; });
+          // seq_cst load: pairs with the caller's seq_cst store and sleepers_ check (no lost wake-up).
+          cv_.wait(lock, [&] { return stop_.load() || static_cast<std::uint32_t>(job_.next.load() >> 32) != seen; });
           sleepers_.fetch_sub(1);
           until = std::chrono::steady_clock::now() + kSpin;
         }

@@ -41,12 +41,14 @@ class WorkerPool {
   /// Claims and runs tasks of `epoch` until none is left; returns how many it ran.
   std::uint32_t drain(std::uint32_t epoch, int thread);
 
-  // The batch, on one cache line: next = (epoch << 32) | next task index.
+  // The batch, on one cache line: next = (epoch << 32) | next task index, limit = (epoch << 32) | n.
+  // Tagging n with its epoch keeps a late worker of an earlier batch from reading a newer, larger n
+  // against the old counter.
   struct alignas(64) Job {
     std::atomic<std::uint64_t> next{0};
+    std::atomic<std::uint64_t> limit{0};
     Fn fn = nullptr;
     void* ctx = nullptr;
-    std::uint32_t n = 0;
   };
   int threads_;
   std::vector<std::thread> workers_;

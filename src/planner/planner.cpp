@@ -27,8 +27,11 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
   if (settings_.steps < 2) throw Error("planner: steps (N_k) must be >= 2, got " + std::to_string(settings_.steps));
   if (!(settings_.dt > 0.0f) || !std::isfinite(settings_.dt)) throw Error("planner: dt must be finite and > 0");
   if (!(settings_.alpha > 0.0f && settings_.alpha <= 1.0f)) throw Error("planner: alpha must be in (0, 1]");
-  if (!(settings_.cost.r_goal > 0.0f) || !(settings_.cost.r_obs > 0.0f) || !(settings_.cost.a_max > 0.0f))
-    throw Error("planner: cost radii and a_max must be > 0");
+  if (!(settings_.cost.r_goal > 0.0f) || !(settings_.cost.r_obs > 0.0f) || !(settings_.cost.a_max > 0.0f) ||
+      !(settings_.cost.r_obs <= 1e3f) || !std::isfinite(settings_.cost.r_goal) || !std::isfinite(settings_.cost.a_max))
+    throw Error("planner: cost radii must be in (0, 1000] m and a_max finite and > 0");
+  if (!(settings_.min_clearance >= 0.0f) || !std::isfinite(settings_.min_clearance))
+    throw Error("planner: min_clearance must be finite and >= 0");
   settings_.cost.dt = settings_.dt;
   for (std::size_t i = 0; i < agents_.size(); ++i) {
     const AgentConfig& a = agents_[i];

@@ -17,6 +17,15 @@ void check_pose(const char* what, const Motorf& m) {
     if (!std::isfinite(v)) throw Error(std::string(what) + " pose is not finite");
   if (std::fabs(m.rotor.squared_norm() - 1.0f) > 1e-3f) throw Error(std::string(what) + " pose rotor is not a unit quaternion");
 }
+// At most this many spheres from one primitive (a 16 m cube at r_O = 2 cm): beyond it a typo in a
+// size or r_O would exhaust memory.
+constexpr double kMaxSpheres = 6.4e7;
+void check_total(double n) {
+  if (n > kMaxSpheres)
+    throw Error("primitive would sample " + std::to_string(static_cast<long long>(n)) + " spheres (more than " +
+                std::to_string(static_cast<long long>(kMaxSpheres)) + "): check its size and r_O");
+}
+
 // Lattice points along one axis: n = max(1, round(extent / spacing)) cells centred on 0.
 int cells(float extent, float spacing) {
   const double n = std::floor(static_cast<double>(extent) / spacing + 0.5);
@@ -34,6 +43,7 @@ SphereWorld sample(const Box& b, float r_o) {
   check_pose("box", b.pose);
   const float s = 2.0f * r_o;
   const int nx = cells(b.size.x, s), ny = cells(b.size.y, s), nz = cells(b.size.z, s);
+  check_total(double(nx) * ny * nz);
   SphereWorld w;
   w.reserve(static_cast<std::size_t>(nx) * ny * nz);
   for (int k = 0; k < nz; ++k)
@@ -50,6 +60,7 @@ SphereWorld sample(const Sphere& sp, float r_o) {
   check_positive("sphere radius", sp.radius);
   const float s = 2.0f * r_o;
   const int n = cells(2.0f * sp.radius, s);
+  check_total(double(n) * n * n);
   SphereWorld w;
   const float lim = sp.radius * sp.radius * (1.0f + 1e-5f);
   for (int k = 0; k < n; ++k)
@@ -69,6 +80,7 @@ SphereWorld sample(const Cylinder& c, float r_o) {
   check_pose("cylinder", c.pose);
   const float s = 2.0f * r_o;
   const int n = cells(2.0f * c.radius, s), nz = cells(c.height, s);
+  check_total(double(n) * n * nz);
   const float lim = c.radius * c.radius * (1.0f + 1e-5f);
   SphereWorld w;
   for (int k = 0; k < nz; ++k) {

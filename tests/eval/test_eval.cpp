@@ -91,6 +91,15 @@ TEST(SceneJson, RoundTripsAndNamesBadFields) {
   EXPECT_NE(err("{\"cylinders\": [{\"centre\": [0,0,0], \"radius\": 1, \"height\": 1, \"orientation\": [0,0,0,0]}]}")
                 .find("must not be zero"), std::string::npos);
   EXPECT_NE(err("{\"robot\": \"arm\"}").find("robot must be"), std::string::npos);
+  EXPECT_NE(err("{\"name\": 3}").find("name must be a string"), std::string::npos);
+  // A size / r_O typo is caught when the scene is sampled, not by exhausting memory.
+  const Scene huge = parse_scene_json("{\"r_o\": 0.001, \"boxes\": [{\"centre\": [0,0,0], \"size\": [10,10,10]}]}");
+  try {
+    sample_scene(huge, 0);
+    ADD_FAILURE() << "a 1.25e11-sphere box was sampled";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("check its size and r_O"), std::string::npos) << e.what();
+  }
   EXPECT_NE(err("{\"spheres\": [[0,0,0]]}").find("spheres[0] must be an array of 4"), std::string::npos);
   EXPECT_NE(err("{").find("not valid JSON at line 1"), std::string::npos);
   EXPECT_THROW(load_scene("/nonexistent/scene.json"), Error);
@@ -150,6 +159,16 @@ TEST(Simulate, TimesOutAndValidatesSettings) {
   SimSettings bad;
   bad.control_rate = 0;
   EXPECT_THROW(simulate(s, p, bad), Error);
+  Scene zero = s;
+  zero.agent_radius = 0;
+  EXPECT_THROW(simulate(zero, p, reproducible()), Error);
+  // Back-to-back zero-time plans still advance the clock.
+  SimSettings fast = reproducible();
+  fast.fixed_plan_time = 0.0f;
+  fast.plan_period = 0.0f;
+  const TrialResult f = simulate(s, p, fast);
+  EXPECT_TRUE(f.timed_out);
+  EXPECT_GE(f.t_m, s.time_limit);
 }
 
 }  // namespace

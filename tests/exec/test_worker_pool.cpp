@@ -32,6 +32,20 @@ TEST(WorkerPool, EveryTaskOnceAcrossManyBatches) {
   }
 }
 
+// Batches of changing sizes back to back: a worker late from a small batch must not take a task
+// of the next, larger one against the old counter (each task runs exactly once).
+TEST(WorkerPool, ChangingBatchSizes) {
+  WorkerPool pool(2);
+  std::vector<std::atomic<int>> hits(64);
+  for (int rep = 0; rep < 20000; ++rep) {
+    const std::size_t n = (rep % 2 == 0) ? 2 : 5 + static_cast<std::size_t>(rep % 50);
+    for (std::size_t t = 0; t < n; ++t) hits[t].store(0);
+    auto fn = [&](std::size_t t, int) { hits[t].fetch_add(1); };
+    pool.run(n, fn);
+    for (std::size_t t = 0; t < n; ++t) ASSERT_EQ(hits[t].load(), 1) << "rep " << rep << " task " << t;
+  }
+}
+
 TEST(WorkerPool, WorksAfterWorkersSleep) {
   WorkerPool pool(2);
   for (int rep = 0; rep < 5; ++rep) {

@@ -196,8 +196,8 @@ TEST(RandomCurrent, SeededStableAndSeedDependent) {
   q.params.seed = 99;
   const Vec3<float> c = force(s, q).wrench.force;
   EXPECT_GT(norm(c - a), 1e-6f * norm(a));
-  // The per-obstacle vector is unit length and identical in float and double.
-  for (float x : {0.0f, 0.013f, -1.7f, 123.456f}) {
+  // The per-obstacle vector is unit length and identical in float and double, far away too.
+  for (float x : {0.0f, 0.013f, -1.7f, 123.456f, 3.0e6f, -5.0e8f}) {
     const Vec3<float> rf = heuristics::obstacle_random_vector<float>({x, 0.5f, -x}, 7u);
     const Vec3<double> rd = heuristics::obstacle_random_vector<double>({double(x), 0.5, -double(x)}, 7u);
     EXPECT_NEAR(norm(rf), 1.0f, 1e-6f);

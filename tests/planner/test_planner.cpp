@@ -171,6 +171,9 @@ TEST(Planner, SettingsAndInputsAreValidated) {
   AgentState s;
   s.pose.translation.x = std::nanf("");
   EXPECT_THROW(p.plan(s, Motorf()), Error);
+  PlannerSettings inf_obs;
+  inf_obs.cost.r_obs = std::numeric_limits<float>::infinity();
+  EXPECT_THROW(Planner(apf_pair(), inf_obs), Error);
   EXPECT_THROW(ensemble("nope"), Error);
   EXPECT_EQ(ensemble("multi").size(), 12u);
 }

@@ -29,13 +29,14 @@ struct ScalarOpsBase {
   GMAPP_HD GMAPP_INLINE static F min(F a, F b) { return a < b ? a : b; }
   GMAPP_HD GMAPP_INLINE static bool any(bool m) { return m; }
   GMAPP_HD GMAPP_INLINE static int count(bool m) { return m ? 1 : 0; }
-  /// floor(x * 1024) as an unsigned bit pattern: a millimetre-scale identity of a position that is
-  /// the same in float and double (x * 1024 is exact in both).
+  /// floor(x * 1024), clamped to ±2^30, as an unsigned bit pattern: a millimetre-scale identity of
+  /// a position that is the same in float and double (x * 1024 and the clamp are exact in both).
   GMAPP_HD GMAPP_INLINE static uint_type quantize(F x) {
+    const F q = max(min(x * F(1024), F(1073741824.0)), F(-1073741824.0));
 #if defined(GMAPP_ON_DEVICE)
-    return static_cast<uint_type>(static_cast<std::int32_t>(::floor(x * F(1024))));
+    return static_cast<uint_type>(static_cast<std::int32_t>(::floor(q)));
 #else
-    return static_cast<uint_type>(static_cast<std::int32_t>(std::floor(x * F(1024))));
+    return static_cast<uint_type>(static_cast<std::int32_t>(std::floor(q)));
 #endif
   }
   /// Maps 24 high bits of h to [-1, 1).

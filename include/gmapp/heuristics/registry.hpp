@@ -24,8 +24,9 @@ const HeuristicInfo& heuristic_info(HeuristicId id);
 HeuristicId heuristic_from_name(const std::string& name);
 
 /// Sets one parameter by name ("k_f", "r_d", "r_a", "eps", "f_max", "seed", "k_r"). Throws gmapp::Error
-/// for an unknown name or a value out of range (non-finite, k_f < 0, r_d <= 0, r_a < 0,
-/// eps <= 0, f_max < 0, seed not a non-negative integer below 2^32).
+/// for an unknown name or a value out of range: k_f and k_r in [0, 1e6], r_d in (0, 1000] m,
+/// r_a in [0, 1000] m, eps in [1e-9, r_d) m, f_max finite and >= 0, seed an integer in [0, 2^32);
+/// every value finite.
 void set_param(HeuristicParams& p, const std::string& name, double value);
 /// Throws gmapp::Error if p is not valid (the same rules as set_param).
 void validate(const HeuristicParams& p);

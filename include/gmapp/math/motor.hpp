@@ -156,14 +156,16 @@ struct Motor {
       a = T(0.5) - th2 / T(24);
       b = T(1) / T(6) - th2 / T(120);
     } else {
-      a = (T(1) - math::cos(th)) / th2;
+      const T sh = math::sin(th / T(2));
+      a = T(2) * sh * sh / th2;  // (1 − cos θ)/θ² without the cancellation
       b = (th - math::sin(th)) / (th2 * th);
     }
     const Vec3<T> wv = cross(w, xi.linear);
     const Vec3<T> t = xi.linear + wv * a + cross(w, wv) * b;
     return Motor(Rotor<T>::from_rotation_vector(w), t);
   }
-  /// Inverse of screw_exp on the double cover (angle in [0, 2π]).
+  /// Inverse of screw_exp on the double cover for rotation angles in [0, 2π): V⁻¹ grows like
+  /// cot(θ/2) and is singular at 2π (the rotor −1), where the translation part is not defined.
   GMAPP_HD Twist<T> screw_log() const {
     const Vec3<T> w = rotor.to_rotation_vector();
     const T th2 = squared_norm(w);

@@ -76,6 +76,7 @@ class GridIndex {
         // Only the cells of this row that the query sphere's chord reaches.
         const float half = std::sqrt(left);
         const float l = (p.x - half - origin_.x) / cell_, h = (p.x + half - origin_.x) / cell_;
+        if (!(l < static_cast<float>(hi[0] + 1)) || !(h >= static_cast<float>(lo[0]))) continue;
         const int x0 = l <= static_cast<float>(lo[0]) ? lo[0] : static_cast<int>(l);
         const int x1 = h >= static_cast<float>(hi[0]) ? hi[0] : static_cast<int>(h);
         if (x0 > x1) continue;

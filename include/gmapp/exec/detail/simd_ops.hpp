@@ -53,7 +53,9 @@ struct ScalarOps<std::experimental::simd<F, Abi>> {
   }
   GMAPP_INLINE static int count(const mask_type& m) { return std::experimental::popcount(m); }
   GMAPP_INLINE static uint_type quantize(const value_type& x) {
-    const value_type f = std::experimental::floor(x * value_type(F(1024)));
+    const value_type c = std::experimental::max(std::experimental::min(x * value_type(F(1024)), value_type(F(1073741824.0))),
+                                                value_type(F(-1073741824.0)));
+    const value_type f = std::experimental::floor(c);  // as ScalarOps<float>::quantize
     return std::experimental::static_simd_cast<uint_type>(std::experimental::static_simd_cast<int_type>(f));
   }
   GMAPP_INLINE static value_type unit_from_bits(const uint_type& h) {
