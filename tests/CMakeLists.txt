@@ -17,6 +17,13 @@ target_link_libraries(gmapp_tests PRIVATE gmapp GTest::gtest GTest::gtest_main E
 include(GoogleTest)
 gtest_discover_tests(gmapp_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cpu)
 
+if(GMAPP_WITH_CUDA)
+  add_executable(gmapp_gpu_tests gpu/test_device.cpp)
+  target_compile_options(gmapp_gpu_tests PRIVATE ${GMAPP_WARNINGS})
+  target_link_libraries(gmapp_gpu_tests PRIVATE gmapp GTest::gtest GTest::gtest_main)
+  gtest_discover_tests(gmapp_gpu_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS gpu)
+endif()
+
 # Every public header compiles on its own.
 file(GLOB_RECURSE GMAPP_PUBLIC_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/include/gmapp/*.hpp)
 list(FILTER GMAPP_PUBLIC_HEADERS EXCLUDE REGEX "detail/simd_ops.hpp")
