@@ -6,6 +6,10 @@
 
 #include "gmapp/math/motor.hpp"
 
+namespace CLI {
+class App;
+}
+
 namespace gmapp::cli {
 
 /// Exit codes: 0 ok, 1 internal failure, 2 bad arguments or input files.
@@ -16,6 +20,10 @@ constexpr int kExitUsage = 2;
 std::vector<double> parse_numbers(const std::string& option, const std::string& text, std::vector<std::size_t> counts);
 /// x,y,z or x,y,z,qw,qx,qy,qz (the quaternion is normalised; zero is rejected).
 Motorf parse_pose(const std::string& option, const std::string& text);
+
+/// Parses argv into app. On --help prints the help; on a bad argument prints the error. Sets done
+/// and returns the exit code when the command should stop there (0 for help, 2 for an error).
+int parse_or_exit(CLI::App& app, int argc, char** argv, bool& done);
 
 int run_forces(int argc, char** argv);
 int run_heuristics(int argc, char** argv);

@@ -66,6 +66,8 @@ nlohmann::json params_json(const HeuristicParams& p) {
           {"eps", shortest(p.eps)}, {"f_max", shortest(p.f_max)}, {"seed", p.seed}, {"k_r", shortest(p.k_r)}};
 }
 
+}  // namespace
+
 int parse_or_exit(CLI::App& app, int argc, char** argv, bool& done) {
   done = false;
   try {
@@ -81,7 +83,7 @@ int parse_or_exit(CLI::App& app, int argc, char** argv, bool& done) {
   }
   return 0;
 }
-}  // namespace
+
 
 int run_forces(int argc, char** argv) {
   CLI::App app("Repulsive force on one agent in a sphere world", "gmapp forces");

@@ -49,15 +49,9 @@ int run_plan(int argc, char** argv) {
   app.add_option("--trace", trace_path, "write every cycle's rollouts, costs, choice and the executed path (JSON)");
   app.add_flag("--realtime", realtime, "pace the simulation to wall time");
   app.add_flag("--json", json, "print one JSON object");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp&) {
-    std::cout << app.help();
-    return 0;
-  } catch (const CLI::ParseError& e) {
-    std::cerr << "gmapp plan: " << e.what() << "\n";
-    return kExitUsage;
-  }
+  bool done = false;
+  const int rc = parse_or_exit(app, argc, argv, done);
+  if (done) return rc;
 
   exec::Policy policy = exec::cpu_grid;
   std::vector<planner::AgentConfig> ensemble;
@@ -215,15 +209,9 @@ int run_scene(int argc, char** argv) {
   exp->add_option("name", name, "built-in scene name")->required();
   exp->add_option("--out", out, "output file (default: standard output)");
   app.require_subcommand(1);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp&) {
-    std::cout << app.help();
-    return 0;
-  } catch (const CLI::ParseError& e) {
-    std::cerr << "gmapp scene: " << e.what() << "\n";
-    return kExitUsage;
-  }
+  bool done = false;
+  const int rc = parse_or_exit(app, argc, argv, done);
+  if (done) return rc;
   try {
     const std::string text = eval::to_scene_json(eval::builtin_scene(name));
     if (out.empty()) {
