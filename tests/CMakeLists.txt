@@ -11,7 +11,8 @@ add_executable(gmapp_tests
   planner/test_planner.cpp
   eval/test_eval.cpp
 )
-target_include_directories(gmapp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src/exec)
+target_include_directories(gmapp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src/exec
+                                               ${PROJECT_SOURCE_DIR}/src/eval)
 target_compile_options(gmapp_tests PRIVATE ${GMAPP_WARNINGS})
 target_link_libraries(gmapp_tests PRIVATE gmapp GTest::gtest GTest::gtest_main Eigen3::Eigen Threads::Threads)
 include(GoogleTest)

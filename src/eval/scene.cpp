@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "fcl_check.hpp"
 #include "gmapp/core/error.hpp"
 
 namespace gmapp::eval {
@@ -180,10 +181,7 @@ Scene complex_scene() {
   return s;
 }
 
-Motorf posed(const Motorf& m0, const Motion& mo, float t) {
-  const Rotor<float> r = Rotor<float>::from_rotation_vector(mo.angular * t) * m0.rotor;
-  return Motorf(r.normalized(), m0.translation + mo.linear * t);
-}
+using detail::posed;
 
 float box_distance(const world::Box& b, const V3& p) {
   const V3 q = b.pose.inverse().act(p);

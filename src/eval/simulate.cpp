@@ -6,11 +6,16 @@
 #include <limits>
 #include <thread>
 
+#include "fcl_check.hpp"
 #include "gmapp/core/error.hpp"
 
 namespace gmapp::eval {
 
-const char* collision_checker() { return "analytic"; }
+#if defined(GMAPP_WITH_FCL)
+const char* collision_checker() { return "fcl"; }
+#else
+const char* collision_checker() { return "analytic (built without FCL)"; }
+#endif
 
 TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSettings& cfg,
                      std::vector<CycleTrace>* trace) {
@@ -56,9 +61,16 @@ TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSet
       const int sub = std::max(1, static_cast<int>(std::isfinite(steps_f) ? steps_f : 400.0f));
       for (int k = 1; k <= sub; ++k) {
         const float u = static_cast<float>(k) / sub;
-        const float clear = distance_to_scene(scene, t - dt_c + u * dt_c, before + (after - before) * u) - r_a;
+        const float ts = t - dt_c + u * dt_c;
+        const Vec3<float> ps = before + (after - before) * u;
+        const float clear = distance_to_scene(scene, ts, ps) - r_a;
         res.l_min = std::min(res.l_min, clear);
+#if defined(GMAPP_WITH_FCL)
+        // FCL judges contact; the analytic distance only decides when it is worth asking.
+        if (clear < 1e-3f && detail::fcl_collides(scene, ts, ps, r_a)) res.collided = true;
+#else
         if (clear < 0.0f) res.collided = true;
+#endif
       }
       res.path.push_back(after);
       res.agent.push_back(in_control);

@@ -6,6 +6,12 @@
 #include "gmapp/core/error.hpp"
 #include "gmapp/eval/simulate.hpp"
 
+#include <random>
+
+#if defined(GMAPP_WITH_FCL)
+#include "fcl_check.hpp"
+#endif
+
 namespace gmapp::eval {
 namespace {
 
@@ -104,6 +110,40 @@ TEST(SceneJson, RoundTripsAndNamesBadFields) {
   EXPECT_NE(err("{").find("not valid JSON at line 1"), std::string::npos);
   EXPECT_THROW(load_scene("/nonexistent/scene.json"), Error);
 }
+
+#if defined(GMAPP_WITH_FCL)
+// FCL's contact test and the analytic distances agree on which agent positions touch the geometry
+// (away from a 0.1 mm band around contact), for rotated boxes, cylinders, balls and raw spheres.
+TEST(Collision, FclAgreesWithTheAnalyticDistances) {
+  Scene s;
+  world::Box b;
+  b.size = {0.6f, 0.3f, 0.2f};
+  b.pose = Motorf(Rotor<float>::from_rotation_vector({0.3f, -0.5f, 0.9f}), {0.2f, 0.1f, -0.1f});
+  s.add(b, Motion{{0.1f, 0, 0}, {0, 0, 0.4f}});
+  world::Cylinder c;
+  c.radius = 0.15f;
+  c.height = 0.5f;
+  c.pose = Motorf(Rotor<float>::from_rotation_vector({1.2f, 0.2f, 0}), {-0.5f, 0.3f, 0.2f});
+  s.add(c);
+  s.add(world::Sphere{{0.4f, -0.5f, 0.3f}, 0.2f});
+  s.raw.add(-0.3f, -0.4f, -0.3f, 0.1f);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  int touching = 0, compared = 0;
+  for (int k = 0; k < 4000; ++k) {
+    const Vec3<float> p(u(rng), u(rng), u(rng));
+    const float t = 0.5f * (u(rng) + 1.0f);
+    const float d = distance_to_scene(s, t, p) - 0.05f;
+    if (std::fabs(d) < 1e-4f) continue;
+    ++compared;
+    touching += d < 0;
+    EXPECT_EQ(detail::fcl_collides(s, t, p, 0.05f), d < 0.0f) << "at " << p.x << "," << p.y << "," << p.z << " d=" << d;
+  }
+  EXPECT_GT(touching, 50);  // both sides of contact are exercised (135 touching of 4000 here)
+  EXPECT_GT(compared - touching, 200);
+  EXPECT_STREQ(collision_checker(), "fcl");
+}
+#endif
 
 SimSettings reproducible() {
   SimSettings s;
