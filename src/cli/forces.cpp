@@ -1,4 +1,6 @@
+#include <algorithm>
 #include <chrono>
+#include <fstream>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -12,7 +14,7 @@
 #include "gmapp/core/error.hpp"
 #include "gmapp/exec/force_engine.hpp"
 #include "gmapp/heuristics/registry.hpp"
-#include "gmapp/world/world_io.hpp"
+#include "gmapp/eval/scene.hpp"
 
 namespace gmapp::cli {
 
@@ -90,7 +92,7 @@ int run_forces(int argc, char** argv) {
   std::string world_path, heuristic, pose_s, twist_s = "0,0,0,0,0,0", goal_s, backend_s = "grid";
   std::vector<std::string> params;
   bool json = false;
-  app.add_option("--world", world_path, "world file (JSON: {\"spheres\": [[x,y,z,r],...]})")->required();
+  app.add_option("--world", world_path, "world or scene file (JSON: {\"spheres\": [[x,y,z,r],...]}, boxes, ...) or a built-in scene name")->required();
   app.add_option("--heuristic", heuristic, "heuristic name (gmapp heuristics lists them)")->required();
   app.add_option("--param", params, "NAME=VALUE, repeatable (k_f, r_d, r_a, eps, f_max, seed, k_r)");
   app.add_option("--pose", pose_s, "agent pose x,y,z[,qw,qx,qy,qz]")->required();
@@ -120,7 +122,18 @@ int run_forces(int argc, char** argv) {
     q.twist = Twist<float>(Vec3<float>(float(tw[0]), float(tw[1]), float(tw[2])), Vec3<float>(float(tw[3]), float(tw[4]), float(tw[5])));
     q.goal = goal_s.empty() ? q.pose : parse_pose("--goal", goal_s);
     policy.backend = exec::backend_from_name(backend_s);
-    const world::SphereWorld w = world::load_world_json(world_path);
+    // A world file, or any scene file (its primitives sampled at t = 0), or a built-in scene name.
+    const auto& names = eval::builtin_scene_names();
+    world::SphereWorld w;
+    if (std::find(names.begin(), names.end(), world_path) != names.end()) {
+      w = eval::sample_scene(eval::builtin_scene(world_path), 0.0f);
+    } else {
+      std::ifstream f(world_path, std::ios::binary);
+      if (!f) throw Error(world_path + ": cannot open the world file");
+      std::stringstream text;
+      text << f.rdbuf();
+      w = eval::sample_scene(eval::parse_scene_json(text.str(), world_path), 0.0f);
+    }
     world::SnapshotOptions opt;
     opt.nearest_neighbours = heuristic_info(q.heuristic).uses_neighbour;
     snap = world::make_snapshot(w, opt);
