@@ -41,3 +41,6 @@ cli_fails(plan_cuda "--device cuda" plan --scene trap --device cuda)
 cli_fails(scene_export_unknown "unknown scene 'nope'" scene export nope)
 cli_test(forces_scene_name "\"spheres\":6250" forces --world trap --heuristic apf --pose 0,-0.65,0 --json)
 cli_test(forces_scene_file "\"contributing\":[1-9]" forces --world ${CMAKE_CURRENT_SOURCE_DIR}/near_goal.json --heuristic apf --pose 0.45,0,0 --json)
+add_test(NAME cli.plan_trace COMMAND ${CMAKE_COMMAND} -DCMD=${G} -DSCENE=${CMAKE_CURRENT_SOURCE_DIR}/near_goal.json
+         -DTRACE=${CMAKE_CURRENT_BINARY_DIR}/trace.json -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_trace.cmake)
+set_tests_properties(cli.plan_trace PROPERTIES LABELS cpu)

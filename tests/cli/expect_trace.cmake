@@ -1,0 +1,12 @@
+# Runs `gmapp plan ... --trace FILE` and checks that the trace holds cycles, rollouts, costs and the path.
+execute_process(COMMAND ${CMD} plan --scene ${SCENE} --planner apf --trace ${TRACE} RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "gmapp plan failed (${rc}): ${err}")
+endif()
+file(READ ${TRACE} text)
+foreach(key "\"cycles\"" "\"rollouts\"" "\"costs\"" "\"best\"" "\"path\"" "\"agents\":[\"apf_large\",\"apf_small\"]")
+  string(FIND "${text}" "${key}" at)
+  if(at EQUAL -1)
+    message(FATAL_ERROR "the trace lacks ${key}")
+  endif()
+endforeach()
