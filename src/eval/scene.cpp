@@ -81,21 +81,16 @@ Scene trap() {
   return s;
 }
 
-Scene opening() {
+// Three w × 2 m walls at y = −1, 0, 1, each with a hole of hw × hh at x = −offset, +offset, −offset.
+Scene three_walls(const char* name, float w, float offset, float hw, float hh) {
   Scene s;
-  s.name = "opening";
-  const float hx[3] = {-0.5f, 0.5f, -0.5f};
-  for (int i = 0; i < 3; ++i) wall_with_hole(s, -1.0f + i, 0, 0, 2.0f, 2.0f, 0.08f, hx[i], 0.0f, 0.5f, 0.5f);
+  s.name = name;
+  const float hx[3] = {-offset, offset, -offset};
+  for (int i = 0; i < 3; ++i) wall_with_hole(s, -1.0f + i, 0, 0, w, 2.0f, 0.08f, hx[i], 0.0f, hw, hh);
   return s;
 }
-
-Scene passage() {
-  Scene s;
-  s.name = "passage";
-  const float sx[3] = {-1.0f, 1.0f, -1.0f};
-  for (int i = 0; i < 3; ++i) wall_with_hole(s, -1.0f + i, 0, 0, 4.0f, 2.0f, 0.08f, sx[i], 0.0f, 0.5f, 2.0f);
-  return s;
-}
+Scene opening() { return three_walls("opening", 2.0f, 0.5f, 0.5f, 0.5f); }
+Scene passage() { return three_walls("passage", 4.0f, 1.0f, 0.5f, 2.0f); }
 
 Scene opening2() {
   Scene s;
