@@ -107,7 +107,10 @@ foreach(t IN LISTS GMAPP_SIMD_TARGETS)
 endforeach()
 
 if(GMAPP_WITH_CUDA)
-  target_sources(gmapp PRIVATE cuda/device.cu)
+  target_sources(gmapp PRIVATE cuda/device.cu cuda/world.cu cuda/forces.cu cuda/rollout.cu)
+  target_include_directories(gmapp PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/exec ${CMAKE_CURRENT_SOURCE_DIR}/cuda)
+  # Line info for compute-sanitizer and profilers; no effect on the generated code.
+  target_compile_options(gmapp PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:-lineinfo>)
   target_compile_definitions(gmapp PRIVATE GMAPP_WITH_CUDA)
   target_link_libraries(gmapp PRIVATE CUDA::cudart_static)
   set_target_properties(gmapp PROPERTIES CUDA_SEPARABLE_COMPILATION OFF)

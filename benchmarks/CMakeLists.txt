@@ -9,3 +9,7 @@ target_link_libraries(bench_forces PRIVATE gmapp gmapp_bench_support benchmark::
 add_executable(bench_planner bench_planner.cpp)
 target_compile_options(bench_planner PRIVATE ${GMAPP_WARNINGS})
 target_link_libraries(bench_planner PRIVATE gmapp benchmark::benchmark)
+
+add_executable(bench_cycle bench_cycle.cpp)
+target_compile_options(bench_cycle PRIVATE ${GMAPP_WARNINGS})
+target_link_libraries(bench_cycle PRIVATE gmapp gmapp_bench_support benchmark::benchmark)

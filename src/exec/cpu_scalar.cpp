@@ -12,8 +12,7 @@ namespace {
 
 template <class H, class T>
 void reduce_scalar_impl(const PreparedQuery& q, const WorldView& w, Partial& out) {
-  const AgentView<T> a = make_agent_view<T>(Vec3<float>(q.px, q.py, q.pz), Vec3<float>(q.vx, q.vy, q.vz),
-                                            Vec3<float>(q.gx, q.gy, q.gz), q.k_f, q.r_d, q.r_a, q.eps, q.seed, q.k_r);
+  const AgentView<T> a = agent_view<T>(q);
   const T reach = T(q.reach);
   Vec3<T> f;
   T min_c = std::numeric_limits<T>::infinity();
@@ -23,12 +22,7 @@ void reduce_scalar_impl(const PreparedQuery& q, const WorldView& w, Partial& out
     s.c = Vec3<T>(T(w.x[i]), T(w.y[i]), T(w.z[i]));
     s.r = T(w.r[i]);
     if constexpr (H::kUsesNeighbour) s.nn = Vec3<T>(T(w.nnx[i]), T(w.nny[i]), T(w.nnz[i]));
-    const PairGeometry<T> g = pair_geometry(a, s);
-    if (g.active) {
-      f += contribution<H>(a, s, g);
-      ++count;
-    }
-    if (g.d_o <= reach) min_c = std::min(min_c, g.clearance);
+    accumulate_sphere<H>(a, reach, s, f, min_c, count);
   }
   out.fx += static_cast<double>(f.x);
   out.fy += static_cast<double>(f.y);

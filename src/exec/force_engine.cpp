@@ -12,6 +12,9 @@
 #include "gmapp/core/error.hpp"
 #include "gmapp/heuristics/registry.hpp"
 #include "kernels.hpp"
+#if defined(GMAPP_WITH_CUDA)
+#include "cuda_backend.hpp"
+#endif
 #include "worker_pool.hpp"
 
 namespace gmapp::exec {
@@ -113,6 +116,9 @@ struct ForceEngine::Impl {
   std::vector<detail::Partial> totals;
   std::vector<ForceResult> staged;
   std::unique_ptr<detail::WorkerPool> pool;
+#if defined(GMAPP_WITH_CUDA)
+  std::unique_ptr<detail::CudaForces> gpu;
+#endif
 };
 
 ForceEngine::ForceEngine(const Policy& policy) : policy_(policy), impl_(std::make_unique<Impl>()) {
@@ -131,8 +137,14 @@ ForceEngine::ForceEngine(const Policy& policy) : policy_(policy), impl_(std::mak
       break;
     }
     case Backend::cuda:
-      if (!cuda_available()) throw Error("exec::cuda: " + cuda_unavailable_reason());
-      throw Error("exec::cuda: the CUDA force kernels are not part of this build yet; use exec::cpu_grid");
+    case Backend::cuda_alg1:
+    case Backend::cuda_brute:
+    case Backend::cuda_grid:
+      if (!cuda_available()) throw Error(std::string("exec::") + to_string(policy.backend) + ": " + cuda_unavailable_reason());
+#if defined(GMAPP_WITH_CUDA)
+      impl_->gpu = detail::make_cuda_forces(policy.backend, policy.stream);
+#endif
+      break;
     default:
       throw Error("exec policy: unknown backend");
   }
@@ -149,6 +161,9 @@ ForceEngine& ForceEngine::operator=(ForceEngine&&) noexcept = default;
 
 void ForceEngine::set_world(world::SnapshotPtr snapshot) {
   if (!snapshot) throw Error("ForceEngine::set_world: the snapshot is null");
+#if defined(GMAPP_WITH_CUDA)
+  if (impl_->gpu) impl_->gpu->set_world(snapshot);
+#endif
   world_ = std::move(snapshot);
 }
 
@@ -192,6 +207,12 @@ void ForceEngine::reduce(const AgentQuery* queries, std::size_t n, ForceResult* 
     }
   }
   m.partials.assign(m.tasks.size(), empty_partial());
+#if defined(GMAPP_WITH_CUDA)
+  const bool on_gpu = m.gpu != nullptr;
+  if (on_gpu && n > 0) m.gpu->reduce(m.prepared.data(), n, m.partials.data());  // one task a query
+#else
+  const bool on_gpu = false;
+#endif
   const detail::SimdKernels& kern = kernels_for(target_);
   const Backend backend = policy_.backend;
 
@@ -247,7 +268,9 @@ void ForceEngine::reduce(const AgentQuery* queries, std::size_t n, ForceResult* 
     work = static_cast<std::size_t>(std::min(est, 1e15));
   }
   const bool parallel = nt > 1 && m.tasks.size() > 1 && work >= kParallelPairs;
-  if (parallel) {
+  if (on_gpu) {
+    // done above
+  } else if (parallel) {
     m.pool->run(m.tasks.size(), run_task);
   } else {
     for (std::size_t t = 0; t < m.tasks.size(); ++t) run_task(t, 0);
@@ -268,14 +291,7 @@ void ForceEngine::reduce(const AgentQuery* queries, std::size_t n, ForceResult* 
   }
   for (std::size_t i = 0; i < n; ++i) {
     double fx = total[i].fx, fy = total[i].fy, fz = total[i].fz;
-    const double mag = std::sqrt(fx * fx + fy * fy + fz * fz);
-    const double f_max = m.prepared[i].f_max;
-    if (f_max > 0.0 && mag > f_max && std::isfinite(mag)) {
-      const double s = f_max / mag;
-      fx *= s;
-      fy *= s;
-      fz *= s;
-    }
+    detail::clip_force(fx, fy, fz, m.prepared[i].f_max);
     const Vec3<float> f(static_cast<float>(fx), static_cast<float>(fy), static_cast<float>(fz));
     if (!finite3(f))
       throw Error("query " + std::to_string(i) +

@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "gmapp/core/config.hpp"
 #include "gmapp/heuristics/list.hpp"
 
 namespace gmapp::exec::detail {
@@ -32,6 +33,38 @@ struct Partial {
   float min_clearance;  ///< +inf when nothing was in range
   std::uint32_t count = 0;
 };
+
+/// The agent as the formulas see it, from a prepared query.
+template <class T>
+GMAPP_HD GMAPP_INLINE AgentView<T> agent_view(const PreparedQuery& q) {
+  return make_agent_view<T>(Vec3<float>(q.px, q.py, q.pz), Vec3<float>(q.vx, q.vy, q.vz), Vec3<float>(q.gx, q.gy, q.gz),
+                            q.k_f, q.r_d, q.r_a, q.eps, q.seed, q.k_r);
+}
+
+/// One sphere of Algorithm 1's loop (lines 5-11): its contribution where it is within r_d (line 8),
+/// and its clearance where it is within the query's reach. The scalar reference and the CUDA
+/// kernels run exactly this; the SIMD loop runs its masked equivalent.
+template <class H, class T>
+GMAPP_HD GMAPP_INLINE void accumulate_sphere(const AgentView<T>& a, const T& reach, const SphereView<T>& s, Vec3<T>& f,
+                                             T& min_c, std::uint32_t& count) {
+  const PairGeometry<T> g = pair_geometry(a, s);
+  if (g.active) {
+    f += contribution<H>(a, s, g);
+    ++count;
+  }
+  if (g.d_o <= reach && g.clearance < min_c) min_c = g.clearance;
+}
+
+/// The summed force clipped to f_max (> 0; 0 = no clip), in double: one definition for every backend.
+GMAPP_HD GMAPP_INLINE void clip_force(double& fx, double& fy, double& fz, double f_max) {
+  const double mag2 = fx * fx + fy * fy + fz * fz;
+  if (f_max > 0.0 && mag2 > f_max * f_max && mag2 < 1.0e300) {
+    const double s = f_max / ops::sqrt(mag2);
+    fx *= s;
+    fy *= s;
+    fz *= s;
+  }
+}
 
 /// Scalar reference loops over all spheres (cpu_scalar.cpp), in float or in double.
 void reduce_scalar_float(const PreparedQuery& q, const WorldView& w, Partial& out);

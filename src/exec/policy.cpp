@@ -14,6 +14,9 @@ const char* to_string(Backend b) {
     case Backend::cpu_simd: return "simd";
     case Backend::cpu_grid: return "grid";
     case Backend::cuda: return "cuda";
+    case Backend::cuda_alg1: return "cuda_alg1";
+    case Backend::cuda_brute: return "cuda_brute";
+    case Backend::cuda_grid: return "cuda_grid";
   }
   return "?";
 }
@@ -29,9 +32,11 @@ const char* to_string(SimdTarget t) {
 }
 
 Backend backend_from_name(const std::string& name) {
-  for (Backend b : {Backend::cpu_scalar, Backend::cpu_scalar_double, Backend::cpu_simd, Backend::cpu_grid, Backend::cuda})
+  for (Backend b : {Backend::cpu_scalar, Backend::cpu_scalar_double, Backend::cpu_simd, Backend::cpu_grid, Backend::cuda,
+                    Backend::cuda_alg1, Backend::cuda_brute, Backend::cuda_grid})
     if (name == to_string(b)) return b;
-  throw Error("unknown backend '" + name + "' (valid: scalar, scalar_double, simd, grid, cuda)");
+  throw Error("unknown backend '" + name +
+              "' (valid: scalar, scalar_double, simd, grid, cuda, cuda_alg1, cuda_brute, cuda_grid)");
 }
 
 std::vector<SimdTarget> simd_targets_available() {

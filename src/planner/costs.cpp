@@ -9,33 +9,9 @@ namespace gmapp::planner {
 
 Costs rollout_costs(const Vec3<float>* p, const float* clearance, std::size_t n_k, const Vec3<float>& g,
                     const CostParams& cp, const CostWeights& w) {
-  Costs c;
-  if (n_k == 0) return c;
-  const double nk = static_cast<double>(n_k);
-  double goal = 0, obs = 0, len = 0, jerk = 0;
-  for (std::size_t k = 0; k < n_k; ++k) {
-    const double dg = norm(Vec3<double>::cast(p[k] - g));
-    goal += std::min(dg, double(cp.r_goal)) / cp.r_goal;                    // eq. cost_goal
-    const double dobs = std::max(0.0, static_cast<double>(clearance[k]));  // +inf saturates below
-    obs += 1.0 - std::min(dobs, double(cp.r_obs)) / cp.r_obs;             // eq. cost_obs
-    if (k >= 1) len += norm(Vec3<double>::cast(p[k] - p[k - 1]));        // L_path, k = 2..N_k
-    if (k >= 3) {                                                         // J, k = 4..N_k
-      const Vec3<double> j = Vec3<double>::cast(p[k]) - Vec3<double>::cast(p[k - 1]) * 3.0 +
-                             Vec3<double>::cast(p[k - 2]) * 3.0 - Vec3<double>::cast(p[k - 3]);
-      jerk += squared_norm(j);
-    }
-  }
-  c.goal = static_cast<float>(goal / nk);
-  c.obs = static_cast<float>(obs / nk);
-  const double d1 = norm(Vec3<double>::cast(p[0] - g));
-  if (len >= d1)
-    c.path = len > 0 ? static_cast<float>(1.0 - d1 / len) : 0.0f;  // eq. cost_path
-  else
-    c.path = static_cast<float>(1.0 - len / d1);
-  const double dt4 = std::pow(double(cp.dt), 4.0);
-  c.smooth = static_cast<float>(std::min(1.0, jerk / (nk * dt4 * double(cp.a_max) * cp.a_max)));  // eq. cost_smooth
-  c.total = w.goal * c.goal + w.obs * c.obs + w.path * c.path + w.smooth * c.smooth;
-  return c;
+  CostAccumulator acc;
+  for (std::size_t k = 0; k < n_k; ++k) acc.add(p[k], clearance[k], g, cp);
+  return acc.finish(cp, w);
 }
 
 int select_best(const std::vector<float>& costs, int current, float alpha) {

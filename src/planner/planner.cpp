@@ -6,6 +6,9 @@
 
 #include "gmapp/core/error.hpp"
 #include "gmapp/heuristics/registry.hpp"
+#if defined(GMAPP_WITH_CUDA)
+#include "cuda_backend.hpp"
+#endif
 
 namespace gmapp::planner {
 
@@ -20,6 +23,23 @@ bool finite_state(const AgentState& s) {
   return true;
 }
 }  // namespace
+
+struct Planner::Gpu {
+#if defined(GMAPP_WITH_CUDA)
+  std::unique_ptr<exec::detail::CudaRollouts> rollouts;
+#endif
+};
+
+Planner::~Planner() = default;
+Planner::Planner(Planner&&) noexcept = default;
+Planner& Planner::operator=(Planner&&) noexcept = default;
+
+void Planner::set_world(world::SnapshotPtr snapshot) {
+#if defined(GMAPP_WITH_CUDA)
+  if (gpu_ && snapshot) gpu_->rollouts->set_world(snapshot);
+#endif
+  engine_.set_world(std::move(snapshot));
+}
 
 Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& settings, const exec::Policy& policy)
     : agents_(std::move(agents)), settings_(settings), engine_(policy) {
@@ -46,7 +66,6 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
   const std::size_t n = agents_.size(), k = static_cast<std::size_t>(settings_.steps);
   queries_.resize(n);
   forces_.resize(n);
-  positions_.resize(k);
   totals_.resize(n);
   Rollouts& r = result_.rollouts;
   r.agents = static_cast<int>(n);
@@ -55,6 +74,36 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
   r.twists.resize(n * k);
   r.clearance.resize(n * k);
   r.costs.resize(n);
+#if defined(GMAPP_WITH_CUDA)
+  if (policy.backend == exec::Backend::cuda) {
+    std::vector<exec::detail::RolloutAgent> ra(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const AgentConfig& a = agents_[i];
+      exec::detail::PreparedQuery& q = ra[i].query;
+      q = exec::detail::PreparedQuery{};
+      q.k_f = a.params.k_f;
+      q.r_d = a.params.r_d;
+      q.r_a = a.params.r_a;
+      q.eps = a.params.eps;
+      q.f_max = a.params.f_max;
+      q.k_r = a.params.k_r;
+      q.reach = std::max(a.params.r_d, settings_.cost.r_obs);
+      q.seed = a.params.seed;
+      q.heuristic = a.heuristic;
+      ra[i].gains = a.gains;
+      ra[i].inertia = a.inertia;
+    }
+    exec::detail::RolloutSpec spec;
+    spec.steps = settings_.steps;
+    spec.dt = settings_.dt;
+    spec.cost = settings_.cost;
+    spec.weights = settings_.weights;
+    spec.min_clearance = settings_.min_clearance;
+    gpu_ = std::make_unique<Gpu>();
+    gpu_->rollouts = exec::detail::make_cuda_rollouts(policy.stream);
+    gpu_->rollouts->set_agents(ra, spec);
+  }
+#endif
 }
 
 const PlanResult& Planner::plan(const AgentState& s, const Motorf& goal) {
@@ -62,32 +111,39 @@ const PlanResult& Planner::plan(const AgentState& s, const Motorf& goal) {
   if (!finite_state(s)) throw Error("planner: the robot state is not finite");
   Rollouts& r = result_.rollouts;
   const int n = r.agents, steps = r.steps;
-  std::vector<AgentState>& state = states_;
-  state.assign(static_cast<std::size_t>(n), s);
-  for (int k = 0; k < steps; ++k) {
-    for (int a = 0; a < n; ++a) {
-      queries_[a] = make_query(agents_[a], state[a], goal);
-      queries_[a].distance_cutoff = settings_.cost.r_obs;
-    }
-    engine_.reduce(queries_.data(), queries_.size(), forces_.data());  // one batched call per step
-    for (int a = 0; a < n; ++a) {
-      const std::size_t at = static_cast<std::size_t>(a) * steps + k;
-      r.poses[at] = state[a].pose;
-      r.twists[at] = state[a].twist;
-      r.clearance[at] = forces_[a].min_distance;
-      if (k + 1 < steps) state[a] = step_point_mass(agents_[a], state[a], goal, forces_[a].wrench, settings_.dt);
-    }
+#if defined(GMAPP_WITH_CUDA)
+  if (gpu_) {
+    if (std::fabs(s.pose.rotor.squared_norm() - 1.0f) > 1e-3f ||
+        std::fabs(goal.rotor.squared_norm() - 1.0f) > 1e-3f)
+      throw Error("planner: the robot pose or the goal rotor is not a unit quaternion");
+    gpu_->rollouts->run(s, goal, r.poses.data(), r.twists.data(), r.clearance.data(), r.costs.data());
+    for (int a = 0; a < n; ++a) totals_[a] = r.costs[a].total;
   }
-  for (int a = 0; a < n; ++a) {
-    for (int k = 0; k < steps; ++k) positions_[k] = r.pose(a, k).translation;
-    r.costs[a] = rollout_costs(positions_.data(), r.clearance.data() + static_cast<std::size_t>(a) * steps,
-                               static_cast<std::size_t>(steps), goal.translation, settings_.cost, settings_.weights);
-    if (settings_.min_clearance > 0.0f) {
-      const float* c = r.clearance.data() + static_cast<std::size_t>(a) * steps;
-      const float worst = *std::min_element(c, c + steps);
-      if (worst < settings_.min_clearance) r.costs[a].total += kCollisionPenalty + (settings_.min_clearance - worst);
+#endif
+  if (!gpu_) {
+    std::vector<AgentState>& state = states_;
+    state.assign(static_cast<std::size_t>(n), s);
+    for (int k = 0; k < steps; ++k) {
+      for (int a = 0; a < n; ++a) {
+        queries_[a] = make_query(agents_[a], state[a], goal);
+        queries_[a].distance_cutoff = settings_.cost.r_obs;
+      }
+      engine_.reduce(queries_.data(), queries_.size(), forces_.data());  // one batched call per step
+      for (int a = 0; a < n; ++a) {
+        const std::size_t at = static_cast<std::size_t>(a) * steps + k;
+        r.poses[at] = state[a].pose;
+        r.twists[at] = state[a].twist;
+        r.clearance[at] = forces_[a].min_distance;
+        if (k + 1 < steps) state[a] = step_point_mass(agents_[a], state[a], goal, forces_[a].wrench, settings_.dt);
+      }
     }
-    totals_[a] = r.costs[a].total;
+    for (int a = 0; a < n; ++a) {
+      CostAccumulator acc;
+      const float* c = r.clearance.data() + static_cast<std::size_t>(a) * steps;
+      for (int k = 0; k < steps; ++k) acc.add(r.pose(a, k).translation, c[k], goal.translation, settings_.cost);
+      r.costs[a] = acc.finish(settings_.cost, settings_.weights, settings_.min_clearance);
+      totals_[a] = r.costs[a].total;
+    }
   }
   result_.previous = result_.best;
   result_.best = select_best(totals_, result_.previous, settings_.alpha);

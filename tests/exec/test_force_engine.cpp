@@ -205,12 +205,18 @@ TEST(Engine, BadInputIsRejectedWithoutTouchingResults) {
 
 TEST(Engine, PolicyErrorsAreClear) {
   EXPECT_THROW(ForceEngine(cpu_simd.with_threads(-1)), Error);
-  try {
-    ForceEngine e(cuda);
-    FAIL() << "cuda engine constructed on a build or machine without the CUDA backend";
-  } catch (const Error& err) {
-    EXPECT_NE(std::string(err.what()).find("exec::cuda"), std::string::npos);
+  if (!cuda_available()) {
+    for (const Policy& p : {cuda, cuda_alg1, cuda_brute, cuda_grid}) {
+      try {
+        ForceEngine e(p);
+        FAIL() << "cuda engine constructed on a build or machine without the CUDA backend";
+      } catch (const Error& err) {
+        EXPECT_NE(std::string(err.what()).find(std::string("exec::") + to_string(p.backend)), std::string::npos) << err.what();
+        EXPECT_NE(std::string(err.what()).find(cuda_unavailable_reason()), std::string::npos) << err.what();
+      }
+    }
   }
+  EXPECT_EQ(backend_from_name("cuda_alg1"), Backend::cuda_alg1);
   EXPECT_EQ(backend_from_name("grid"), Backend::cpu_grid);
   EXPECT_THROW(backend_from_name("gpu"), Error);
   const auto avail = simd_targets_available();

@@ -15,8 +15,16 @@ enum class Backend {
   cpu_scalar_double,  ///< the same loop evaluated in double: the reference the tests compare against
   cpu_simd,           ///< SIMD over all spheres (best instruction set chosen at run time)
   cpu_grid,           ///< SIMD over the grid cells within the cutoff: the same answer, less work
-  cuda,               ///< the CUDA backend
+  cuda,               ///< the fastest CUDA path: grid kernel for force queries, whole-rollout kernel in the planner
+  cuda_alg1,          ///< Algorithm 1 as published: one sphere a thread, one kernel and stream per heuristic
+  cuda_brute,         ///< all spheres, all agents in one launch, warp-shuffle reductions
+  cuda_grid,          ///< one launch over the grid cells within each agent's cutoff
 };
+
+/// True for the CUDA backends.
+constexpr bool is_cuda(Backend b) {
+  return b == Backend::cuda || b == Backend::cuda_alg1 || b == Backend::cuda_brute || b == Backend::cuda_grid;
+}
 
 /// SIMD instruction sets the CPU loops are compiled for. `best` picks the widest the CPU supports.
 enum class SimdTarget { best, sse2, avx2, avx512 };
@@ -50,10 +58,13 @@ inline constexpr Policy cpu_scalar_double{Backend::cpu_scalar_double};
 inline constexpr Policy cpu_simd{Backend::cpu_simd};
 inline constexpr Policy cpu_grid{Backend::cpu_grid};
 inline constexpr Policy cuda{Backend::cuda};
+inline constexpr Policy cuda_alg1{Backend::cuda_alg1};
+inline constexpr Policy cuda_brute{Backend::cuda_brute};
+inline constexpr Policy cuda_grid{Backend::cuda_grid};
 
 const char* to_string(Backend b);
 const char* to_string(SimdTarget t);
-/// "scalar", "scalar_double", "simd", "grid", "cuda"; throws gmapp::Error listing the valid names.
+/// "scalar", "scalar_double", "simd", "grid", "cuda", "cuda_alg1", "cuda_brute", "cuda_grid"; throws gmapp::Error listing the valid names.
 Backend backend_from_name(const std::string& name);
 
 /// Instruction sets this binary was built for and this CPU runs, narrowest first.

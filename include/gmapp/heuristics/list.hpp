@@ -37,7 +37,7 @@ constexpr int kHeuristicCount = 0
 
 /// Calls f(H{}) with the heuristic type named by id; returns what f returns.
 template <class F>
-GMAPP_HD decltype(auto) visit_heuristic(HeuristicId id, F&& f) {
+decltype(auto) visit_heuristic(HeuristicId id, F&& f) {
   switch (id) {
 #define GMAPP_X_CASE(T, id_) \
   case HeuristicId::id_:     \
@@ -47,5 +47,20 @@ GMAPP_HD decltype(auto) visit_heuristic(HeuristicId id, F&& f) {
   }
   return f(::gmapp::heuristics::Apf{});  // unreachable for valid ids
 }
+
+#if defined(__CUDACC__)
+/// The same dispatch in device code (f a device lambda).
+template <class F>
+__device__ void visit_heuristic_device(HeuristicId id, F&& f) {
+  switch (id) {
+#define GMAPP_X_CASE(T, id_) \
+  case HeuristicId::id_:     \
+    f(T{});                  \
+    return;
+    GMAPP_HEURISTICS(GMAPP_X_CASE)
+#undef GMAPP_X_CASE
+  }
+}
+#endif
 
 }  // namespace gmapp

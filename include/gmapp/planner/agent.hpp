@@ -50,7 +50,7 @@ struct AgentState {
 
 /// f_a = K·log(ξ⁻¹ ξ_g) − D·v in the body frame. The error uses the shorter of the two rotors of
 /// ξ⁻¹ξ_g (canonical()), so an agent never turns the long way round.
-inline Wrench<float> attractor(const AttractorGains& k, const AgentState& s, const Motorf& goal) {
+GMAPP_HD inline Wrench<float> attractor(const AttractorGains& k, const AgentState& s, const Motorf& goal) {
   const Twist<float> e = s.pose.between(goal).canonical().log();
   return Wrench<float>(e.angular * k.k_ang - s.twist.angular * k.d_ang, e.linear * k.k_lin - s.twist.linear * k.d_lin);
 }
@@ -67,26 +67,33 @@ inline exec::AgentQuery make_query(const AgentConfig& a, const AgentState& s, co
 }
 
 /// One integration step given the repulsive wrench f_r (world frame, as the force engine returns).
-inline AgentState step_point_mass(const AgentConfig& a, const AgentState& s, const Motorf& goal,
-                                  const Wrench<float>& f_r_world, float dt) {
-  const Wrench<float> fa = attractor(a.gains, s, goal);
+/// Host and device: the CPU planner, the controller and the CUDA rollout kernel all step with it.
+GMAPP_HD inline AgentState step_point_mass(const AttractorGains& gains, const Inertia& inertia, const AgentState& s,
+                                           const Motorf& goal, const Wrench<float>& f_r_world, float dt) {
+  const Wrench<float> fa = attractor(gains, s, goal);
   const Rotor<float> r_inv = s.pose.rotor.reverse();
   const Vec3<float> f = fa.force + r_inv.rotate(f_r_world.force);
   const Vec3<float> m = fa.torque + r_inv.rotate(f_r_world.torque);
-  const Vec3<float> acc_lin = f * (1.0f / a.inertia.mass);
-  const Vec3<float> acc_ang = m * (1.0f / a.inertia.rot_inertia);
+  const Vec3<float> acc_lin = f * (1.0f / inertia.mass);
+  const Vec3<float> acc_ang = m * (1.0f / inertia.rot_inertia);
   AgentState n;
   n.twist = Twist<float>(s.twist.angular + acc_ang * (0.5f * dt), s.twist.linear + acc_lin * (0.5f * dt));
-  auto clip = [](Vec3<float>& v, float lim) {
-    if (lim <= 0.0f) return;
-    const float l = norm(v);
-    if (l > lim) v = v * (lim / l);
-  };
-  clip(n.twist.linear, a.inertia.v_max);
-  clip(n.twist.angular, a.inertia.w_max);
+  if (inertia.v_max > 0.0f) {
+    const float l = norm(n.twist.linear);
+    if (l > inertia.v_max) n.twist.linear = n.twist.linear * (inertia.v_max / l);
+  }
+  if (inertia.w_max > 0.0f) {
+    const float l = norm(n.twist.angular);
+    if (l > inertia.w_max) n.twist.angular = n.twist.angular * (inertia.w_max / l);
+  }
   n.pose = s.pose * Motorf::exp(n.twist * dt);
   n.pose.rotor = n.pose.rotor.normalized();  // keep the rotor unit over long rollouts
   return n;
+}
+
+inline AgentState step_point_mass(const AgentConfig& a, const AgentState& s, const Motorf& goal,
+                                  const Wrench<float>& f_r_world, float dt) {
+  return step_point_mass(a.gains, a.inertia, s, goal, f_r_world, dt);
 }
 
 }  // namespace gmapp::planner

@@ -7,24 +7,9 @@
 #include <vector>
 
 #include "gmapp/core/vec3.hpp"
+#include "gmapp/planner/cost_terms.hpp"
 
 namespace gmapp::planner {
-
-struct CostParams {
-  float r_goal = 0.3f;  ///< r_d of the goal-distance cost, m
-  float r_obs = 0.3f;   ///< r_d of the obstacle-distance cost, m
-  float a_max = 10.0f;  ///< a_max of the smoothness normalisation, m/s²
-  float dt = 0.02f;     ///< Δt between trajectory samples, s
-};
-
-struct CostWeights {
-  float goal = 1.0f, obs = 1.0f, path = 1.0f, smooth = 1.0f;  ///< w_1 .. w_4
-};
-
-struct Costs {
-  float goal = 0, obs = 0, path = 0, smooth = 0;  ///< C_{i,1..4}
-  float total = 0;                                ///< Σ w_j C_{i,j}
-};
 
 /// Costs of one trajectory p^(1..N_k) with obstacle clearances d^(1..N_k) (m; +inf = nothing within
 /// reach; negative = penetration, counted as 0) against the goal position g.

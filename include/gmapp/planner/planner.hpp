@@ -27,9 +27,6 @@ struct PlannerSettings {
   float min_clearance = 0.02f;
 };
 
-/// Added to the total cost of a rollout that violates PlannerSettings::min_clearance.
-constexpr float kCollisionPenalty = 100.0f;
-
 /// The rollouts of one planning cycle: agent a's sample k is at index a·steps + k. Sample 0 is the
 /// robot state the cycle started from.
 struct Rollouts {
@@ -52,9 +49,14 @@ class Planner {
  public:
   /// Throws gmapp::Error on an empty agent list, invalid parameters, steps < 2, dt <= 0 or alpha
   /// outside (0, 1].
+  /// With exec::cuda the whole rollout of all agents runs on the GPU in one launch; the other CUDA
+  /// policies (cuda_alg1, cuda_brute, cuda_grid) and the CPU ones query the force engine once per step.
   Planner(std::vector<AgentConfig> agents, const PlannerSettings& settings, const exec::Policy& policy = exec::cpu_grid);
+  ~Planner();
+  Planner(Planner&&) noexcept;
+  Planner& operator=(Planner&&) noexcept;
 
-  void set_world(world::SnapshotPtr snapshot) { engine_.set_world(std::move(snapshot)); }
+  void set_world(world::SnapshotPtr snapshot);
   const world::SnapshotPtr& world() const { return engine_.world(); }
 
   /// One planning cycle from the robot state s towards goal. The result stays valid until the
@@ -67,6 +69,8 @@ class Planner {
   /// Forget the agent in control (the next cycle selects by plain argmin).
   void reset() { result_.best = -1; }
   exec::ForceEngine& engine() { return engine_; }
+  /// True when plan() runs the rollouts on the GPU (exec::cuda).
+  bool gpu_rollouts() const { return gpu_ != nullptr; }
 
  private:
   std::vector<AgentConfig> agents_;
@@ -76,8 +80,9 @@ class Planner {
   std::vector<AgentState> states_;
   std::vector<exec::AgentQuery> queries_;
   std::vector<exec::ForceResult> forces_;
-  std::vector<Vec3<float>> positions_;
   std::vector<float> totals_;
+  struct Gpu;
+  std::unique_ptr<Gpu> gpu_;
 };
 
 /// The paper's MULTI ensemble: each heuristic (apf, mfi, goal, obstacle, goal_obstacle, random)

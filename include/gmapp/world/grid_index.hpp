@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "gmapp/core/vec3.hpp"
+#include "gmapp/world/grid_view.hpp"
 #include "gmapp/world/sphere_world.hpp"
 
 namespace gmapp::world {
@@ -53,57 +54,38 @@ class GridIndex {
   template <class F>
   void for_each_run(const Vec3<float>& p, float radius, F&& f) const {
     if (n_ == 0) return;
-    // The margin covers float rounding of cell coordinates and of the callers' exact tests.
-    const float rr = radius * (1.0f + 1e-5f) + 1e-3f * cell_ + margin_;
-    int lo[3], hi[3];
-    const float pc[3] = {p.x, p.y, p.z};
-    const float oc[3] = {origin_.x, origin_.y, origin_.z};
-    const int dims[3] = {nx_, ny_, nz_};
-    for (int a = 0; a < 3; ++a) {
-      const float l = (pc[a] - rr - oc[a]) / cell_;
-      const float h = (pc[a] + rr - oc[a]) / cell_;
-      if (!(h >= 0.0f) || !(l < static_cast<float>(dims[a]))) return;  // box misses the grid (or NaN)
-      lo[a] = l <= 0.0f ? 0 : static_cast<int>(l);
-      hi[a] = h >= static_cast<float>(dims[a] - 1) ? dims[a] - 1 : static_cast<int>(h);
-    }
-    const float rr2 = rr * rr;
-    for (int iz = lo[2]; iz <= hi[2]; ++iz) {
-      const float dz = axis_gap(p.z, origin_.z, iz, nz_);
-      for (int iy = lo[1]; iy <= hi[1]; ++iy) {
-        const float dy = axis_gap(p.y, origin_.y, iy, ny_);
-        const float left = rr2 - (dy * dy + dz * dz);
-        if (left < 0.0f) continue;
-        // Only the cells of this row that the query sphere's chord reaches.
-        const float half = std::sqrt(left);
-        const float l = (p.x - half - origin_.x) / cell_, h = (p.x + half - origin_.x) / cell_;
-        if (!(l < static_cast<float>(hi[0] + 1)) || !(h >= static_cast<float>(lo[0]))) continue;
-        const int x0 = l <= static_cast<float>(lo[0]) ? lo[0] : static_cast<int>(l);
-        const int x1 = h >= static_cast<float>(hi[0]) ? hi[0] : static_cast<int>(h);
-        if (x0 > x1) continue;
-        const std::size_t row = (static_cast<std::size_t>(iz) * ny_ + iy) * nx_;
-        const std::uint32_t b = cell_start_[row + x0];
-        const std::uint32_t e = cell_start_[row + x1 + 1];
-        if (b < e) f(b, e);
-      }
+    const GridView g = view();
+    const GridQueryBox box = grid_query_box(g, p, radius);
+    const int rows = box.rows();
+    for (int row = 0; row < rows; ++row) {
+      std::uint32_t b, e;
+      grid_row_run(g, box, p, row, &b, &e);
+      if (b < e) f(b, e);
     }
   }
+
+  /// The cell list as plain numbers (pointers into this index).
+  GridView view() const {
+    GridView g;
+    g.ox = origin_.x;
+    g.oy = origin_.y;
+    g.oz = origin_.z;
+    g.cell = cell_;
+    g.margin = margin_;
+    g.nx = nx_;
+    g.ny = ny_;
+    g.nz = nz_;
+    g.cell_start = cell_start_.data();
+    return g;
+  }
+  /// Rounding allowance of the run enumeration, m.
+  float margin() const { return margin_; }
 
   /// Indices (in the source world) of all spheres whose surface is within `radius` of p:
   /// ‖c − p‖ − r <= radius. Sorted ascending. Exact.
   std::vector<std::uint32_t> query(const Vec3<float>& p, float radius) const;
 
  private:
-  // Distance from coordinate v to the slab of cell i along one axis (0 inside). Cells at the grid
-  // border extend to infinity (clamped spheres live there), so their gap is taken only inwards.
-  float axis_gap(float v, float o, int i, int n) const {
-    const float lo = o + static_cast<float>(i) * cell_;
-    const float hi = lo + cell_;
-    float g = 0.0f;
-    if (i > 0 && v < lo) g = lo - v;
-    if (i < n - 1 && v > hi) g = v - hi;
-    return g;
-  }
-
   std::size_t n_ = 0;
   std::vector<float> x_, y_, z_, r_;
   std::vector<std::uint32_t> order_, cell_start_;

@@ -1,0 +1,119 @@
+// One planning cycle (N_a agents × N_k steps, MULTI's heuristics) on every path this build has:
+// the CPU grid planner, Algorithm 1 as published (cuda_alg1: one kernel and stream per heuristic
+// type, a host round trip per step), the warp-shuffle brute force and the grid kernel (also a
+// round trip per step), and the whole-rollout kernel (exec::cuda: one launch per cycle). Wall
+// worlds of N_O ∈ {1k, 10k, 100k, 1M} spheres; the agents start 0.5 m in front of the first wall.
+//
+//   ./build/benchmarks/bench_cycle                       # everything (CUDA paths need a GPU)
+//   ./build/benchmarks/bench_cycle --benchmark_filter=/11x200
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <memory>
+#include <string>
+#include <tuple>
+
+#include "gmapp/planner/planner.hpp"
+#include "wall_world.hpp"
+
+namespace {
+using namespace gmapp;
+
+using Key = std::tuple<std::string, std::size_t, int, int>;  // path, N_O, N_a, N_k
+std::map<Key, double> g_ms;
+std::map<std::string, Key> g_names;
+
+const world::SnapshotPtr& world_of(std::size_t n) {
+  static std::map<std::size_t, world::SnapshotPtr> cache;
+  auto& s = cache[n];
+  if (!s) s = world::make_snapshot(bench::wall_world(n).world);
+  return s;
+}
+
+void cycle(benchmark::State& state, exec::Policy policy, std::size_t n, int agents, int steps) {
+  auto ens = planner::multi_ensemble();
+  ens.resize(static_cast<std::size_t>(agents));
+  planner::PlannerSettings ps;
+  ps.steps = steps;
+  std::unique_ptr<planner::Planner> p;
+  try {
+    p = std::make_unique<planner::Planner>(ens, ps, policy);
+  } catch (const std::exception& e) {
+    state.SkipWithError(e.what());
+    return;
+  }
+  p->set_world(world_of(n));
+  planner::AgentState s;
+  s.pose = Motorf::from_translation({0.0f, -0.5f, 0.0f});
+  s.twist = Twist<float>({}, {0.0f, 0.3f, 0.0f});
+  const Motorf goal = Motorf::from_translation({0.0f, 2.5f, 0.0f});
+  p->plan(s, goal);  // warm-up: uploads, first launch
+  for (auto _ : state) {
+    p->reset();
+    benchmark::DoNotOptimize(p->plan(s, goal).best);
+  }
+  state.counters["spheres"] = static_cast<double>(world_of(n)->size());
+  state.counters["us_per_step"] = benchmark::Counter(static_cast<double>(state.iterations()) * steps * 1e-6,
+                                                     benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+class TableReporter : public benchmark::ConsoleReporter {
+ public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const Run& r : runs) {
+      const auto it = g_names.find(r.run_name.function_name);
+      if (it == g_names.end() || r.error_occurred || r.run_type != Run::RT_Iteration) continue;
+      g_ms[it->second] = r.GetAdjustedRealTime() * 1e-3 / 1.0;  // reported in µs -> ms
+    }
+    ConsoleReporter::ReportRuns(runs);
+  }
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  const std::size_t sizes[] = {1000, 10000, 100000, 1000000};
+  const int agent_counts[] = {1, 2, 11};
+  const int step_counts[] = {50, 100, 200};
+  const std::pair<const char*, exec::Policy> paths[] = {{"cpu_grid", exec::cpu_grid},
+                                                        {"cuda_alg1", exec::cuda_alg1},
+                                                        {"cuda_brute", exec::cuda_brute},
+                                                        {"cuda_grid", exec::cuda_grid},
+                                                        {"cuda_rollout", exec::cuda}};
+  for (std::size_t n : sizes)
+    for (int na : agent_counts)
+      for (int nk : step_counts)
+        for (const auto& [name, policy] : paths) {
+          if (exec::is_cuda(policy.backend) && !exec::cuda_available()) continue;
+          const std::string b = std::string(name) + "/" + std::to_string(n) + "/" + std::to_string(na) + "x" + std::to_string(nk);
+          g_names[b] = Key{name, n, na, nk};
+          benchmark::RegisterBenchmark(b.c_str(), [policy = policy, n, na, nk](benchmark::State& s) { cycle(s, policy, n, na, nk); })
+              ->Unit(benchmark::kMicrosecond)
+              ->UseRealTime();
+        }
+  TableReporter rep;
+  benchmark::RunSpecifiedBenchmarks(&rep);
+  benchmark::Shutdown();
+
+  std::printf("\nPlanning cycle, ms (median of the run's iterations), MULTI heuristics, wall worlds; ratios in this run\n");
+  std::printf("%8s %7s %10s %10s %10s %10s %10s %10s %10s\n", "spheres", "NaxNk", "cpu_grid", "alg1", "brute", "grid",
+              "rollout", "alg1/roll", "cpu/roll");
+  for (std::size_t n : sizes)
+    for (int na : agent_counts)
+      for (int nk : step_counts) {
+        auto get = [&](const char* p) {
+          const auto it = g_ms.find(Key{p, n, na, nk});
+          return it == g_ms.end() ? 0.0 : it->second;
+        };
+        const double c = get("cpu_grid"), a = get("cuda_alg1"), b = get("cuda_brute"), g = get("cuda_grid"),
+                     r = get("cuda_rollout");
+        if (c == 0 && a == 0 && r == 0) continue;
+        auto ratio = [](double x, double y) { return (x > 0 && y > 0) ? x / y : 0.0; };
+        std::printf("%8zu %3dx%-3d %10.3f %10.3f %10.3f %10.3f %10.3f %9.1fx %9.1fx\n", n, na, nk, c, a, b, g, r,
+                    ratio(a, r), ratio(c, r));
+      }
+  return 0;
+}

@@ -1,0 +1,242 @@
+// Shared by the CUDA translation units: error checks, the device mirror of a world snapshot, and
+// the per-block force reductions every kernel is built from. The formulas come from the heuristic
+// headers (one source for CPU and GPU); this file only decides which spheres a thread visits.
+#pragma once
+
+#include <cub/block/block_scan.cuh>
+#include <cuda_runtime.h>
+
+#include <cstdint>
+#include <cstring>
+#include <string>
+
+#include "gmapp/core/error.hpp"
+#include "gmapp/heuristics/list.hpp"
+#include "gmapp/world/grid_view.hpp"
+#include "gmapp/world/snapshot.hpp"
+#include "kernels.hpp"
+
+namespace gmapp::exec::detail {
+
+inline void cuda_check(cudaError_t e, const char* what) {
+  if (e != cudaSuccess) throw Error(std::string("CUDA: ") + what + ": " + cudaGetErrorString(e));
+}
+#define GMAPP_CUDA(call) ::gmapp::exec::detail::cuda_check((call), #call)
+#define GMAPP_CUDA_LAUNCHED(what) ::gmapp::exec::detail::cuda_check(cudaGetLastError(), what)
+
+/// Device pointers of a world snapshot.
+struct DeviceWorldView {
+  const float4* s = nullptr;   ///< (x, y, z, r) of the sorted spheres
+  const float4* nn = nullptr;  ///< nearest-neighbour offsets (w unused); null without neighbours
+  std::uint32_t n = 0;
+  float max_radius = 0.0f;
+  world::GridView grid;        ///< cell_start is a device pointer
+};
+
+/// Device buffer that only grows.
+template <class T>
+struct DeviceBuffer {
+  T* p = nullptr;
+  std::size_t cap = 0;
+  void reserve(std::size_t n) {
+    if (n <= cap) return;
+    if (p) cudaFree(p);
+    p = nullptr;
+    cap = 0;
+    GMAPP_CUDA(cudaMalloc(&p, n * sizeof(T)));
+    cap = n;
+  }
+  ~DeviceBuffer() {
+    if (p) cudaFree(p);
+  }
+};
+template <class T>
+struct PinnedBuffer {
+  T* p = nullptr;
+  std::size_t cap = 0;
+  void reserve(std::size_t n) {
+    if (n <= cap) return;
+    if (p) cudaFreeHost(p);
+    p = nullptr;
+    cap = 0;
+    GMAPP_CUDA(cudaMallocHost(&p, n * sizeof(T)));
+    cap = n;
+  }
+  ~PinnedBuffer() {
+    if (p) cudaFreeHost(p);
+  }
+};
+
+/// The world on the device, double-buffered: a new snapshot is staged in pinned memory and copied
+/// asynchronously on the upload stream into the slot not in use; work on the compute stream waits
+/// for that copy through an event. Buffers grow, never shrink: no allocation once sized.
+class DeviceWorld {
+ public:
+  DeviceWorld();
+  ~DeviceWorld();
+  DeviceWorld(const DeviceWorld&) = delete;
+  DeviceWorld& operator=(const DeviceWorld&) = delete;
+  /// Uploads snap unless it is already current; `compute` then waits for the copy.
+  void set(const world::SnapshotPtr& snap, cudaStream_t compute);
+  const DeviceWorldView& view() const { return slots_[cur_].view; }
+  bool has_world() const { return snap_ != nullptr; }
+  const world::SnapshotPtr& snapshot() const { return snap_; }
+
+ private:
+  struct Slot {
+    DeviceBuffer<float4> s, nn;
+    DeviceBuffer<std::uint32_t> cells;
+    DeviceWorldView view;
+  };
+  Slot slots_[2];
+  int cur_ = 0;
+  PinnedBuffer<float4> stage_s_, stage_nn_;
+  PinnedBuffer<std::uint32_t> stage_cells_;
+  cudaStream_t upload_ = nullptr;
+  cudaEvent_t done_ = nullptr;
+  world::SnapshotPtr snap_;
+};
+
+constexpr float kInf = __builtin_huge_valf();
+
+// ---- ordered-float atomics (min clearance) --------------------------------------------------------
+__device__ __forceinline__ int float_to_ordered(float f) {
+  const int i = __float_as_int(f);
+  return i >= 0 ? i : i ^ 0x7FFFFFFF;
+}
+__host__ __device__ inline float ordered_to_float(int o) {
+#if defined(__CUDA_ARCH__)
+  return __int_as_float(o >= 0 ? o : o ^ 0x7FFFFFFF);
+#else
+  const int i = o >= 0 ? o : o ^ 0x7FFFFFFF;
+  float f;
+  std::memcpy(&f, &i, sizeof f);
+  return f;
+#endif
+}
+constexpr int kOrderedInf = 0x7F800000;  // float_to_ordered(+inf)
+
+/// A per-query result accumulated with atomics across blocks.
+struct DevicePartial {
+  double fx, fy, fz;
+  int min_c;  ///< ordered float
+  unsigned count;
+};
+
+/// What one thread accumulates.
+struct ThreadSum {
+  Vec3<float> f;
+  float min_c = kInf;
+  std::uint32_t count = 0;
+  bool any = false;
+};
+
+template <class H>
+__device__ __forceinline__ void visit_sphere(const AgentView<float>& a, float reach, const DeviceWorldView& w,
+                                             std::uint32_t i, ThreadSum& t) {
+  const float4 c = __ldg(&w.s[i]);
+  SphereView<float> s;
+  s.c = Vec3<float>(c.x, c.y, c.z);
+  s.r = c.w;
+  if constexpr (H::kUsesNeighbour) {
+    const float4 d = __ldg(&w.nn[i]);
+    s.nn = Vec3<float>(d.x, d.y, d.z);
+  }
+  float m = t.min_c;
+  accumulate_sphere<H>(a, reach, s, t.f, m, t.count);
+  t.min_c = m;
+}
+
+__device__ __forceinline__ float warp_sum(float v) {
+  for (int o = 16; o > 0; o >>= 1) v += __shfl_xor_sync(0xffffffffu, v, o);
+  return v;
+}
+__device__ __forceinline__ float warp_min(float v) {
+  for (int o = 16; o > 0; o >>= 1) v = fminf(v, __shfl_xor_sync(0xffffffffu, v, o));
+  return v;
+}
+__device__ __forceinline__ unsigned warp_sum_u(unsigned v) {
+  for (int o = 16; o > 0; o >>= 1) v += __shfl_xor_sync(0xffffffffu, v, o);
+  return v;
+}
+
+/// Block-wide reduction of the threads' sums by warp shuffles; the result is valid in thread 0.
+/// scratch: 5 · (blockDim.x / 32) floats of shared memory. Ends with a __syncthreads.
+__device__ __forceinline__ ThreadSum block_reduce(ThreadSum t, float* scratch) {
+  const int lane = threadIdx.x & 31, warp = threadIdx.x >> 5, nw = blockDim.x >> 5;
+  const float fx = warp_sum(t.f.x), fy = warp_sum(t.f.y), fz = warp_sum(t.f.z), mc = warp_min(t.min_c);
+  const unsigned cnt = warp_sum_u(t.count);
+  if (lane == 0) {
+    scratch[warp] = fx;
+    scratch[nw + warp] = fy;
+    scratch[2 * nw + warp] = fz;
+    scratch[3 * nw + warp] = mc;
+    reinterpret_cast<unsigned*>(scratch)[4 * nw + warp] = cnt;
+  }
+  __syncthreads();
+  ThreadSum r;
+  if (warp == 0) {
+    const bool in = lane < nw;
+    const float a = warp_sum(in ? scratch[lane] : 0.0f), b = warp_sum(in ? scratch[nw + lane] : 0.0f),
+                c = warp_sum(in ? scratch[2 * nw + lane] : 0.0f), m = warp_min(in ? scratch[3 * nw + lane] : kInf);
+    const unsigned k = warp_sum_u(in ? reinterpret_cast<unsigned*>(scratch)[4 * nw + lane] : 0u);
+    r.f = Vec3<float>(a, b, c);
+    r.min_c = m;
+    r.count = k;
+  }
+  __syncthreads();
+  return r;
+}
+
+/// Shared memory of the grid walk: row offsets and run starts of one tile of rows.
+template <int kThreads>
+struct GridTile {
+  using Scan = cub::BlockScan<std::uint32_t, kThreads>;
+  typename Scan::TempStorage scan;
+  std::uint32_t offset[kThreads + 1];  ///< exclusive prefix of the run lengths; offset[kThreads] = total
+  std::uint32_t begin[kThreads];
+};
+
+/// The block's share of one query over the grid runs within `radius` (centre distance): rows are
+/// taken a tile of kThreads at a time, each thread finds one row's run, a block scan lays the runs
+/// end to end, and threads rank·kThreads + tid, stepping by n_ranks·kThreads, visit the spheres.
+/// So a block of a cluster of n_ranks blocks (rank) takes every n_ranks-th sphere.
+template <class H, int kThreads>
+__device__ void grid_walk(const AgentView<float>& a, float reach, float radius, const DeviceWorldView& w,
+                          GridTile<kThreads>& tile, unsigned rank, unsigned n_ranks, ThreadSum& t) {
+  const Vec3<float> p = a.p;
+  const world::GridQueryBox box = world::grid_query_box(w.grid, p, radius);
+  const int rows = w.n == 0 ? 0 : box.rows();
+  const int tid = threadIdx.x;
+  for (int base = 0; base < rows; base += kThreads) {
+    std::uint32_t b = 0, e = 0;
+    if (base + tid < rows) world::grid_row_run(w.grid, box, p, base + tid, &b, &e);
+    const std::uint32_t len = e - b;
+    std::uint32_t excl, sum;
+    typename GridTile<kThreads>::Scan(tile.scan).ExclusiveSum(len, excl, sum);
+    tile.offset[tid] = excl;
+    tile.begin[tid] = b;
+    if (tid == 0) tile.offset[kThreads] = sum;
+    __syncthreads();
+    const std::uint32_t total = tile.offset[kThreads];
+    const int n_rows = rows - base < kThreads ? rows - base : kThreads;
+    for (std::uint32_t k = rank * kThreads + tid; k < total; k += n_ranks * kThreads) {
+      // The row holding element k: the last offset <= k.
+      int lo = 0, hi = n_rows;  // offset[lo] <= k < offset[hi]
+      while (hi - lo > 1) {
+        const int mid = (lo + hi) >> 1;
+        if (tile.offset[mid] <= k) lo = mid; else hi = mid;
+      }
+      visit_sphere<H>(a, reach, w, tile.begin[lo] + (k - tile.offset[lo]), t);
+    }
+    __syncthreads();  // the tile is reused
+  }
+}
+
+/// Calls f(H{}) for the heuristic of a query (block-uniform in every kernel: one agent a block).
+template <class F>
+__device__ __forceinline__ void with_heuristic(HeuristicId id, F&& f) {
+  visit_heuristic_device(id, f);
+}
+
+}  // namespace gmapp::exec::detail

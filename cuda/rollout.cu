@@ -1,0 +1,258 @@
+// The whole planning cycle's rollouts in one launch: for every agent, N_k steps of the force over
+// the grid cells within its cutoff, the attractor, the point-mass integration and the four costs.
+// One agent per thread-block cluster (sm_90; one block elsewhere): the blocks of a cluster share the
+// agent's spheres and combine their partial sums through distributed shared memory, so a step needs
+// two cluster barriers and no grid-wide synchronisation and no host round trip.
+#include <cooperative_groups.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <vector>
+
+#include "common.cuh"
+#include "cuda_backend.hpp"
+#include "gmapp/planner/agent.hpp"
+#include "gmapp/planner/cost_terms.hpp"
+
+namespace gmapp::exec::detail {
+
+namespace {
+
+namespace cg = cooperative_groups;
+constexpr int kThreads = 256;
+
+struct Cluster {
+#if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
+  cg::cluster_group g = cg::this_cluster();
+  __device__ unsigned rank() const { return g.block_rank(); }
+  __device__ unsigned size() const { return g.num_blocks(); }
+  __device__ void sync() { g.sync(); }
+  template <class T>
+  __device__ T* map(T* p, unsigned r) {
+    return g.map_shared_rank(p, r);
+  }
+#else
+  __device__ unsigned rank() const { return 0; }
+  __device__ unsigned size() const { return 1; }
+  __device__ void sync() { __syncthreads(); }
+  template <class T>
+  __device__ T* map(T* p, unsigned) {
+    return p;
+  }
+#endif
+};
+
+struct RolloutArgs {
+  DeviceWorldView w;
+  const RolloutAgent* agents;
+  int steps;
+  float dt;
+  planner::CostParams cost;
+  planner::CostWeights weights;
+  float min_clearance;
+  planner::AgentState start;
+  Motorf goal;
+  Motorf* poses;
+  Twist<float>* twists;
+  float* clearance;
+  planner::Costs* costs;
+  int* error;  ///< set to agent + 1 when a force was not finite
+};
+
+__global__ void __launch_bounds__(kThreads) rollout_kernel(RolloutArgs P) {
+  __shared__ GridTile<kThreads> tile;
+  __shared__ float scratch[5 * (kThreads / 32)];
+  // Raw storage: __shared__ variables cannot have constructors.
+  __shared__ alignas(16) unsigned char state_raw[sizeof(planner::AgentState)];
+  __shared__ alignas(16) unsigned char part_raw[sizeof(ThreadSum)];
+  planner::AgentState& state = *reinterpret_cast<planner::AgentState*>(state_raw);
+  ThreadSum& part = *reinterpret_cast<ThreadSum*>(part_raw);
+  Cluster cluster;
+  const unsigned rank = cluster.rank(), n_ranks = cluster.size();
+  const int agent = static_cast<int>(blockIdx.x / n_ranks);
+  const RolloutAgent& ag = P.agents[agent];
+  const bool leader = rank == 0 && threadIdx.x == 0;
+  if (threadIdx.x == 0) state = P.start;
+  planner::CostAccumulator acc;
+  cluster.sync();
+  with_heuristic(ag.query.heuristic, [&](auto h) {
+    using H = decltype(h);
+    PreparedQuery q = ag.query;
+    const float radius = q.reach + q.r_a + P.w.max_radius;
+    for (int k = 0; k < P.steps; ++k) {
+      const planner::AgentState s = state;
+      const Vec3<float> v = s.pose.rotate(s.twist.linear);
+      q.px = s.pose.translation.x;
+      q.py = s.pose.translation.y;
+      q.pz = s.pose.translation.z;
+      q.vx = v.x;
+      q.vy = v.y;
+      q.vz = v.z;
+      const AgentView<float> a = agent_view<float>(q);
+      ThreadSum t;
+      grid_walk<H, kThreads>(a, q.reach, radius, P.w, tile, rank, n_ranks, t);
+      const ThreadSum r = block_reduce(t, scratch);
+      if (threadIdx.x == 0) part = r;
+      cluster.sync();
+      if (leader) {
+        double fx = 0, fy = 0, fz = 0;
+        float min_c = kInf;
+        for (unsigned j = 0; j < n_ranks; ++j) {
+          const ThreadSum* pj = cluster.map(&part, j);
+          fx += static_cast<double>(pj->f.x);
+          fy += static_cast<double>(pj->f.y);
+          fz += static_cast<double>(pj->f.z);
+          min_c = fminf(min_c, pj->min_c);
+        }
+        clip_force(fx, fy, fz, q.f_max);
+        const Vec3<float> f(static_cast<float>(fx), static_cast<float>(fy), static_cast<float>(fz));
+        if (!isfinite(f.x) || !isfinite(f.y) || !isfinite(f.z)) atomicCAS(P.error, 0, agent + 1);
+        const std::size_t at = static_cast<std::size_t>(agent) * P.steps + k;
+        P.poses[at] = s.pose;
+        P.twists[at] = s.twist;
+        P.clearance[at] = min_c;
+        acc.add(s.pose.translation, min_c, P.goal.translation, P.cost);
+        if (k + 1 < P.steps) {
+          const planner::AgentState nxt =
+              planner::step_point_mass(ag.gains, ag.inertia, s, P.goal, Wrench<float>(Vec3<float>(), f), P.dt);
+          for (unsigned j = 0; j < n_ranks; ++j) *cluster.map(&state, j) = nxt;
+        }
+      }
+      cluster.sync();
+    }
+  });
+  if (leader) P.costs[agent] = acc.finish(P.cost, P.weights, P.min_clearance);
+}
+
+class Rollouts final : public CudaRollouts {
+ public:
+  Rollouts(void* stream, int blocks) : forced_(blocks) {
+    if (blocks != 0 && blocks != 1 && blocks != 2 && blocks != 4 && blocks != 8)
+      throw Error("CUDA rollouts: blocks per agent must be 0 (automatic), 1, 2, 4 or 8");
+    if (stream) {
+      stream_ = static_cast<cudaStream_t>(stream);
+    } else {
+      GMAPP_CUDA(cudaStreamCreateWithFlags(&own_, cudaStreamNonBlocking));
+      stream_ = own_;
+    }
+    int dev = 0;
+    GMAPP_CUDA(cudaGetDevice(&dev));
+    GMAPP_CUDA(cudaDeviceGetAttribute(&cc_major_, cudaDevAttrComputeCapabilityMajor, dev));
+    GMAPP_CUDA(cudaDeviceGetAttribute(&sms_, cudaDevAttrMultiProcessorCount, dev));
+  }
+  ~Rollouts() override {
+    cudaStreamSynchronize(stream_);
+    if (own_) cudaStreamDestroy(own_);
+  }
+  void set_world(const world::SnapshotPtr& snapshot) override { world_.set(snapshot, stream_); }
+  void set_agents(const std::vector<RolloutAgent>& agents, const RolloutSpec& spec) override {
+    if (agents.empty() || spec.steps < 1) throw Error("CUDA rollouts: no agents or no steps");
+    n_ = static_cast<int>(agents.size());
+    spec_ = spec;
+    agents_d_.reserve(agents.size());
+    GMAPP_CUDA(cudaMemcpy(agents_d_.p, agents.data(), agents.size() * sizeof(RolloutAgent), cudaMemcpyHostToDevice));
+    const std::size_t samples = agents.size() * static_cast<std::size_t>(spec.steps);
+    poses_d_.reserve(samples);
+    twists_d_.reserve(samples);
+    clear_d_.reserve(samples);
+    costs_d_.reserve(agents.size());
+    poses_h_.reserve(samples);
+    twists_h_.reserve(samples);
+    clear_h_.reserve(samples);
+    costs_h_.reserve(agents.size());
+    error_d_.reserve(1);
+    error_h_.reserve(1);
+    // Clusters only on sm_90 and newer; as many blocks per agent as fill the chip, at most 8.
+    blocks_ = 1;
+    if (cc_major_ >= 9) {
+      int forced = forced_;
+      if (forced == 0) {
+        // For tuning and benchmarks: GMAPP_CUDA_BLOCKS_PER_AGENT=1|2|4|8 overrides the choice.
+        if (const char* e = std::getenv("GMAPP_CUDA_BLOCKS_PER_AGENT")) forced = std::atoi(e);
+        if (forced != 0 && forced != 1 && forced != 2 && forced != 4 && forced != 8)
+          throw Error("GMAPP_CUDA_BLOCKS_PER_AGENT must be 1, 2, 4 or 8");
+      }
+      if (forced > 0) {
+        blocks_ = forced;
+      } else {
+        while (blocks_ < 8 && n_ * blocks_ * 2 <= sms_) blocks_ *= 2;
+      }
+    } else if (forced_ > 1) {
+      throw Error("CUDA rollouts: thread-block clusters need compute capability 9.0 or newer");
+    }
+  }
+  int blocks_per_agent() const override { return blocks_; }
+
+  void run(const planner::AgentState& start, const Motorf& goal, Motorf* poses, Twist<float>* twists, float* clearance,
+           planner::Costs* costs) override {
+    if (!world_.has_world()) throw Error("CUDA rollouts: no world set");
+    if (n_ == 0) throw Error("CUDA rollouts: no agents set");
+    RolloutArgs a;
+    a.w = world_.view();
+    a.agents = agents_d_.p;
+    a.steps = spec_.steps;
+    a.dt = spec_.dt;
+    a.cost = spec_.cost;
+    a.weights = spec_.weights;
+    a.min_clearance = spec_.min_clearance;
+    a.start = start;
+    a.goal = goal;
+    a.poses = poses_d_.p;
+    a.twists = twists_d_.p;
+    a.clearance = clear_d_.p;
+    a.costs = costs_d_.p;
+    a.error = error_d_.p;
+    GMAPP_CUDA(cudaMemsetAsync(error_d_.p, 0, sizeof(int), stream_));
+    cudaLaunchConfig_t cfg = {};
+    cfg.gridDim = dim3(static_cast<unsigned>(n_ * blocks_));
+    cfg.blockDim = dim3(kThreads);
+    cfg.stream = stream_;
+    cudaLaunchAttribute attr[1];
+    attr[0].id = cudaLaunchAttributeClusterDimension;
+    attr[0].val.clusterDim.x = static_cast<unsigned>(blocks_);
+    attr[0].val.clusterDim.y = 1;
+    attr[0].val.clusterDim.z = 1;
+    cfg.attrs = attr;
+    cfg.numAttrs = cc_major_ >= 9 ? 1 : 0;
+    GMAPP_CUDA(cudaLaunchKernelEx(&cfg, rollout_kernel, a));
+    const std::size_t samples = static_cast<std::size_t>(n_) * spec_.steps;
+    GMAPP_CUDA(cudaMemcpyAsync(poses_h_.p, poses_d_.p, samples * sizeof(Motorf), cudaMemcpyDeviceToHost, stream_));
+    GMAPP_CUDA(cudaMemcpyAsync(twists_h_.p, twists_d_.p, samples * sizeof(Twist<float>), cudaMemcpyDeviceToHost, stream_));
+    GMAPP_CUDA(cudaMemcpyAsync(clear_h_.p, clear_d_.p, samples * sizeof(float), cudaMemcpyDeviceToHost, stream_));
+    GMAPP_CUDA(cudaMemcpyAsync(costs_h_.p, costs_d_.p, n_ * sizeof(planner::Costs), cudaMemcpyDeviceToHost, stream_));
+    GMAPP_CUDA(cudaMemcpyAsync(error_h_.p, error_d_.p, sizeof(int), cudaMemcpyDeviceToHost, stream_));
+    GMAPP_CUDA(cudaStreamSynchronize(stream_));
+    if (*error_h_.p != 0)
+      throw Error("CUDA rollouts: agent " + std::to_string(*error_h_.p - 1) +
+                  ": the repulsive force overflowed float (agent within eps of many spheres with a large k_f?); set f_max to clip it");
+    std::copy(poses_h_.p, poses_h_.p + samples, poses);
+    std::copy(twists_h_.p, twists_h_.p + samples, twists);
+    std::copy(clear_h_.p, clear_h_.p + samples, clearance);
+    std::copy(costs_h_.p, costs_h_.p + n_, costs);
+  }
+
+ private:
+  int forced_ = 0, blocks_ = 1, cc_major_ = 0, sms_ = 1, n_ = 0;
+  RolloutSpec spec_;
+  cudaStream_t stream_ = nullptr, own_ = nullptr;
+  DeviceWorld world_;
+  DeviceBuffer<RolloutAgent> agents_d_;
+  DeviceBuffer<Motorf> poses_d_;
+  DeviceBuffer<Twist<float>> twists_d_;
+  DeviceBuffer<float> clear_d_;
+  DeviceBuffer<planner::Costs> costs_d_;
+  DeviceBuffer<int> error_d_;
+  PinnedBuffer<Motorf> poses_h_;
+  PinnedBuffer<Twist<float>> twists_h_;
+  PinnedBuffer<float> clear_h_;
+  PinnedBuffer<planner::Costs> costs_h_;
+  PinnedBuffer<int> error_h_;
+};
+
+}  // namespace
+
+std::unique_ptr<CudaRollouts> make_cuda_rollouts(void* stream, int blocks_per_agent) {
+  return std::make_unique<Rollouts>(stream, blocks_per_agent);
+}
+
+}  // namespace gmapp::exec::detail

@@ -1,0 +1,59 @@
+// Private interface between the host library (compiled by the C++ compiler) and the CUDA backend
+// (cuda/*.cu, compiled by nvcc). Exists only in builds with GMAPP_WITH_CUDA; not installed.
+#pragma once
+
+#include <cstddef>
+#include <memory>
+#include <vector>
+
+#include "gmapp/exec/policy.hpp"
+#include "gmapp/planner/agent.hpp"
+#include "gmapp/planner/cost_terms.hpp"
+#include "gmapp/world/snapshot.hpp"
+#include "kernels.hpp"
+
+namespace gmapp::exec::detail {
+
+/// Force reductions on the GPU. Queries arrive validated and prepared by the ForceEngine; the
+/// backend returns one Partial per query (sums in double, min clearance, count).
+class CudaForces {
+ public:
+  virtual ~CudaForces() = default;
+  /// Uploads the snapshot unless it is the one already on the device (keyed on its id).
+  virtual void set_world(const world::SnapshotPtr& snapshot) = 0;
+  virtual void reduce(const PreparedQuery* q, std::size_t n, Partial* out) = 0;
+};
+/// backend: cuda_alg1, cuda_brute, cuda_grid or cuda (= cuda_grid). stream: a cudaStream_t or null.
+std::unique_ptr<CudaForces> make_cuda_forces(Backend backend, void* stream);
+
+/// One agent of a GPU rollout: what the kernel needs of an AgentConfig.
+struct RolloutAgent {
+  PreparedQuery query;  ///< heuristic, params and reach; the pose fields are ignored
+  planner::AttractorGains gains;
+  planner::Inertia inertia;
+};
+struct RolloutSpec {
+  int steps = 0;
+  float dt = 0.02f;
+  planner::CostParams cost;
+  planner::CostWeights weights;
+  float min_clearance = 0.0f;
+};
+
+/// Whole rollouts on the GPU: N_k steps of force, attractor, integration and costs for all agents
+/// in one launch. Outputs are laid out agent-major (agent a, sample k at a·steps + k).
+class CudaRollouts {
+ public:
+  virtual ~CudaRollouts() = default;
+  virtual void set_world(const world::SnapshotPtr& snapshot) = 0;
+  virtual void set_agents(const std::vector<RolloutAgent>& agents, const RolloutSpec& spec) = 0;
+  /// Throws gmapp::Error if a force became non-finite (overflow without f_max).
+  virtual void run(const planner::AgentState& start, const Motorf& goal, Motorf* poses, Twist<float>* twists,
+                   float* clearance, planner::Costs* costs) = 0;
+  /// Blocks per agent the last run used (a thread-block cluster when > 1).
+  virtual int blocks_per_agent() const = 0;
+};
+/// blocks_per_agent: 0 = chosen from the device; >= 1 forces a cluster size (1, 2, 4, 8).
+std::unique_ptr<CudaRollouts> make_cuda_rollouts(void* stream, int blocks_per_agent = 0);
+
+}  // namespace gmapp::exec::detail

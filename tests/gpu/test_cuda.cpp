@@ -1,0 +1,189 @@
+// The CUDA backend against the CPU (label gpu). Without a CUDA device each test is skipped with
+// the reason. Bounds as the issue sets them: forces within 1e-5 · Σ‖f_i‖ of cpu_scalar in double,
+// minimum distances to float rounding, rollouts within 1e-4 over 200 steps.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <string>
+
+#include "gmapp/core/error.hpp"
+#include "gmapp/eval/scene.hpp"
+#include "gmapp/exec/force_engine.hpp"
+#include "gmapp/heuristics/registry.hpp"
+#include "gmapp/planner/planner.hpp"
+#include "support.hpp"
+
+namespace gmapp::exec {
+namespace {
+
+#define GMAPP_NEED_GPU() \
+  if (!cuda_available()) GTEST_SKIP() << "no CUDA device: " << cuda_unavailable_reason()
+
+const Policy kGpuPolicies[] = {cuda_alg1, cuda_brute, cuda_grid, cuda};
+
+std::vector<AgentQuery> queries_for(HeuristicId h, std::size_t n, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::vector<AgentQuery> q;
+  for (std::size_t i = 0; i < n; ++i) q.push_back(test::random_query(h, rng));
+  return q;
+}
+
+TEST(Gpu, DeviceIsFound) {
+  GMAPP_NEED_GPU();
+  EXPECT_TRUE(cuda_unavailable_reason().empty());
+  for (const Policy& p : kGpuPolicies) EXPECT_NO_THROW(ForceEngine e(p)) << to_string(p.backend);
+}
+
+class GpuParity : public ::testing::TestWithParam<HeuristicId> {};
+
+// Every GPU path, every heuristic, worlds from empty to 1M spheres (sizes not multiples of the
+// block sizes).
+TEST_P(GpuParity, EveryPathAgreesWithTheDoubleReference) {
+  GMAPP_NEED_GPU();
+  const HeuristicId h = GetParam();
+  // GMAPP_TEST_MAX_SPHERES caps the sizes (compute-sanitizer runs, which are 10-100x slower).
+  const char* cap_env = std::getenv("GMAPP_TEST_MAX_SPHERES");
+  const std::size_t cap = cap_env ? std::strtoull(cap_env, nullptr, 10) : 1000000u;
+  for (std::size_t n : {0u, 1u, 33u, 1000u, 4097u, 100003u, 1000000u}) {
+    if (n > cap) continue;
+    const auto snap = world::make_snapshot(
+        test::random_world(n, static_cast<std::uint32_t>(n) * 13 + 5, n >= 1000000 ? 6.0f : 2.0f));
+    const std::size_t nq = n >= 1000000 ? 3 : 12;
+    const std::vector<AgentQuery> qs = queries_for(h, nq, static_cast<std::uint32_t>(n) + 900);
+    ForceEngine ref(cpu_scalar_double);
+    ref.set_world(snap);
+    std::vector<ForceResult> want(nq);
+    ref.reduce(qs, want);
+    std::size_t nonzero = 0;
+    for (const auto& w : want) nonzero += w.contributing > 0;
+    if (n >= 1000) {
+      EXPECT_GT(nonzero, 0u) << "the test should exercise contributing spheres";
+    }
+    for (const Policy& p : kGpuPolicies) {
+      ForceEngine e(p);
+      e.set_world(snap);
+      std::vector<ForceResult> got(nq);
+      e.reduce(qs, got);
+      for (std::size_t i = 0; i < nq; ++i) {
+        const double scale = test::magnitude_sum(qs[i], *snap);
+        const Vec3<float> d = got[i].wrench.force - want[i].wrench.force;
+        EXPECT_LE(norm(Vec3<double>::cast(d)), 1e-5 * scale + 1e-30)
+            << to_string(p.backend) << " " << heuristic_info(h).name << " n=" << n << " query " << i;
+        EXPECT_EQ(got[i].contributing, want[i].contributing) << to_string(p.backend) << " n=" << n << " query " << i;
+        if (std::isfinite(want[i].min_distance)) {
+          EXPECT_NEAR(got[i].min_distance, want[i].min_distance, 1e-6) << to_string(p.backend) << " n=" << n;
+        } else {
+          EXPECT_TRUE(std::isinf(got[i].min_distance)) << to_string(p.backend) << " n=" << n;
+        }
+      }
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(AllHeuristics, GpuParity,
+                         ::testing::Values(HeuristicId::apf, HeuristicId::mfi, HeuristicId::goal, HeuristicId::obstacle,
+                                           HeuristicId::goal_obstacle, HeuristicId::random),
+                         [](const auto& info) { return std::string(heuristic_info(info.param).name); });
+
+TEST(Gpu, MixedBatchEqualsSingleQueriesAndWorldsSwitch) {
+  GMAPP_NEED_GPU();
+  const auto a = world::make_snapshot(test::random_world(5000, 1));
+  const auto b = world::make_snapshot(test::random_world(7000, 2));
+  std::mt19937 rng(3);
+  std::vector<AgentQuery> qs;
+  for (int i = 0; i < 18; ++i) qs.push_back(test::random_query(static_cast<HeuristicId>(i % kHeuristicCount), rng));
+  for (const Policy& p : kGpuPolicies) {
+    ForceEngine e(p);
+    for (const auto& snap : {a, b, a}) {  // uploads into alternating device slots
+      e.set_world(snap);
+      ForceEngine ref(cpu_scalar_double);
+      ref.set_world(snap);
+      std::vector<ForceResult> got(qs.size()), want(qs.size());
+      e.reduce(qs, got);
+      ref.reduce(qs, want);
+      for (std::size_t i = 0; i < qs.size(); ++i) {
+        const ForceResult one = e.reduce_one(qs[i]);
+        EXPECT_EQ(one.contributing, got[i].contributing);
+        EXPECT_EQ(got[i].contributing, want[i].contributing) << to_string(p.backend) << " query " << i;
+        const double scale = test::magnitude_sum(qs[i], *snap);
+        EXPECT_LE(norm(Vec3<double>::cast(got[i].wrench.force - want[i].wrench.force)), 1e-5 * scale + 1e-30);
+      }
+    }
+  }
+}
+
+TEST(Gpu, BadInputIsRejected) {
+  GMAPP_NEED_GPU();
+  ForceEngine e(cuda);
+  AgentQuery q;
+  EXPECT_THROW(e.reduce_one(q), Error);  // no world
+  e.set_world(world::make_snapshot(test::random_world(100, 4)));
+  q.pose.translation.x = std::nanf("");
+  EXPECT_THROW(e.reduce_one(q), Error);
+  q.pose.translation.x = 0.0f;
+  EXPECT_NO_THROW(e.reduce_one(q));
+}
+
+// The whole-rollout kernel against the CPU planner: same trajectories (1e-4 m over 200 steps), same
+// costs, same choice.
+void expect_same_rollouts(const char* scene_name, const std::vector<planner::AgentConfig>& agents) {
+  const eval::Scene scene = eval::builtin_scene(scene_name);
+  const auto snap = world::make_snapshot(eval::sample_scene(scene, 0.0f));
+  planner::PlannerSettings ps;
+  planner::Planner cpu(agents, ps, cpu_grid), gpu(agents, ps, cuda);
+  ASSERT_TRUE(gpu.gpu_rollouts());
+  cpu.set_world(snap);
+  gpu.set_world(snap);
+  planner::AgentState s;
+  s.pose = scene.start;
+  s.twist = Twist<float>({0.0f, 0.0f, 0.1f}, {0.1f, 0.3f, 0.0f});
+  const planner::PlanResult& rc = cpu.plan(s, scene.goal);
+  const planner::PlanResult& rg = gpu.plan(s, scene.goal);
+  double worst = 0;
+  for (int a = 0; a < rc.rollouts.agents; ++a) {
+    for (int k = 0; k < rc.rollouts.steps; ++k) {
+      const Vec3<float> d = rc.rollouts.pose(a, k).translation - rg.rollouts.pose(a, k).translation;
+      worst = std::max(worst, double(norm(d)));
+    }
+    EXPECT_NEAR(rc.rollouts.costs[a].total, rg.rollouts.costs[a].total, 1e-3) << scene_name << " agent " << a;
+  }
+  EXPECT_LE(worst, 1e-4) << scene_name;
+  EXPECT_EQ(rc.best, rg.best) << scene_name;
+  std::printf("[ rollout ] %s: %d agents x %d steps, worst position difference %.3g m, best %d\n", scene_name,
+              rc.rollouts.agents, rc.rollouts.steps, worst, rg.best);
+}
+
+TEST(Gpu, RolloutKernelMatchesTheCpuPlanner) {
+  GMAPP_NEED_GPU();
+  expect_same_rollouts("trap", planner::multi_ensemble());
+  expect_same_rollouts("cluttered", planner::multi_ensemble());
+  expect_same_rollouts("complex", planner::multi_ensemble());
+  expect_same_rollouts("opening", planner::apf_pair());
+}
+
+TEST(Gpu, RolloutInEmptyWorldAndBadState) {
+  GMAPP_NEED_GPU();
+  planner::PlannerSettings ps;
+  ps.steps = 50;
+  planner::Planner gpu(planner::multi_ensemble(), ps, cuda), cpu(planner::multi_ensemble(), ps, cpu_grid);
+  planner::AgentState s;
+  EXPECT_THROW(gpu.plan(s, Motorf::from_translation({1, 0, 0})), Error);  // no world
+  const auto empty = world::make_snapshot(world::SphereWorld{});
+  gpu.set_world(empty);
+  cpu.set_world(empty);
+  const auto& rg = gpu.plan(s, Motorf::from_translation({1, 0, 0}));
+  EXPECT_TRUE(std::isinf(rg.rollouts.clearance[10]));
+  const Vec3<float> end_gpu = rg.rollouts.pose(0, 49).translation;
+  const auto& rc = cpu.plan(s, Motorf::from_translation({1, 0, 0}));
+  EXPECT_LE(norm(end_gpu - rc.rollouts.pose(0, 49).translation), 1e-5f);
+  EXPECT_GT(end_gpu.x, 0.05f);  // it moved towards the goal
+  s.twist.linear.x = std::nanf("");
+  EXPECT_THROW(gpu.plan(s, Motorf::from_translation({1, 0, 0})), Error);
+}
+
+}  // namespace
+}  // namespace gmapp::exec
