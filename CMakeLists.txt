@@ -67,6 +67,7 @@ add_library(gmapp
   src/io/world_json.cpp
   src/planner/costs.cpp
   src/planner/planner.cpp
+  src/planner/realtime.cpp
   src/eval/scene.cpp
   src/eval/simulate.cpp
 )
@@ -123,7 +124,7 @@ endif()
 
 # --- tool, tests, benchmarks, examples --------------------------------------------------------------
 if(GMAPP_BUILD_TOOLS)
-  add_executable(gmapp_cli src/cli/main.cpp src/cli/forces.cpp src/cli/plan.cpp)
+  add_executable(gmapp_cli src/cli/main.cpp src/cli/forces.cpp src/cli/plan.cpp src/cli/control.cpp)
   set_target_properties(gmapp_cli PROPERTIES OUTPUT_NAME gmapp)
   target_compile_options(gmapp_cli PRIVATE ${GMAPP_WARNINGS})
   find_package(CLI11 REQUIRED)

@@ -9,6 +9,7 @@ add_executable(gmapp_tests
   exec/test_force_engine.cpp
   exec/test_worker_pool.cpp
   planner/test_planner.cpp
+  planner/test_realtime.cpp
   eval/test_eval.cpp
 )
 target_include_directories(gmapp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src/exec

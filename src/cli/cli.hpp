@@ -30,5 +30,6 @@ int run_heuristics(int argc, char** argv);
 int run_plan(int argc, char** argv);
 int run_scenes(int argc, char** argv);
 int run_scene(int argc, char** argv);
+int run_control(int argc, char** argv);
 
 }  // namespace gmapp::cli

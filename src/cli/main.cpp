@@ -15,6 +15,7 @@ void usage(std::FILE* f) {
                "  heuristics   list the heuristics with their parameters and defaults\n"
                "  plan         closed-loop planning trials in a scene (gmapp plan --help)\n"
                "  scenes       list the built-in scenes\n"
+               "  control      planning + control threads in real time, tick jitter (gmapp control --help)\n"
                "  scene        scene files: gmapp scene export NAME [--out FILE]\n"
                "  version      print the version\n");
 }
@@ -29,6 +30,7 @@ int main(int argc, char** argv) {
   if (cmd == "forces") return gmapp::cli::run_forces(argc - 1, argv + 1);
   if (cmd == "heuristics") return gmapp::cli::run_heuristics(argc - 1, argv + 1);
   if (cmd == "plan") return gmapp::cli::run_plan(argc - 1, argv + 1);
+  if (cmd == "control") return gmapp::cli::run_control(argc - 1, argv + 1);
   if (cmd == "scenes") return gmapp::cli::run_scenes(argc - 1, argv + 1);
   if (cmd == "scene") return gmapp::cli::run_scene(argc - 1, argv + 1);
   if (cmd == "version" || cmd == "--version") {

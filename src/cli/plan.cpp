@@ -65,9 +65,13 @@ int run_plan(int argc, char** argv) {
     if (robot == "panda") throw Error("--robot panda: the Panda arm agent is not implemented yet (planner issue, next slice)");
     if (device == "cuda") {
       if (!exec::cuda_available()) throw Error("--device cuda: " + exec::cuda_unavailable_reason());
-      throw Error("--device cuda: the CUDA planner backend is not part of this build yet");
+      policy = exec::cuda;
     } else if (device == "auto") {
-      if (!json) std::printf("device: auto -> cpu (%s)\n", exec::cuda_available() ? "the CUDA planner backend is not built yet" : exec::cuda_unavailable_reason().c_str());
+      if (exec::cuda_available()) {
+        policy = exec::cuda;
+      } else if (!json) {
+        std::printf("device: auto -> cpu (%s)\n", exec::cuda_unavailable_reason().c_str());
+      }
     } else if (device != "cpu") {
       throw Error("--device must be cpu, cuda or auto");
     }
@@ -98,9 +102,9 @@ int run_plan(int argc, char** argv) {
   std::vector<eval::CycleTrace> trace;
   eval::TrialResult last;
   if (!json)
-    std::printf("scene %s (%zu spheres%s), planner %s (%zu agents), N_k %d, control %.0f Hz, collisions: %s\n",
+    std::printf("scene %s (%zu spheres%s), planner %s (%zu agents), N_k %d, device %s, control %.0f Hz, collisions: %s\n",
                 base.name.c_str(), eval::sample_scene(base, 0).size(), base.dynamic() ? ", dynamic" : "", planner_s.c_str(),
-                ensemble.size(), steps, rate, eval::collision_checker());
+                ensemble.size(), steps, exec::is_cuda(policy.backend) ? "cuda" : "cpu", rate, eval::collision_checker());
   for (int k = 0; k < trials; ++k) {
     const std::uint32_t var = seed + static_cast<std::uint32_t>(k);
     const eval::Scene sc = builtin ? eval::builtin_scene(scene_s, var) : base;
@@ -135,7 +139,7 @@ int run_plan(int argc, char** argv) {
     j["planner"] = planner_s;
     j["agents"] = ensemble.size();
     j["steps"] = steps;
-    j["device"] = "cpu";
+    j["device"] = exec::is_cuda(policy.backend) ? "cuda" : "cpu";
     j["robot"] = robot;
     j["trials"] = trials;
     j["success_rate"] = rate_ok;

@@ -44,3 +44,6 @@ cli_test(forces_scene_file "\"contributing\":[1-9]" forces --world ${CMAKE_CURRE
 add_test(NAME cli.plan_trace COMMAND ${CMAKE_COMMAND} -DCMD=${G} -DSCENE=${CMAKE_CURRENT_SOURCE_DIR}/near_goal.json
          -DTRACE=${CMAKE_CURRENT_BINARY_DIR}/trace.json -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_trace.cmake)
 set_tests_properties(cli.plan_trace PROPERTIES LABELS cpu)
+cli_test(control_json "\"missed\": [0-9]+.*\"planning_cycles\": [1-9]" control --scene ${CMAKE_CURRENT_SOURCE_DIR}/near_goal.json --planner apf --rate 1000 --ticks 500 --steps 50 --no-fifo --json)
+cli_fails(control_bad_rate "--rate must be in" control --scene trap --rate 0)
+cli_fails(control_bad_device "--device must be" control --scene trap --device tpu)

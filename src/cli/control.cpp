@@ -1,0 +1,125 @@
+// gmapp control: the planning and control threads in real time on a scene, with tick statistics.
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "cli.hpp"
+#include "gmapp/core/error.hpp"
+#include "gmapp/eval/scene.hpp"
+#include "gmapp/planner/realtime.hpp"
+
+namespace gmapp::cli {
+
+int run_control(int argc, char** argv) {
+  CLI::App app("Planning and control threads in real time; prints control-tick jitter", "gmapp control");
+  std::string scene_s, planner_s = "multi", device = "cpu";
+  float rate = 1000.0f;
+  long ticks = 100000;
+  int steps = 200, cpu = -1;
+  bool json = false, no_fifo = false;
+  app.add_option("--scene", scene_s, "built-in scene name or scene JSON file")->required();
+  app.add_option("--planner", planner_s, "apf | mfi | multi (default multi)");
+  app.add_option("--rate", rate, "control rate, Hz (default 1000)");
+  app.add_option("--ticks", ticks, "control ticks to run (default 100000)");
+  app.add_option("--steps", steps, "rollout steps N_k (default 200)");
+  app.add_option("--device", device, "planner device: cpu | cuda | auto (default cpu)");
+  app.add_option("--cpu", cpu, "pin the control thread to this CPU (default: none)");
+  app.add_flag("--no-fifo", no_fifo, "do not ask for SCHED_FIFO");
+  app.add_flag("--json", json, "print one JSON object");
+  bool done = false;
+  const int rc = parse_or_exit(app, argc, argv, done);
+  if (done) return rc;
+
+  eval::Scene scene;
+  exec::Policy policy = exec::cpu_grid.with_threads(1);  // the other core stays with the control thread
+  std::vector<planner::AgentConfig> ens;
+  try {
+    if (!(rate >= 1.0f && rate <= 20000.0f)) throw Error("--rate must be in [1, 20000] Hz");
+    if (ticks < 1 || ticks > 100000000) throw Error("--ticks must be in [1, 1e8]");
+    if (steps < 2 || steps > 100000) throw Error("--steps must be in [2, 100000]");
+    if (device == "cuda") {
+      if (!exec::cuda_available()) throw Error("--device cuda: " + exec::cuda_unavailable_reason());
+      policy = exec::cuda;
+    } else if (device == "auto") {
+      if (exec::cuda_available()) policy = exec::cuda;
+      else if (!json) std::printf("device: auto -> cpu (%s)\n", exec::cuda_unavailable_reason().c_str());
+    } else if (device != "cpu") {
+      throw Error("--device must be cpu, cuda or auto");
+    }
+    ens = planner::ensemble(planner_s);
+    scene = eval::load_scene(scene_s);
+  } catch (const Error& e) {
+    std::cerr << "gmapp control: " << e.what() << "\n";
+    return kExitUsage;
+  }
+  try {
+    planner::PlannerSettings ps;
+    ps.steps = steps;
+    planner::Planner pl(ens, ps, policy);
+    planner::RealtimeSettings rs;
+    rs.control_rate = rate;
+    rs.realtime_priority = !no_fifo;
+    rs.control_cpu = cpu;
+    rs.max_recorded_ticks = static_cast<std::size_t>(ticks);
+    planner::RealtimeLoop loop(pl, rs);
+    loop.set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
+    planner::AgentState s;
+    s.pose = scene.start;
+    if (!json)
+      std::printf("scene %s, planner %s (%zu agents x %d steps, %s), control %.0f Hz for %ld ticks...\n", scene.name.c_str(),
+                  planner_s.c_str(), ens.size(), steps, exec::is_cuda(policy.backend) ? "cuda" : "cpu", rate, ticks);
+    const auto t0 = std::chrono::steady_clock::now();
+    loop.start(s, scene.goal);
+    double next_sense = 1.0 / 30.0, next_report = 10.0;
+    while (loop.ticks() < static_cast<std::size_t>(ticks) && loop.error().empty()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (scene.dynamic() && t >= next_sense) {  // a 30 FPS camera
+        loop.set_world(world::make_snapshot(eval::sample_scene(scene, static_cast<float>(t))));
+        next_sense += 1.0 / 30.0;
+      }
+      if (!json && t >= next_report) {
+        std::printf("  %.0f s: %zu ticks\n", t, loop.ticks());
+        std::fflush(stdout);
+        next_report += 10.0;
+      }
+    }
+    const planner::TickStats st = loop.stop();
+    if (!loop.error().empty()) {
+      std::cerr << "gmapp control: " << loop.error() << "\n";
+      return 1;
+    }
+    const double dist = norm(loop.state().pose.translation - scene.goal.translation);
+    if (json) {
+      nlohmann::json j;
+      j["scene"] = scene.name;
+      j["planner"] = planner_s;
+      j["device"] = exec::is_cuda(policy.backend) ? "cuda" : "cpu";
+      j["rate_hz"] = rate;
+      j["ticks"] = st.ticks;
+      j["missed"] = st.missed;
+      j["late_us"] = {{"p50", st.late_p50_us}, {"p99", st.late_p99_us}, {"max", st.late_max_us}};
+      j["tick_us"] = {{"p50", st.work_p50_us}, {"p99", st.work_p99_us}, {"max", st.work_max_us}};
+      j["planning_cycles"] = st.cycles;
+      j["t_c_ms_mean"] = st.cycle_mean_ms;
+      j["sched_fifo"] = st.fifo;
+      j["goal_distance_m"] = dist;
+      std::cout << j.dump(2) << "\n";
+    } else {
+      std::printf("ticks %zu, missed deadlines %zu, SCHED_FIFO %s\n", st.ticks, st.missed, st.fifo ? "yes" : "no (not permitted)");
+      std::printf("lateness  p50 %.1f us  p99 %.1f us  max %.1f us\n", st.late_p50_us, st.late_p99_us, st.late_max_us);
+      std::printf("tick work p50 %.1f us  p99 %.1f us  max %.1f us\n", st.work_p50_us, st.work_p99_us, st.work_max_us);
+      std::printf("planning cycles %zu, T_C mean %.2f ms; robot %.3f m from the goal\n", st.cycles, st.cycle_mean_ms, dist);
+    }
+  } catch (const Error& e) {
+    std::cerr << "gmapp control: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace gmapp::cli
