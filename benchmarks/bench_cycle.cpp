@@ -64,7 +64,7 @@ class TableReporter : public benchmark::ConsoleReporter {
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const Run& r : runs) {
       const auto it = g_names.find(r.run_name.function_name);
-      if (it == g_names.end() || r.error_occurred || r.run_type != Run::RT_Iteration) continue;
+      if (it == g_names.end() || r.iterations == 0 || r.run_type != Run::RT_Iteration) continue;
       g_ms[it->second] = r.GetAdjustedRealTime() * 1e-3 / 1.0;  // reported in µs -> ms
     }
     ConsoleReporter::ReportRuns(runs);

@@ -72,7 +72,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const Run& r : runs) {
       const auto it = g_names.find(r.run_name.function_name);
-      if (it == g_names.end() || r.error_occurred) continue;
+      if (it == g_names.end() || r.iterations == 0) continue;
       const auto c = r.counters.find("ns_per_query");
       if (c != r.counters.end()) g_ns_per_query[it->second] = c->second.value;
     }

@@ -220,6 +220,7 @@ __device__ void grid_walk(const AgentView<float>& a, float reach, float radius, 
     __syncthreads();
     const std::uint32_t total = tile.offset[kThreads];
     const int n_rows = rows - base < kThreads ? rows - base : kThreads;
+#pragma unroll 2
     for (std::uint32_t k = rank * kThreads + tid; k < total; k += n_ranks * kThreads) {
       // The row holding element k: the last offset <= k.
       int lo = 0, hi = n_rows;  // offset[lo] <= k < offset[hi]

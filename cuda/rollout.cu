@@ -19,7 +19,6 @@ namespace gmapp::exec::detail {
 namespace {
 
 namespace cg = cooperative_groups;
-constexpr int kThreads = 256;
 
 struct Cluster {
 #if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
@@ -59,28 +58,32 @@ struct RolloutArgs {
   int* error;  ///< set to agent + 1 when a force was not finite
 };
 
+// Every thread of every block of the agent's cluster holds the agent's state in registers and
+// integrates it itself from the same summed force (the arithmetic is deterministic, so all copies
+// agree): a step needs one cluster barrier and no broadcast. The partial sums are double-buffered,
+// so a block can write step k+1's while a slower one still reads step k's.
+template <int kThreads>
 __global__ void __launch_bounds__(kThreads) rollout_kernel(RolloutArgs P) {
   __shared__ GridTile<kThreads> tile;
   __shared__ float scratch[5 * (kThreads / 32)];
   // Raw storage: __shared__ variables cannot have constructors.
-  __shared__ alignas(16) unsigned char state_raw[sizeof(planner::AgentState)];
-  __shared__ alignas(16) unsigned char part_raw[sizeof(ThreadSum)];
-  planner::AgentState& state = *reinterpret_cast<planner::AgentState*>(state_raw);
-  ThreadSum& part = *reinterpret_cast<ThreadSum*>(part_raw);
+  __shared__ alignas(16) unsigned char part_raw[2][sizeof(ThreadSum)];
+  __shared__ double total[3];
+  __shared__ float total_min;
   Cluster cluster;
   const unsigned rank = cluster.rank(), n_ranks = cluster.size();
   const int agent = static_cast<int>(blockIdx.x / n_ranks);
   const RolloutAgent& ag = P.agents[agent];
   const bool leader = rank == 0 && threadIdx.x == 0;
-  if (threadIdx.x == 0) state = P.start;
-  planner::CostAccumulator acc;
-  cluster.sync();
+  planner::AgentState s = P.start;
   with_heuristic(ag.query.heuristic, [&](auto h) {
     using H = decltype(h);
     PreparedQuery q = ag.query;
+    q.gx = P.goal.translation.x;
+    q.gy = P.goal.translation.y;
+    q.gz = P.goal.translation.z;
     const float radius = q.reach + q.r_a + P.w.max_radius;
     for (int k = 0; k < P.steps; ++k) {
-      const planner::AgentState s = state;
       const Vec3<float> v = s.pose.rotate(s.twist.linear);
       q.px = s.pose.translation.x;
       q.py = s.pose.translation.y;
@@ -92,36 +95,45 @@ __global__ void __launch_bounds__(kThreads) rollout_kernel(RolloutArgs P) {
       ThreadSum t;
       grid_walk<H, kThreads>(a, q.reach, radius, P.w, tile, rank, n_ranks, t);
       const ThreadSum r = block_reduce(t, scratch);
-      if (threadIdx.x == 0) part = r;
+      ThreadSum* mine = reinterpret_cast<ThreadSum*>(part_raw[k & 1]);
+      if (threadIdx.x == 0) *mine = r;
       cluster.sync();
-      if (leader) {
+      if (threadIdx.x == 0) {
+        // The cluster's partials in rank order (the same order, so the same sum, in every block).
         double fx = 0, fy = 0, fz = 0;
         float min_c = kInf;
         for (unsigned j = 0; j < n_ranks; ++j) {
-          const ThreadSum* pj = cluster.map(&part, j);
-          fx += static_cast<double>(pj->f.x);
-          fy += static_cast<double>(pj->f.y);
-          fz += static_cast<double>(pj->f.z);
-          min_c = fminf(min_c, pj->min_c);
+          const ThreadSum pj = *cluster.map(mine, j);
+          fx += static_cast<double>(pj.f.x);
+          fy += static_cast<double>(pj.f.y);
+          fz += static_cast<double>(pj.f.z);
+          min_c = fminf(min_c, pj.min_c);
         }
         clip_force(fx, fy, fz, q.f_max);
-        const Vec3<float> f(static_cast<float>(fx), static_cast<float>(fy), static_cast<float>(fz));
+        total[0] = fx;
+        total[1] = fy;
+        total[2] = fz;
+        total_min = min_c;
+      }
+      __syncthreads();
+      const Vec3<float> f(static_cast<float>(total[0]), static_cast<float>(total[1]), static_cast<float>(total[2]));
+      if (leader) {
         if (!isfinite(f.x) || !isfinite(f.y) || !isfinite(f.z)) atomicCAS(P.error, 0, agent + 1);
         const std::size_t at = static_cast<std::size_t>(agent) * P.steps + k;
         P.poses[at] = s.pose;
         P.twists[at] = s.twist;
-        P.clearance[at] = min_c;
-        acc.add(s.pose.translation, min_c, P.goal.translation, P.cost);
-        if (k + 1 < P.steps) {
-          const planner::AgentState nxt =
-              planner::step_point_mass(ag.gains, ag.inertia, s, P.goal, Wrench<float>(Vec3<float>(), f), P.dt);
-          for (unsigned j = 0; j < n_ranks; ++j) *cluster.map(&state, j) = nxt;
-        }
+        P.clearance[at] = total_min;
       }
-      cluster.sync();
+      if (k + 1 < P.steps)
+        s = planner::step_point_mass(ag.gains, ag.inertia, s, P.goal, Wrench<float>(Vec3<float>(), f), P.dt);
     }
   });
-  if (leader) P.costs[agent] = acc.finish(P.cost, P.weights, P.min_clearance);
+  if (leader) {  // the costs from the samples this thread wrote
+    planner::CostAccumulator acc;
+    const std::size_t at = static_cast<std::size_t>(agent) * P.steps;
+    for (int k = 0; k < P.steps; ++k) acc.add(P.poses[at + k].translation, P.clearance[at + k], P.goal.translation, P.cost);
+    P.costs[agent] = acc.finish(P.cost, P.weights, P.min_clearance);
+  }
 }
 
 class Rollouts final : public CudaRollouts {
@@ -139,6 +151,11 @@ class Rollouts final : public CudaRollouts {
     GMAPP_CUDA(cudaGetDevice(&dev));
     GMAPP_CUDA(cudaDeviceGetAttribute(&cc_major_, cudaDevAttrComputeCapabilityMajor, dev));
     GMAPP_CUDA(cudaDeviceGetAttribute(&sms_, cudaDevAttrMultiProcessorCount, dev));
+    // For tuning and benchmarks: GMAPP_CUDA_THREADS=256|512 threads per block.
+    if (const char* e = std::getenv("GMAPP_CUDA_THREADS")) {
+      threads_ = std::atoi(e);
+      if (threads_ != 256 && threads_ != 512) throw Error("GMAPP_CUDA_THREADS must be 256 or 512");
+    }
   }
   ~Rollouts() override {
     cudaStreamSynchronize(stream_);
@@ -205,7 +222,7 @@ class Rollouts final : public CudaRollouts {
     GMAPP_CUDA(cudaMemsetAsync(error_d_.p, 0, sizeof(int), stream_));
     cudaLaunchConfig_t cfg = {};
     cfg.gridDim = dim3(static_cast<unsigned>(n_ * blocks_));
-    cfg.blockDim = dim3(kThreads);
+    cfg.blockDim = dim3(static_cast<unsigned>(threads_));
     cfg.stream = stream_;
     cudaLaunchAttribute attr[1];
     attr[0].id = cudaLaunchAttributeClusterDimension;
@@ -214,7 +231,10 @@ class Rollouts final : public CudaRollouts {
     attr[0].val.clusterDim.z = 1;
     cfg.attrs = attr;
     cfg.numAttrs = cc_major_ >= 9 ? 1 : 0;
-    GMAPP_CUDA(cudaLaunchKernelEx(&cfg, rollout_kernel, a));
+    if (threads_ == 512)
+      GMAPP_CUDA(cudaLaunchKernelEx(&cfg, rollout_kernel<512>, a));
+    else
+      GMAPP_CUDA(cudaLaunchKernelEx(&cfg, rollout_kernel<256>, a));
     const std::size_t samples = static_cast<std::size_t>(n_) * spec_.steps;
     GMAPP_CUDA(cudaMemcpyAsync(poses_h_.p, poses_d_.p, samples * sizeof(Motorf), cudaMemcpyDeviceToHost, stream_));
     GMAPP_CUDA(cudaMemcpyAsync(twists_h_.p, twists_d_.p, samples * sizeof(Twist<float>), cudaMemcpyDeviceToHost, stream_));
@@ -232,6 +252,7 @@ class Rollouts final : public CudaRollouts {
   }
 
  private:
+  int threads_ = 256;
   int forced_ = 0, blocks_ = 1, cc_major_ = 0, sms_ = 1, n_ = 0;
   RolloutSpec spec_;
   cudaStream_t stream_ = nullptr, own_ = nullptr;
