@@ -6,6 +6,7 @@
 #include <cooperative_groups.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <vector>
 
@@ -56,6 +57,7 @@ struct RolloutArgs {
   float* clearance;
   planner::Costs* costs;
   int* error;  ///< set to agent + 1 when a force was not finite
+  unsigned long long* profile;  ///< null, or 6 cycle counters (GMAPP_CUDA_PROFILE=1): per-phase sums of the leader
 };
 
 // Every thread of every block of the agent's cluster holds the agent's state in registers and
@@ -83,7 +85,10 @@ __global__ void __launch_bounds__(kThreads) rollout_kernel(RolloutArgs P) {
     q.gy = P.goal.translation.y;
     q.gz = P.goal.translation.z;
     const float radius = q.reach + q.r_a + P.w.max_radius;
+    long long c0 = 0, c1 = 0, c2 = 0, c3 = 0, c4 = 0;
+    unsigned long long acc_p[5] = {0, 0, 0, 0, 0};
     for (int k = 0; k < P.steps; ++k) {
+      if (P.profile && leader) c0 = clock64();
       const Vec3<float> v = s.pose.rotate(s.twist.linear);
       q.px = s.pose.translation.x;
       q.py = s.pose.translation.y;
@@ -94,10 +99,13 @@ __global__ void __launch_bounds__(kThreads) rollout_kernel(RolloutArgs P) {
       const AgentView<float> a = agent_view<float>(q);
       ThreadSum t;
       grid_walk<H, kThreads>(a, q.reach, radius, P.w, tile, rank, n_ranks, t);
+      if (P.profile && leader) c1 = clock64();
       const ThreadSum r = block_reduce(t, scratch);
+      if (P.profile && leader) c2 = clock64();
       ThreadSum* mine = reinterpret_cast<ThreadSum*>(part_raw[k & 1]);
       if (threadIdx.x == 0) *mine = r;
       cluster.sync();
+      if (P.profile && leader) c3 = clock64();
       if (threadIdx.x == 0) {
         // The cluster's partials in rank order (the same order, so the same sum, in every block).
         double fx = 0, fy = 0, fz = 0;
@@ -116,6 +124,7 @@ __global__ void __launch_bounds__(kThreads) rollout_kernel(RolloutArgs P) {
         total_min = min_c;
       }
       __syncthreads();
+      if (P.profile && leader) c4 = clock64();
       const Vec3<float> f(static_cast<float>(total[0]), static_cast<float>(total[1]), static_cast<float>(total[2]));
       if (leader) {
         if (!isfinite(f.x) || !isfinite(f.y) || !isfinite(f.z)) atomicCAS(P.error, 0, agent + 1);
@@ -126,8 +135,20 @@ __global__ void __launch_bounds__(kThreads) rollout_kernel(RolloutArgs P) {
       }
       if (k + 1 < P.steps)
         s = planner::step_point_mass(ag.gains, ag.inertia, s, P.goal, Wrench<float>(Vec3<float>(), f), P.dt);
+      if (P.profile && leader) {
+        const long long c5 = clock64();
+        acc_p[0] += c1 - c0;  // state -> query, grid walk
+        acc_p[1] += c2 - c1;  // block reduction
+        acc_p[2] += c3 - c2;  // cluster barrier
+        acc_p[3] += c4 - c3;  // gather partials, clip, block barrier
+        acc_p[4] += c5 - c4;  // sample store, integration step
+      }
     }
+    if (P.profile && leader && agent == 0)
+      for (int i = 0; i < 5; ++i) P.profile[i] = acc_p[i];
   });
+  // No block may exit while another can still read its partials through distributed shared memory.
+  cluster.sync();
   if (leader) {  // the costs from the samples this thread wrote
     planner::CostAccumulator acc;
     const std::size_t at = static_cast<std::size_t>(agent) * P.steps;
@@ -151,6 +172,8 @@ class Rollouts final : public CudaRollouts {
     GMAPP_CUDA(cudaGetDevice(&dev));
     GMAPP_CUDA(cudaDeviceGetAttribute(&cc_major_, cudaDevAttrComputeCapabilityMajor, dev));
     GMAPP_CUDA(cudaDeviceGetAttribute(&sms_, cudaDevAttrMultiProcessorCount, dev));
+    if (const char* e = std::getenv("GMAPP_CUDA_PROFILE")) profile_ = std::atoi(e) != 0;
+    if (profile_) profile_d_.reserve(8);
     // For tuning and benchmarks: GMAPP_CUDA_THREADS=256|512 threads per block.
     if (const char* e = std::getenv("GMAPP_CUDA_THREADS")) {
       threads_ = std::atoi(e);
@@ -219,6 +242,7 @@ class Rollouts final : public CudaRollouts {
     a.clearance = clear_d_.p;
     a.costs = costs_d_.p;
     a.error = error_d_.p;
+    a.profile = profile_ ? profile_d_.p : nullptr;
     GMAPP_CUDA(cudaMemsetAsync(error_d_.p, 0, sizeof(int), stream_));
     cudaLaunchConfig_t cfg = {};
     cfg.gridDim = dim3(static_cast<unsigned>(n_ * blocks_));
@@ -242,6 +266,13 @@ class Rollouts final : public CudaRollouts {
     GMAPP_CUDA(cudaMemcpyAsync(costs_h_.p, costs_d_.p, n_ * sizeof(planner::Costs), cudaMemcpyDeviceToHost, stream_));
     GMAPP_CUDA(cudaMemcpyAsync(error_h_.p, error_d_.p, sizeof(int), cudaMemcpyDeviceToHost, stream_));
     GMAPP_CUDA(cudaStreamSynchronize(stream_));
+    if (profile_) {
+      unsigned long long h[5];
+      GMAPP_CUDA(cudaMemcpy(h, profile_d_.p, sizeof h, cudaMemcpyDeviceToHost));
+      std::fprintf(stderr, "rollout profile (agent 0, %d blocks x %d threads, cycles per step): walk %.0f reduce %.0f cluster-sync %.0f gather %.0f step %.0f\n",
+                   blocks_, threads_, double(h[0]) / spec_.steps, double(h[1]) / spec_.steps, double(h[2]) / spec_.steps,
+                   double(h[3]) / spec_.steps, double(h[4]) / spec_.steps);
+    }
     if (*error_h_.p != 0)
       throw Error("CUDA rollouts: agent " + std::to_string(*error_h_.p - 1) +
                   ": the repulsive force overflowed float (agent within eps of many spheres with a large k_f?); set f_max to clip it");
@@ -253,6 +284,8 @@ class Rollouts final : public CudaRollouts {
 
  private:
   int threads_ = 256;
+  bool profile_ = false;
+  DeviceBuffer<unsigned long long> profile_d_;
   int forced_ = 0, blocks_ = 1, cc_major_ = 0, sms_ = 1, n_ = 0;
   RolloutSpec spec_;
   cudaStream_t stream_ = nullptr, own_ = nullptr;

@@ -145,10 +145,16 @@ void expect_same_rollouts(const char* scene_name, const std::vector<planner::Age
   const planner::PlanResult& rg = gpu.plan(s, scene.goal);
   double worst = 0;
   for (int a = 0; a < rc.rollouts.agents; ++a) {
+    double worst_a = 0;
+    int first = -1;
     for (int k = 0; k < rc.rollouts.steps; ++k) {
       const Vec3<float> d = rc.rollouts.pose(a, k).translation - rg.rollouts.pose(a, k).translation;
-      worst = std::max(worst, double(norm(d)));
+      worst_a = std::max(worst_a, double(norm(d)));
+      if (first < 0 && norm(d) > 1e-6f) first = k;
     }
+    worst = std::max(worst, worst_a);
+    std::printf("[ rollout ] %s agent %d (%s): worst %.3g m, first step > 1e-6 m: %d, cost cpu %.5f gpu %.5f\n", scene_name,
+                a, agents[a].name.c_str(), worst_a, first, rc.rollouts.costs[a].total, rg.rollouts.costs[a].total);
     EXPECT_NEAR(rc.rollouts.costs[a].total, rg.rollouts.costs[a].total, 1e-3) << scene_name << " agent " << a;
   }
   EXPECT_LE(worst, 1e-4) << scene_name;
