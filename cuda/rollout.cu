@@ -65,7 +65,7 @@ struct RolloutArgs {
 // agree): a step needs one cluster barrier and no broadcast. The partial sums are double-buffered,
 // so a block can write step k+1's while a slower one still reads step k's.
 template <int kThreads>
-__global__ void __launch_bounds__(kThreads) rollout_kernel(RolloutArgs P) {
+__global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
   __shared__ GridTile<kThreads> tile;
   __shared__ float scratch[5 * (kThreads / 32)];
   // Raw storage: __shared__ variables cannot have constructors.
@@ -97,6 +97,8 @@ __global__ void __launch_bounds__(kThreads) rollout_kernel(RolloutArgs P) {
       q.vy = v.y;
       q.vz = v.z;
       const AgentView<float> a = agent_view<float>(q);
+      // The attractor needs no obstacle: computed now, its latency hides under the walk's loads.
+      const Wrench<float> fa = planner::attractor(ag.gains, s, P.goal);
       ThreadSum t;
       grid_walk<H, kThreads>(a, q.reach, radius, P.w, tile, rank, n_ranks, t);
       if (P.profile && leader) c1 = clock64();
@@ -106,22 +108,31 @@ __global__ void __launch_bounds__(kThreads) rollout_kernel(RolloutArgs P) {
       if (threadIdx.x == 0) *mine = r;
       cluster.sync();
       if (P.profile && leader) c3 = clock64();
-      if (threadIdx.x == 0) {
-        // The cluster's partials in rank order (the same order, so the same sum, in every block).
+      if (threadIdx.x < 32) {
+        // The cluster's partials, one a lane, summed by the same shuffle tree in every block (so
+        // every block gets the same bits).
         double fx = 0, fy = 0, fz = 0;
         float min_c = kInf;
-        for (unsigned j = 0; j < n_ranks; ++j) {
-          const ThreadSum pj = *cluster.map(mine, j);
-          fx += static_cast<double>(pj.f.x);
-          fy += static_cast<double>(pj.f.y);
-          fz += static_cast<double>(pj.f.z);
-          min_c = fminf(min_c, pj.min_c);
+        if (threadIdx.x < n_ranks) {
+          const ThreadSum pj = *cluster.map(mine, threadIdx.x);
+          fx = pj.f.x;
+          fy = pj.f.y;
+          fz = pj.f.z;
+          min_c = pj.min_c;
         }
-        clip_force(fx, fy, fz, q.f_max);
-        total[0] = fx;
-        total[1] = fy;
-        total[2] = fz;
-        total_min = min_c;
+        for (int o = 16; o > 0; o >>= 1) {
+          fx += __shfl_xor_sync(0xffffffffu, fx, o);
+          fy += __shfl_xor_sync(0xffffffffu, fy, o);
+          fz += __shfl_xor_sync(0xffffffffu, fz, o);
+          min_c = fminf(min_c, __shfl_xor_sync(0xffffffffu, min_c, o));
+        }
+        if (threadIdx.x == 0) {
+          clip_force(fx, fy, fz, q.f_max);
+          total[0] = fx;
+          total[1] = fy;
+          total[2] = fz;
+          total_min = min_c;
+        }
       }
       __syncthreads();
       if (P.profile && leader) c4 = clock64();
@@ -134,7 +145,7 @@ __global__ void __launch_bounds__(kThreads) rollout_kernel(RolloutArgs P) {
         P.clearance[at] = total_min;
       }
       if (k + 1 < P.steps)
-        s = planner::step_point_mass(ag.gains, ag.inertia, s, P.goal, Wrench<float>(Vec3<float>(), f), P.dt);
+        s = planner::integrate_point_mass(ag.inertia, s, fa, Wrench<float>(Vec3<float>(), f), P.dt);
       if (P.profile && leader) {
         const long long c5 = clock64();
         acc_p[0] += c1 - c0;  // state -> query, grid walk

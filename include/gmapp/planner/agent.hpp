@@ -66,11 +66,11 @@ inline exec::AgentQuery make_query(const AgentConfig& a, const AgentState& s, co
   return q;
 }
 
-/// One integration step given the repulsive wrench f_r (world frame, as the force engine returns).
-/// Host and device: the CPU planner, the controller and the CUDA rollout kernel all step with it.
-GMAPP_HD inline AgentState step_point_mass(const AttractorGains& gains, const Inertia& inertia, const AgentState& s,
-                                           const Motorf& goal, const Wrench<float>& f_r_world, float dt) {
-  const Wrench<float> fa = attractor(gains, s, goal);
+/// The integration step given the attractor wrench f_a (body frame) and the repulsive wrench f_r
+/// (world frame, as the force engine returns). Split from step_point_mass so that a kernel can
+/// compute f_a (which needs no obstacle) while the repulsion is still being summed.
+GMAPP_HD inline AgentState integrate_point_mass(const Inertia& inertia, const AgentState& s, const Wrench<float>& fa,
+                                                const Wrench<float>& f_r_world, float dt) {
   const Rotor<float> r_inv = s.pose.rotor.reverse();
   const Vec3<float> f = fa.force + r_inv.rotate(f_r_world.force);
   const Vec3<float> m = fa.torque + r_inv.rotate(f_r_world.torque);
@@ -89,6 +89,13 @@ GMAPP_HD inline AgentState step_point_mass(const AttractorGains& gains, const In
   n.pose = s.pose * Motorf::exp(n.twist * dt);
   n.pose.rotor = n.pose.rotor.normalized();  // keep the rotor unit over long rollouts
   return n;
+}
+
+/// One integration step given the repulsive wrench f_r (world frame, as the force engine returns).
+/// Host and device: the CPU planner, the controller and the CUDA rollout kernel all step with it.
+GMAPP_HD inline AgentState step_point_mass(const AttractorGains& gains, const Inertia& inertia, const AgentState& s,
+                                           const Motorf& goal, const Wrench<float>& f_r_world, float dt) {
+  return integrate_point_mass(inertia, s, attractor(gains, s, goal), f_r_world, dt);
 }
 
 inline AgentState step_point_mass(const AgentConfig& a, const AgentState& s, const Motorf& goal,
