@@ -131,20 +131,26 @@ struct ThreadSum {
   bool any = false;
 };
 
+/// One sphere given as float4 (x, y, z, r) and its neighbour offset.
+template <class H>
+__device__ __forceinline__ void visit_sphere4(const AgentView<float>& a, float reach, const float4& c, const float4& d,
+                                              ThreadSum& t) {
+  SphereView<float> s;
+  s.c = Vec3<float>(c.x, c.y, c.z);
+  s.r = c.w;
+  if constexpr (H::kUsesNeighbour) s.nn = Vec3<float>(d.x, d.y, d.z);
+  float m = t.min_c;
+  accumulate_sphere<H>(a, reach, s, t.f, m, t.count);
+  t.min_c = m;
+}
+
 template <class H>
 __device__ __forceinline__ void visit_sphere(const AgentView<float>& a, float reach, const DeviceWorldView& w,
                                              std::uint32_t i, ThreadSum& t) {
   const float4 c = __ldg(&w.s[i]);
-  SphereView<float> s;
-  s.c = Vec3<float>(c.x, c.y, c.z);
-  s.r = c.w;
-  if constexpr (H::kUsesNeighbour) {
-    const float4 d = __ldg(&w.nn[i]);
-    s.nn = Vec3<float>(d.x, d.y, d.z);
-  }
-  float m = t.min_c;
-  accumulate_sphere<H>(a, reach, s, t.f, m, t.count);
-  t.min_c = m;
+  float4 d = make_float4(0.0f, 0.0f, 0.0f, 0.0f);
+  if constexpr (H::kUsesNeighbour) d = __ldg(&w.nn[i]);
+  visit_sphere4<H>(a, reach, c, d, t);
 }
 
 __device__ __forceinline__ float warp_sum(float v) {
@@ -232,6 +238,61 @@ __device__ void grid_walk(const AgentView<float>& a, float reach, float radius, 
     }
     __syncthreads();  // the tile is reused
   }
+}
+
+/// A padding entry of a gathered list: beyond every cutoff, radius 0.
+constexpr float kListFar = 1.0e18f;
+
+/// Gathers the block's share of the spheres within `radius` of p (the same partition of the runs as
+/// grid_walk: element k goes to rank k / kThreads mod n_ranks) into shared memory, thread-major:
+/// thread tid's j-th sphere at list[j·kThreads + tid], padded with far spheres. Returns the number of
+/// entries a thread has (uniform in the block), or -1 when more than cap_iters would be needed.
+/// nn_list may be null (heuristics without neighbours).
+template <int kThreads>
+__device__ int grid_gather(const Vec3<float>& p, float radius, const DeviceWorldView& w, GridTile<kThreads>& tile,
+                           unsigned rank, unsigned n_ranks, float4* list, float4* nn_list, int cap_iters) {
+  const world::GridQueryBox box = world::grid_query_box(w.grid, p, radius);
+  const int rows = w.n == 0 ? 0 : box.rows();
+  const int tid = threadIdx.x;
+  int iters = 0;
+  const std::uint32_t stride = n_ranks * kThreads, first = rank * kThreads;
+  for (int base = 0; base < rows; base += kThreads) {
+    std::uint32_t b = 0, e = 0;
+    if (base + tid < rows) world::grid_row_run(w.grid, box, p, base + tid, &b, &e);
+    const std::uint32_t len = e - b;
+    std::uint32_t excl, sum;
+    typename GridTile<kThreads>::Scan(tile.scan).ExclusiveSum(len, excl, sum);
+    tile.offset[tid] = excl;
+    tile.begin[tid] = b;
+    if (tid == 0) tile.offset[kThreads] = sum;
+    __syncthreads();
+    const std::uint32_t total = tile.offset[kThreads];
+    const int n_rows = rows - base < kThreads ? rows - base : kThreads;
+    const int tile_iters = total > first ? static_cast<int>((total - first + stride - 1) / stride) : 0;
+    if (iters + tile_iters > cap_iters) {
+      __syncthreads();
+      return -1;
+    }
+    for (int m = 0; m < tile_iters; ++m) {
+      const std::uint32_t k = first + tid + static_cast<std::uint32_t>(m) * stride;
+      float4 c = make_float4(kListFar, kListFar, kListFar, 0.0f), d = make_float4(0.0f, 0.0f, 0.0f, 0.0f);
+      if (k < total) {
+        int lo = 0, hi = n_rows;
+        while (hi - lo > 1) {
+          const int mid = (lo + hi) >> 1;
+          if (tile.offset[mid] <= k) lo = mid; else hi = mid;
+        }
+        const std::uint32_t i = tile.begin[lo] + (k - tile.offset[lo]);
+        c = __ldg(&w.s[i]);
+        if (nn_list) d = __ldg(&w.nn[i]);
+      }
+      list[(iters + m) * kThreads + tid] = c;
+      if (nn_list) nn_list[(iters + m) * kThreads + tid] = d;
+    }
+    iters += tile_iters;
+    __syncthreads();  // the tile is reused
+  }
+  return iters;
 }
 
 /// Calls f(H{}) for the heuristic of a query (block-uniform in every kernel: one agent a block).

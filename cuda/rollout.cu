@@ -20,6 +20,8 @@ namespace gmapp::exec::detail {
 namespace {
 
 namespace cg = cooperative_groups;
+constexpr int kListSlots = 4096;  // spheres a block can hold in its list (64 KB, + 64 KB of neighbour offsets)
+constexpr std::size_t kDynamicShared = 2 * kListSlots * sizeof(float4);
 
 struct Cluster {
 #if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
@@ -57,6 +59,7 @@ struct RolloutArgs {
   float* clearance;
   planner::Costs* costs;
   int* error;  ///< set to agent + 1 when a force was not finite
+  float skin;  ///< Verlet-list skin, m (0 = walk the grid every step)
   unsigned long long* profile;  ///< null, or 6 cycle counters (GMAPP_CUDA_PROFILE=1): per-phase sums of the leader
 };
 
@@ -72,6 +75,13 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
   __shared__ alignas(16) unsigned char part_raw[2][sizeof(ThreadSum)];
   __shared__ double total[3];
   __shared__ float total_min;
+  // The agent's neighbourhood, gathered into shared memory (a Verlet list with a skin): rebuilt
+  // when the agent has moved more than the skin since the last gather, so every step visits a
+  // superset of the spheres within its cutoff from shared memory instead of walking the grid.
+  extern __shared__ float4 dyn[];
+  constexpr int kCapIters = kListSlots / kThreads;
+  float4* list = dyn;
+  float4* nn_list = dyn + kListSlots;
   Cluster cluster;
   const unsigned rank = cluster.rank(), n_ranks = cluster.size();
   const int agent = static_cast<int>(blockIdx.x / n_ranks);
@@ -85,6 +95,9 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
     q.gy = P.goal.translation.y;
     q.gz = P.goal.translation.z;
     const float radius = q.reach + q.r_a + P.w.max_radius;
+    const float far = kListFar;  // a value: Vec3 takes references, which device code cannot bind to a host constant
+    Vec3<float> built(far, far, far);
+    int iters = -1;  // entries a thread has in the list; -1: walk the grid this step
     long long c0 = 0, c1 = 0, c2 = 0, c3 = 0, c4 = 0;
     unsigned long long acc_p[5] = {0, 0, 0, 0, 0};
     for (int k = 0; k < P.steps; ++k) {
@@ -100,7 +113,20 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       // The attractor needs no obstacle: computed now, its latency hides under the walk's loads.
       const Wrench<float> fa = planner::attractor(ag.gains, s, P.goal);
       ThreadSum t;
-      grid_walk<H, kThreads>(a, q.reach, radius, P.w, tile, rank, n_ranks, t);
+      if (P.skin > 0.0f && !(norm(a.p - built) <= P.skin)) {  // every thread decides alike
+        iters = grid_gather<kThreads>(a.p, radius + P.skin, P.w, tile, rank, n_ranks, list,
+                                      H::kUsesNeighbour ? nn_list : nullptr, kCapIters);
+        built = a.p;
+      }
+      if (iters >= 0) {
+        for (int j = 0; j < iters; ++j) {
+          const float4 c = list[j * kThreads + threadIdx.x];
+          const float4 d = H::kUsesNeighbour ? nn_list[j * kThreads + threadIdx.x] : make_float4(0.0f, 0.0f, 0.0f, 0.0f);
+          visit_sphere4<H>(a, q.reach, c, d, t);
+        }
+      } else {
+        grid_walk<H, kThreads>(a, q.reach, radius, P.w, tile, rank, n_ranks, t);
+      }
       if (P.profile && leader) c1 = clock64();
       const ThreadSum r = block_reduce(t, scratch);
       if (P.profile && leader) c2 = clock64();
@@ -120,7 +146,7 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
           fz = pj.f.z;
           min_c = pj.min_c;
         }
-        for (int o = 16; o > 0; o >>= 1) {
+        for (int o = static_cast<int>(n_ranks) >> 1; o > 0; o >>= 1) {  // n_ranks is a power of two
           fx += __shfl_xor_sync(0xffffffffu, fx, o);
           fy += __shfl_xor_sync(0xffffffffu, fy, o);
           fz += __shfl_xor_sync(0xffffffffu, fz, o);
@@ -184,6 +210,13 @@ class Rollouts final : public CudaRollouts {
     GMAPP_CUDA(cudaDeviceGetAttribute(&cc_major_, cudaDevAttrComputeCapabilityMajor, dev));
     GMAPP_CUDA(cudaDeviceGetAttribute(&sms_, cudaDevAttrMultiProcessorCount, dev));
     if (const char* e = std::getenv("GMAPP_CUDA_PROFILE")) profile_ = std::atoi(e) != 0;
+    // For tuning: GMAPP_CUDA_SKIN=metres (0 = walk the grid every step).
+    if (const char* e = std::getenv("GMAPP_CUDA_SKIN")) {
+      skin_ = static_cast<float>(std::atof(e));
+      if (!(skin_ >= 0.0f && skin_ <= 1.0f)) throw Error("GMAPP_CUDA_SKIN must be in [0, 1] m");
+    }
+    GMAPP_CUDA(cudaFuncSetAttribute(rollout_kernel<256>, cudaFuncAttributeMaxDynamicSharedMemorySize, int(kDynamicShared)));
+    GMAPP_CUDA(cudaFuncSetAttribute(rollout_kernel<512>, cudaFuncAttributeMaxDynamicSharedMemorySize, int(kDynamicShared)));
     if (profile_) profile_d_.reserve(8);
     // For tuning and benchmarks: GMAPP_CUDA_THREADS=256|512 threads per block.
     if (const char* e = std::getenv("GMAPP_CUDA_THREADS")) {
@@ -254,11 +287,13 @@ class Rollouts final : public CudaRollouts {
     a.costs = costs_d_.p;
     a.error = error_d_.p;
     a.profile = profile_ ? profile_d_.p : nullptr;
+    a.skin = skin_;
     GMAPP_CUDA(cudaMemsetAsync(error_d_.p, 0, sizeof(int), stream_));
     cudaLaunchConfig_t cfg = {};
     cfg.gridDim = dim3(static_cast<unsigned>(n_ * blocks_));
     cfg.blockDim = dim3(static_cast<unsigned>(threads_));
     cfg.stream = stream_;
+    cfg.dynamicSmemBytes = kDynamicShared;
     cudaLaunchAttribute attr[1];
     attr[0].id = cudaLaunchAttributeClusterDimension;
     attr[0].val.clusterDim.x = static_cast<unsigned>(blocks_);
@@ -294,8 +329,9 @@ class Rollouts final : public CudaRollouts {
   }
 
  private:
-  int threads_ = 256;
+  int threads_ = 512;
   bool profile_ = false;
+  float skin_ = 0.1f;
   DeviceBuffer<unsigned long long> profile_d_;
   int forced_ = 0, blocks_ = 1, cc_major_ = 0, sms_ = 1, n_ = 0;
   RolloutSpec spec_;

@@ -128,13 +128,15 @@ TEST(Gpu, BadInputIsRejected) {
   EXPECT_NO_THROW(e.reduce_one(q));
 }
 
-// The whole-rollout kernel against the CPU planner: the same trajectories within 1e-4 m over 200
-// steps, the same costs. Float sums taken in a different order differ in the last bits, and a
-// circular field's discrete switches (an obstacle counted as behind the agent or not) can turn that
-// into a different path. So each agent's rollout is also computed by a second CPU path with yet
-// another summation order (brute-force SIMD): where the two CPU paths agree to 1e-5 m the rollout is
-// well-conditioned and the GPU must agree to 1e-4 m; where they do not, the reference itself is not
-// determined to 1e-4 m, and the GPU must stay within the CPU paths' own spread (x10).
+// The whole-rollout kernel against the CPU. Two checks:
+// 1. Step by step along the GPU's own trajectories: each sample's clearance equals the CPU engine's
+//    minimum distance at that pose, each next sample equals the CPU step from it, and the costs
+//    equal the CPU costs of those samples. This checks every step of every agent.
+// 2. Whole trajectories within 1e-4 m over 200 steps of the CPU planner's, for every rollout that
+//    is well-conditioned: float sums taken in another order differ in the last bits, and a circular
+//    field's discrete switches (an obstacle counted as behind the agent or not) can turn that into
+//    another path. A rollout is well-conditioned when moving its start by 1e-6 m moves the CPU's
+//    own trajectory by at most 1e-5 m; every heuristic must have such rollouts among the scenes.
 double max_gap(const planner::Rollouts& a, const planner::Rollouts& b, int agent, int* first = nullptr) {
   double worst = 0;
   if (first) *first = -1;
@@ -146,48 +148,72 @@ double max_gap(const planner::Rollouts& a, const planner::Rollouts& b, int agent
   return worst;
 }
 
-int expect_same_rollouts(const char* scene_name, const std::vector<planner::AgentConfig>& agents) {
+void check_scene(const char* scene_name, const std::vector<planner::AgentConfig>& agents, std::vector<int>& conditioned) {
   const eval::Scene scene = eval::builtin_scene(scene_name);
   const auto snap = world::make_snapshot(eval::sample_scene(scene, 0.0f));
   planner::PlannerSettings ps;
-  planner::Planner cpu(agents, ps, cpu_grid), cpu2(agents, ps, cpu_simd), gpu(agents, ps, cuda);
-  EXPECT_TRUE(gpu.gpu_rollouts());
+  planner::Planner cpu(agents, ps, cpu_grid), gpu(agents, ps, cuda);
+  ASSERT_TRUE(gpu.gpu_rollouts());
   cpu.set_world(snap);
-  cpu2.set_world(snap);
   gpu.set_world(snap);
   planner::AgentState s;
   s.pose = scene.start;
   s.twist = Twist<float>({0.0f, 0.0f, 0.1f}, {0.1f, 0.3f, 0.0f});
+  planner::AgentState s2 = s;
+  s2.pose.translation.x += 1e-6f;
   const planner::Rollouts rc = cpu.plan(s, scene.goal).rollouts;
-  const planner::Rollouts rc2 = cpu2.plan(s, scene.goal).rollouts;
+  const planner::Rollouts rc2 = cpu.plan(s2, scene.goal).rollouts;
   const planner::Rollouts rg = gpu.plan(s, scene.goal).rollouts;
-  int well = 0;
+  ForceEngine engine(cpu_grid);
+  engine.set_world(snap);
   for (int a = 0; a < rc.agents; ++a) {
+    // 1. step by step
+    double step_gap = 0, clear_gap = 0;
+    planner::CostAccumulator acc;
+    for (int k = 0; k < rg.steps; ++k) {
+      const std::size_t at = static_cast<std::size_t>(a) * rg.steps + k;
+      planner::AgentState sk{rg.poses[at], rg.twists[at]};
+      AgentQuery q = planner::make_query(agents[a], sk, scene.goal);
+      q.distance_cutoff = ps.cost.r_obs;
+      const ForceResult f = engine.reduce_one(q);
+      if (std::isfinite(f.min_distance) || std::isfinite(rg.clearance[at]))
+        clear_gap = std::max(clear_gap, double(std::fabs(f.min_distance - rg.clearance[at])));
+      acc.add(sk.pose.translation, rg.clearance[at], scene.goal.translation, ps.cost);
+      if (k + 1 < rg.steps) {
+        const planner::AgentState next = planner::step_point_mass(agents[a], sk, scene.goal, f.wrench, ps.dt);
+        step_gap = std::max(step_gap, double(norm(next.pose.translation - rg.poses[at + 1].translation)));
+        step_gap = std::max(step_gap, double(norm(next.twist.linear - rg.twists[at + 1].linear)) * ps.dt);
+      }
+    }
+    const planner::Costs want = acc.finish(ps.cost, ps.weights, ps.min_clearance);
+    EXPECT_LE(step_gap, 1e-6) << scene_name << " agent " << a << " " << agents[a].name;
+    EXPECT_LE(clear_gap, 1e-6) << scene_name << " agent " << a;
+    EXPECT_NEAR(rg.costs[a].total, want.total, 1e-5 * (1.0 + std::fabs(want.total))) << scene_name << " agent " << a;
+    // 2. whole trajectories where they are well-conditioned
     int first = -1;
     const double spread = max_gap(rc, rc2, a);
     const double gap = max_gap(rc, rg, a, &first);
-    const bool conditioned = spread <= 1e-5;
-    well += conditioned;
-    std::printf("[ rollout ] %s agent %2d %-20s gpu-cpu %.3g m (first > 1e-6 at step %d), cpu-cpu %.3g m%s\n", scene_name, a,
-                agents[a].name.c_str(), gap, first, spread, conditioned ? "" : "  (ill-conditioned)");
-    if (conditioned) {
+    const bool well = spread <= 1e-5;
+    if (well) {
+      ++conditioned[static_cast<int>(agents[a].heuristic)];
       EXPECT_LE(gap, 1e-4) << scene_name << " agent " << a << " " << agents[a].name;
       EXPECT_NEAR(rc.costs[a].total, rg.costs[a].total, 1e-3) << scene_name << " agent " << a;
-    } else {
-      EXPECT_LE(gap, std::max(1e-4, 10 * spread)) << scene_name << " agent " << a << " " << agents[a].name;
     }
+    std::printf("[ rollout ] %-9s agent %2d %-20s step %.2g m, clearance %.2g m | gpu-cpu %.3g m (first > 1e-6 at %d), "
+                "cpu under 1e-6 m start change %.3g m%s\n",
+                scene_name, a, agents[a].name.c_str(), step_gap, clear_gap, gap, first, spread,
+                well ? "" : "  (ill-conditioned: path not compared)");
   }
-  return well;
 }
 
 TEST(Gpu, RolloutKernelMatchesTheCpuPlanner) {
   GMAPP_NEED_GPU();
-  int well = 0;
-  well += expect_same_rollouts("trap", planner::multi_ensemble());
-  well += expect_same_rollouts("cluttered", planner::multi_ensemble());
-  well += expect_same_rollouts("complex", planner::multi_ensemble());
-  well += expect_same_rollouts("opening", planner::apf_pair());
-  EXPECT_GE(well, 19) << "most rollouts should be well-conditioned, or the test says little";
+  std::vector<int> conditioned(kHeuristicCount, 0);
+  for (const char* scene : {"trap", "opening", "opening2", "cluttered", "complex"})
+    check_scene(scene, planner::multi_ensemble(), conditioned);
+  for (int h = 0; h < kHeuristicCount; ++h)
+    EXPECT_GE(conditioned[h], 1) << heuristic_info(static_cast<HeuristicId>(h)).name
+                                 << ": no well-conditioned rollout, so its whole-trajectory parity went unchecked";
 }
 
 TEST(Gpu, RolloutInEmptyWorldAndBadState) {
