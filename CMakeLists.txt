@@ -67,6 +67,7 @@ add_library(gmapp
   src/io/world_json.cpp
   src/planner/costs.cpp
   src/planner/planner.cpp
+  src/robot/panda.cpp
   src/eval/scene.cpp
   src/eval/simulate.cpp
 )
@@ -82,6 +83,9 @@ set_target_properties(gmapp PROPERTIES EXPORT_NAME gmapp)
 find_package(nlohmann_json 3.9 REQUIRED)
 target_link_libraries(gmapp PRIVATE nlohmann_json::nlohmann_json)
 target_link_libraries(gmapp PRIVATE Threads::Threads)
+# Eigen (header-only) does the arm's linear algebra inside the library (src/robot) only.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+target_link_libraries(gmapp PRIVATE Eigen3::Eigen)
 
 # SIMD loops: one object library per instruction set, flags private to these files; the best one
 # is picked at run time, so one binary runs on any x86-64.
