@@ -67,6 +67,7 @@ add_library(gmapp
   src/io/world_json.cpp
   src/planner/costs.cpp
   src/planner/planner.cpp
+  src/planner/arm_agent.cpp
   src/robot/panda.cpp
   src/eval/scene.cpp
   src/eval/simulate.cpp

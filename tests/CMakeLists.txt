@@ -11,6 +11,7 @@ add_executable(gmapp_tests
   planner/test_planner.cpp
   eval/test_eval.cpp
   robot/test_panda.cpp
+  robot/test_arm_agent.cpp
 )
 target_include_directories(gmapp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src/exec
                                                ${PROJECT_SOURCE_DIR}/src/eval)

@@ -62,7 +62,6 @@ int run_plan(int argc, char** argv) {
     if (steps < 2 || steps > 100000) throw Error("--steps must be in [2, 100000]");
     if (!(rate >= 1.0f && rate <= 100000.0f)) throw Error("--rate must be in [1, 100000] Hz");
     if (robot != "pointmass" && robot != "panda") throw Error("--robot must be pointmass or panda");
-    if (robot == "panda") throw Error("--robot panda: the Panda arm agent is not implemented yet (planner issue, next slice)");
     if (device == "cuda") {
       if (!exec::cuda_available()) throw Error("--device cuda: " + exec::cuda_unavailable_reason());
       throw Error("--device cuda: the CUDA planner backend is not part of this build yet");
@@ -78,6 +77,13 @@ int run_plan(int argc, char** argv) {
     const auto& names = eval::builtin_scene_names();
     builtin = std::find(names.begin(), names.end(), scene_s) != names.end();
     base = eval::load_scene(scene_s);
+    if (robot == "panda" && base.robot != "panda") {
+      std::string panda_scenes;
+      for (const auto& n : names)
+        if (eval::builtin_scene(n).robot == "panda") panda_scenes += (panda_scenes.empty() ? "" : ", ") + n;
+      throw Error("--robot panda: scene '" + base.name + "' is set up for the point mass (its start and goal are not placed for the arm); Panda scenes: " +
+                  panda_scenes + ", or a scene file with \"robot\": \"panda\"");
+    }
   } catch (const Error& e) {
     std::cerr << "gmapp plan: " << e.what() << "\n";
     return kExitUsage;
@@ -85,6 +91,7 @@ int run_plan(int argc, char** argv) {
 
   planner::PlannerSettings ps;
   ps.steps = steps;
+  if (robot == "panda") ps.robot = planner::RobotModel::panda_at(base.robot_base);
   eval::SimSettings ss;
   ss.control_rate = rate;
   ss.realtime = realtime;
@@ -92,15 +99,17 @@ int run_plan(int argc, char** argv) {
 
   std::vector<double> t_c, t_m;
   std::vector<double> switches;
-  int success = 0, collisions = 0;
-  float l_min = std::numeric_limits<float>::infinity();
+  int success = 0, collisions = 0, arm_contacts = 0;
+  float l_min = std::numeric_limits<float>::infinity(), arm_l_min = std::numeric_limits<float>::infinity();
+  const bool panda = robot == "panda";
+  auto finite_or_null = [](float v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
   nlohmann::json trials_json = nlohmann::json::array();
   std::vector<eval::CycleTrace> trace;
   eval::TrialResult last;
   if (!json)
-    std::printf("scene %s (%zu spheres%s), planner %s (%zu agents), N_k %d, control %.0f Hz, collisions: %s\n",
-                base.name.c_str(), eval::sample_scene(base, 0).size(), base.dynamic() ? ", dynamic" : "", planner_s.c_str(),
-                ensemble.size(), steps, rate, eval::collision_checker());
+    std::printf("scene %s (%zu spheres%s), robot %s, planner %s (%zu agents), N_k %d, control %.0f Hz, collisions: %s\n",
+                base.name.c_str(), eval::sample_scene(base, 0).size(), base.dynamic() ? ", dynamic" : "", robot.c_str(),
+                planner_s.c_str(), ensemble.size(), steps, rate, eval::collision_checker());
   for (int k = 0; k < trials; ++k) {
     const std::uint32_t var = seed + static_cast<std::uint32_t>(k);
     const eval::Scene sc = builtin ? eval::builtin_scene(scene_s, var) : base;
@@ -113,16 +122,26 @@ int run_plan(int argc, char** argv) {
     }
     success += r.success;
     collisions += r.collided;
+    arm_contacts += r.arm_contact;
     l_min = std::min(l_min, r.l_min);
+    arm_l_min = std::min(arm_l_min, r.arm_clearance);
     t_c.insert(t_c.end(), r.t_c_ms.begin(), r.t_c_ms.end());
     if (r.success) t_m.push_back(r.t_m);
     switches.push_back(r.switches);
-    if (!json)
-      std::printf("trial %3d: %-9s t_m %6.2f s  L_min %7.4f m  switches %3d  cycles %5d  T_C mean %.2f ms\n", k,
+    if (!json) {
+      std::printf("trial %3d: %-9s t_m %6.2f s  L_min %7.4f m  switches %3d  cycles %5d  T_C mean %.2f ms", k,
                   r.success ? "success" : (r.collided ? "collision" : "timeout"), r.t_m, r.l_min, r.switches, r.cycles,
                   mean(r.t_c_ms));
-    trials_json.push_back({{"success", r.success}, {"collided", r.collided}, {"t_m_s", r.t_m}, {"l_min_m", r.l_min},
-                           {"switches", r.switches}, {"cycles", r.cycles}});
+      if (panda) std::printf("  arm L_min %7.4f m%s", r.arm_clearance, r.arm_contact ? " (arm contact)" : "");
+      std::printf("\n");
+    }
+    nlohmann::json tj = {{"success", r.success}, {"collided", r.collided}, {"t_m_s", r.t_m}, {"l_min_m", finite_or_null(r.l_min)},
+                         {"switches", r.switches}, {"cycles", r.cycles}};
+    if (panda) {
+      tj["arm_l_min_m"] = finite_or_null(r.arm_clearance);
+      tj["arm_contact"] = r.arm_contact;
+    }
+    trials_json.push_back(tj);
     if (k == 0) last = std::move(r);
   }
   const double rate_ok = static_cast<double>(success) / trials;
@@ -146,12 +165,19 @@ int run_plan(int argc, char** argv) {
     j["t_m_s"] = {{"mean", mean(t_m)}, {"std", tm_std}};
     j["l_min_m"] = std::isfinite(l_min) ? nlohmann::json(l_min) : nlohmann::json(nullptr);
     j["switches"] = {{"mean", mean(switches)}};
+    if (panda) {
+      j["arm_l_min_m"] = finite_or_null(arm_l_min);
+      j["arm_contacts"] = arm_contacts;
+    }
     j["per_trial"] = trials_json;
     std::cout << j.dump() << "\n";
   } else {
     std::printf("success %d/%d (%.0f%%), collisions %d, T_C mean %.2f ms p50 %.2f p99 %.2f (%.1f us/step), T_M %.2f ± %.2f s, L_min %.4f m, switches %.1f\n",
                 success, trials, 100 * rate_ok, collisions, mean(t_c), percentile(t_c, 0.5), percentile(t_c, 0.99),
                 1e3 * mean(t_c) / steps, mean(t_m), tm_std, l_min, mean(switches));
+    if (panda)
+      std::printf("whole arm (collision spheres, reported, not judged): L_min %.4f m, trials with arm contact %d/%d\n", arm_l_min,
+                  arm_contacts, trials);
   }
   if (!trace_path.empty()) {
     nlohmann::json tj;
@@ -179,6 +205,7 @@ int run_plan(int argc, char** argv) {
     for (std::size_t i = 0; i < last.path.size(); ++i)
       path.push_back({last.path[i].x, last.path[i].y, last.path[i].z, last.agent[i]});
     tj["path"] = path;
+    if (panda) tj["joints"] = last.joints;
     std::ofstream f(trace_path);
     if (!f) {
       std::cerr << "gmapp plan: cannot write the trace to " << trace_path << "\n";

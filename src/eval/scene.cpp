@@ -142,10 +142,37 @@ Scene bookshelf() {
     s.add(box({cx + 0.05f, 0.25f, 0.08f + k * 0.38f + 0.14f}, {0.28f, 0.36f, 0.28f}));
   }
   s.add(box({cx + 0.05f, 0.3f, 0.46f + 0.14f}, {0.28f, 0.2f, 0.28f}));  // a block beside the goal
-  s.start = Motorf(Rotor<float>::from_rotation_vector({3.14159265f, 0, 0}), {0.3f, 0.0f, 0.5f});
-  s.goal = Motorf(Rotor<float>::from_rotation_vector({3.14159265f, 0, 0}), {0.75f, -0.1f, 0.6f});
+  // The Panda (base at the origin) starts in its ready pose, the TCP at (0.307, 0, 0.487) pointing
+  // down; the goal is 0.2 m deep in the middle compartment with the tool pointing into the shelf:
+  // tool z = +x, tool x = −y, the fingers opening vertically (the ready orientation turned by −π/2
+  // about world y, then by π/2 about the tool axis: of the four tool yaws this one leaves joint 6
+  // farthest from its limit, q6 ≈ 2.96 against 3.75, docs/robot.md).
+  s.robot_base = Motorf();
+  s.q_start = robot::kPandaReady;
+  s.start = s.robot_base * robot::panda_fk(s.q_start);
+  const Rotor<float> down = Rotor<float>::from_rotation_vector({3.14159265f, 0, 0});
+  const Rotor<float> yaw = Rotor<float>::from_rotation_vector({0, 0, 1.5707963f});
+  s.goal = Motorf(Rotor<float>::from_rotation_vector({0, -1.5707963f, 0}) * down * yaw, {0.75f, -0.1f, 0.6f});
   s.time_limit = 60.0f;
   s.r_o = 0.01f;  // a finer lattice for the manipulator scene
+  return s;
+}
+
+Scene tabletop() {
+  Scene s;
+  s.name = "tabletop";
+  s.robot = "panda";
+  // A table in front of the Panda (top at the base's height, z = 0) with a 0.4 m high wall standing
+  // across the straight line from the ready pose to the goal, which is 0.15 m above the table
+  // behind the wall, the tool pointing down.
+  s.add(box({0.55f, 0.0f, -0.02f}, {0.7f, 1.0f, 0.04f}));     // table top, x 0.2..0.9
+  s.add(box({0.45f, -0.15f, 0.2f}, {0.4f, 0.04f, 0.4f}));     // the wall, x 0.25..0.65
+  s.robot_base = Motorf();
+  s.q_start = robot::kPandaReady;
+  s.start = s.robot_base * robot::panda_fk(s.q_start);
+  s.goal = Motorf(Rotor<float>::from_rotation_vector({3.14159265f, 0, 0}), {0.45f, -0.35f, 0.15f});
+  s.time_limit = 60.0f;
+  s.r_o = 0.01f;
   return s;
 }
 
@@ -193,8 +220,8 @@ float cylinder_distance(const world::Cylinder& c, const V3& p) {
 }  // namespace
 
 const std::vector<std::string>& builtin_scene_names() {
-  static const std::vector<std::string> names{"trap",     "opening",   "cluttered",   "passage",
-                                              "opening2", "bookshelf", "mobile_trap", "complex"};
+  static const std::vector<std::string> names{"trap",     "opening",   "cluttered", "passage", "opening2",
+                                              "bookshelf", "mobile_trap", "complex", "tabletop"};
   return names;
 }
 
@@ -208,6 +235,7 @@ Scene builtin_scene(const std::string& name, std::uint32_t variation) {
   else if (name == "bookshelf") s = bookshelf();
   else if (name == "mobile_trap") s = mobile_trap();
   else if (name == "complex") s = complex_scene();
+  else if (name == "tabletop") s = tabletop();
   else {
     std::string valid;
     for (const auto& n : builtin_scene_names()) valid += (valid.empty() ? "" : ", ") + n;
@@ -219,6 +247,17 @@ Scene builtin_scene(const std::string& name, std::uint32_t variation) {
     s.start.translation.x += u(rng);
     s.start.translation.z += u(rng);
     s.goal.translation.x += u(rng);
+    s.goal.translation.z += u(rng);
+  } else if (variation > 0) {
+    // Panda scenes: another start configuration near q_start, the goal moved a little within its
+    // free space.
+    std::mt19937 rng(variation * 7919u + 17u);
+    std::uniform_real_distribution<double> dq(-0.15, 0.15);
+    std::uniform_real_distribution<float> u(-0.05f, 0.05f);
+    for (int i = 0; i < robot::kPandaJoints; ++i)
+      s.q_start[i] = std::clamp(s.q_start[i] + dq(rng), robot::PandaModel::q_min[i] + 0.01, robot::PandaModel::q_max[i] - 0.01);
+    s.start = s.robot_base * robot::panda_fk(s.q_start);
+    s.goal.translation.y += u(rng);
     s.goal.translation.z += u(rng);
   }
   return s;
@@ -355,7 +394,20 @@ Scene parse_scene_json(const std::string& text, const std::string& source) {
     s.robot = j["robot"].get<std::string>();
     if (s.robot != "pointmass" && s.robot != "panda") throw Error(source + ": robot must be \"pointmass\" or \"panda\"");
   }
-  s.start = rd.pose(j, "start", s.start);
+  s.robot_base = rd.pose(j, "robot_base", s.robot_base);
+  if (j.contains("q_start")) {
+    const json& q = j["q_start"];
+    if (!q.is_array() || q.size() != robot::kPandaJoints) throw Error(source + ": q_start must be an array of 7 joint angles (rad)");
+    for (int i = 0; i < robot::kPandaJoints; ++i) {
+      // Doubles, not rd.num's float: a limit written as a double must read back within the limit.
+      if (!q[i].is_number() || !std::isfinite(q[i].get<double>()))
+        throw Error(source + ": q_start[" + std::to_string(i) + "] must be a finite number");
+      s.q_start[i] = q[i].get<double>();
+    }
+    robot::validate_joints(s.q_start, (source + ": q_start").c_str());
+  }
+  // A Panda scene without a start starts where the arm is.
+  s.start = rd.pose(j, "start", s.robot == "panda" ? s.robot_base * robot::panda_fk(s.q_start) : s.start);
   s.goal = rd.pose(j, "goal", s.goal);
   auto list = [&](const char* key) -> const json* {
     const auto it = j.find(key);
@@ -431,6 +483,10 @@ std::string to_scene_json(const Scene& s) {
   j["time_limit"] = s.time_limit;
   j["start"] = {{"position", vec_json(s.start.translation)}, {"orientation", quat_json(s.start.rotor)}};
   j["goal"] = {{"position", vec_json(s.goal.translation)}, {"orientation", quat_json(s.goal.rotor)}};
+  if (s.robot == "panda") {
+    j["robot_base"] = {{"position", vec_json(s.robot_base.translation)}, {"orientation", quat_json(s.robot_base.rotor)}};
+    j["q_start"] = s.q_start;
+  }
   json boxes = json::array(), balls = json::array(), cyl = json::array(), raw = json::array();
   for (std::size_t i = 0; i < s.boxes.size(); ++i)
     boxes.push_back(motion_json({{"centre", vec_json(s.boxes[i].pose.translation)},

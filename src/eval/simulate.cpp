@@ -36,25 +36,54 @@ TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSet
   exec::ForceEngine control(exec::cpu_grid.with_threads(1));
   control.set_world(snap);
 
-  planner::AgentState robot;
-  robot.pose = scene.start;
+  const bool panda = planner.settings().robot.is_panda();
+  const robot::PandaArm& arm = planner.settings().robot.panda;
+  planner::RobotState robot;
+  robot.agent.pose = scene.start;
+  if (panda) {
+    const Motorf& a = arm.base;
+    const Motorf& b = scene.robot_base;
+    const float d = std::fabs(a.rotor.w - b.rotor.w) + std::fabs(a.rotor.x - b.rotor.x) + std::fabs(a.rotor.y - b.rotor.y) +
+                    std::fabs(a.rotor.z - b.rotor.z) + norm(a.translation - b.translation);
+    if (!(d < 1e-6f)) throw Error("simulate: the planner's Panda base differs from the scene's robot_base");
+    robot::validate_joints(scene.q_start, "simulate: the scene's q_start");
+    robot.joints.q = scene.q_start;
+    robot.agent.pose = arm.pose(scene.q_start);
+  }
   int in_control = -1;
   float t = 0.0f, last_sense = 0.0f;
   const auto wall0 = clock::now();
   const float r_a = scene.agent_radius;
+  // Whole-arm clearance of the Panda at time ts (per tick: a joint moves at most dq_max·δt).
+  auto check_arm = [&](float ts) {
+    for (const world::Sphere& sp : robot::posed_spheres(robot.joints.q, arm.base)) {
+      const float c = distance_to_scene(scene, ts, sp.centre) - sp.radius;
+      res.arm_clearance = std::min(res.arm_clearance, c);
+      if (c < 0.0f) res.arm_contact = true;
+    }
+  };
+  if (panda) check_arm(0.0f);
 
   // Advances the controller from t to t_end with agent `a` (-1: hold still).
   auto control_until = [&](float t_end) {
     while (t + 0.5f * dt_c < t_end && !res.collided && !res.success) {
-      const Vec3<float> before = robot.pose.translation;
+      const Vec3<float> before = robot.agent.pose.translation;
       if (in_control >= 0) {
-        exec::AgentQuery q = planner::make_query(agents[in_control], robot, scene.goal);
+        exec::AgentQuery q = planner::make_query(agents[in_control], robot.agent, scene.goal);
         const exec::ForceResult f = control.reduce_one(q);
-        robot = planner::step_point_mass(agents[in_control], robot, scene.goal, f.wrench, dt_c);
+        if (panda) {
+          robot.agent = planner::step_panda(agents[in_control], robot.agent, robot.joints, arm, scene.goal, f.wrench, dt_c);
+        } else {
+          robot.agent = planner::step_point_mass(agents[in_control], robot.agent, scene.goal, f.wrench, dt_c);
+        }
       }
       t += dt_c;
-      // Swept collision check against the true geometry, sub-sampled at r_a / 4.
-      const Vec3<float> after = robot.pose.translation;
+      if (panda) {
+        check_arm(t);
+        res.joints.push_back(robot.joints.q);
+      }
+      // Swept collision check of the control point against the true geometry, sub-sampled at r_a / 4.
+      const Vec3<float> after = robot.agent.pose.translation;
       const float len = norm(after - before);
       // A step longer than 100 agent radii is already a failure of the dynamics: cap the sub-steps.
       const float steps_f = std::min(std::ceil(len / (0.25f * r_a)), 400.0f);

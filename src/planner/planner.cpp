@@ -33,6 +33,14 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
   if (!(settings_.min_clearance >= 0.0f) || !std::isfinite(settings_.min_clearance))
     throw Error("planner: min_clearance must be finite and >= 0");
   settings_.cost.dt = settings_.dt;
+  if (settings_.robot.is_panda()) {
+    const robot::PandaArm& arm = settings_.robot.panda;
+    if (!(arm.damping >= 0.0) || !std::isfinite(arm.damping)) throw Error("planner: the Panda's damping must be finite and >= 0");
+    const Motorf& b = arm.base;
+    const float v[7] = {b.rotor.w, b.rotor.x, b.rotor.y, b.rotor.z, b.translation.x, b.translation.y, b.translation.z};
+    for (float x : v)
+      if (!std::isfinite(x)) throw Error("planner: the Panda's base pose is not finite");
+  }
   for (std::size_t i = 0; i < agents_.size(); ++i) {
     const AgentConfig& a = agents_[i];
     try {
@@ -54,16 +62,29 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
   r.poses.resize(n * k);
   r.twists.resize(n * k);
   r.clearance.resize(n * k);
+  if (settings_.robot.is_panda()) r.joints.resize(n * k);
   r.costs.resize(n);
 }
 
 const PlanResult& Planner::plan(const AgentState& s, const Motorf& goal) {
+  if (settings_.robot.is_panda())
+    throw Error("planner: the Panda robot model plans from its joint state: call plan(RobotState, goal)");
+  RobotState rs;
+  rs.agent = s;
+  return plan(rs, goal);
+}
+
+const PlanResult& Planner::plan(const RobotState& rs, const Motorf& goal) {
   if (!engine_.world()) throw Error("planner: no world set");
+  const AgentState& s = rs.agent;
   if (!finite_state(s)) throw Error("planner: the robot state is not finite");
+  const bool panda = settings_.robot.is_panda();
+  if (panda) robot::validate_joints(rs.joints.q, "planner: the Panda's joint state");
   Rollouts& r = result_.rollouts;
   const int n = r.agents, steps = r.steps;
   std::vector<AgentState>& state = states_;
   state.assign(static_cast<std::size_t>(n), s);
+  if (panda) arms_.assign(static_cast<std::size_t>(n), rs.joints);
   for (int k = 0; k < steps; ++k) {
     for (int a = 0; a < n; ++a) {
       queries_[a] = make_query(agents_[a], state[a], goal);
@@ -75,7 +96,13 @@ const PlanResult& Planner::plan(const AgentState& s, const Motorf& goal) {
       r.poses[at] = state[a].pose;
       r.twists[at] = state[a].twist;
       r.clearance[at] = forces_[a].min_distance;
-      if (k + 1 < steps) state[a] = step_point_mass(agents_[a], state[a], goal, forces_[a].wrench, settings_.dt);
+      if (panda) {
+        r.joints[at] = arms_[a].q;
+        if (k + 1 < steps)
+          state[a] = step_panda(agents_[a], state[a], arms_[a], settings_.robot.panda, goal, forces_[a].wrench, settings_.dt);
+      } else if (k + 1 < steps) {
+        state[a] = step_point_mass(agents_[a], state[a], goal, forces_[a].wrench, settings_.dt);
+      }
     }
   }
   for (int a = 0; a < n; ++a) {

@@ -168,13 +168,10 @@ JointVector damped_pseudo_inverse(const Jacobian& j, const Twist<double>& v, dou
   return out;
 }
 
-JointVector PandaArm::resolve(const JointVector& q, const Twist<double>& v, double dt) const {
-  validate_joints(q, "panda arm");
-  check_twist(v, "panda arm");
-  if (!(dt > 0.0) || !std::isfinite(dt)) throw Error("panda arm: dt must be finite and > 0");
-  if (!(damping >= 0.0) || !std::isfinite(damping)) throw Error("panda arm: damping must be finite and >= 0");
-  const Mat67 j = to_eigen(jacobian_from(frames_unchecked(q), true));
-  const Vec6 v6 = to_eigen(v);
+namespace {
+
+/// PandaArm::resolve on a body Jacobian already computed (inputs validated by the caller).
+Vec7 resolve_with(const Mat67& j, const JointVector& q, const Vec6& v6, double dt, double damping) {
   // Joints that would leave their range this step are put exactly onto the limit and taken out of
   // the solve; the others realise what remains of v. At most one pass per joint.
   bool fixed[kPandaJoints] = {false, false, false, false, false, false, false};
@@ -207,16 +204,39 @@ JointVector PandaArm::resolve(const JointVector& q, const Twist<double>& v, doub
   // task-space motion), and a shorter step stays inside the position limits.
   double scale = 1.0;
   for (int i = 0; i < kPandaJoints; ++i) scale = std::max(scale, std::fabs(dq(i)) / M::dq_max[i]);
+  return dq / scale;
+}
+
+void check_step(const PandaArm& arm, const JointVector& q, const Twist<double>& v, double dt) {
+  validate_joints(q, "panda arm");
+  check_twist(v, "panda arm");
+  if (!(dt > 0.0) || !std::isfinite(dt)) throw Error("panda arm: dt must be finite and > 0");
+  if (!(arm.damping >= 0.0) || !std::isfinite(arm.damping)) throw Error("panda arm: damping must be finite and >= 0");
+}
+
+}  // namespace
+
+JointVector PandaArm::resolve(const JointVector& q, const Twist<double>& v, double dt) const {
+  check_step(*this, q, v, dt);
+  const Vec7 dq = resolve_with(to_eigen(jacobian_from(frames_unchecked(q), true)), q, to_eigen(v), dt, damping);
   JointVector out;
-  for (int i = 0; i < kPandaJoints; ++i) out[i] = dq(i) / scale;
+  for (int i = 0; i < kPandaJoints; ++i) out[i] = dq(i);
   return out;
 }
 
 PandaState PandaArm::step(const PandaState& s, const Twist<double>& v, double dt, Twist<double>* achieved) const {
+  check_step(*this, s.q, v, dt);
+  const Mat67 j = to_eigen(jacobian_from(frames_unchecked(s.q), true));
+  const Vec7 dq = resolve_with(j, s.q, to_eigen(v), dt, damping);
   PandaState n;
-  n.dq = resolve(s.q, v, dt);
-  for (int i = 0; i < kPandaJoints; ++i) n.q[i] = std::clamp(s.q[i] + dt * n.dq[i], M::q_min[i], M::q_max[i]);
-  if (achieved) *achieved = twist_from(jacobian_from(frames_unchecked(s.q), true), n.dq);
+  for (int i = 0; i < kPandaJoints; ++i) {
+    n.dq[i] = dq(i);
+    n.q[i] = std::clamp(s.q[i] + dt * dq(i), M::q_min[i], M::q_max[i]);
+  }
+  if (achieved) {
+    const Vec6 t = j * dq;
+    *achieved = Twist<double>(V3d(t(0), t(1), t(2)), V3d(t(3), t(4), t(5)));
+  }
   return n;
 }
 

@@ -16,7 +16,7 @@ namespace gmapp::eval {
 namespace {
 
 TEST(Scenes, BuiltinsLoadWithTheirProperties) {
-  ASSERT_EQ(builtin_scene_names().size(), 8u);
+  ASSERT_EQ(builtin_scene_names().size(), 9u);
   for (const auto& n : builtin_scene_names()) {
     const Scene s = builtin_scene(n);
     EXPECT_EQ(s.name, n);

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "gmapp/robot/panda.hpp"
 #include "gmapp/world/primitives.hpp"
 #include "gmapp/world/sphere_world.hpp"
 
@@ -34,6 +35,11 @@ struct Scene {
   float agent_radius = 0.02f;      ///< m
   float time_limit = 120.0f;       ///< s
   std::string robot = "pointmass"; ///< the robot the scene is meant for ("pointmass" or "panda")
+  /// The Panda's base frame in the world and its start configuration (used when a trial runs with
+  /// the Panda: it starts at robot_base · FK(q_start), and `start` is the point mass's start).
+  /// Built-in Panda scenes set start to that same pose, so both robots start alike.
+  Motorf robot_base;
+  robot::JointVector q_start = robot::kPandaReady;
 
   void add(const world::Box& b, Motion m = {});
   void add(const world::Sphere& s, Motion m = {});
@@ -42,11 +48,13 @@ struct Scene {
 };
 
 /// Names of the built-in scenes: trap, opening, cluttered, passage, opening2, bookshelf,
-/// mobile_trap, complex.
+/// mobile_trap, complex, tabletop.
 const std::vector<std::string>& builtin_scene_names();
-/// A built-in scene. variation 0 is the public evaluation's (0,−2,0) → (0,2,0); variation k > 0
-/// moves start and goal in x and z uniformly within ±0.5 m (seeded by k). Throws gmapp::Error
-/// naming the valid scenes.
+/// A built-in scene. variation 0 is the scene's own start and goal (the public evaluation's
+/// (0,−2,0) → (0,2,0) for the point-mass scenes); variation k > 0 (seeded by k) moves start and
+/// goal in x and z uniformly within ±0.5 m in point-mass scenes, and in Panda scenes (bookshelf,
+/// tabletop) turns every joint of q_start by up to ±0.15 rad (start = base · FK(q_start)) and
+/// moves the goal by up to ±0.05 m in y and z. Throws gmapp::Error naming the valid scenes.
 Scene builtin_scene(const std::string& name, std::uint32_t variation = 0);
 
 /// The sphere world of the scene at time t (moving obstacles posed at t).

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,12 @@ struct TrialResult {
   std::vector<double> t_c_ms;  ///< wall time of each planning cycle
   std::vector<Vec3<float>> path;  ///< the executed positions, one per control tick
   std::vector<int> agent;         ///< agent in control at each tick (-1 before the first plan)
+  /// Panda only: the minimum over the control ticks (and the start) of the whole-arm clearance,
+  /// min over the posed collision spheres of (distance to the true geometry − radius), m; +inf for
+  /// the point mass. Reported, not judged: success and `collided` concern the end-effector sphere.
+  float arm_clearance = std::numeric_limits<float>::infinity();
+  bool arm_contact = false;                ///< Panda: some link sphere touched the true geometry
+  std::vector<robot::JointVector> joints;  ///< Panda: the joint positions, one per control tick
 };
 
 /// Optional per-cycle record for --trace.
@@ -50,7 +57,9 @@ struct CycleTrace {
   std::vector<std::vector<Vec3<float>>> rollouts;  ///< [agent][step] positions
 };
 
-/// Runs one trial. The planner's agents define the controller's agents too. `trace` (may be null)
+/// Runs one trial. The planner's agents define the controller's agents too, and its robot model the
+/// controller's body: with the Panda (PlannerSettings::robot) the controller integrates the arm
+/// from scene.q_start and the planner's base must be scene.robot_base. `trace` (may be null)
 /// receives every cycle. Throws gmapp::Error on invalid settings.
 TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSettings& settings,
                      std::vector<CycleTrace>* trace = nullptr);

@@ -66,24 +66,34 @@ inline exec::AgentQuery make_query(const AgentConfig& a, const AgentState& s, co
   return q;
 }
 
-/// One integration step given the repulsive wrench f_r (world frame, as the force engine returns).
-inline AgentState step_point_mass(const AgentConfig& a, const AgentState& s, const Motorf& goal,
-                                  const Wrench<float>& f_r_world, float dt) {
+/// The velocity half of a step, shared by every robot model: F = f_a + R̃ f_r, v̇ = 𝓘 F,
+/// v_k = v_{k−1} + ½ δt v̇_k, then the speed limits. f_r is in the world frame (as the force engine
+/// returns it); the result is the new body twist.
+inline Twist<float> twist_update(const AgentConfig& a, const AgentState& s, const Motorf& goal,
+                                 const Wrench<float>& f_r_world, float dt) {
   const Wrench<float> fa = attractor(a.gains, s, goal);
   const Rotor<float> r_inv = s.pose.rotor.reverse();
   const Vec3<float> f = fa.force + r_inv.rotate(f_r_world.force);
   const Vec3<float> m = fa.torque + r_inv.rotate(f_r_world.torque);
   const Vec3<float> acc_lin = f * (1.0f / a.inertia.mass);
   const Vec3<float> acc_ang = m * (1.0f / a.inertia.rot_inertia);
-  AgentState n;
-  n.twist = Twist<float>(s.twist.angular + acc_ang * (0.5f * dt), s.twist.linear + acc_lin * (0.5f * dt));
-  auto clip = [](Vec3<float>& v, float lim) {
+  Twist<float> v(s.twist.angular + acc_ang * (0.5f * dt), s.twist.linear + acc_lin * (0.5f * dt));
+  auto clip = [](Vec3<float>& w, float lim) {
     if (lim <= 0.0f) return;
-    const float l = norm(v);
-    if (l > lim) v = v * (lim / l);
+    const float l = norm(w);
+    if (l > lim) w = w * (lim / l);
   };
-  clip(n.twist.linear, a.inertia.v_max);
-  clip(n.twist.angular, a.inertia.w_max);
+  clip(v.linear, a.inertia.v_max);
+  clip(v.angular, a.inertia.w_max);
+  return v;
+}
+
+/// One integration step of the point mass given the repulsive wrench f_r (world frame):
+/// twist_update, then ξ_{k+1} = ξ_k exp(δt v_k). (The arm's step is planner/arm_agent.hpp.)
+inline AgentState step_point_mass(const AgentConfig& a, const AgentState& s, const Motorf& goal,
+                                  const Wrench<float>& f_r_world, float dt) {
+  AgentState n;
+  n.twist = twist_update(a, s, goal, f_r_world, dt);
   n.pose = s.pose * Motorf::exp(n.twist * dt);
   n.pose.rotor = n.pose.rotor.normalized();  // keep the rotor unit over long rollouts
   return n;

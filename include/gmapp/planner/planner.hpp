@@ -9,6 +9,7 @@
 
 #include "gmapp/exec/force_engine.hpp"
 #include "gmapp/planner/agent.hpp"
+#include "gmapp/planner/arm_agent.hpp"
 #include "gmapp/planner/costs.hpp"
 
 namespace gmapp::planner {
@@ -25,6 +26,8 @@ struct PlannerSettings {
   /// The default covers the sphere world's discretisation: between lattice spheres of radius r_O
   /// the true surface lies up to r_O(√3 − 1) ≈ 0.73 r_O (1.5 cm at r_O = 2 cm) outside them.
   float min_clearance = 0.02f;
+  /// The body the agents drive: the point mass (default) or the Panda arm (docs/robot.md).
+  RobotModel robot;
 };
 
 /// Added to the total cost of a rollout that violates PlannerSettings::min_clearance.
@@ -37,6 +40,7 @@ struct Rollouts {
   std::vector<Motorf> poses;
   std::vector<Twist<float>> twists;
   std::vector<float> clearance;  ///< min signed clearance to the sphere world (m, +inf beyond r_obs)
+  std::vector<robot::JointVector> joints;  ///< the Panda's joint positions per sample (empty for the point mass)
   std::vector<Costs> costs;      ///< one per agent
   const Motorf& pose(int a, int k) const { return poses[static_cast<std::size_t>(a) * steps + k]; }
 };
@@ -58,7 +62,10 @@ class Planner {
   const world::SnapshotPtr& world() const { return engine_.world(); }
 
   /// One planning cycle from the robot state s towards goal. The result stays valid until the
-  /// next call. Throws gmapp::Error if no world is set or the state is not finite.
+  /// next call. Throws gmapp::Error if no world is set, the state is not finite, or (Panda) the
+  /// joints are outside their limits.
+  const PlanResult& plan(const RobotState& s, const Motorf& goal);
+  /// The point mass's cycle from its pose and twist (throws for the Panda, which needs its joints).
   const PlanResult& plan(const AgentState& s, const Motorf& goal);
 
   const std::vector<AgentConfig>& agents() const { return agents_; }
@@ -74,6 +81,7 @@ class Planner {
   exec::ForceEngine engine_;
   PlanResult result_;
   std::vector<AgentState> states_;
+  std::vector<robot::PandaState> arms_;
   std::vector<exec::AgentQuery> queries_;
   std::vector<exec::ForceResult> forces_;
   std::vector<Vec3<float>> positions_;
