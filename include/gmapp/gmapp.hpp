@@ -11,6 +11,7 @@
 #include "gmapp/heuristics/registry.hpp"
 #include "gmapp/math/motor.hpp"
 #include "gmapp/math/twist.hpp"
+#include "gmapp/robot/panda.hpp"
 #include "gmapp/world/grid_index.hpp"
 #include "gmapp/world/primitives.hpp"
 #include "gmapp/world/snapshot.hpp"

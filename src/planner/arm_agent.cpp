@@ -6,10 +6,15 @@ AgentState step_panda(const AgentConfig& a, const AgentState& s, robot::PandaSta
                       const Motorf& goal, const Wrench<float>& f_r_world, float dt) {
   const Twist<float> v = twist_update(a, s, goal, f_r_world, dt);
   Twist<double> achieved;
-  joints = arm.step(joints, Twist<double>(Vec3<double>::cast(v.angular), Vec3<double>::cast(v.linear)), dt, &achieved);
+  bool limited = false;
+  joints = arm.step(joints, Twist<double>(Vec3<double>::cast(v.angular), Vec3<double>::cast(v.linear)), dt, &achieved,
+                    &limited);
   AgentState n;
   n.pose = arm.pose(joints.q);
-  n.twist = Twist<float>(Vec3<float>::cast(achieved.angular), Vec3<float>::cast(achieved.linear));
+  // Anti-windup only where a limit held the arm back: feeding back the damped pseudo-inverse's small
+  // tracking error every step would act as extra, direction-dependent damping (measured: the TCP
+  // then drifts off the point mass's path by centimetres over a few seconds; docs/robot.md).
+  n.twist = limited ? Twist<float>(Vec3<float>::cast(achieved.angular), Vec3<float>::cast(achieved.linear)) : v;
   return n;
 }
 

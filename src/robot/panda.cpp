@@ -171,7 +171,8 @@ JointVector damped_pseudo_inverse(const Jacobian& j, const Twist<double>& v, dou
 namespace {
 
 /// PandaArm::resolve on a body Jacobian already computed (inputs validated by the caller).
-Vec7 resolve_with(const Mat67& j, const JointVector& q, const Vec6& v6, double dt, double damping) {
+/// `limited` (if not null) tells whether a position or velocity limit changed the solution.
+Vec7 resolve_with(const Mat67& j, const JointVector& q, const Vec6& v6, double dt, double damping, bool* limited = nullptr) {
   // Joints that would leave their range this step are put exactly onto the limit and taken out of
   // the solve; the others realise what remains of v. At most one pass per joint.
   bool fixed[kPandaJoints] = {false, false, false, false, false, false, false};
@@ -204,6 +205,10 @@ Vec7 resolve_with(const Mat67& j, const JointVector& q, const Vec6& v6, double d
   // task-space motion), and a shorter step stays inside the position limits.
   double scale = 1.0;
   for (int i = 0; i < kPandaJoints; ++i) scale = std::max(scale, std::fabs(dq(i)) / M::dq_max[i]);
+  if (limited) {
+    *limited = scale > 1.0;
+    for (int i = 0; i < kPandaJoints; ++i) *limited = *limited || fixed[i];
+  }
   return dq / scale;
 }
 
@@ -224,10 +229,11 @@ JointVector PandaArm::resolve(const JointVector& q, const Twist<double>& v, doub
   return out;
 }
 
-PandaState PandaArm::step(const PandaState& s, const Twist<double>& v, double dt, Twist<double>* achieved) const {
+PandaState PandaArm::step(const PandaState& s, const Twist<double>& v, double dt, Twist<double>* achieved,
+                          bool* limited) const {
   check_step(*this, s.q, v, dt);
   const Mat67 j = to_eigen(jacobian_from(frames_unchecked(s.q), true));
-  const Vec7 dq = resolve_with(j, s.q, to_eigen(v), dt, damping);
+  const Vec7 dq = resolve_with(j, s.q, to_eigen(v), dt, damping, limited);
   PandaState n;
   for (int i = 0; i < kPandaJoints; ++i) {
     n.dq[i] = dq(i);

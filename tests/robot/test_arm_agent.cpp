@@ -49,21 +49,39 @@ TEST(ArmAgent, StepMovesLikeThePointMassAndFollowsFk) {
       EXPECT_LT(pose_gap(s.pose, arm.base * robot::panda_fk(j.q)), 1e-6f) << k;
     }
     EXPECT_GT(norm(s.pose.translation - arm.pose(robot::kPandaReady).translation), 3e-3f) << "it moved";
-    if (lambda < 1e-3) {
-      // Undamped, far from limits and singularities, the arm realises the agent's twist exactly
-      // (up to first-order integration): it moves like the point mass.
-      EXPECT_LT(norm(s.pose.translation - pm.pose.translation), 2e-5f);
-      EXPECT_LT(pose_gap(s.pose, pm.pose), 1e-4f);
-      EXPECT_LT(norm(s.twist.linear - pm.twist.linear), 1e-3f * norm(pm.twist.linear));
-      EXPECT_LT(norm(s.twist.angular - pm.twist.angular), 1e-3f * norm(pm.twist.angular));
-    } else {
-      // λ = 0.02 costs a little along the weakest directions: within 0.5 mm after 20 steps, the
-      // achieved twist within 10 %.
-      EXPECT_LT(norm(s.pose.translation - pm.pose.translation), 5e-4f);
-      EXPECT_LT(pose_gap(s.pose, pm.pose), 5e-3f);
-      EXPECT_LT(norm(s.twist.linear - pm.twist.linear), 0.1f * norm(pm.twist.linear));
-    }
+    // Far from limits and singularities the arm realises the agent's twist (exactly when undamped,
+    // up to first-order integration; λ = 0.02 costs a little along the weakest directions), and
+    // the agent keeps its own twist: it moves like the point mass.
+    const bool undamped = lambda < 1e-3;
+    EXPECT_LT(norm(s.pose.translation - pm.pose.translation), undamped ? 2e-5f : 2e-4f);
+    EXPECT_LT(pose_gap(s.pose, pm.pose), undamped ? 1e-4f : 2e-3f);
+    EXPECT_LT(norm(s.twist.linear - pm.twist.linear), 1e-3f * norm(pm.twist.linear));
+    EXPECT_LT(norm(s.twist.angular - pm.twist.angular), 1e-3f * norm(pm.twist.angular));
   }
+}
+
+TEST(ArmAgent, AHeldArmDoesNotWindTheTwistUp) {
+  // A force far beyond what the joints' speed limits allow: the agent's twist becomes the achieved
+  // J_b q̇, not the commanded v.
+  planner::AgentConfig a = planner::apf_pair()[0];
+  a.inertia.v_max = 0.0f;  // no task-space speed limit: only the joints' limits remain
+  a.inertia.w_max = 0.0f;
+  const robot::PandaArm arm;
+  robot::PandaState j;
+  planner::AgentState s;
+  s.pose = arm.pose(j.q);
+  const Motorf goal = s.pose;
+  const Wrench<float> shove({0, 0, 0}, {0, 0, -5000.0f});  // world frame, down
+  const Twist<float> commanded = planner::twist_update(a, s, goal, shove, 0.01f);
+  const robot::JointVector q0 = j.q;
+  s = planner::step_panda(a, s, j, arm, goal, shove, 0.01f);
+  double worst = 0;
+  for (int i = 0; i < robot::kPandaJoints; ++i) worst = std::max(worst, std::fabs(j.dq[i]) / PandaModel::dq_max[i]);
+  EXPECT_NEAR(worst, 1.0, 1e-9) << "a joint runs at its speed limit";
+  const Twist<double> achieved = robot::twist_from(robot::body_jacobian(q0), j.dq);
+  EXPECT_NEAR(s.twist.linear.z, achieved.linear.z, 1e-5);
+  EXPECT_NEAR(norm(s.twist.linear), norm(achieved.linear), 1e-5);
+  EXPECT_LT(norm(s.twist.linear), 0.5f * norm(commanded.linear));
 }
 
 world::SnapshotPtr one_ball_world(Vec3<float> c, float r) {

@@ -38,9 +38,10 @@ struct RobotState {
 };
 
 /// One arm step: twist_update (as the point mass), q̇ = arm.resolve(q, v, δt) (damped pseudo-inverse,
-/// joint position and velocity limits), q ← q + δt q̇, pose = base · FK(q). The returned twist is the
-/// body twist the arm achieved, J_b(q) q̇ (equal to v_k unless damping or a limit held the arm back),
-/// so the next step's damping acts on the real motion. `joints` is updated in place.
+/// joint position and velocity limits), q ← q + δt q̇, pose = base · FK(q). The returned twist is
+/// v_k, or, when a joint position or velocity limit cut the motion, the body twist the arm achieved,
+/// J_b(q) q̇ (anti-windup: the twist does not grow while the arm is held). `joints` is updated in
+/// place.
 AgentState step_panda(const AgentConfig& a, const AgentState& s, robot::PandaState& joints, const robot::PandaArm& arm,
                       const Motorf& goal, const Wrench<float>& f_r_world, float dt);
 

@@ -101,8 +101,10 @@ struct PandaArm {
   /// twist; then q̇ is scaled down uniformly so that |q̇_i| <= dq_max_i.
   JointVector resolve(const JointVector& q, const Twist<double>& v, double dt) const;
   /// One step: q̇ = resolve(q, v, dt), q ← clamp(q + dt q̇). Returns the new state; `achieved`
-  /// (if not null) receives the body twist J_b(q) q̇ the arm actually moves with.
-  PandaState step(const PandaState& s, const Twist<double>& v, double dt, Twist<double>* achieved = nullptr) const;
+  /// (if not null) receives the body twist J_b(q) q̇ the arm actually moves with, `limited` (if not
+  /// null) whether a position or velocity limit cut the motion (damping alone does not count).
+  PandaState step(const PandaState& s, const Twist<double>& v, double dt, Twist<double>* achieved = nullptr,
+                  bool* limited = nullptr) const;
   /// TCP pose in the world: base · FK(q).
   Motorf pose(const JointVector& q) const;
 };
