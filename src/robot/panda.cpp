@@ -111,22 +111,23 @@ void validate_joints(const JointVector& q, const char* what) {
   bool finite = true;
   const int i = bad_joint(q, finite);
   if (i < 0) return;
-  char buf[160];
+  // The message is built only on failure (validation runs every arm step).
+  char buf[128];
   if (!finite) {
-    std::snprintf(buf, sizeof buf, "%s: joint %d (q%d) is not finite", what, i + 1, i + 1);
+    std::snprintf(buf, sizeof buf, ": joint %d (q%d) is not finite", i + 1, i + 1);
   } else {
-    std::snprintf(buf, sizeof buf, "%s: joint %d (q%d) = %.6g rad is outside the Panda's limits [%.4f, %.4f]", what, i + 1,
-                  i + 1, q[i], M::q_min[i], M::q_max[i]);
+    std::snprintf(buf, sizeof buf, ": joint %d (q%d) = %.6g rad is outside the Panda's limits [%.4f, %.4f]", i + 1, i + 1,
+                  q[i], M::q_min[i], M::q_max[i]);
   }
-  throw Error(buf);
+  throw Error(std::string(what) + buf);
 }
 
 void check_finite(const JointVector& q, const char* what) {
   for (int i = 0; i < kPandaJoints; ++i) {
     if (std::isfinite(q[i])) continue;
-    char buf[96];
-    std::snprintf(buf, sizeof buf, "%s: joint %d (q%d) is not finite", what, i + 1, i + 1);
-    throw Error(buf);
+    char buf[64];
+    std::snprintf(buf, sizeof buf, ": joint %d (q%d) is not finite", i + 1, i + 1);
+    throw Error(std::string(what) + buf);
   }
 }
 
