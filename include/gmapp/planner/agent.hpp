@@ -66,26 +66,41 @@ inline exec::AgentQuery make_query(const AgentConfig& a, const AgentState& s, co
   return q;
 }
 
-/// The integration step given the attractor wrench f_a (body frame) and the repulsive wrench f_r
-/// (world frame, as the force engine returns). Split from step_point_mass so that a kernel can
-/// compute f_a (which needs no obstacle) while the repulsion is still being summed.
-GMAPP_HD inline AgentState integrate_point_mass(const Inertia& inertia, const AgentState& s, const Wrench<float>& fa,
-                                                const Wrench<float>& f_r_world, float dt) {
+/// The velocity half of a step, shared by every robot model: F = f_a + R̃ f_r, v̇ = 𝓘 F,
+/// v_k = v_{k−1} + ½ δt v̇_k, then the speed limits. f_a is the attractor (body frame), f_r is in the
+/// world frame (as the force engine returns it); the result is the new body twist.
+GMAPP_HD inline Twist<float> twist_update(const Inertia& inertia, const AgentState& s, const Wrench<float>& fa,
+                                          const Wrench<float>& f_r_world, float dt) {
   const Rotor<float> r_inv = s.pose.rotor.reverse();
   const Vec3<float> f = fa.force + r_inv.rotate(f_r_world.force);
   const Vec3<float> m = fa.torque + r_inv.rotate(f_r_world.torque);
   const Vec3<float> acc_lin = f * (1.0f / inertia.mass);
   const Vec3<float> acc_ang = m * (1.0f / inertia.rot_inertia);
-  AgentState n;
-  n.twist = Twist<float>(s.twist.angular + acc_ang * (0.5f * dt), s.twist.linear + acc_lin * (0.5f * dt));
+  Twist<float> v(s.twist.angular + acc_ang * (0.5f * dt), s.twist.linear + acc_lin * (0.5f * dt));
   if (inertia.v_max > 0.0f) {
-    const float l = norm(n.twist.linear);
-    if (l > inertia.v_max) n.twist.linear = n.twist.linear * (inertia.v_max / l);
+    const float l = norm(v.linear);
+    if (l > inertia.v_max) v.linear = v.linear * (inertia.v_max / l);
   }
   if (inertia.w_max > 0.0f) {
-    const float l = norm(n.twist.angular);
-    if (l > inertia.w_max) n.twist.angular = n.twist.angular * (inertia.w_max / l);
+    const float l = norm(v.angular);
+    if (l > inertia.w_max) v.angular = v.angular * (inertia.w_max / l);
   }
+  return v;
+}
+
+inline Twist<float> twist_update(const AgentConfig& a, const AgentState& s, const Motorf& goal,
+                                 const Wrench<float>& f_r_world, float dt) {
+  return twist_update(a.inertia, s, attractor(a.gains, s, goal), f_r_world, dt);
+}
+
+/// The point mass's step given the attractor wrench f_a (body frame) and the repulsive wrench f_r
+/// (world frame): twist_update, then ξ_{k+1} = ξ_k exp(δt v_k). Split from step_point_mass so that
+/// a kernel can compute f_a (which needs no obstacle) while the repulsion is still being summed.
+/// (The arm's step is planner/arm_agent.hpp.)
+GMAPP_HD inline AgentState integrate_point_mass(const Inertia& inertia, const AgentState& s, const Wrench<float>& fa,
+                                                const Wrench<float>& f_r_world, float dt) {
+  AgentState n;
+  n.twist = twist_update(inertia, s, fa, f_r_world, dt);
   n.pose = s.pose * Motorf::exp(n.twist * dt);
   n.pose.rotor = n.pose.rotor.normalized();  // keep the rotor unit over long rollouts
   return n;
