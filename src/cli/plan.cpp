@@ -36,7 +36,7 @@ int run_plan(int argc, char** argv) {
   int agents = 0, steps = 200, trials = 1;
   unsigned seed = 0;
   float rate = 100.0f;
-  bool json = false, realtime = false;
+  bool json = false, realtime = false, no_stall = false;
   app.add_option("--scene", scene_s, "built-in scene name (gmapp scenes) or scene JSON file")->required();
   app.add_option("--planner", planner_s, "apf | mfi | multi (default multi)");
   app.add_option("--robot", robot, "pointmass | panda (default pointmass)");
@@ -49,6 +49,7 @@ int run_plan(int argc, char** argv) {
   app.add_option("--trace", trace_path, "write every cycle's rollouts, costs, choice and the executed path (JSON)");
   app.add_flag("--realtime", realtime, "pace the simulation to wall time");
   app.add_flag("--json", json, "print one JSON object");
+  app.add_flag("--no-stall", no_stall, "disable the stall rule (PlannerSettings::stall_penalty = 0; docs/planner.md)");
   bool done = false;
   const int rc = parse_or_exit(app, argc, argv, done);
   if (done) return rc;
@@ -89,6 +90,7 @@ int run_plan(int argc, char** argv) {
 
   planner::PlannerSettings ps;
   ps.steps = steps;
+  if (no_stall) ps.stall_penalty = 0.0f;
   eval::SimSettings ss;
   ss.control_rate = rate;
   ss.realtime = realtime;

@@ -52,6 +52,10 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
     throw Error("planner: cost radii must be in (0, 1000] m and a_max finite and > 0");
   if (!(settings_.min_clearance >= 0.0f) || !std::isfinite(settings_.min_clearance))
     throw Error("planner: min_clearance must be finite and >= 0");
+  if (!(settings_.stall_penalty >= 0.0f) || !std::isfinite(settings_.stall_penalty) ||
+      !(settings_.stall_window > 0.0f) || !std::isfinite(settings_.stall_window) || !(settings_.stall_speed >= 0.0f) ||
+      !std::isfinite(settings_.stall_speed))
+    throw Error("planner: stall_penalty and stall_speed must be finite and >= 0, stall_window finite and > 0");
   settings_.cost.dt = settings_.dt;
   for (std::size_t i = 0; i < agents_.size(); ++i) {
     const AgentConfig& a = agents_[i];
@@ -74,6 +78,7 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
   r.twists.resize(n * k);
   r.clearance.resize(n * k);
   r.costs.resize(n);
+  r.stalled.assign(n, 0);
 #if defined(GMAPP_WITH_CUDA)
   if (policy.backend == exec::Backend::cuda) {
     std::vector<exec::detail::RolloutAgent> ra(n);
@@ -145,10 +150,30 @@ const PlanResult& Planner::plan(const AgentState& s, const Motorf& goal) {
       totals_[a] = r.costs[a].total;
     }
   }
+  // The stall rule (host side, after the rollouts' costs: the same for the CPU and GPU rollouts).
+  for (int a = 0; a < n; ++a) {
+    r.stalled[a] = 0;
+    if (settings_.stall_penalty <= 0.0f) continue;
+    if (rollout_stalled(&r.pose(a, 0), steps, settings_.dt, goal.translation, settings_.cost.r_goal,
+                        settings_.stall_window, settings_.stall_speed)) {
+      r.stalled[a] = 1;
+      r.costs[a].total += settings_.stall_penalty;
+      totals_[a] = r.costs[a].total;
+    }
+  }
   result_.previous = result_.best;
   result_.best = select_best(totals_, result_.previous, settings_.alpha);
   result_.switched = result_.previous >= 0 && result_.best != result_.previous;
   return result_;
+}
+
+bool rollout_stalled(const Motorf* poses, int n, float dt, const Vec3<float>& g, float r_goal, float window,
+                     float speed) {
+  if (n < 2) return false;
+  const Vec3<float>& end = poses[n - 1].translation;
+  if (norm(end - g) <= r_goal) return false;
+  const int m = std::clamp(static_cast<int>(std::lround(window / dt)), 1, n - 1);
+  return norm(end - poses[n - 1 - m].translation) < speed * static_cast<float>(m) * dt;
 }
 
 namespace {
@@ -186,6 +211,12 @@ std::vector<AgentConfig> multi_ensemble() {
   v.push_back(make("goal_obstacle_small", HeuristicId::goal_obstacle, 1.0e-2f, 0.3f));
   v.push_back(make("random_large", HeuristicId::random, 2.0e-2f, 1.0f));
   v.push_back(make("random_small", HeuristicId::random, 1.0e-2f, 0.3f));
+  const struct { const char* name; std::uint32_t seed; } fixed[] = {
+      {"fixed_mx", 5}, {"fixed_px", 6}, {"fixed_pz", 1}, {"fixed_mz", 28}};
+  for (const auto& f : fixed) {
+    v.push_back(make(f.name, HeuristicId::fixed, 2.0e-2f, 1.0f));
+    v.back().params.seed = f.seed;
+  }
   return v;
 }
 std::vector<AgentConfig> ensemble(const std::string& name) {

@@ -86,7 +86,7 @@ TEST_P(GpuParity, EveryPathAgreesWithTheDoubleReference) {
 
 INSTANTIATE_TEST_SUITE_P(AllHeuristics, GpuParity,
                          ::testing::Values(HeuristicId::apf, HeuristicId::mfi, HeuristicId::goal, HeuristicId::obstacle,
-                                           HeuristicId::goal_obstacle, HeuristicId::random),
+                                           HeuristicId::goal_obstacle, HeuristicId::random, HeuristicId::fixed),
                          [](const auto& info) { return std::string(heuristic_info(info.param).name); });
 
 TEST(Gpu, MixedBatchEqualsSingleQueriesAndWorldsSwitch) {

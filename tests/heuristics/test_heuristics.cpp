@@ -155,7 +155,7 @@ TEST(CircularFields, ContinuousWhereTheCurrentVanishes) {
 TEST(CircularFields, RepulsionGainAddsTheApfTerm) {
   const auto s = one_sphere(0, 0, 0, 0.02f);
   for (HeuristicId h : {HeuristicId::mfi, HeuristicId::goal, HeuristicId::obstacle, HeuristicId::goal_obstacle,
-                        HeuristicId::random}) {
+                        HeuristicId::random, HeuristicId::fixed}) {
     AgentQuery q = at(h, {0.03f, -0.15f, 0}, {0, 1, 0}, {1, 2, 0});
     q.params.k_r = 0.0f;
     const Vec3<float> cf = force(s, q).wrench.force;
@@ -206,6 +206,33 @@ TEST(RandomCurrent, SeededStableAndSeedDependent) {
   }
 }
 
+// The fixed current: one vector u per agent (from its seed), so in front of a wide wall normal to
+// ĝ every sphere pushes the same way, ĉ ≈ −(u − ĝ(ĝ·u)); the random heuristic's per-obstacle
+// vectors mostly cancel there.
+TEST(FixedCurrent, OneRotationDirectionPerAgentInFrontOfAWall) {
+  world::SphereWorld w;
+  for (int i = -20; i <= 20; ++i)
+    for (int j = -20; j <= 20; ++j) w.add(0.04f * i, 0.0f, 0.04f * j, 0.02f);
+  const auto s = world::make_snapshot(w);
+  for (std::uint32_t seed : {1u, 5u, 6u, 28u}) {
+    AgentQuery q = at(HeuristicId::fixed, {0.0f, -0.3f, 0.0f}, {0, 1, 0});
+    q.params.seed = seed;
+    q.params.r_d = 1.0f;
+    const Vec3<float> f = force(s, q).wrench.force;
+    const Vec3<float> u = heuristics::FixedCurrent::agent_vector<float>(seed);
+    const Vec3<float> lateral(-u.x, 0.0f, -u.z);  // −(u − ĝ(ĝ·u)) for ĝ = +y
+    EXPECT_GT(dot(f, lateral), 0.95f * norm(f) * norm(lateral)) << "seed " << seed;
+    EXPECT_NEAR(f.y, 0.0f, 1e-3f * norm(f)) << "seed " << seed << ": ⊥ to the velocity";
+    // The same seed as a random agent: its per-obstacle currents mostly cancel.
+    q.heuristic = HeuristicId::random;
+    EXPECT_LT(norm(force(s, q).wrench.force), 0.25f * norm(f)) << "seed " << seed;
+  }
+  // u is the same for every obstacle and differs between seeds.
+  EXPECT_GT(norm(heuristics::FixedCurrent::agent_vector<float>(1u) - heuristics::FixedCurrent::agent_vector<float>(5u)),
+            0.5f);
+  EXPECT_NEAR(norm(heuristics::FixedCurrent::agent_vector<float>(6u)), 1.0f, 1e-6f);
+}
+
 class Degenerate : public ::testing::TestWithParam<HeuristicId> {};
 
 TEST_P(Degenerate, InputsStayFinite) {
@@ -239,7 +266,7 @@ TEST_P(Degenerate, InputsStayFinite) {
 
 INSTANTIATE_TEST_SUITE_P(AllHeuristics, Degenerate,
                          ::testing::Values(HeuristicId::apf, HeuristicId::mfi, HeuristicId::goal, HeuristicId::obstacle,
-                                           HeuristicId::goal_obstacle, HeuristicId::random),
+                                           HeuristicId::goal_obstacle, HeuristicId::random, HeuristicId::fixed),
                          [](const auto& info) { return std::string(heuristic_info(info.param).name); });
 
 TEST(ForceClip, LimitsTheSummedMagnitude) {

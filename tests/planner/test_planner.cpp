@@ -127,7 +127,7 @@ TEST(Planner, RolloutsStartAtTheStateAndAreScored) {
   s.pose = Motorf::from_translation({0, -0.6f, 0});
   const Motorf goal = Motorf::from_translation({0, 2, 0});
   const PlanResult& r = p.plan(s, goal);
-  ASSERT_EQ(r.rollouts.agents, 12);
+  ASSERT_EQ(r.rollouts.agents, 16);
   ASSERT_GE(r.best, 0);
   EXPECT_EQ(r.previous, -1);
   EXPECT_FALSE(r.switched);
@@ -149,6 +149,60 @@ TEST(Planner, RolloutsStartAtTheStateAndAreScored) {
   p.reset();
   const PlanResult& again = p.plan(s, goal);
   for (std::size_t i = 0; i < first.size(); ++i) ASSERT_EQ(first[i].translation.x, again.rollouts.poses[i].translation.x);
+}
+
+TEST(Stall, RolloutAtRestAwayFromTheGoal) {
+  const Vec3<float> g(0, 2, 0);
+  std::vector<Motorf> p;
+  for (int k = 0; k < 200; ++k) p.push_back(Motorf::from_translation({0, -1.0f + 0.5f * (1 - std::exp(-0.05f * k)), 0}));
+  // Settles 1.5 m short of the goal: over the last 2 s (100 steps of 0.02 s) it moves < 0.25 m.
+  EXPECT_TRUE(rollout_stalled(p.data(), 200, 0.02f, g, 0.3f, 2.0f, 0.125f));
+  // A constant 0.5 m/s does not stall, and neither does a rollout at rest within r_goal of the goal.
+  std::vector<Motorf> moving, at_goal;
+  for (int k = 0; k < 200; ++k) {
+    moving.push_back(Motorf::from_translation({0, -1.0f + 0.01f * k, 0}));
+    at_goal.push_back(Motorf::from_translation({0, 1.8f, 0}));
+  }
+  EXPECT_FALSE(rollout_stalled(moving.data(), 200, 0.02f, g, 0.3f, 2.0f, 0.125f));
+  EXPECT_FALSE(rollout_stalled(at_goal.data(), 200, 0.02f, g, 0.3f, 2.0f, 0.125f));
+  EXPECT_TRUE(rollout_stalled(at_goal.data(), 200, 0.02f, {0, 3, 0}, 0.3f, 2.0f, 0.125f));
+  // The window is clamped to the rollout.
+  EXPECT_TRUE(rollout_stalled(at_goal.data(), 5, 0.02f, {0, 3, 0}, 0.3f, 10.0f, 0.125f));
+  EXPECT_FALSE(rollout_stalled(at_goal.data(), 1, 0.02f, {0, 3, 0}, 0.3f, 2.0f, 0.125f));
+}
+
+// APF stops in front of a wide wall (a local minimum): the stall rule adds its penalty to that
+// rollout, and a fixed-current agent slides along the wall instead, without touching it, and wins.
+TEST(Planner, StallRulePenalisesTheTrappedAgentAndAFixedCurrentSlides) {
+  world::Box wall;
+  wall.size = {4.0f, 0.08f, 2.0f};
+  const auto world = world::make_snapshot(world::sample(wall, 0.02f));
+  std::vector<AgentConfig> agents = apf_pair();
+  const std::vector<AgentConfig> multi = multi_ensemble();
+  for (const AgentConfig& a : multi)
+    if (a.heuristic == HeuristicId::fixed && a.name == "fixed_px") agents.push_back(a);
+  ASSERT_EQ(agents.size(), 3u);
+  AgentState s;
+  s.pose = Motorf::from_translation({0, -1.0f, 0});
+  const Motorf goal = Motorf::from_translation({0, 2, 0});
+  PlannerSettings on;
+  PlannerSettings off = on;
+  off.stall_penalty = 0.0f;
+  Planner p_on(agents, on), p_off(agents, off);
+  p_on.set_world(world);
+  p_off.set_world(world);
+  const PlanResult& a = p_on.plan(s, goal);
+  const PlanResult& b = p_off.plan(s, goal);
+  ASSERT_EQ(a.rollouts.stalled.size(), 3u);
+  EXPECT_EQ(a.rollouts.stalled[0], 1) << "apf_large stops in front of the wall";
+  EXPECT_EQ(a.rollouts.stalled[2], 0) << "the fixed current keeps moving";
+  EXPECT_NEAR(a.rollouts.costs[0].total, b.rollouts.costs[0].total + on.stall_penalty, 1e-4f);
+  for (unsigned char f : b.rollouts.stalled) EXPECT_EQ(f, 0);
+  EXPECT_EQ(a.best, 2);
+  const Vec3<float> end = a.rollouts.pose(2, on.steps - 1).translation;
+  EXPECT_GT(end.x, 0.5f) << "fixed_px slides towards +x";
+  EXPECT_LT(end.y, -0.04f) << "and stays in front of the wall";
+  for (int k = 0; k < on.steps; ++k) EXPECT_GT(a.rollouts.clearance[2 * on.steps + k], on.min_clearance);
 }
 
 TEST(Planner, SettingsAndInputsAreValidated) {
@@ -175,7 +229,13 @@ TEST(Planner, SettingsAndInputsAreValidated) {
   inf_obs.cost.r_obs = std::numeric_limits<float>::infinity();
   EXPECT_THROW(Planner(apf_pair(), inf_obs), Error);
   EXPECT_THROW(ensemble("nope"), Error);
-  EXPECT_EQ(ensemble("multi").size(), 12u);
+  EXPECT_EQ(ensemble("multi").size(), 16u);
+  PlannerSettings bad_stall;
+  bad_stall.stall_window = 0.0f;
+  EXPECT_THROW(Planner(apf_pair(), bad_stall), Error);
+  bad_stall = PlannerSettings{};
+  bad_stall.stall_penalty = -1.0f;
+  EXPECT_THROW(Planner(apf_pair(), bad_stall), Error);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include "gmapp/heuristics/apf.hpp"
+#include "gmapp/heuristics/fixed.hpp"
 #include "gmapp/heuristics/goal.hpp"
 #include "gmapp/heuristics/goal_obstacle.hpp"
 #include "gmapp/heuristics/mfi.hpp"
@@ -19,7 +20,8 @@
   X(::gmapp::heuristics::GoalCurrent, goal)     \
   X(::gmapp::heuristics::ObstacleCurrent, obstacle) \
   X(::gmapp::heuristics::GoalObstacleCurrent, goal_obstacle) \
-  X(::gmapp::heuristics::RandomCurrent, random)
+  X(::gmapp::heuristics::RandomCurrent, random)  \
+  X(::gmapp::heuristics::FixedCurrent, fixed)
 
 namespace gmapp {
 

@@ -25,6 +25,14 @@ struct PlannerSettings {
   /// The default covers the sphere world's discretisation: between lattice spheres of radius r_O
   /// the true surface lies up to r_O(√3 − 1) ≈ 0.73 r_O (1.5 cm at r_O = 2 cm) outside them.
   float min_clearance = 0.02f;
+  /// Stall rule, a deviation from the paper (docs/planner.md, "Stalled rollouts"): a rollout whose
+  /// mean speed over its last `stall_window` seconds is below `stall_speed` while it ends farther
+  /// than cost.r_goal from the goal predicts a local minimum, and gets `stall_penalty` added to its
+  /// cost: a collision-free rollout that keeps moving always beats a stalled one, and a stalled one
+  /// still beats one that collides (kCollisionPenalty). stall_penalty = 0 disables the rule.
+  float stall_penalty = 10.0f;
+  float stall_window = 2.0f;   ///< s, clamped to the rollout's length
+  float stall_speed = 0.125f;  ///< m/s
 };
 
 /// The rollouts of one planning cycle: agent a's sample k is at index a·steps + k. Sample 0 is the
@@ -34,9 +42,15 @@ struct Rollouts {
   std::vector<Motorf> poses;
   std::vector<Twist<float>> twists;
   std::vector<float> clearance;  ///< min signed clearance to the sphere world (m, +inf beyond r_obs)
-  std::vector<Costs> costs;      ///< one per agent
+  std::vector<Costs> costs;      ///< one per agent (total includes the stall penalty, when applied)
+  std::vector<unsigned char> stalled;  ///< one per agent: 1 when the stall rule applied to its rollout
   const Motorf& pose(int a, int k) const { return poses[static_cast<std::size_t>(a) * steps + k]; }
 };
+
+/// The stall rule (PlannerSettings::stall_*): true when the rollout p[0..n) (samples dt apart)
+/// moves less than speed·window over its last `window` seconds and ends farther than r_goal from g.
+bool rollout_stalled(const Motorf* poses, int n, float dt, const Vec3<float>& g, float r_goal, float window,
+                     float speed);
 
 struct PlanResult {
   int best = -1;           ///< i*, the agent now in control
