@@ -86,7 +86,7 @@ TEST_P(GpuParity, EveryPathAgreesWithTheDoubleReference) {
 
 INSTANTIATE_TEST_SUITE_P(AllHeuristics, GpuParity,
                          ::testing::Values(HeuristicId::apf, HeuristicId::mfi, HeuristicId::goal, HeuristicId::obstacle,
-                                           HeuristicId::goal_obstacle, HeuristicId::random),
+                                           HeuristicId::goal_obstacle, HeuristicId::random, HeuristicId::fixed),
                          [](const auto& info) { return std::string(heuristic_info(info.param).name); });
 
 TEST(Gpu, MixedBatchEqualsSingleQueriesAndWorldsSwitch) {
@@ -205,7 +205,10 @@ void check_scene(const char* scene_name, const std::vector<planner::AgentConfig>
         ++steps_checked;
       }
     }
-    const planner::Costs want = acc.finish(ps.cost, ps.weights, ps.min_clearance);
+    planner::Costs want = acc.finish(ps.cost, ps.weights, ps.min_clearance);
+    if (planner::rollout_stalled(&rg.pose(a, 0), rg.steps, ps.dt, scene.goal.translation, ps.cost.r_goal, ps.stall_window,
+                                 ps.stall_speed))
+      want.total += ps.stall_penalty;  // the host-side stall rule (docs/planner.md)
     EXPECT_LE(clear_gap, 1e-6) << scene_name << " agent " << a;
     EXPECT_NEAR(rg.costs[a].total, want.total, 1e-5 * (1.0 + std::fabs(want.total))) << scene_name << " agent " << a;
     // 2. whole trajectories where they are well-conditioned
