@@ -33,39 +33,42 @@ struct DeviceWorldView {
   world::GridView grid;        ///< cell_start is a device pointer
 };
 
-/// Device buffer that only grows.
-template <class T>
-struct DeviceBuffer {
+/// Where a Buffer's memory lives.
+struct DeviceMemory {
+  static cudaError_t alloc(void** p, std::size_t n) { return cudaMalloc(p, n); }
+  static void release(void* p) { cudaFree(p); }
+};
+struct PinnedMemory {
+  static cudaError_t alloc(void** p, std::size_t n) { return cudaMallocHost(p, n); }
+  static void release(void* p) { cudaFreeHost(p); }
+};
+
+/// A buffer that only grows (no allocation once it is large enough).
+template <class T, class Memory>
+struct Buffer {
   T* p = nullptr;
   std::size_t cap = 0;
+  Buffer() = default;
+  Buffer(const Buffer&) = delete;
+  Buffer& operator=(const Buffer&) = delete;
   void reserve(std::size_t n) {
     if (n <= cap) return;
-    if (p) cudaFree(p);
+    if (p) Memory::release(p);
     p = nullptr;
     cap = 0;
-    GMAPP_CUDA(cudaMalloc(&p, n * sizeof(T)));
+    void* q = nullptr;
+    GMAPP_CUDA(Memory::alloc(&q, n * sizeof(T)));
+    p = static_cast<T*>(q);
     cap = n;
   }
-  ~DeviceBuffer() {
-    if (p) cudaFree(p);
+  ~Buffer() {
+    if (p) Memory::release(p);
   }
 };
 template <class T>
-struct PinnedBuffer {
-  T* p = nullptr;
-  std::size_t cap = 0;
-  void reserve(std::size_t n) {
-    if (n <= cap) return;
-    if (p) cudaFreeHost(p);
-    p = nullptr;
-    cap = 0;
-    GMAPP_CUDA(cudaMallocHost(&p, n * sizeof(T)));
-    cap = n;
-  }
-  ~PinnedBuffer() {
-    if (p) cudaFreeHost(p);
-  }
-};
+using DeviceBuffer = Buffer<T, DeviceMemory>;
+template <class T>
+using PinnedBuffer = Buffer<T, PinnedMemory>;
 
 /// The world on the device, double-buffered: a new snapshot is staged in pinned memory and copied
 /// asynchronously on the upload stream into the slot not in use; work on the compute stream waits

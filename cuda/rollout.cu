@@ -102,13 +102,7 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
     unsigned long long acc_p[5] = {0, 0, 0, 0, 0};
     for (int k = 0; k < P.steps; ++k) {
       if (P.profile && leader) c0 = clock64();
-      const Vec3<float> v = s.pose.rotate(s.twist.linear);
-      q.px = s.pose.translation.x;
-      q.py = s.pose.translation.y;
-      q.pz = s.pose.translation.z;
-      q.vx = v.x;
-      q.vy = v.y;
-      q.vz = v.z;
+      set_motion(q, s.pose, s.twist);
       const AgentView<float> a = agent_view<float>(q);
       // The attractor needs no obstacle: computed now, its latency hides under the walk's loads.
       const Wrench<float> fa = planner::attractor(ag.gains, s, P.goal);

@@ -51,25 +51,11 @@ detail::PreparedQuery prepare(const AgentQuery& q, std::size_t i, bool have_nn) 
     throw Error("query " + std::to_string(i) + ": heuristic '" + heuristic_info(q.heuristic).name +
                 "' needs nearest-neighbour offsets, but the world snapshot was built without them");
   detail::PreparedQuery p{};
-  const Vec3<float> v = q.pose.rotate(q.twist.linear);
-  p.px = q.pose.translation.x;
-  p.py = q.pose.translation.y;
-  p.pz = q.pose.translation.z;
-  p.vx = v.x;
-  p.vy = v.y;
-  p.vz = v.z;
+  detail::set_motion(p, q.pose, q.twist);
   p.gx = q.goal.translation.x;
   p.gy = q.goal.translation.y;
   p.gz = q.goal.translation.z;
-  p.k_f = q.params.k_f;
-  p.r_d = q.params.r_d;
-  p.r_a = q.params.r_a;
-  p.eps = q.params.eps;
-  p.f_max = q.params.f_max;
-  p.k_r = q.params.k_r;
-  p.reach = std::max(q.params.r_d, q.distance_cutoff);
-  p.seed = q.params.seed;
-  p.heuristic = q.heuristic;
+  detail::set_agent(p, q.heuristic, q.params, q.distance_cutoff);
   return p;
 }
 

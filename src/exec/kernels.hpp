@@ -6,6 +6,7 @@
 
 #include "gmapp/core/config.hpp"
 #include "gmapp/heuristics/list.hpp"
+#include "gmapp/math/motor.hpp"
 
 namespace gmapp::exec::detail {
 
@@ -33,6 +34,30 @@ struct Partial {
   float min_clearance;  ///< +inf when nothing was in range
   std::uint32_t count = 0;
 };
+
+/// The per-agent fields of a prepared query: heuristic, parameters and the reach of the minimum
+/// distance (max(r_d, distance_cutoff)). Host and device (the rollout kernel keeps them per agent).
+GMAPP_HD inline void set_agent(PreparedQuery& p, HeuristicId h, const HeuristicParams& params, float distance_cutoff) {
+  p.k_f = params.k_f;
+  p.r_d = params.r_d;
+  p.r_a = params.r_a;
+  p.eps = params.eps;
+  p.f_max = params.f_max;
+  p.k_r = params.k_r;
+  p.reach = params.r_d > distance_cutoff ? params.r_d : distance_cutoff;
+  p.seed = params.seed;
+  p.heuristic = h;
+}
+/// The per-step fields: position and world-frame linear velocity from a pose and its body twist.
+GMAPP_HD inline void set_motion(PreparedQuery& p, const Motorf& pose, const Twist<float>& twist) {
+  const Vec3<float> v = pose.rotate(twist.linear);
+  p.px = pose.translation.x;
+  p.py = pose.translation.y;
+  p.pz = pose.translation.z;
+  p.vx = v.x;
+  p.vy = v.y;
+  p.vz = v.z;
+}
 
 /// The agent as the formulas see it, from a prepared query.
 template <class T>

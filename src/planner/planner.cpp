@@ -95,17 +95,8 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
     std::vector<exec::detail::RolloutAgent> ra(n);
     for (std::size_t i = 0; i < n; ++i) {
       const AgentConfig& a = agents_[i];
-      exec::detail::PreparedQuery& q = ra[i].query;
-      q = exec::detail::PreparedQuery{};
-      q.k_f = a.params.k_f;
-      q.r_d = a.params.r_d;
-      q.r_a = a.params.r_a;
-      q.eps = a.params.eps;
-      q.f_max = a.params.f_max;
-      q.k_r = a.params.k_r;
-      q.reach = std::max(a.params.r_d, settings_.cost.r_obs);
-      q.seed = a.params.seed;
-      q.heuristic = a.heuristic;
+      ra[i].query = exec::detail::PreparedQuery{};
+      exec::detail::set_agent(ra[i].query, a.heuristic, a.params, settings_.cost.r_obs);
       ra[i].gains = a.gains;
       ra[i].inertia = a.inertia;
     }
