@@ -20,6 +20,7 @@ int run_control(int argc, char** argv) {
   float rate = 1000.0f;
   long ticks = 100000;
   int steps = 200, cpu = -1;
+  double spin_us = 100.0;
   bool json = false, no_fifo = false;
   app.add_option("--scene", scene_s, "built-in scene name or scene JSON file")->required();
   app.add_option("--planner", planner_s, "apf | mfi | multi (default multi)");
@@ -28,6 +29,7 @@ int run_control(int argc, char** argv) {
   app.add_option("--steps", steps, "rollout steps N_k (default 200)");
   app.add_option("--device", device, "planner device: cpu | cuda | auto (default cpu)");
   app.add_option("--cpu", cpu, "pin the control thread to this CPU (default: none)");
+  app.add_option("--spin-us", spin_us, "spin this long before each deadline instead of sleeping, us (default 100; one period = never sleep)");
   app.add_flag("--no-fifo", no_fifo, "do not ask for SCHED_FIFO");
   app.add_flag("--json", json, "print one JSON object");
   bool done = false;
@@ -41,6 +43,7 @@ int run_control(int argc, char** argv) {
     if (!(rate >= 1.0f && rate <= 20000.0f)) throw Error("--rate must be in [1, 20000] Hz");
     if (ticks < 1 || ticks > 100000000) throw Error("--ticks must be in [1, 1e8]");
     if (steps < 2 || steps > 100000) throw Error("--steps must be in [2, 100000]");
+    if (!(spin_us >= 0.0) || spin_us * 1e-6 > 1.0 / rate) throw Error("--spin-us must be in [0, one control period]");
     if (device == "cuda") {
       if (!exec::cuda_available()) throw Error("--device cuda: " + exec::cuda_unavailable_reason());
       policy = exec::cuda;
@@ -64,6 +67,7 @@ int run_control(int argc, char** argv) {
     rs.control_rate = rate;
     rs.realtime_priority = !no_fifo;
     rs.control_cpu = cpu;
+    rs.spin = spin_us * 1e-6;
     rs.max_recorded_ticks = static_cast<std::size_t>(ticks);
     planner::RealtimeLoop loop(pl, rs);
     loop.set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
@@ -107,6 +111,8 @@ int run_control(int argc, char** argv) {
       j["planning_cycles"] = st.cycles;
       j["t_c_ms_mean"] = st.cycle_mean_ms;
       j["sched_fifo"] = st.fifo;
+      j["spin_us"] = spin_us;
+      j["control_cpu"] = cpu;
       j["goal_distance_m"] = dist;
       std::cout << j.dump(2) << "\n";
     } else {
