@@ -72,6 +72,7 @@ add_library(gmapp
   src/robot/panda.cpp
   src/eval/scene.cpp
   src/eval/simulate.cpp
+  src/perception/pipeline.cpp
 )
 add_library(gmapp::gmapp ALIAS gmapp)
 target_include_directories(gmapp PUBLIC

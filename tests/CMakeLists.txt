@@ -13,6 +13,7 @@ add_executable(gmapp_tests
   eval/test_eval.cpp
   robot/test_panda.cpp
   robot/test_arm_agent.cpp
+  perception/test_pipeline.cpp
 )
 target_include_directories(gmapp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src/exec
                                                ${PROJECT_SOURCE_DIR}/src/eval)

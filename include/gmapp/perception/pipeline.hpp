@@ -5,6 +5,7 @@
 //   temporal persistence) → voxel centres → SphereWorld
 //
 // Invalid points (NaN, ±inf; depth 0 is already NaN after back-projection) are dropped and counted.
+// Conventions and formulas: docs/perception.md.
 #pragma once
 
 #include <array>
@@ -18,19 +19,39 @@
 
 namespace gmapp::perception {
 
-struct PipelineSettings {
-  float voxel = 0.04f;  ///< voxel edge = 2·r_O, m; the spheres get radius voxel/2
-  std::array<float, 6> crop{-1e30f, -1e30f, -1e30f, 1e30f, 1e30f, 1e30f};  ///< xmin, ymin, zmin, xmax, ymax, zmax (base frame)
-  int min_points = 1;      ///< a voxel needs at least this many points in the frame
-  int persistence = 1;     ///< ... and to have been occupied in this many of the last frames (1 = this frame only)
-  float self_margin = 0.02f;  ///< self-filter margin added to each robot sphere's radius, m
+/// How the voxelize stage groups points by key (all give the same result; docs/perception.md has
+/// the measurements that chose the default).
+enum class VoxelMethod {
+  radix,  ///< LSD radix sort of keys made compact over the cloud's index box (11-bit digits)
+  sort,   ///< std::sort of the 64-bit keys
+  hash,   ///< open-addressing hash of key → count, then std::sort of the distinct keys
 };
 
-/// Counts at every stage of one run.
-struct PipelineCounts {
-  std::uint64_t points_in = 0, invalid = 0, cropped = 0, self_filtered = 0, voxels = 0, spheres = 0;
+struct PipelineSettings {
+  float voxel = 0.04f;  ///< voxel edge = 2·r_O, m; the spheres get radius voxel/2
+  std::array<float, 6> crop{-1e30f, -1e30f, -1e30f, 1e30f, 1e30f, 1e30f};  ///< xmin, ymin, zmin, xmax, ymax, zmax (base frame, inclusive)
+  int min_points = 1;      ///< a voxel needs at least this many points in the frame
+  int persistence = 1;     ///< ... and to have been occupied in each of the last this-many frames, this one included (1 = this frame only; at most 1000)
+  float self_margin = 0.02f;  ///< self-filter margin added to each robot sphere's radius, m
+  VoxelMethod voxel_method = VoxelMethod::radix;
 };
-/// Wall time of each stage, ms.
+/// Throws gmapp::Error naming the field and the problem.
+void validate(const PipelineSettings& s);
+
+/// Counts at every stage of one run. points_in = invalid + cropped + self_filtered + the points
+/// that were voxelized; voxels = below_min_points + not_persistent + spheres.
+struct PipelineCounts {
+  std::uint64_t points_in = 0;      ///< all points of all clouds
+  std::uint64_t invalid = 0;        ///< non-finite after the transform (NaN, ±inf)
+  std::uint64_t cropped = 0;        ///< outside the crop box (or beyond the voxel index range ±2^20)
+  std::uint64_t self_filtered = 0;  ///< inside a robot sphere grown by the margin
+  std::uint64_t voxels = 0;         ///< distinct occupied voxels before the voxel filters
+  std::uint64_t below_min_points = 0;  ///< voxels with fewer than min_points points
+  std::uint64_t not_persistent = 0;    ///< voxels (with enough points) not occupied in all of the last `persistence` frames
+  std::uint64_t spheres = 0;        ///< spheres in the world
+};
+/// Wall time of each stage, ms (steady_clock). transform includes the merge and the invalid-point
+/// drop; filter is min_points and persistence; total is the whole run.
 struct PipelineTimings {
   double transform = 0, crop = 0, self_filter = 0, voxelize = 0, filter = 0, spheres = 0, total = 0;
 };
@@ -48,34 +69,77 @@ struct SensorFrame {
   double stamp = 0.0;  ///< s
 };
 
+/// Voxel index (floor(p / voxel), computed in float) packed into 64 bits: 21 bits per axis, biased
+/// by 2^20, x highest, so the key order is the lexicographic (ix, iy, iz) order. Indices must lie
+/// in [−2^20, 2^20).
+constexpr int kVoxelKeyBits = 21;
+constexpr std::int32_t kVoxelIndexBias = 1 << 20;
+inline std::uint64_t voxel_key(std::int32_t ix, std::int32_t iy, std::int32_t iz) {
+  const auto u = [](std::int32_t i) { return static_cast<std::uint64_t>(i + kVoxelIndexBias); };
+  return (u(ix) << (2 * kVoxelKeyBits)) | (u(iy) << kVoxelKeyBits) | u(iz);
+}
+inline std::array<std::int32_t, 3> voxel_index(std::uint64_t key) {
+  const std::uint64_t m = (std::uint64_t{1} << kVoxelKeyBits) - 1;
+  return {static_cast<std::int32_t>((key >> (2 * kVoxelKeyBits)) & m) - kVoxelIndexBias,
+          static_cast<std::int32_t>((key >> kVoxelKeyBits) & m) - kVoxelIndexBias,
+          static_cast<std::int32_t>(key & m) - kVoxelIndexBias};
+}
+
 class Pipeline {
  public:
-  /// Throws gmapp::Error on invalid settings (voxel <= 0 or not finite, crop min > max, min_points < 1,
-  /// persistence < 1).
+  /// Throws gmapp::Error on invalid settings (validate()).
   explicit Pipeline(const PipelineSettings& s = {});
   /// The robot's collision spheres (x, y, z, r in the base frame) for the self-filter; empty = none.
   void set_robot_spheres(world::SphereWorld spheres);
-  /// One fused frame: all sensors' clouds through every stage.
+  /// One fused frame: all sensors' clouds through every stage. The world's spheres are sorted by
+  /// voxel key. Throws gmapp::Error on a null cloud or extrinsics that are not a finite unit motor.
   PipelineResult run(const std::vector<SensorFrame>& frames);
+  /// The keys of the spheres of the last run (sorted), one per sphere.
+  const std::vector<std::uint64_t>& last_keys() const { return out_keys_; }
+  /// Forgets the persistence history.
+  void reset() { history_.clear(); }
   const PipelineSettings& settings() const { return settings_; }
 
  private:
+  void build_self_grid();
   PipelineSettings settings_;
   world::SphereWorld robot_;
   std::deque<std::vector<std::uint64_t>> history_;  ///< occupied voxel keys of the last frames (sorted)
+  // Working buffers, kept between runs (no per-run allocation once warm).
+  std::vector<float> px_, py_, pz_;
+  std::vector<std::uint64_t> keys_, tmp_, occ_keys_, out_keys_;
+  std::vector<std::uint32_t> occ_counts_;
+  std::vector<std::uint64_t> hash_keys_;
+  std::vector<std::uint32_t> hash_counts_;
+  // Self-filter: a uniform grid over the grown robot spheres' box, cell → sphere indices (CSR).
+  std::array<float, 3> self_lo_{}, self_hi_{};
+  float self_cell_ = 0;
+  std::array<std::int32_t, 3> self_dims_{};
+  std::vector<std::uint32_t> self_start_, self_ids_;
+  std::vector<float> self_sx_, self_sy_, self_sz_, self_r2_;
 };
 
 /// The latest frame per sensor; a fused set is emitted only from frames within `tolerance` seconds
-/// of each other, and frames older than `timeout` (relative to the newest) are dropped and counted.
+/// of each other, and frames older than `timeout` (relative to the newest stamp pushed so far, of
+/// any sensor) are dropped and counted: stored ones when a newer frame arrives, and new ones on
+/// arrival.
+///
+/// A frame that arrives older than the sensor's stored one is dropped and counted; one that replaces
+/// a stored, not yet fused frame is counted in replaced().
 class FrameSync {
  public:
+  /// Throws gmapp::Error unless sensors >= 1, tolerance >= 0 and timeout > 0 (not NaN).
   FrameSync(int sensors, double tolerance, double timeout);
   /// Stores (replaces) sensor i's latest frame. Throws on a bad index or a non-finite stamp.
   void push(int sensor, const PointCloud& cloud, const Motorf& extrinsics, double stamp);
-  /// True and the fused set when every sensor has a frame and all lie within the tolerance; the
-  /// frames are then consumed.
+  void push(int sensor, PointCloud&& cloud, const Motorf& extrinsics, double stamp);
+  /// True and the fused set (sensor order) when every sensor has a frame and all lie within the
+  /// tolerance; the frames are then consumed. The clouds `out` points to stay valid until the next
+  /// successful pop.
   bool pop(std::vector<SensorFrame>& out);
   std::uint64_t dropped() const { return dropped_; }
+  std::uint64_t replaced() const { return replaced_; }
+  int sensors() const { return static_cast<int>(slots_.size()); }
 
  private:
   struct Slot {
@@ -85,8 +149,10 @@ class FrameSync {
     double stamp = 0;
   };
   std::vector<Slot> slots_, taken_;
+  void store(int sensor, PointCloud&& cloud, const Motorf& extrinsics, double stamp);
   double tolerance_, timeout_;
-  std::uint64_t dropped_ = 0;
+  double newest_;  ///< the newest stamp pushed so far
+  std::uint64_t dropped_ = 0, replaced_ = 0;
 };
 
 }  // namespace gmapp::perception

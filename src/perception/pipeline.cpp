@@ -1,0 +1,503 @@
+// Sensor clouds to the sphere world: the CPU pipeline and FrameSync (docs/perception.md).
+#include "gmapp/perception/pipeline.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <string>
+#include <utility>
+
+#include "gmapp/core/error.hpp"
+
+namespace gmapp::perception {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+constexpr float kIndexMin = -static_cast<float>(kVoxelIndexBias);
+constexpr float kIndexMax = static_cast<float>(kVoxelIndexBias - 1);
+
+// LSD radix sort of n keys < 2^bits, 11-bit digits, ping-ponging between a and b; the result ends
+// up in a.
+void radix_sort(std::vector<std::uint64_t>& a, std::vector<std::uint64_t>& b, std::size_t n, int bits) {
+  constexpr int kDigit = 11;
+  constexpr std::size_t kBuckets = std::size_t{1} << kDigit;
+  if (b.size() < n) b.resize(n);
+  std::uint32_t count[kBuckets];
+  for (int shift = 0; shift < bits; shift += kDigit) {
+    std::fill(count, count + kBuckets, 0u);
+    const std::uint64_t* src = a.data();
+    std::uint64_t* dst = b.data();
+    for (std::size_t i = 0; i < n; ++i) ++count[(src[i] >> shift) & (kBuckets - 1)];
+    std::uint32_t sum = 0;
+    for (std::size_t d = 0; d < kBuckets; ++d) {
+      const std::uint32_t c = count[d];
+      count[d] = sum;
+      sum += c;
+    }
+    for (std::size_t i = 0; i < n; ++i) dst[count[(src[i] >> shift) & (kBuckets - 1)]++] = src[i];
+    a.swap(b);
+  }
+}
+
+// Run-length of a sorted key array into distinct keys and their counts.
+void run_length(const std::uint64_t* k, std::size_t n, std::vector<std::uint64_t>& keys,
+                std::vector<std::uint32_t>& counts) {
+  keys.clear();
+  counts.clear();
+  std::size_t i = 0;
+  while (i < n) {
+    std::size_t j = i + 1;
+    while (j < n && k[j] == k[i]) ++j;
+    keys.push_back(k[i]);
+    counts.push_back(static_cast<std::uint32_t>(j - i));
+    i = j;
+  }
+}
+
+}  // namespace
+
+void validate(const PipelineSettings& s) {
+  if (!(std::isfinite(s.voxel) && s.voxel > 0.0f))
+    throw Error("perception: voxel must be a finite size > 0 m (got " + num(s.voxel) + ")");
+  static const char* names[3] = {"x", "y", "z"};
+  for (int a = 0; a < 3; ++a) {
+    const float lo = s.crop[a], hi = s.crop[a + 3];
+    if (std::isnan(lo) || std::isnan(hi)) throw Error(std::string("perception: crop ") + names[a] + " bound is NaN");
+    if (lo > hi)
+      throw Error(std::string("perception: crop ") + names[a] + "min (" + num(lo) + ") is greater than " + names[a] +
+                  "max (" + num(hi) + ")");
+  }
+  if (s.min_points < 1) throw Error("perception: min_points must be >= 1 (got " + std::to_string(s.min_points) + ")");
+  if (s.persistence < 1 || s.persistence > 1000)
+    throw Error("perception: persistence must be in [1, 1000] frames (got " + std::to_string(s.persistence) + ")");
+  if (!(std::isfinite(s.self_margin) && s.self_margin >= 0.0f))
+    throw Error("perception: self_margin must be a finite distance >= 0 m (got " + num(s.self_margin) + ")");
+  if (s.voxel_method != VoxelMethod::radix && s.voxel_method != VoxelMethod::sort && s.voxel_method != VoxelMethod::hash)
+    throw Error("perception: unknown voxel_method");
+}
+
+Pipeline::Pipeline(const PipelineSettings& s) : settings_(s) { validate(s); }
+
+void Pipeline::set_robot_spheres(world::SphereWorld spheres) {
+  robot_ = std::move(spheres);
+  build_self_grid();
+}
+
+void Pipeline::build_self_grid() {
+  self_start_.clear();
+  self_ids_.clear();
+  self_sx_ = robot_.x();
+  self_sy_ = robot_.y();
+  self_sz_ = robot_.z();
+  self_r2_.clear();
+  if (robot_.empty()) return;
+  const float m = settings_.self_margin;
+  std::array<float, 3> lo{std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
+  std::array<float, 3> hi{-lo[0], -lo[1], -lo[2]};
+  for (std::size_t i = 0; i < robot_.size(); ++i) {
+    const float R = robot_.radius(i) + m;
+    self_r2_.push_back(R * R);
+    const float c[3] = {robot_.x()[i], robot_.y()[i], robot_.z()[i]};
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], c[a] - R);
+      hi[a] = std::max(hi[a], c[a] + R);
+    }
+  }
+  self_lo_ = lo;
+  self_hi_ = hi;
+  // 5 cm cells, coarser when the box would need more than 2^18 of them.
+  float cell = 0.05f;
+  auto cells = [&](float c) {
+    double n = 1;
+    for (int a = 0; a < 3; ++a) n *= std::floor((hi[a] - lo[a]) / c) + 1;
+    return n;
+  };
+  while (cells(cell) > double(1 << 18)) cell *= 2;
+  self_cell_ = cell;
+  for (int a = 0; a < 3; ++a) self_dims_[a] = static_cast<std::int32_t>(std::floor((hi[a] - lo[a]) / cell)) + 1;
+  const std::size_t ncell = static_cast<std::size_t>(self_dims_[0]) * self_dims_[1] * self_dims_[2];
+  auto range = [&](float c, float R, int a) {
+    const auto clampi = [&](float v) {
+      return std::clamp(static_cast<std::int32_t>(std::floor((v - lo[a]) / cell)), 0, self_dims_[a] - 1);
+    };
+    return std::pair<std::int32_t, std::int32_t>(clampi(c - R), clampi(c + R));
+  };
+  std::vector<std::uint32_t> cnt(ncell + 1, 0);
+  for (int pass = 0; pass < 2; ++pass) {
+    for (std::size_t i = 0; i < robot_.size(); ++i) {
+      const float R = robot_.radius(i) + m;
+      const auto rx = range(self_sx_[i], R, 0), ry = range(self_sy_[i], R, 1), rz = range(self_sz_[i], R, 2);
+      for (std::int32_t cx = rx.first; cx <= rx.second; ++cx)
+        for (std::int32_t cy = ry.first; cy <= ry.second; ++cy)
+          for (std::int32_t cz = rz.first; cz <= rz.second; ++cz) {
+            const std::size_t c = (static_cast<std::size_t>(cx) * self_dims_[1] + cy) * self_dims_[2] + cz;
+            if (pass == 0)
+              ++cnt[c + 1];
+            else
+              self_ids_[cnt[c]++] = static_cast<std::uint32_t>(i);
+          }
+    }
+    if (pass == 0) {
+      for (std::size_t c = 0; c < ncell; ++c) cnt[c + 1] += cnt[c];
+      self_start_ = cnt;  // start of cell c = self_start_[c], end = self_start_[c + 1]
+      self_ids_.resize(cnt[ncell]);
+    }
+  }
+}
+
+PipelineResult Pipeline::run(const std::vector<SensorFrame>& frames) {
+  const auto t_run = Clock::now();
+  PipelineResult res;
+  PipelineCounts& c = res.counts;
+  PipelineTimings& tm = res.timings;
+  const PipelineSettings& st = settings_;
+
+  // --- transform + merge + invalid ---------------------------------------------------------------
+  auto t0 = Clock::now();
+  std::size_t total = 0;
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const SensorFrame& fr = frames[f];
+    if (fr.cloud == nullptr) throw Error("perception: frame " + std::to_string(f) + " has no cloud");
+    const PointCloud& pc = *fr.cloud;
+    if (pc.y.size() != pc.x.size() || pc.z.size() != pc.x.size())
+      throw Error("perception: frame " + std::to_string(f) + ": the cloud's x, y, z arrays differ in length");
+    const Rotor<float>& q = fr.extrinsics.rotor;
+    const Vec3<float>& t = fr.extrinsics.translation;
+    const float v[7] = {q.w, q.x, q.y, q.z, t.x, t.y, t.z};
+    for (float e : v)
+      if (!std::isfinite(e)) throw Error("perception: frame " + std::to_string(f) + ": the extrinsics are not finite");
+    if (std::fabs(q.squared_norm() - 1.0f) > 1e-3f)
+      throw Error("perception: frame " + std::to_string(f) + ": the extrinsics' rotation is not a unit quaternion (|q|² = " +
+                  num(q.squared_norm()) + ")");
+    total += pc.size();
+  }
+  c.points_in = total;
+  if (px_.size() < total) {
+    px_.resize(total);
+    py_.resize(total);
+    pz_.resize(total);
+  }
+  std::size_t n = 0;
+  for (const SensorFrame& fr : frames) {
+    const PointCloud& pc = *fr.cloud;
+    float m[9];
+    fr.extrinsics.rotor.normalized().to_matrix(m);
+    const Vec3<float> t = fr.extrinsics.translation;
+    const float* xs = pc.x.data();
+    const float* ys = pc.y.data();
+    const float* zs = pc.z.data();
+    float* ox = px_.data();
+    float* oy = py_.data();
+    float* oz = pz_.data();
+    const std::size_t np = pc.size();
+    for (std::size_t i = 0; i < np; ++i) {
+      const float x = xs[i], y = ys[i], z = zs[i];
+      const float X = m[0] * x + m[1] * y + m[2] * z + t.x;
+      const float Y = m[3] * x + m[4] * y + m[5] * z + t.y;
+      const float Z = m[6] * x + m[7] * y + m[8] * z + t.z;
+      ox[n] = X;
+      oy[n] = Y;
+      oz[n] = Z;
+      // x − x is 0 for finite x and NaN for NaN or ±inf.
+      n += static_cast<std::size_t>((X - X == 0.0f) & (Y - Y == 0.0f) & (Z - Z == 0.0f));
+    }
+  }
+  c.invalid = total - n;
+  tm.transform = ms_since(t0);
+
+  // --- crop ----------------------------------------------------------------------------------------
+  t0 = Clock::now();
+  {
+    const float x0 = st.crop[0], y0 = st.crop[1], z0 = st.crop[2], x1 = st.crop[3], y1 = st.crop[4], z1 = st.crop[5];
+    float* ox = px_.data();
+    float* oy = py_.data();
+    float* oz = pz_.data();
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const float x = ox[i], y = oy[i], z = oz[i];
+      ox[k] = x;
+      oy[k] = y;
+      oz[k] = z;
+      k += static_cast<std::size_t>((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1) & (z >= z0) & (z <= z1));
+    }
+    c.cropped = n - k;
+    n = k;
+  }
+  tm.crop = ms_since(t0);
+
+  // --- self-filter ---------------------------------------------------------------------------------
+  t0 = Clock::now();
+  if (!self_r2_.empty()) {
+    const float lx = self_lo_[0], ly = self_lo_[1], lz = self_lo_[2];
+    const float hx = self_hi_[0], hy = self_hi_[1], hz = self_hi_[2];
+    const float inv = 1.0f / self_cell_;
+    const std::int32_t dx = self_dims_[0] - 1, dy = self_dims_[1] - 1, dz = self_dims_[2] - 1;
+    float* ox = px_.data();
+    float* oy = py_.data();
+    float* oz = pz_.data();
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const float x = ox[i], y = oy[i], z = oz[i];
+      bool inside = false;
+      if (x >= lx && x <= hx && y >= ly && y <= hy && z >= lz && z <= hz) {
+        const std::int32_t cx = std::min(static_cast<std::int32_t>((x - lx) * inv), dx);
+        const std::int32_t cy = std::min(static_cast<std::int32_t>((y - ly) * inv), dy);
+        const std::int32_t cz = std::min(static_cast<std::int32_t>((z - lz) * inv), dz);
+        const std::size_t cell = (static_cast<std::size_t>(cx) * self_dims_[1] + cy) * self_dims_[2] + cz;
+        for (std::uint32_t j = self_start_[cell]; j < self_start_[cell + 1]; ++j) {
+          const std::uint32_t s = self_ids_[j];
+          const float ex = x - self_sx_[s], ey = y - self_sy_[s], ez = z - self_sz_[s];
+          if (ex * ex + ey * ey + ez * ez <= self_r2_[s]) {
+            inside = true;
+            break;
+          }
+        }
+      }
+      ox[k] = x;
+      oy[k] = y;
+      oz[k] = z;
+      k += static_cast<std::size_t>(!inside);
+    }
+    c.self_filtered = n - k;
+    n = k;
+  }
+  tm.self_filter = ms_since(t0);
+
+  // --- voxelize ------------------------------------------------------------------------------------
+  t0 = Clock::now();
+  {
+    if (keys_.size() < n) keys_.resize(n);
+    const float vox = st.voxel;
+    const float* ox = px_.data();
+    const float* oy = py_.data();
+    const float* oz = pz_.data();
+    std::uint64_t* kk = keys_.data();
+    std::size_t k = 0;
+    std::int32_t lo[3] = {kVoxelIndexBias, kVoxelIndexBias, kVoxelIndexBias};
+    std::int32_t hi[3] = {-kVoxelIndexBias, -kVoxelIndexBias, -kVoxelIndexBias};
+    for (std::size_t i = 0; i < n; ++i) {
+      const float fx = std::floor(ox[i] / vox), fy = std::floor(oy[i] / vox), fz = std::floor(oz[i] / vox);
+      const bool ok = (fx >= kIndexMin) & (fx <= kIndexMax) & (fy >= kIndexMin) & (fy <= kIndexMax) & (fz >= kIndexMin) &
+                      (fz <= kIndexMax);
+      if (!ok) continue;
+      const auto ix = static_cast<std::int32_t>(fx), iy = static_cast<std::int32_t>(fy), iz = static_cast<std::int32_t>(fz);
+      lo[0] = std::min(lo[0], ix);
+      hi[0] = std::max(hi[0], ix);
+      lo[1] = std::min(lo[1], iy);
+      hi[1] = std::max(hi[1], iy);
+      lo[2] = std::min(lo[2], iz);
+      hi[2] = std::max(hi[2], iz);
+      kk[k++] = voxel_key(ix, iy, iz);
+    }
+    c.cropped += n - k;  // beyond the key's index range
+    n = k;
+
+    switch (st.voxel_method) {
+      case VoxelMethod::sort:
+        std::sort(keys_.begin(), keys_.begin() + static_cast<std::ptrdiff_t>(n));
+        run_length(keys_.data(), n, occ_keys_, occ_counts_);
+        break;
+      case VoxelMethod::radix: {
+        if (n == 0) {
+          occ_keys_.clear();
+          occ_counts_.clear();
+          break;
+        }
+        // Compact, order-preserving keys over the cloud's index box.
+        const std::uint64_t ny = static_cast<std::uint64_t>(hi[1] - lo[1]) + 1, nz = static_cast<std::uint64_t>(hi[2] - lo[2]) + 1;
+        const std::uint64_t nx = static_cast<std::uint64_t>(hi[0] - lo[0]) + 1;
+        const std::uint64_t cells = nx * ny * nz;  // <= 2^63
+        int bits = 0;
+        while (bits < 64 && (std::uint64_t{1} << bits) < cells) ++bits;
+        const std::uint64_t bx = static_cast<std::uint64_t>(lo[0] + kVoxelIndexBias);
+        const std::uint64_t by = static_cast<std::uint64_t>(lo[1] + kVoxelIndexBias);
+        const std::uint64_t bz = static_cast<std::uint64_t>(lo[2] + kVoxelIndexBias);
+        const std::uint64_t mask = (std::uint64_t{1} << kVoxelKeyBits) - 1;
+        for (std::size_t i = 0; i < n; ++i) {
+          const std::uint64_t key = kk[i];
+          kk[i] = (((key >> (2 * kVoxelKeyBits)) - bx) * ny + (((key >> kVoxelKeyBits) & mask) - by)) * nz + ((key & mask) - bz);
+        }
+        radix_sort(keys_, tmp_, n, bits);
+        run_length(keys_.data(), n, occ_keys_, occ_counts_);
+        for (std::uint64_t& key : occ_keys_) {
+          const std::uint64_t z = key % nz, yx = key / nz, y = yx % ny, x = yx / ny;
+          key = ((x + bx) << (2 * kVoxelKeyBits)) | ((y + by) << kVoxelKeyBits) | (z + bz);
+        }
+        break;
+      }
+      case VoxelMethod::hash: {
+        // Open addressing, linear probing, load <= 1/2; ~0 marks an empty slot (no real key has
+        // all 64 bits set: bit 63 is always 0).
+        constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
+        std::size_t cap = std::max<std::size_t>(hash_keys_.size(), 1024);
+        std::size_t used = 0;
+        auto reset = [&](std::size_t capacity) {
+          hash_keys_.assign(capacity, kEmpty);
+          hash_counts_.assign(capacity, 0);
+          used = 0;
+        };
+        reset(cap);
+        int shift = 64;
+        for (std::size_t b = cap; b > 1; b >>= 1) --shift;
+        for (std::size_t i = 0; i < n; ++i) {
+          const std::uint64_t key = kk[i];
+          std::size_t h = static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> shift);
+          while (hash_keys_[h] != kEmpty && hash_keys_[h] != key) h = (h + 1) & (cap - 1);
+          if (hash_keys_[h] == kEmpty) {
+            hash_keys_[h] = key;
+            if (++used * 2 > cap) {
+              // Grow and re-insert everything so far from the key array (counts restart).
+              cap *= 2;
+              --shift;
+              reset(cap);
+              i = static_cast<std::size_t>(-1);
+              continue;
+            }
+          }
+          ++hash_counts_[h];
+        }
+        occ_keys_.clear();
+        for (std::size_t h = 0; h < cap; ++h)
+          if (hash_keys_[h] != kEmpty) occ_keys_.push_back(hash_keys_[h]);
+        std::sort(occ_keys_.begin(), occ_keys_.end());
+        occ_counts_.resize(occ_keys_.size());
+        for (std::size_t j = 0; j < occ_keys_.size(); ++j) {
+          const std::uint64_t key = occ_keys_[j];
+          std::size_t h = static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> shift);
+          while (hash_keys_[h] != key) h = (h + 1) & (cap - 1);
+          occ_counts_[j] = hash_counts_[h];
+        }
+        break;
+      }
+    }
+    c.voxels = occ_keys_.size();
+  }
+  tm.voxelize = ms_since(t0);
+
+  // --- filter: min_points, persistence -----------------------------------------------------------
+  t0 = Clock::now();
+  {
+    std::vector<std::uint64_t> cur;
+    cur.reserve(occ_keys_.size());
+    const auto minp = static_cast<std::uint32_t>(st.min_points);
+    for (std::size_t j = 0; j < occ_keys_.size(); ++j)
+      if (occ_counts_[j] >= minp) cur.push_back(occ_keys_[j]);
+    c.below_min_points = occ_keys_.size() - cur.size();
+    const std::size_t need = static_cast<std::size_t>(st.persistence) - 1;  // earlier frames
+    out_keys_.clear();
+    if (history_.size() >= need) {
+      out_keys_ = cur;
+      for (const auto& h : history_) {
+        std::size_t w = 0;
+        auto it = h.begin();
+        for (std::uint64_t key : out_keys_) {
+          it = std::lower_bound(it, h.end(), key);
+          if (it == h.end()) break;
+          if (*it == key) out_keys_[w++] = key;
+        }
+        out_keys_.resize(w);
+      }
+    }
+    c.not_persistent = cur.size() - out_keys_.size();
+    if (need > 0) {
+      history_.push_back(std::move(cur));
+      while (history_.size() > need) history_.pop_front();
+    }
+  }
+  tm.filter = ms_since(t0);
+
+  // --- voxel centres → spheres ---------------------------------------------------------------------
+  t0 = Clock::now();
+  {
+    const std::size_t m = out_keys_.size();
+    std::vector<float> sx(m), sy(m), sz(m), sr(m, st.voxel * 0.5f);
+    const double vox = st.voxel;
+    for (std::size_t j = 0; j < m; ++j) {
+      const auto idx = voxel_index(out_keys_[j]);
+      sx[j] = static_cast<float>((idx[0] + 0.5) * vox);
+      sy[j] = static_cast<float>((idx[1] + 0.5) * vox);
+      sz[j] = static_cast<float>((idx[2] + 0.5) * vox);
+    }
+    res.world = world::SphereWorld(std::move(sx), std::move(sy), std::move(sz), std::move(sr));
+    c.spheres = m;
+  }
+  tm.spheres = ms_since(t0);
+  tm.total = ms_since(t_run);
+  return res;
+}
+
+// --- FrameSync -----------------------------------------------------------------------------------
+
+FrameSync::FrameSync(int sensors, double tolerance, double timeout)
+    : tolerance_(tolerance), timeout_(timeout), newest_(-std::numeric_limits<double>::infinity()) {
+  if (sensors < 1) throw Error("FrameSync: sensors must be >= 1 (got " + std::to_string(sensors) + ")");
+  if (!(tolerance >= 0.0)) throw Error("FrameSync: tolerance must be >= 0 s (got " + num(tolerance) + ")");
+  if (!(timeout > 0.0)) throw Error("FrameSync: timeout must be > 0 s (got " + num(timeout) + ")");
+  slots_.resize(static_cast<std::size_t>(sensors));
+  taken_.resize(static_cast<std::size_t>(sensors));
+}
+
+void FrameSync::push(int sensor, const PointCloud& cloud, const Motorf& extrinsics, double stamp) {
+  if (sensor < 0 || sensor >= sensors())
+    throw Error("FrameSync: sensor " + std::to_string(sensor) + " is not in [0, " + std::to_string(sensors()) + ")");
+  if (!std::isfinite(stamp)) throw Error("FrameSync: sensor " + std::to_string(sensor) + ": the stamp is not finite");
+  store(sensor, PointCloud(cloud), extrinsics, stamp);
+}
+
+void FrameSync::push(int sensor, PointCloud&& cloud, const Motorf& extrinsics, double stamp) {
+  if (sensor < 0 || sensor >= sensors())
+    throw Error("FrameSync: sensor " + std::to_string(sensor) + " is not in [0, " + std::to_string(sensors()) + ")");
+  if (!std::isfinite(stamp)) throw Error("FrameSync: sensor " + std::to_string(sensor) + ": the stamp is not finite");
+  store(sensor, std::move(cloud), extrinsics, stamp);
+}
+
+void FrameSync::store(int sensor, PointCloud&& cloud, const Motorf& extrinsics, double stamp) {
+  Slot& s = slots_[static_cast<std::size_t>(sensor)];
+  newest_ = std::max(newest_, stamp);
+  if ((s.valid && stamp < s.stamp) || newest_ - stamp > timeout_) {
+    ++dropped_;  // out of order, or already too old on arrival
+  } else {
+    if (s.valid) ++replaced_;
+    s.valid = true;
+    s.cloud = std::move(cloud);
+    s.extrinsics = extrinsics;
+    s.stamp = stamp;
+  }
+  for (Slot& o : slots_) {
+    if (o.valid && newest_ - o.stamp > timeout_) {
+      o.valid = false;
+      o.cloud = PointCloud();
+      ++dropped_;
+    }
+  }
+}
+
+bool FrameSync::pop(std::vector<SensorFrame>& out) {
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (const Slot& s : slots_) {
+    if (!s.valid) return false;
+    lo = std::min(lo, s.stamp);
+    hi = std::max(hi, s.stamp);
+  }
+  if (hi - lo > tolerance_) return false;
+  out.clear();
+  for (std::size_t i = 0; i < slots_.size(); ++i) {
+    taken_[i] = std::move(slots_[i]);
+    slots_[i] = Slot();
+    out.push_back(SensorFrame{&taken_[i].cloud, taken_[i].extrinsics, taken_[i].stamp});
+  }
+  return true;
+}
+
+}  // namespace gmapp::perception
