@@ -72,6 +72,9 @@ add_library(gmapp
   src/robot/panda.cpp
   src/eval/scene.cpp
   src/eval/simulate.cpp
+  src/perception/ply.cpp
+  src/perception/pcd.cpp
+  src/perception/depth.cpp
   src/perception/pipeline.cpp
 )
 add_library(gmapp::gmapp ALIAS gmapp)
@@ -89,6 +92,22 @@ target_link_libraries(gmapp PRIVATE Threads::Threads)
 # Eigen (header-only) does the arm's linear algebra inside the library (src/robot) only.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 target_link_libraries(gmapp PRIVATE Eigen3::Eigen)
+# The perception readers (src/perception only): libpng and libtiff decode depth images, liblzf the
+# binary_compressed PCD payload (docs/dependencies.md says why these rather than own decoders).
+find_package(PNG REQUIRED)
+find_package(TIFF REQUIRED)
+find_path(GMAPP_LZF_INCLUDE_DIR lzf.h PATH_SUFFIXES liblzf)
+find_library(GMAPP_LZF lzf)
+if(NOT GMAPP_LZF OR NOT GMAPP_LZF_INCLUDE_DIR)
+  message(FATAL_ERROR "gmapp: liblzf not found (lzf.h: ${GMAPP_LZF_INCLUDE_DIR}, library: ${GMAPP_LZF}); "
+                      "install liblzf-dev (scripts/deps) or set GMAPP_LZF_INCLUDE_DIR and GMAPP_LZF")
+endif()
+if(NOT TARGET gmapp::lzf)
+  add_library(gmapp::lzf UNKNOWN IMPORTED)
+  set_target_properties(gmapp::lzf PROPERTIES IMPORTED_LOCATION "${GMAPP_LZF}"
+                                              INTERFACE_INCLUDE_DIRECTORIES "${GMAPP_LZF_INCLUDE_DIR}")
+endif()
+target_link_libraries(gmapp PRIVATE PNG::PNG TIFF::TIFF gmapp::lzf)
 
 # SIMD loops: one object library per instruction set, flags private to these files; the best one
 # is picked at run time, so one binary runs on any x86-64.

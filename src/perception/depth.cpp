@@ -1,0 +1,339 @@
+// Depth images (16-bit single-channel PNG through libpng, TIFF through libtiff), the intrinsics
+// string and the pinhole back-projection.
+#include <png.h>
+#include <tiffio.h>
+
+#include <algorithm>
+#include <csetjmp>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "file_bytes.hpp"
+#include "gmapp/perception/io.hpp"
+
+namespace gmapp::perception {
+namespace {
+
+// Decoded images are capped at 2^28 pixels (512 MiB of uint16); the compressed data must also be
+// able to hold them (deflate expands at most ~1032:1, LZW ~3600:1, PackBits 64:1).
+constexpr std::uint64_t kMaxPixels = std::uint64_t{1} << 28;
+constexpr std::uint64_t kMaxRatio = 4096;
+
+bool dimensions_ok(std::uint64_t w, std::uint64_t h, std::uint64_t file_size) {
+  return w > 0 && h > 0 && w <= kMaxPixels && h <= kMaxPixels && w * h <= kMaxPixels &&
+         w * h * 2 <= file_size * kMaxRatio + 65536;
+}
+
+void check_dimensions(const std::string& path, std::uint64_t w, std::uint64_t h, std::uint64_t file_size,
+                      const char* kind) {
+  if (dimensions_ok(w, h, file_size)) return;
+  if (w == 0 || h == 0) throw Error(path + ": " + kind + " has an empty image (" + std::to_string(w) + " x " +
+                                    std::to_string(h) + ")");
+  if (w > kMaxPixels || h > kMaxPixels || w * h > kMaxPixels)
+    throw Error(path + ": " + kind + " declares " + std::to_string(w) + " x " + std::to_string(h) +
+                " pixels, more than the 2^28 this reader accepts");
+  if (w * h * 2 > file_size * kMaxRatio + 65536)
+    throw Error(path + ": " + kind + " declares " + std::to_string(w) + " x " + std::to_string(h) +
+                " pixels, more than a " + std::to_string(file_size) + "-byte file can hold");
+}
+
+// ---- PNG ----------------------------------------------------------------------------------------
+
+struct PngCtx {
+  const std::string* bytes = nullptr;
+  std::size_t pos = 0;
+  char message[256] = {0};
+  bool truncated = false;
+  // results, set by png_decode (objects owned here, outside the frame that calls setjmp)
+  png_uint_32 width = 0, height = 0;
+  int bit_depth = 0, color_type = 0;
+  std::vector<unsigned char> pixels;
+  std::vector<png_bytep> rows;
+  std::size_t row_bytes = 0;
+};
+
+void png_error_fn(png_structp png, png_const_charp msg) {
+  auto* c = static_cast<PngCtx*>(png_get_error_ptr(png));
+  std::snprintf(c->message, sizeof c->message, "%s", msg ? msg : "unknown error");
+  png_longjmp(png, 1);
+}
+void png_warning_fn(png_structp, png_const_charp) {}
+
+void png_read_fn(png_structp png, png_bytep out, png_size_t n) {
+  auto* c = static_cast<PngCtx*>(png_get_io_ptr(png));
+  if (c->bytes->size() - c->pos < n) {
+    c->truncated = true;
+    png_error(png, "the file ends early (truncated)");
+  }
+  std::memcpy(out, c->bytes->data() + c->pos, n);
+  c->pos += n;
+}
+
+const char* png_color_name(int t) {
+  switch (t) {
+    case PNG_COLOR_TYPE_GRAY: return "grayscale";
+    case PNG_COLOR_TYPE_GRAY_ALPHA: return "grayscale+alpha";
+    case PNG_COLOR_TYPE_RGB: return "RGB";
+    case PNG_COLOR_TYPE_RGB_ALPHA: return "RGBA";
+    case PNG_COLOR_TYPE_PALETTE: return "palette";
+    default: return "unknown";
+  }
+}
+
+enum class PngStatus { ok, libpng_error, not_depth, too_large, row_size };
+
+// The only frame that calls setjmp: it builds no C++ object (no string, nothing with a destructor);
+// everything it fills lives in ctx, and messages are written by the caller.
+PngStatus png_decode(png_structp png, png_infop info, PngCtx& ctx) {
+  if (setjmp(png_jmpbuf(png))) return PngStatus::libpng_error;
+  png_set_read_fn(png, &ctx, png_read_fn);
+  png_read_info(png, info);
+  ctx.width = png_get_image_width(png, info);
+  ctx.height = png_get_image_height(png, info);
+  ctx.bit_depth = png_get_bit_depth(png, info);
+  ctx.color_type = png_get_color_type(png, info);
+  if (ctx.bit_depth != 16 || ctx.color_type != PNG_COLOR_TYPE_GRAY) return PngStatus::not_depth;
+  if (!dimensions_ok(ctx.width, ctx.height, ctx.bytes->size())) return PngStatus::too_large;
+  png_set_interlace_handling(png);
+  png_read_update_info(png, info);
+  ctx.row_bytes = png_get_rowbytes(png, info);
+  if (ctx.row_bytes != static_cast<std::size_t>(ctx.width) * 2) return PngStatus::row_size;
+  ctx.pixels.resize(ctx.row_bytes * ctx.height);
+  ctx.rows.resize(ctx.height);
+  for (png_uint_32 v = 0; v < ctx.height; ++v) ctx.rows[v] = ctx.pixels.data() + ctx.row_bytes * v;
+  png_read_image(png, ctx.rows.data());
+  png_read_end(png, nullptr);
+  return PngStatus::ok;
+}
+
+DepthImage read_png(const std::string& path) {
+  const std::string bytes = detail::read_file_bytes(path, "PNG");
+  if (bytes.size() < 8 || png_sig_cmp(reinterpret_cast<png_const_bytep>(bytes.data()), 0, 8) != 0)
+    throw Error(path + ": not a PNG file (bad signature)");
+  PngCtx ctx;
+  ctx.bytes = &bytes;
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &ctx, png_error_fn, png_warning_fn);
+  if (!png) throw Error(path + ": libpng could not start");
+  png_infop info = png_create_info_struct(png);
+  if (!info) {
+    png_destroy_read_struct(&png, nullptr, nullptr);
+    throw Error(path + ": libpng could not start");
+  }
+  png_set_user_limits(png, 1u << 20, 1u << 20);
+  png_set_chunk_malloc_max(png, 64u << 20);
+  PngStatus st = PngStatus::libpng_error;
+  try {
+    st = png_decode(png, info, ctx);
+  } catch (...) {  // bad_alloc from our own buffers
+    png_destroy_read_struct(&png, &info, nullptr);
+    throw;
+  }
+  png_destroy_read_struct(&png, &info, nullptr);
+  switch (st) {
+    case PngStatus::ok: break;
+    case PngStatus::libpng_error: throw Error(path + ": cannot decode PNG: " + ctx.message);
+    case PngStatus::not_depth:
+      throw Error(path + ": not a 16-bit single-channel PNG (bit depth " + std::to_string(ctx.bit_depth) +
+                  ", colour type " + png_color_name(ctx.color_type) + ")");
+    case PngStatus::too_large: check_dimensions(path, ctx.width, ctx.height, bytes.size(), "PNG"); break;
+    case PngStatus::row_size: throw Error(path + ": unexpected PNG row size " + std::to_string(ctx.row_bytes));
+  }
+  if (st != PngStatus::ok) throw Error(path + ": PNG image size refused");
+  DepthImage d;
+  d.width = ctx.width;
+  d.height = ctx.height;
+  d.data.resize(static_cast<std::size_t>(d.width) * d.height);
+  const unsigned char* p = ctx.pixels.data();
+  for (std::size_t i = 0; i < d.data.size(); ++i, p += 2)  // PNG samples are big-endian
+    d.data[i] = static_cast<std::uint16_t>((p[0] << 8) | p[1]);
+  return d;
+}
+
+// ---- TIFF ---------------------------------------------------------------------------------------
+
+struct TiffMessages {
+  std::string first;
+};
+
+void tiff_format(TiffMessages* m, const char* module, const char* fmt, va_list ap) {
+  if (!m || !m->first.empty()) return;
+  char buf[512];
+  std::vsnprintf(buf, sizeof buf, fmt, ap);
+  m->first = (module && *module ? std::string(module) + ": " : std::string()) + buf;
+}
+
+#if TIFFLIB_VERSION >= 20221213  // libtiff 4.5: per-handle handlers and an allocation cap
+int tiff_error_r(TIFF*, void* user, const char* module, const char* fmt, va_list ap) {
+  tiff_format(static_cast<TiffMessages*>(user), module, fmt, ap);
+  return 1;
+}
+int tiff_warning_r(TIFF*, void*, const char*, const char*, va_list) { return 1; }
+#else
+thread_local TiffMessages* g_tiff_messages = nullptr;
+void tiff_error_global(const char* module, const char* fmt, va_list ap) { tiff_format(g_tiff_messages, module, fmt, ap); }
+void tiff_warning_global(const char*, const char*, va_list) {}
+#endif
+
+struct TiffCloser {
+  TIFF* t;
+  ~TiffCloser() {
+    if (t) TIFFClose(t);
+  }
+};
+
+DepthImage read_tiff(const std::string& path) {
+  // The size bounds the image it may declare; libtiff itself reads the file.
+  std::uint64_t file_size = 0;
+  {
+    std::FILE* f = std::fopen(path.c_str(), "rb");
+    if (!f) throw Error(path + ": cannot open TIFF file (" + std::strerror(errno) + ")");
+    std::fseek(f, 0, SEEK_END);
+    const long s = std::ftell(f);
+    std::fclose(f);
+    if (s < 0) throw Error(path + ": cannot read TIFF file");
+    file_size = static_cast<std::uint64_t>(s);
+  }
+  TiffMessages msgs;
+#if TIFFLIB_VERSION >= 20221213
+  TIFFOpenOptions* opts = TIFFOpenOptionsAlloc();
+  TIFFOpenOptionsSetErrorHandlerExtR(opts, tiff_error_r, &msgs);
+  TIFFOpenOptionsSetWarningHandlerExtR(opts, tiff_warning_r, nullptr);
+  TIFFOpenOptionsSetMaxSingleMemAlloc(opts, static_cast<tmsize_t>(kMaxPixels * 2));
+  TiffCloser tc{TIFFOpenExt(path.c_str(), "r", opts)};
+  TIFFOpenOptionsFree(opts);
+#else  // older libtiff: process-wide handlers, restored on the way out
+  struct Handlers {
+    TIFFErrorHandler e, w;
+    ~Handlers() {
+      TIFFSetErrorHandler(e);
+      TIFFSetWarningHandler(w);
+      g_tiff_messages = nullptr;
+    }
+  };
+  g_tiff_messages = &msgs;
+  const Handlers restore{TIFFSetErrorHandler(tiff_error_global), TIFFSetWarningHandler(tiff_warning_global)};
+  TiffCloser tc{TIFFOpen(path.c_str(), "r")};
+#endif
+  auto why = [&]() { return msgs.first.empty() ? std::string("libtiff gave no reason") : msgs.first; };
+  if (!tc.t) throw Error(path + ": cannot read TIFF: " + why());
+  TIFF* t = tc.t;
+
+  std::uint32_t w = 0, h = 0;
+  std::uint16_t bps = 0, spp = 1, fmt = SAMPLEFORMAT_UINT;
+  if (!TIFFGetField(t, TIFFTAG_IMAGEWIDTH, &w) || !TIFFGetField(t, TIFFTAG_IMAGELENGTH, &h))
+    throw Error(path + ": TIFF has no image width or length");
+  TIFFGetFieldDefaulted(t, TIFFTAG_BITSPERSAMPLE, &bps);
+  TIFFGetFieldDefaulted(t, TIFFTAG_SAMPLESPERPIXEL, &spp);
+  TIFFGetFieldDefaulted(t, TIFFTAG_SAMPLEFORMAT, &fmt);
+  if (bps != 16 || spp != 1 || fmt != SAMPLEFORMAT_UINT)
+    throw Error(path + ": not a 16-bit unsigned single-channel TIFF (" + std::to_string(bps) + " bits, " +
+                std::to_string(spp) + " samples per pixel, sample format " + std::to_string(fmt) + ")");
+  check_dimensions(path, w, h, file_size, "TIFF");
+
+  DepthImage d;
+  d.width = w;
+  d.height = h;
+  d.data.assign(static_cast<std::size_t>(w) * h, 0);
+  if (TIFFIsTiled(t)) {
+    std::uint32_t tw = 0, th = 0;
+    if (!TIFFGetField(t, TIFFTAG_TILEWIDTH, &tw) || !TIFFGetField(t, TIFFTAG_TILELENGTH, &th) || tw == 0 || th == 0)
+      throw Error(path + ": tiled TIFF without a tile size");
+    const tmsize_t ts = TIFFTileSize(t);
+    if (ts != static_cast<tmsize_t>(tw) * th * 2) throw Error(path + ": unexpected TIFF tile size " + std::to_string(ts));
+    std::vector<std::uint16_t> tile(static_cast<std::size_t>(tw) * th);
+    for (std::uint32_t y0 = 0; y0 < h; y0 += th)
+      for (std::uint32_t x0 = 0; x0 < w; x0 += tw) {
+        if (TIFFReadTile(t, tile.data(), x0, y0, 0, 0) < 0)
+          throw Error(path + ": cannot decode TIFF tile at (" + std::to_string(x0) + ", " + std::to_string(y0) +
+                      "): " + why());
+        for (std::uint32_t y = y0; y < std::min(h, y0 + th); ++y)
+          for (std::uint32_t x = x0; x < std::min(w, x0 + tw); ++x)
+            d.data[static_cast<std::size_t>(y) * w + x] = tile[static_cast<std::size_t>(y - y0) * tw + (x - x0)];
+      }
+  } else {
+    if (TIFFScanlineSize(t) != static_cast<tmsize_t>(w) * 2)
+      throw Error(path + ": unexpected TIFF scanline size " + std::to_string(TIFFScanlineSize(t)));
+    for (std::uint32_t v = 0; v < h; ++v)  // libtiff returns the samples in host byte order
+      if (TIFFReadScanline(t, d.data.data() + static_cast<std::size_t>(v) * w, v, 0) < 0)
+        throw Error(path + ": cannot decode TIFF row " + std::to_string(v) + " of " + std::to_string(h) + ": " + why());
+  }
+  return d;
+}
+
+}  // namespace
+
+DepthImage read_depth(const std::string& path) {
+  const std::string e = detail::extension_lower(path);
+  if (e == "png") return read_png(path);
+  if (e == "tif" || e == "tiff") return read_tiff(path);
+  throw Error(path + ": unknown depth image extension \"" + e + "\" (expected .png, .tif or .tiff)");
+}
+
+Intrinsics parse_intrinsics(const std::string& text) {
+  std::vector<std::string_view> parts;
+  std::string_view s(text);
+  for (std::size_t b = 0;;) {
+    const std::size_t c = s.find(',', b);
+    parts.push_back(s.substr(b, c == std::string_view::npos ? std::string_view::npos : c - b));
+    if (c == std::string_view::npos) break;
+    b = c + 1;
+  }
+  if (parts.size() != 4)
+    throw Error("intrinsics \"" + text + "\": expected 4 comma-separated numbers fx,fy,cx,cy, got " +
+                std::to_string(parts.size()));
+  float v[4];
+  const char* names[4] = {"fx", "fy", "cx", "cy"};
+  for (int i = 0; i < 4; ++i) {
+    std::string_view p = parts[static_cast<std::size_t>(i)];
+    while (!p.empty() && detail::is_space(p.front())) p.remove_prefix(1);
+    while (!p.empty() && detail::is_space(p.back())) p.remove_suffix(1);
+    double d = 0;
+    if (!detail::parse_double(p, d) || !std::isfinite(d) || std::fabs(d) > 1e7)
+      throw Error("intrinsics \"" + text + "\": " + names[i] + " = \"" + std::string(p) + "\" is not a finite number");
+    v[i] = static_cast<float>(d);
+  }
+  if (!(v[0] > 0) || !(v[1] > 0)) throw Error("intrinsics \"" + text + "\": fx and fy must be > 0");
+  return Intrinsics{v[0], v[1], v[2], v[3]};
+}
+
+PointCloud back_project(const DepthImage& d, const Intrinsics& k, float scale) {
+  if (!(k.fx > 0) || !(k.fy > 0) || !std::isfinite(k.fx) || !std::isfinite(k.fy))
+    throw Error("back_project: fx and fy must be finite and > 0, got " + std::to_string(k.fx) + ", " + std::to_string(k.fy));
+  if (!std::isfinite(k.cx) || !std::isfinite(k.cy)) throw Error("back_project: cx and cy must be finite");
+  if (!(scale > 0) || !std::isfinite(scale)) throw Error("back_project: scale must be finite and > 0, got " + std::to_string(scale));
+  const std::size_t n = static_cast<std::size_t>(d.width) * d.height;
+  if (d.data.size() != n)
+    throw Error("back_project: the depth image holds " + std::to_string(d.data.size()) + " values, not " +
+                std::to_string(d.width) + " x " + std::to_string(d.height));
+  PointCloud c;
+  c.width = d.width;
+  c.height = d.height;
+  c.x.resize(n);
+  c.y.resize(n);
+  c.z.resize(n);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const double s = scale, fx = k.fx, fy = k.fy, cx = k.cx, cy = k.cy;
+  for (std::uint32_t v = 0; v < d.height; ++v) {
+    for (std::uint32_t u = 0; u < d.width; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * d.width + u;
+      const std::uint16_t raw = d.data[i];
+      if (raw == 0) {
+        c.x[i] = c.y[i] = c.z[i] = nan;
+        continue;
+      }
+      const double z = raw * s;
+      c.x[i] = static_cast<float>((u - cx) * z / fx);
+      c.y[i] = static_cast<float>((v - cy) * z / fy);
+      c.z[i] = static_cast<float>(z);
+    }
+  }
+  return c;
+}
+
+}  // namespace gmapp::perception
