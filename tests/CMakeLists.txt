@@ -13,12 +13,15 @@ add_executable(gmapp_tests
   eval/test_eval.cpp
   robot/test_panda.cpp
   robot/test_arm_agent.cpp
+  perception/test_io.cpp
   perception/test_pipeline.cpp
 )
 target_include_directories(gmapp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src/exec
                                                ${PROJECT_SOURCE_DIR}/src/eval)
 target_compile_options(gmapp_tests PRIVATE ${GMAPP_WARNINGS})
 target_link_libraries(gmapp_tests PRIVATE gmapp GTest::gtest GTest::gtest_main Eigen3::Eigen Threads::Threads)
+# The reader tests write their own PNG and TIFF files (test_io.cpp).
+target_link_libraries(gmapp_tests PRIVATE PNG::PNG TIFF::TIFF)
 include(GoogleTest)
 gtest_discover_tests(gmapp_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cpu)
 
