@@ -13,3 +13,8 @@ target_link_libraries(bench_planner PRIVATE gmapp benchmark::benchmark)
 add_executable(bench_cycle bench_cycle.cpp)
 target_compile_options(bench_cycle PRIVATE ${GMAPP_WARNINGS})
 target_link_libraries(bench_cycle PRIVATE gmapp gmapp_bench_support benchmark::benchmark)
+
+add_executable(bench_perception bench_perception.cpp)
+target_include_directories(bench_perception PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_compile_options(bench_perception PRIVATE ${GMAPP_WARNINGS})
+target_link_libraries(bench_perception PRIVATE gmapp benchmark::benchmark)

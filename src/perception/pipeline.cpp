@@ -24,35 +24,44 @@ std::string num(double v) {
   return buf;
 }
 
-constexpr float kIndexMin = -static_cast<float>(kVoxelIndexBias);
-constexpr float kIndexMax = static_cast<float>(kVoxelIndexBias - 1);
 
-// LSD radix sort of n keys < 2^bits, 11-bit digits, ping-ponging between a and b; the result ends
-// up in a.
-void radix_sort(std::vector<std::uint64_t>& a, std::vector<std::uint64_t>& b, std::size_t n, int bits) {
-  constexpr int kDigit = 11;
-  constexpr std::size_t kBuckets = std::size_t{1} << kDigit;
+std::vector<std::uint32_t>& radix_count() {
+  thread_local std::vector<std::uint32_t> c;
+  return c;
+}
+
+// LSD radix sort of n keys < 2^bits, digits of at most 12 bits (as few passes as that allows, the
+// digits as even as possible), ping-ponging between a and b; the result ends up in a.
+template <class K>
+void radix_sort(std::vector<K>& a, std::vector<K>& b, std::size_t n, int bits) {
   if (b.size() < n) b.resize(n);
-  std::uint32_t count[kBuckets];
-  for (int shift = 0; shift < bits; shift += kDigit) {
-    std::fill(count, count + kBuckets, 0u);
-    const std::uint64_t* src = a.data();
-    std::uint64_t* dst = b.data();
-    for (std::size_t i = 0; i < n; ++i) ++count[(src[i] >> shift) & (kBuckets - 1)];
+  if (bits == 0) return;
+  const int passes = (bits + 11) / 12;
+  const int digit = (bits + passes - 1) / passes;
+  const std::size_t buckets = std::size_t{1} << digit;
+  std::vector<std::uint32_t>& count = radix_count();
+  count.resize(buckets);
+  for (int shift = 0; shift < bits; shift += digit) {
+    std::fill(count.begin(), count.end(), 0u);
+    const K* src = a.data();
+    K* dst = b.data();
+    std::uint32_t* cnt = count.data();
+    const K mask = static_cast<K>(buckets - 1);
+    for (std::size_t i = 0; i < n; ++i) ++cnt[(src[i] >> shift) & mask];
     std::uint32_t sum = 0;
-    for (std::size_t d = 0; d < kBuckets; ++d) {
-      const std::uint32_t c = count[d];
-      count[d] = sum;
+    for (std::size_t d = 0; d < buckets; ++d) {
+      const std::uint32_t c = cnt[d];
+      cnt[d] = sum;
       sum += c;
     }
-    for (std::size_t i = 0; i < n; ++i) dst[count[(src[i] >> shift) & (kBuckets - 1)]++] = src[i];
+    for (std::size_t i = 0; i < n; ++i) dst[cnt[(src[i] >> shift) & mask]++] = src[i];
     a.swap(b);
   }
 }
 
 // Run-length of a sorted key array into distinct keys and their counts.
-void run_length(const std::uint64_t* k, std::size_t n, std::vector<std::uint64_t>& keys,
-                std::vector<std::uint32_t>& counts) {
+template <class K>
+void run_length(const K* k, std::size_t n, std::vector<std::uint64_t>& keys, std::vector<std::uint32_t>& counts) {
   keys.clear();
   counts.clear();
   std::size_t i = 0;
@@ -278,30 +287,63 @@ PipelineResult Pipeline::run(const std::vector<SensorFrame>& frames) {
   t0 = Clock::now();
   {
     if (keys_.size() < n) keys_.resize(n);
+    if (ix_.size() < n) {
+      ix_.resize(n);
+      iy_.resize(n);
+      iz_.resize(n);
+    }
     const float vox = st.voxel;
-    const float* ox = px_.data();
-    const float* oy = py_.data();
-    const float* oz = pz_.data();
-    std::uint64_t* kk = keys_.data();
-    std::size_t k = 0;
+    float* ox = px_.data();
+    float* oy = py_.data();
+    float* oz = pz_.data();
+    std::int32_t* ix = ix_.data();
+    std::int32_t* iy = iy_.data();
+    std::int32_t* iz = iz_.data();
+    // floor(p / voxel), branchless so that it vectorises: the quotient is clamped to ±2^21 (which
+    // keeps the conversion defined), truncated, and lowered by one where truncation rounded up.
+    const auto findex = [](float q) {
+      q = std::min(std::max(q, -2097152.0f), 2097152.0f);
+      const auto t = static_cast<std::int32_t>(q);
+      return t - static_cast<std::int32_t>(q < static_cast<float>(t));
+    };
+    const auto in_range = [](std::int32_t i) { return (i >= -kVoxelIndexBias) & (i < kVoxelIndexBias); };
+    int bad = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::int32_t a = findex(ox[i] / vox), b = findex(oy[i] / vox), cc = findex(oz[i] / vox);
+      ix[i] = a;
+      iy[i] = b;
+      iz[i] = cc;
+      bad |= !(in_range(a) & in_range(b) & in_range(cc));
+    }
+    if (bad) {  // rare: points beyond the key's index range count as cropped
+      std::size_t k = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        if (!(in_range(ix[i]) & in_range(iy[i]) & in_range(iz[i]))) continue;
+        ix[k] = ix[i];
+        iy[k] = iy[i];
+        iz[k] = iz[i];
+        ++k;
+      }
+      c.cropped += n - k;
+      n = k;
+    }
     std::int32_t lo[3] = {kVoxelIndexBias, kVoxelIndexBias, kVoxelIndexBias};
     std::int32_t hi[3] = {-kVoxelIndexBias, -kVoxelIndexBias, -kVoxelIndexBias};
     for (std::size_t i = 0; i < n; ++i) {
-      const float fx = std::floor(ox[i] / vox), fy = std::floor(oy[i] / vox), fz = std::floor(oz[i] / vox);
-      const bool ok = (fx >= kIndexMin) & (fx <= kIndexMax) & (fy >= kIndexMin) & (fy <= kIndexMax) & (fz >= kIndexMin) &
-                      (fz <= kIndexMax);
-      if (!ok) continue;
-      const auto ix = static_cast<std::int32_t>(fx), iy = static_cast<std::int32_t>(fy), iz = static_cast<std::int32_t>(fz);
-      lo[0] = std::min(lo[0], ix);
-      hi[0] = std::max(hi[0], ix);
-      lo[1] = std::min(lo[1], iy);
-      hi[1] = std::max(hi[1], iy);
-      lo[2] = std::min(lo[2], iz);
-      hi[2] = std::max(hi[2], iz);
-      kk[k++] = voxel_key(ix, iy, iz);
+      lo[0] = std::min(lo[0], ix[i]);
+      hi[0] = std::max(hi[0], ix[i]);
     }
-    c.cropped += n - k;  // beyond the key's index range
-    n = k;
+    for (std::size_t i = 0; i < n; ++i) {
+      lo[1] = std::min(lo[1], iy[i]);
+      hi[1] = std::max(hi[1], iy[i]);
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      lo[2] = std::min(lo[2], iz[i]);
+      hi[2] = std::max(hi[2], iz[i]);
+    }
+    std::uint64_t* kk = keys_.data();
+    if (st.voxel_method != VoxelMethod::radix)
+      for (std::size_t i = 0; i < n; ++i) kk[i] = voxel_key(ix[i], iy[i], iz[i]);
 
     switch (st.voxel_method) {
       case VoxelMethod::sort:
@@ -323,13 +365,22 @@ PipelineResult Pipeline::run(const std::vector<SensorFrame>& frames) {
         const std::uint64_t bx = static_cast<std::uint64_t>(lo[0] + kVoxelIndexBias);
         const std::uint64_t by = static_cast<std::uint64_t>(lo[1] + kVoxelIndexBias);
         const std::uint64_t bz = static_cast<std::uint64_t>(lo[2] + kVoxelIndexBias);
-        const std::uint64_t mask = (std::uint64_t{1} << kVoxelKeyBits) - 1;
-        for (std::size_t i = 0; i < n; ++i) {
-          const std::uint64_t key = kk[i];
-          kk[i] = (((key >> (2 * kVoxelKeyBits)) - bx) * ny + (((key >> kVoxelKeyBits) & mask) - by)) * nz + ((key & mask) - bz);
+        if (bits <= 32) {  // half the memory traffic
+          if (keys32_.size() < n) keys32_.resize(n);
+          std::uint32_t* k32 = keys32_.data();
+          const auto ny32 = static_cast<std::uint32_t>(ny), nz32 = static_cast<std::uint32_t>(nz);
+          for (std::size_t i = 0; i < n; ++i)
+            k32[i] = (static_cast<std::uint32_t>(ix[i] - lo[0]) * ny32 + static_cast<std::uint32_t>(iy[i] - lo[1])) * nz32 +
+                     static_cast<std::uint32_t>(iz[i] - lo[2]);
+          radix_sort(keys32_, tmp32_, n, bits);
+          run_length(keys32_.data(), n, occ_keys_, occ_counts_);
+        } else {
+          for (std::size_t i = 0; i < n; ++i)
+            kk[i] = (static_cast<std::uint64_t>(ix[i] - lo[0]) * ny + static_cast<std::uint64_t>(iy[i] - lo[1])) * nz +
+                    static_cast<std::uint64_t>(iz[i] - lo[2]);
+          radix_sort(keys_, tmp_, n, bits);
+          run_length(keys_.data(), n, occ_keys_, occ_counts_);
         }
-        radix_sort(keys_, tmp_, n, bits);
-        run_length(keys_.data(), n, occ_keys_, occ_counts_);
         for (std::uint64_t& key : occ_keys_) {
           const std::uint64_t z = key % nz, yx = key / nz, y = yx % ny, x = yx / ny;
           key = ((x + bx) << (2 * kVoxelKeyBits)) | ((y + by) << kVoxelKeyBits) | (z + bz);

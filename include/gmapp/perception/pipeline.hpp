@@ -22,7 +22,7 @@ namespace gmapp::perception {
 /// How the voxelize stage groups points by key (all give the same result; docs/perception.md has
 /// the measurements that chose the default).
 enum class VoxelMethod {
-  radix,  ///< LSD radix sort of keys made compact over the cloud's index box (11-bit digits)
+  radix,  ///< LSD radix sort of keys made compact over the cloud's index box (32-bit when they fit; digits <= 12 bits)
   sort,   ///< std::sort of the 64-bit keys
   hash,   ///< open-addressing hash of key → count, then std::sort of the distinct keys
 };
@@ -108,6 +108,8 @@ class Pipeline {
   // Working buffers, kept between runs (no per-run allocation once warm).
   std::vector<float> px_, py_, pz_;
   std::vector<std::uint64_t> keys_, tmp_, occ_keys_, out_keys_;
+  std::vector<std::uint32_t> keys32_, tmp32_;
+  std::vector<std::int32_t> ix_, iy_, iz_;
   std::vector<std::uint32_t> occ_counts_;
   std::vector<std::uint64_t> hash_keys_;
   std::vector<std::uint32_t> hash_counts_;
