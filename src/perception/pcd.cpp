@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -284,8 +285,9 @@ PointCloud read_pcd(const std::string& path) {
   if (usize / 88 > static_cast<std::uint64_t>(csize) + 1)
     throw Error(path + ": PCD binary_compressed block declares " + std::to_string(usize) + " bytes from " +
                 std::to_string(csize) + " compressed bytes, more than LZF can produce");
-  std::vector<unsigned char> raw(usize);
-  const unsigned got_bytes = lzf_decompress(data + 8, csize, raw.data(), usize);
+  // Not value-initialised: lzf_decompress writes every byte it reports, and a shorter result is refused.
+  const std::unique_ptr<unsigned char[]> raw(new unsigned char[usize]);
+  const unsigned got_bytes = lzf_decompress(data + 8, csize, raw.get(), usize);
   if (got_bytes != usize)
     throw Error(path + ": PCD binary_compressed block decompresses to " + std::to_string(got_bytes) + " bytes, expected " +
                 std::to_string(usize) + " (corrupt LZF data or size mismatch)");
@@ -302,7 +304,7 @@ PointCloud read_pcd(const std::string& path) {
   }
   for (int k = 0; k < 3; ++k) {
     const Field& f = h.fields[slot[k].field];
-    const unsigned char* p = raw.data() + start[slot[k].field];
+    const unsigned char* p = raw.get() + start[slot[k].field];
     for (std::size_t i = 0; i < n; ++i, p += f.size) out[k][i] = static_cast<float>(load_value(p, f));
   }
   return c;
