@@ -15,6 +15,7 @@ add_executable(gmapp_tests
   robot/test_arm_agent.cpp
   perception/test_io.cpp
   perception/test_pipeline.cpp
+  perception/test_pipeline_data.cpp
 )
 target_include_directories(gmapp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src/exec
                                                ${PROJECT_SOURCE_DIR}/src/eval)
