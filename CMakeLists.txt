@@ -152,7 +152,7 @@ endif()
 
 # --- tool, tests, benchmarks, examples --------------------------------------------------------------
 if(GMAPP_BUILD_TOOLS)
-  add_executable(gmapp_cli src/cli/main.cpp src/cli/forces.cpp src/cli/plan.cpp src/cli/control.cpp)
+  add_executable(gmapp_cli src/cli/main.cpp src/cli/forces.cpp src/cli/plan.cpp src/cli/control.cpp src/cli/perceive.cpp)
   set_target_properties(gmapp_cli PROPERTIES OUTPUT_NAME gmapp)
   target_compile_options(gmapp_cli PRIVATE ${GMAPP_WARNINGS})
   find_package(CLI11 REQUIRED)

@@ -31,5 +31,6 @@ int run_plan(int argc, char** argv);
 int run_scenes(int argc, char** argv);
 int run_scene(int argc, char** argv);
 int run_control(int argc, char** argv);
+int run_perceive(int argc, char** argv);
 
 }  // namespace gmapp::cli

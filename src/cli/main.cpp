@@ -1,4 +1,4 @@
-// gmapp — the command-line tool. Subcommands: forces, heuristics.
+// gmapp — the command-line tool. Subcommands: forces, heuristics, plan, scenes, control, scene, perceive.
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -17,6 +17,7 @@ void usage(std::FILE* f) {
                "  scenes       list the built-in scenes\n"
                "  control      planning + control threads in real time, tick jitter (gmapp control --help)\n"
                "  scene        scene files: gmapp scene export NAME [--out FILE]\n"
+               "  perceive     depth images / point clouds to a sphere world (gmapp perceive --help)\n"
                "  version      print the version\n");
 }
 }  // namespace
@@ -33,6 +34,7 @@ int main(int argc, char** argv) {
   if (cmd == "control") return gmapp::cli::run_control(argc - 1, argv + 1);
   if (cmd == "scenes") return gmapp::cli::run_scenes(argc - 1, argv + 1);
   if (cmd == "scene") return gmapp::cli::run_scene(argc - 1, argv + 1);
+  if (cmd == "perceive") return gmapp::cli::run_perceive(argc - 1, argv + 1);
   if (cmd == "version" || cmd == "--version") {
     std::printf("gmapp %d.%d.%d\n", GMAPP_VERSION_MAJOR, GMAPP_VERSION_MINOR, GMAPP_VERSION_PATCH);
     return 0;

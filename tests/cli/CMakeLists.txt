@@ -48,3 +48,21 @@ set_tests_properties(cli.plan_trace PROPERTIES LABELS cpu)
 cli_test(control_json "\"missed\": [0-9]+.*\"planning_cycles\": [1-9]" control --scene ${CMAKE_CURRENT_SOURCE_DIR}/near_goal.json --planner apf --rate 1000 --ticks 500 --steps 50 --no-fifo --json)
 cli_fails(control_bad_rate "--rate must be in" control --scene trap --rate 0)
 cli_fails(control_bad_device "--device must be" control --scene trap --device tpu)
+
+# gmapp perceive on a tiny hand-written ASCII PLY: 10 points, 2 invalid, 1 outside the crop box,
+# 7 left in 3 voxels of 0.1 m.
+set(PLY ${CMAKE_CURRENT_SOURCE_DIR}/tiny_cloud.ply)
+cli_test(perceive_json "\"cropped\":1,.*\"invalid\":2,.*\"points_in\":10,\"self_filtered\":0,\"spheres\":3,\"timings_ms\":\\{.*\"self_filter\".*\"voxelize\".*\"voxels\":3"
+         perceive --cloud ${PLY} --voxel 0.1 --crop -1,-1,-1,1,1,1 --json)
+cli_test(perceive_text "device: auto -> cpu.*transform +8 +2.*crop +7 +1.*filter +2 +1.*spheres +2"
+         perceive --cloud ${PLY} --voxel 0.1 --crop -1,-1,-1,1,1,1 --min-points 2 --robot panda --extrinsics 0,0,0.2)
+cli_fails(perceive_cuda "--device cuda: the CUDA perception pipeline does not exist yet" perceive --cloud ${PLY} --device cuda)
+cli_fails(perceive_no_input "no input: give at least one --depth or --cloud" perceive --voxel 0.1)
+cli_fails(perceive_missing_file "nonexistent.ply" perceive --cloud /nonexistent.ply)
+cli_fails(perceive_bad_crop "--crop: expected 6" perceive --cloud ${PLY} --crop 0,0,0,1,1)
+cli_fails(perceive_crop_order "xmin \\(1\\) is greater than xmax \\(0\\)" perceive --cloud ${PLY} --crop 1,0,0,0,1,1)
+cli_fails(perceive_bad_voxel "voxel must be a finite size > 0" perceive --cloud ${PLY} --voxel -1)
+cli_fails(perceive_depth_no_intrinsics "--depth needs --intrinsics" perceive --depth ${CMAKE_CURRENT_SOURCE_DIR}/none.png)
+cli_fails(perceive_extra_extrinsics "--extrinsics: 2 given for 1 input" perceive --cloud ${PLY} --extrinsics 0,0,0 --extrinsics 1,0,0)
+cli_fails(perceive_bad_robot "--robot must be none or panda" perceive --cloud ${PLY} --robot ur5)
+cli_fails(perceive_bad_joints "--joints: expected 7" perceive --cloud ${PLY} --robot panda --joints 0,0,0)
