@@ -286,7 +286,6 @@ PipelineResult Pipeline::run(const std::vector<SensorFrame>& frames) {
   // --- voxelize ------------------------------------------------------------------------------------
   t0 = Clock::now();
   {
-    if (keys_.size() < n) keys_.resize(n);
     if (ix_.size() < n) {
       ix_.resize(n);
       iy_.resize(n);
@@ -341,6 +340,8 @@ PipelineResult Pipeline::run(const std::vector<SensorFrame>& frames) {
       lo[2] = std::min(lo[2], iz[i]);
       hi[2] = std::max(hi[2], iz[i]);
     }
+    // 64-bit keys per point only where they are needed (each new buffer costs page faults).
+    if (st.voxel_method != VoxelMethod::radix && keys_.size() < n) keys_.resize(n);
     std::uint64_t* kk = keys_.data();
     if (st.voxel_method != VoxelMethod::radix)
       for (std::size_t i = 0; i < n; ++i) kk[i] = voxel_key(ix[i], iy[i], iz[i]);
@@ -375,6 +376,8 @@ PipelineResult Pipeline::run(const std::vector<SensorFrame>& frames) {
           radix_sort(keys32_, tmp32_, n, bits);
           run_length(keys32_.data(), n, occ_keys_, occ_counts_);
         } else {
+          if (keys_.size() < n) keys_.resize(n);
+          kk = keys_.data();
           for (std::size_t i = 0; i < n; ++i)
             kk[i] = (static_cast<std::uint64_t>(ix[i] - lo[0]) * ny + static_cast<std::uint64_t>(iy[i] - lo[1])) * nz +
                     static_cast<std::uint64_t>(iz[i] - lo[2]);
