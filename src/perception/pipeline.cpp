@@ -366,7 +366,27 @@ PipelineResult Pipeline::run(const std::vector<SensorFrame>& frames) {
         const std::uint64_t bx = static_cast<std::uint64_t>(lo[0] + kVoxelIndexBias);
         const std::uint64_t by = static_cast<std::uint64_t>(lo[1] + kVoxelIndexBias);
         const std::uint64_t bz = static_cast<std::uint64_t>(lo[2] + kVoxelIndexBias);
-        if (bits <= 32) {  // half the memory traffic
+        if (cells <= 4 * static_cast<std::uint64_t>(n) && cells <= (std::uint64_t{1} << 26) && st.min_points <= 65535) {
+          // Few cells for the points (a coarse voxel, a compact cloud): count into a dense grid in
+          // compact-key order and read the occupied cells back in that order — the radix sort's
+          // result without sorting. Counts saturate at 65535 (min_points is at most that here).
+          dense_.assign(static_cast<std::size_t>(cells), 0);
+          std::uint16_t* d = dense_.data();
+          const auto ny32 = static_cast<std::uint32_t>(ny), nz32 = static_cast<std::uint32_t>(nz);
+          for (std::size_t i = 0; i < n; ++i) {
+            std::uint16_t& cnt = d[(static_cast<std::uint32_t>(ix[i] - lo[0]) * ny32 + static_cast<std::uint32_t>(iy[i] - lo[1])) * nz32 +
+                                   static_cast<std::uint32_t>(iz[i] - lo[2])];
+            cnt = static_cast<std::uint16_t>(cnt + (cnt != 0xFFFFu));
+          }
+          occ_keys_.clear();
+          occ_counts_.clear();
+          const std::size_t nc = static_cast<std::size_t>(cells);
+          for (std::size_t j = 0; j < nc; ++j) {
+            if (d[j] == 0) continue;
+            occ_keys_.push_back(j);
+            occ_counts_.push_back(d[j]);
+          }
+        } else if (bits <= 32) {  // half the memory traffic
           if (keys32_.size() < n) keys32_.resize(n);
           std::uint32_t* k32 = keys32_.data();
           const auto ny32 = static_cast<std::uint32_t>(ny), nz32 = static_cast<std::uint32_t>(nz);
