@@ -66,3 +66,5 @@ cli_fails(perceive_depth_no_intrinsics "--depth needs --intrinsics" perceive --d
 cli_fails(perceive_extra_extrinsics "--extrinsics: 2 given for 1 input" perceive --cloud ${PLY} --extrinsics 0,0,0 --extrinsics 1,0,0)
 cli_fails(perceive_bad_robot "--robot must be none or panda" perceive --cloud ${PLY} --robot ur5)
 cli_fails(perceive_bad_joints "--joints: expected 7" perceive --cloud ${PLY} --robot panda --joints 0,0,0)
+# Without a GPU, --device auto says in one line that it plans on the CPU, and why.
+cli_test(plan_auto_falls_back "device: auto -> cpu \\(" plan --scene ${CMAKE_CURRENT_SOURCE_DIR}/near_goal.json --planner apf --device auto)
