@@ -8,6 +8,9 @@
 #if defined(__linux__)
 #include <pthread.h>
 #include <sched.h>
+#include <time.h>
+
+#include <cerrno>
 #endif
 
 #include "gmapp/core/error.hpp"
@@ -16,6 +19,21 @@ namespace gmapp::planner {
 
 namespace {
 using clock = std::chrono::steady_clock;
+
+// Sleeps until t on the monotonic clock. On Linux with an absolute-time clock_nanosleep (what
+// steady_clock reads), so a preemption between computing the wait and sleeping cannot lengthen it.
+void sleep_until_abs(clock::time_point t) {
+#if defined(__linux__)
+  const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
+  timespec ts;
+  ts.tv_sec = static_cast<time_t>(ns / 1000000000);
+  ts.tv_nsec = static_cast<long>(ns % 1000000000);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+#else
+  std::this_thread::sleep_until(t);
+#endif
+}
 
 double percentile_us(std::vector<std::int64_t>& v, double q) {
   if (v.empty()) return 0.0;
@@ -179,11 +197,11 @@ void RealtimeLoop::control_loop() {
     while (!stop_.load(std::memory_order_relaxed)) {
       deadline += step;
       if (spin.count() > 0) {
-        std::this_thread::sleep_until(deadline - spin);
+        sleep_until_abs(deadline - spin);
         while (clock::now() < deadline) {
         }
       } else {
-        std::this_thread::sleep_until(deadline);
+        sleep_until_abs(deadline);
       }
       const auto t0 = clock::now();
       PlanMsg m;
