@@ -8,6 +8,7 @@
 #include "gmapp/core/error.hpp"
 #include "gmapp/exec/force_engine.hpp"
 #include "gmapp/heuristics/registry.hpp"
+#include "parity.hpp"
 #include "support.hpp"
 
 namespace gmapp::exec {
@@ -28,12 +29,6 @@ std::string describe(const Policy& p) {
   return s;
 }
 
-std::vector<AgentQuery> queries_for(HeuristicId h, std::size_t n, std::uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::vector<AgentQuery> q;
-  for (std::size_t i = 0; i < n; ++i) q.push_back(test::random_query(h, rng));
-  return q;
-}
 
 class Parity : public ::testing::TestWithParam<HeuristicId> {};
 
@@ -43,7 +38,7 @@ TEST_P(Parity, FloatBackendsAgreeWithTheDoubleReference) {
   for (std::size_t n : {1u, 5u, 33u, 1000u, 10007u, 100000u}) {
     const auto snap = world::make_snapshot(test::random_world(n, static_cast<std::uint32_t>(n) * 31 + 7));
     const std::size_t nq = n >= 100000 ? 8 : 24;
-    const std::vector<AgentQuery> qs = queries_for(h, nq, static_cast<std::uint32_t>(n) + 100);
+    const std::vector<AgentQuery> qs = test::random_queries(h, nq, static_cast<std::uint32_t>(n) + 100);
     ForceEngine ref(cpu_scalar_double);
     ref.set_world(snap);
     std::vector<ForceResult> want(nq);
@@ -58,18 +53,7 @@ TEST_P(Parity, FloatBackendsAgreeWithTheDoubleReference) {
       e.set_world(snap);
       std::vector<ForceResult> got(nq);
       e.reduce(qs, got);
-      for (std::size_t i = 0; i < nq; ++i) {
-        const double scale = test::magnitude_sum(qs[i], *snap);
-        const Vec3<float> d = got[i].wrench.force - want[i].wrench.force;
-        EXPECT_LE(norm(Vec3<double>::cast(d)), 1e-5 * scale + 1e-30)
-            << describe(p) << " " << heuristic_info(h).name << " n=" << n << " query " << i;
-        EXPECT_EQ(got[i].contributing, want[i].contributing) << describe(p) << " n=" << n << " query " << i;
-        if (std::isfinite(want[i].min_distance)) {
-          EXPECT_NEAR(got[i].min_distance, want[i].min_distance, 1e-6) << describe(p) << " n=" << n;
-        } else {
-          EXPECT_TRUE(std::isinf(got[i].min_distance));
-        }
-      }
+      test::expect_parity(qs, got, want, *snap, describe(p) + " " + heuristic_info(h).name + " n=" + std::to_string(n));
     }
   }
 }
@@ -122,7 +106,7 @@ TEST(Grid, ContributorsAreExactlyTheBruteForceOnes) {
 
 TEST(Determinism, ThreadCountDoesNotChangeTheBits) {
   const auto snap = world::make_snapshot(test::random_world(70000, 21));
-  const std::vector<AgentQuery> qs = queries_for(HeuristicId::mfi, 11, 3);
+  const std::vector<AgentQuery> qs = test::random_queries(HeuristicId::mfi, 11, 3);
   for (Backend b : {Backend::cpu_simd, Backend::cpu_grid, Backend::cpu_scalar}) {
     std::vector<ForceResult> one(qs.size()), two(qs.size()), again(qs.size());
     Policy p{b};

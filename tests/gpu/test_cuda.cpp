@@ -15,6 +15,7 @@
 #include "gmapp/exec/force_engine.hpp"
 #include "gmapp/heuristics/registry.hpp"
 #include "gmapp/planner/planner.hpp"
+#include "parity.hpp"
 #include "support.hpp"
 
 namespace gmapp::exec {
@@ -25,12 +26,6 @@ namespace {
 
 const Policy kGpuPolicies[] = {cuda_alg1, cuda_brute, cuda_grid, cuda};
 
-std::vector<AgentQuery> queries_for(HeuristicId h, std::size_t n, std::uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::vector<AgentQuery> q;
-  for (std::size_t i = 0; i < n; ++i) q.push_back(test::random_query(h, rng));
-  return q;
-}
 
 TEST(Gpu, DeviceIsFound) {
   GMAPP_NEED_GPU();
@@ -53,7 +48,7 @@ TEST_P(GpuParity, EveryPathAgreesWithTheDoubleReference) {
     const auto snap = world::make_snapshot(
         test::random_world(n, static_cast<std::uint32_t>(n) * 13 + 5, n >= 1000000 ? 6.0f : 2.0f));
     const std::size_t nq = n >= 1000000 ? 3 : 12;
-    const std::vector<AgentQuery> qs = queries_for(h, nq, static_cast<std::uint32_t>(n) + 900);
+    const std::vector<AgentQuery> qs = test::random_queries(h, nq, static_cast<std::uint32_t>(n) + 900);
     ForceEngine ref(cpu_scalar_double);
     ref.set_world(snap);
     std::vector<ForceResult> want(nq);
@@ -68,18 +63,7 @@ TEST_P(GpuParity, EveryPathAgreesWithTheDoubleReference) {
       e.set_world(snap);
       std::vector<ForceResult> got(nq);
       e.reduce(qs, got);
-      for (std::size_t i = 0; i < nq; ++i) {
-        const double scale = test::magnitude_sum(qs[i], *snap);
-        const Vec3<float> d = got[i].wrench.force - want[i].wrench.force;
-        EXPECT_LE(norm(Vec3<double>::cast(d)), 1e-5 * scale + 1e-30)
-            << to_string(p.backend) << " " << heuristic_info(h).name << " n=" << n << " query " << i;
-        EXPECT_EQ(got[i].contributing, want[i].contributing) << to_string(p.backend) << " n=" << n << " query " << i;
-        if (std::isfinite(want[i].min_distance)) {
-          EXPECT_NEAR(got[i].min_distance, want[i].min_distance, 1e-6) << to_string(p.backend) << " n=" << n;
-        } else {
-          EXPECT_TRUE(std::isinf(got[i].min_distance)) << to_string(p.backend) << " n=" << n;
-        }
-      }
+      test::expect_parity(qs, got, want, *snap, std::string(to_string(p.backend)) + " " + heuristic_info(h).name + " n=" + std::to_string(n));
     }
   }
 }
