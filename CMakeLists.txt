@@ -95,19 +95,32 @@ target_link_libraries(gmapp PRIVATE Eigen3::Eigen)
 # The perception readers (src/perception only): libpng and libtiff decode depth images, liblzf the
 # binary_compressed PCD payload (docs/dependencies.md says why these rather than own decoders).
 find_package(PNG REQUIRED)
-find_package(TIFF REQUIRED)
-find_path(GMAPP_LZF_INCLUDE_DIR lzf.h PATH_SUFFIXES liblzf)
-find_library(GMAPP_LZF lzf)
-if(NOT GMAPP_LZF OR NOT GMAPP_LZF_INCLUDE_DIR)
-  message(FATAL_ERROR "gmapp: liblzf not found (lzf.h: ${GMAPP_LZF_INCLUDE_DIR}, library: ${GMAPP_LZF}); "
-                      "install liblzf-dev (scripts/deps) or set GMAPP_LZF_INCLUDE_DIR and GMAPP_LZF")
+target_link_libraries(gmapp PRIVATE PNG::PNG)
+# Either may be turned off where the library is missing (the GPU machine has neither): the reader then
+# refuses that format with an error saying so.
+option(GMAPP_WITH_TIFF "Read TIFF depth images through libtiff" ON)
+option(GMAPP_WITH_LZF "Read binary_compressed PCD files through liblzf" ON)
+if(GMAPP_WITH_TIFF)
+  find_package(TIFF REQUIRED)
+  target_link_libraries(gmapp PRIVATE TIFF::TIFF)
+  target_compile_definitions(gmapp PRIVATE GMAPP_HAVE_TIFF=1)
 endif()
-if(NOT TARGET gmapp::lzf)
-  add_library(gmapp::lzf UNKNOWN IMPORTED)
-  set_target_properties(gmapp::lzf PROPERTIES IMPORTED_LOCATION "${GMAPP_LZF}"
-                                              INTERFACE_INCLUDE_DIRECTORIES "${GMAPP_LZF_INCLUDE_DIR}")
+if(GMAPP_WITH_LZF)
+  find_path(GMAPP_LZF_INCLUDE_DIR lzf.h PATH_SUFFIXES liblzf)
+  find_library(GMAPP_LZF lzf)
+  if(NOT GMAPP_LZF OR NOT GMAPP_LZF_INCLUDE_DIR)
+    message(FATAL_ERROR "gmapp: liblzf not found (lzf.h: ${GMAPP_LZF_INCLUDE_DIR}, library: ${GMAPP_LZF}); "
+                        "install liblzf-dev (scripts/deps), set GMAPP_LZF_INCLUDE_DIR and GMAPP_LZF, "
+                        "or configure with -DGMAPP_WITH_LZF=OFF")
+  endif()
+  if(NOT TARGET gmapp::lzf)
+    add_library(gmapp::lzf UNKNOWN IMPORTED)
+    set_target_properties(gmapp::lzf PROPERTIES IMPORTED_LOCATION "${GMAPP_LZF}"
+                                                INTERFACE_INCLUDE_DIRECTORIES "${GMAPP_LZF_INCLUDE_DIR}")
+  endif()
+  target_link_libraries(gmapp PRIVATE gmapp::lzf)
+  target_compile_definitions(gmapp PRIVATE GMAPP_HAVE_LZF=1)
 endif()
-target_link_libraries(gmapp PRIVATE PNG::PNG TIFF::TIFF gmapp::lzf)
 
 # SIMD loops: one object library per instruction set, flags private to these files; the best one
 # is picked at run time, so one binary runs on any x86-64.

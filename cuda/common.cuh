@@ -206,39 +206,51 @@ struct GridTile {
   std::uint32_t begin[kThreads];
 };
 
+/// Lays out one tile of grid rows (rows base .. base + kThreads − 1 of the query box): each thread
+/// finds one row's run of spheres, a block scan puts the runs end to end. Returns the tile's total
+/// number of spheres (the same in every thread); ends with a __syncthreads.
+template <int kThreads>
+__device__ __forceinline__ std::uint32_t grid_tile_scan(const DeviceWorldView& w, const world::GridQueryBox& box,
+                                                       const Vec3<float>& p, int base, int rows, GridTile<kThreads>& tile) {
+  const int tid = threadIdx.x;
+  std::uint32_t b = 0, e = 0;
+  if (base + tid < rows) world::grid_row_run(w.grid, box, p, base + tid, &b, &e);
+  std::uint32_t excl, sum;
+  typename GridTile<kThreads>::Scan(tile.scan).ExclusiveSum(e - b, excl, sum);
+  tile.offset[tid] = excl;
+  tile.begin[tid] = b;
+  if (tid == 0) tile.offset[kThreads] = sum;
+  __syncthreads();
+  return tile.offset[kThreads];
+}
+
+/// The sphere index of element k (< the tile's total) of a scanned tile of n_rows rows: the row
+/// holding it is the last whose offset is <= k.
+template <int kThreads>
+__device__ __forceinline__ std::uint32_t grid_tile_sphere(const GridTile<kThreads>& tile, int n_rows, std::uint32_t k) {
+  int lo = 0, hi = n_rows;  // offset[lo] <= k < offset[hi]
+  while (hi - lo > 1) {
+    const int mid = (lo + hi) >> 1;
+    if (tile.offset[mid] <= k) lo = mid; else hi = mid;
+  }
+  return tile.begin[lo] + (k - tile.offset[lo]);
+}
+
 /// The block's share of one query over the grid runs within `radius` (centre distance): rows are
-/// taken a tile of kThreads at a time, each thread finds one row's run, a block scan lays the runs
-/// end to end, and threads rank·kThreads + tid, stepping by n_ranks·kThreads, visit the spheres.
-/// So a block of a cluster of n_ranks blocks (rank) takes every n_ranks-th sphere.
+/// taken a tile of kThreads at a time (grid_tile_scan), and threads rank·kThreads + tid, stepping by
+/// n_ranks·kThreads, visit the spheres. So a block of a cluster of n_ranks blocks (rank) takes every
+/// n_ranks-th sphere.
 template <class H, int kThreads>
 __device__ void grid_walk(const AgentView<float>& a, float reach, float radius, const DeviceWorldView& w,
                           GridTile<kThreads>& tile, unsigned rank, unsigned n_ranks, ThreadSum& t) {
-  const Vec3<float> p = a.p;
-  const world::GridQueryBox box = world::grid_query_box(w.grid, p, radius);
+  const world::GridQueryBox box = world::grid_query_box(w.grid, a.p, radius);
   const int rows = w.n == 0 ? 0 : box.rows();
-  const int tid = threadIdx.x;
   for (int base = 0; base < rows; base += kThreads) {
-    std::uint32_t b = 0, e = 0;
-    if (base + tid < rows) world::grid_row_run(w.grid, box, p, base + tid, &b, &e);
-    const std::uint32_t len = e - b;
-    std::uint32_t excl, sum;
-    typename GridTile<kThreads>::Scan(tile.scan).ExclusiveSum(len, excl, sum);
-    tile.offset[tid] = excl;
-    tile.begin[tid] = b;
-    if (tid == 0) tile.offset[kThreads] = sum;
-    __syncthreads();
-    const std::uint32_t total = tile.offset[kThreads];
+    const std::uint32_t total = grid_tile_scan<kThreads>(w, box, a.p, base, rows, tile);
     const int n_rows = rows - base < kThreads ? rows - base : kThreads;
 #pragma unroll 2
-    for (std::uint32_t k = rank * kThreads + tid; k < total; k += n_ranks * kThreads) {
-      // The row holding element k: the last offset <= k.
-      int lo = 0, hi = n_rows;  // offset[lo] <= k < offset[hi]
-      while (hi - lo > 1) {
-        const int mid = (lo + hi) >> 1;
-        if (tile.offset[mid] <= k) lo = mid; else hi = mid;
-      }
-      visit_sphere<H>(a, reach, w, tile.begin[lo] + (k - tile.offset[lo]), t);
-    }
+    for (std::uint32_t k = rank * kThreads + threadIdx.x; k < total; k += n_ranks * kThreads)
+      visit_sphere<H>(a, reach, w, grid_tile_sphere<kThreads>(tile, n_rows, k), t);
     __syncthreads();  // the tile is reused
   }
 }
@@ -260,16 +272,7 @@ __device__ int grid_gather(const Vec3<float>& p, float radius, const DeviceWorld
   int iters = 0;
   const std::uint32_t stride = n_ranks * kThreads, first = rank * kThreads;
   for (int base = 0; base < rows; base += kThreads) {
-    std::uint32_t b = 0, e = 0;
-    if (base + tid < rows) world::grid_row_run(w.grid, box, p, base + tid, &b, &e);
-    const std::uint32_t len = e - b;
-    std::uint32_t excl, sum;
-    typename GridTile<kThreads>::Scan(tile.scan).ExclusiveSum(len, excl, sum);
-    tile.offset[tid] = excl;
-    tile.begin[tid] = b;
-    if (tid == 0) tile.offset[kThreads] = sum;
-    __syncthreads();
-    const std::uint32_t total = tile.offset[kThreads];
+    const std::uint32_t total = grid_tile_scan<kThreads>(w, box, p, base, rows, tile);
     const int n_rows = rows - base < kThreads ? rows - base : kThreads;
     const int tile_iters = total > first ? static_cast<int>((total - first + stride - 1) / stride) : 0;
     if (iters + tile_iters > cap_iters) {
@@ -280,12 +283,7 @@ __device__ int grid_gather(const Vec3<float>& p, float radius, const DeviceWorld
       const std::uint32_t k = first + tid + static_cast<std::uint32_t>(m) * stride;
       float4 c = make_float4(kListFar, kListFar, kListFar, 0.0f), d = make_float4(0.0f, 0.0f, 0.0f, 0.0f);
       if (k < total) {
-        int lo = 0, hi = n_rows;
-        while (hi - lo > 1) {
-          const int mid = (lo + hi) >> 1;
-          if (tile.offset[mid] <= k) lo = mid; else hi = mid;
-        }
-        const std::uint32_t i = tile.begin[lo] + (k - tile.offset[lo]);
+        const std::uint32_t i = grid_tile_sphere<kThreads>(tile, n_rows, k);
         c = __ldg(&w.s[i]);
         if (nn_list) d = __ldg(&w.nn[i]);
       }

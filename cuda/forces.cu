@@ -67,19 +67,25 @@ __global__ void __launch_bounds__(kAlg1Threads) alg1_kernel(DeviceWorldView w, c
   }
 }
 
+// The frame of the one-launch kernels: the block's share of one agent's sum (visit(h, a, t) adds
+// the spheres it is given to t for heuristic type decltype(h)), a block reduction, one commit.
+template <class Visit>
+__device__ __forceinline__ void reduce_agent(const PreparedQuery& q, DevicePartial& out, float* scratch, Visit&& visit) {
+  ThreadSum t;
+  with_heuristic(q.heuristic, [&](auto h) { visit(h, agent_view<float>(q), t); });
+  const ThreadSum r = block_reduce(t, scratch);
+  if (threadIdx.x == 0) commit(r, out);
+}
+
 // All spheres, all agents, one launch: blockIdx.y = agent, blocks of an agent stride over the world.
 __global__ void __launch_bounds__(kThreads) brute_kernel(DeviceWorldView w, const PreparedQuery* queries, DevicePartial* out) {
   __shared__ float scratch[5 * (kThreads / 32)];
   const PreparedQuery& q = queries[blockIdx.y];
-  ThreadSum t;
-  with_heuristic(q.heuristic, [&](auto h) {
+  reduce_agent(q, out[blockIdx.y], scratch, [&](auto h, const AgentView<float>& a, ThreadSum& t) {
     using H = decltype(h);
-    const AgentView<float> a = agent_view<float>(q);
     for (std::uint32_t i = blockIdx.x * kThreads + threadIdx.x; i < w.n; i += gridDim.x * kThreads)
       visit_sphere<H>(a, q.reach, w, i, t);
   });
-  const ThreadSum r = block_reduce(t, scratch);
-  if (threadIdx.x == 0) commit(r, out[blockIdx.y]);
 }
 
 // Only the grid runs within each agent's cutoff: blockIdx.y = agent, the blockIdx.x-th of gridDim.x
@@ -88,14 +94,10 @@ __global__ void __launch_bounds__(kThreads) grid_kernel(DeviceWorldView w, const
   __shared__ GridTile<kThreads> tile;
   __shared__ float scratch[5 * (kThreads / 32)];
   const PreparedQuery& q = queries[blockIdx.y];
-  ThreadSum t;
-  with_heuristic(q.heuristic, [&](auto h) {
+  reduce_agent(q, out[blockIdx.y], scratch, [&](auto h, const AgentView<float>& a, ThreadSum& t) {
     using H = decltype(h);
-    const AgentView<float> a = agent_view<float>(q);
     grid_walk<H, kThreads>(a, q.reach, q.reach + q.r_a + w.max_radius, w, tile, blockIdx.x, gridDim.x, t);
   });
-  const ThreadSum r = block_reduce(t, scratch);
-  if (threadIdx.x == 0) commit(r, out[blockIdx.y]);
 }
 
 class Forces final : public CudaForces {

@@ -1,8 +1,8 @@
 // The whole planning cycle's rollouts in one launch: for every agent, N_k steps of the force over
 // the grid cells within its cutoff, the attractor, the point-mass integration and the four costs.
-// One agent per thread-block cluster (sm_90; one block elsewhere): the blocks of a cluster share the
-// agent's spheres and combine their partial sums through distributed shared memory, so a step needs
-// two cluster barriers and no grid-wide synchronisation and no host round trip.
+// One agent per thread-block cluster (sm_90) or per block: the blocks of a cluster share the agent's
+// spheres and combine their partial sums through distributed shared memory, so a step needs one
+// barrier, no grid-wide synchronisation and no host round trip.
 #include <cooperative_groups.h>
 
 #include <algorithm>
@@ -65,16 +65,17 @@ struct RolloutArgs {
 
 // Every thread of every block of the agent's cluster holds the agent's state in registers and
 // integrates it itself from the same summed force (the arithmetic is deterministic, so all copies
-// agree): a step needs one cluster barrier and no broadcast. The partial sums are double-buffered,
-// so a block can write step k+1's while a slower one still reads step k's.
-template <int kThreads>
+// agree): a step needs one barrier (a cluster barrier, or a block barrier where the agent has one
+// block) and no broadcast. Each warp's partial sum goes to shared memory, double-buffered by step
+// parity (a warp can be at most one step ahead of the slowest reader), and after the barrier every
+// warp of every block sums all of them (through distributed shared memory for the cluster's other
+// blocks) in the same order, so every thread gets the same bits. The rotor half of the step needs
+// no obstacle (the repulsion has no torque) and is computed before the sum, as is the attractor.
+template <int kThreads, bool kCluster>
 __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
+  constexpr int kWarps = kThreads / 32;
   __shared__ GridTile<kThreads> tile;
-  __shared__ float scratch[5 * (kThreads / 32)];
-  // Raw storage: __shared__ variables cannot have constructors.
-  __shared__ alignas(16) unsigned char part_raw[2][sizeof(ThreadSum)];
-  __shared__ double total[3];
-  __shared__ float total_min;
+  __shared__ float4 warp_part[2][kWarps];  // (f_x, f_y, f_z, min clearance) of each warp
   // The agent's neighbourhood, gathered into shared memory (a Verlet list with a skin): rebuilt
   // when the agent has moved more than the skin since the last gather, so every step visits a
   // superset of the spheres within its cutoff from shared memory instead of walking the grid.
@@ -83,9 +84,12 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
   float4* list = dyn;
   float4* nn_list = dyn + kListSlots;
   Cluster cluster;
-  const unsigned rank = cluster.rank(), n_ranks = cluster.size();
+  const unsigned rank = kCluster ? cluster.rank() : 0u, n_ranks = kCluster ? cluster.size() : 1u;
   const int agent = static_cast<int>(blockIdx.x / n_ranks);
   const RolloutAgent& ag = P.agents[agent];
+  const planner::Inertia inertia = ag.inertia;
+  const planner::AttractorGains gains = ag.gains;
+  const int lane = static_cast<int>(threadIdx.x & 31u), warp = static_cast<int>(threadIdx.x >> 5);
   const bool leader = rank == 0 && threadIdx.x == 0;
   planner::AgentState s = P.start;
   with_heuristic(ag.query.heuristic, [&](auto h) {
@@ -96,6 +100,7 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
     q.gz = P.goal.translation.z;
     const float radius = q.reach + q.r_a + P.w.max_radius;
     const float far = kListFar;  // a value: Vec3 takes references, which device code cannot bind to a host constant
+    const Vec3<float> no_torque;
     Vec3<float> built(far, far, far);
     int iters = -1;  // entries a thread has in the list; -1: walk the grid this step
     long long c0 = 0, c1 = 0, c2 = 0, c3 = 0, c4 = 0;
@@ -104,8 +109,9 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       if (P.profile && leader) c0 = clock64();
       set_motion(q, s.pose, s.twist);
       const AgentView<float> a = agent_view<float>(q);
-      // The attractor needs no obstacle: computed now, its latency hides under the walk's loads.
-      const Wrench<float> fa = planner::attractor(ag.gains, s, P.goal);
+      // What needs no obstacle is computed now; its latency hides under the walk's loads.
+      const Wrench<float> fa = planner::attractor(gains, s, P.goal);
+      const planner::PointMassHalfStep half = planner::rotate_point_mass(inertia, s, fa.torque, no_torque, P.dt);
       ThreadSum t;
       if (P.skin > 0.0f && !(norm(a.p - built) <= P.skin)) {  // every thread decides alike
         iters = grid_gather<kThreads>(a.p, radius + P.skin, P.w, tile, rank, n_ranks, list,
@@ -122,70 +128,66 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
         grid_walk<H, kThreads>(a, q.reach, radius, P.w, tile, rank, n_ranks, t);
       }
       if (P.profile && leader) c1 = clock64();
-      const ThreadSum r = block_reduce(t, scratch);
+      const float wx = warp_sum(t.f.x), wy = warp_sum(t.f.y), wz = warp_sum(t.f.z), wm = warp_min(t.min_c);
+      float4* part = warp_part[k & 1];
+      if (lane == 0) part[warp] = make_float4(wx, wy, wz, wm);
       if (P.profile && leader) c2 = clock64();
-      ThreadSum* mine = reinterpret_cast<ThreadSum*>(part_raw[k & 1]);
-      if (threadIdx.x == 0) *mine = r;
-      cluster.sync();
+      if constexpr (kCluster) cluster.sync(); else __syncthreads();
       if (P.profile && leader) c3 = clock64();
-      if (threadIdx.x < 32) {
-        // The cluster's partials, one a lane, summed by the same shuffle tree in every block (so
-        // every block gets the same bits).
-        double fx = 0, fy = 0, fz = 0;
-        float min_c = kInf;
-        if (threadIdx.x < n_ranks) {
-          const ThreadSum pj = *cluster.map(mine, threadIdx.x);
-          fx = pj.f.x;
-          fy = pj.f.y;
-          fz = pj.f.z;
-          min_c = pj.min_c;
-        }
-        for (int o = static_cast<int>(n_ranks) >> 1; o > 0; o >>= 1) {  // n_ranks is a power of two
-          fx += __shfl_xor_sync(0xffffffffu, fx, o);
-          fy += __shfl_xor_sync(0xffffffffu, fy, o);
-          fz += __shfl_xor_sync(0xffffffffu, fz, o);
-          min_c = fminf(min_c, __shfl_xor_sync(0xffffffffu, min_c, o));
-        }
-        if (threadIdx.x == 0) {
-          clip_force(fx, fy, fz, q.f_max);
-          total[0] = fx;
-          total[1] = fy;
-          total[2] = fz;
-          total_min = min_c;
-        }
+      // All the partials of the agent, in the same order and by the same shuffle tree in every warp.
+      double fx = 0, fy = 0, fz = 0;
+      float min_c = kInf;
+      for (int e = lane; e < static_cast<int>(n_ranks) * kWarps; e += 32) {
+        const float4* src = part + (e % kWarps);
+        const float4 v = kCluster ? *cluster.map(src, static_cast<unsigned>(e / kWarps)) : *src;
+        fx += v.x;
+        fy += v.y;
+        fz += v.z;
+        min_c = fminf(min_c, v.w);
       }
-      __syncthreads();
+      for (int o = 16; o > 0; o >>= 1) {
+        fx += __shfl_xor_sync(0xffffffffu, fx, o);
+        fy += __shfl_xor_sync(0xffffffffu, fy, o);
+        fz += __shfl_xor_sync(0xffffffffu, fz, o);
+        min_c = fminf(min_c, __shfl_xor_sync(0xffffffffu, min_c, o));
+      }
+      clip_force(fx, fy, fz, q.f_max);
       if (P.profile && leader) c4 = clock64();
-      const Vec3<float> f(static_cast<float>(total[0]), static_cast<float>(total[1]), static_cast<float>(total[2]));
+      const Vec3<float> f(static_cast<float>(fx), static_cast<float>(fy), static_cast<float>(fz));
       if (leader) {
         if (!isfinite(f.x) || !isfinite(f.y) || !isfinite(f.z)) atomicCAS(P.error, 0, agent + 1);
         const std::size_t at = static_cast<std::size_t>(agent) * P.steps + k;
         P.poses[at] = s.pose;
         P.twists[at] = s.twist;
-        P.clearance[at] = total_min;
+        P.clearance[at] = min_c;
       }
-      if (k + 1 < P.steps)
-        s = planner::integrate_point_mass(ag.inertia, s, fa, Wrench<float>(Vec3<float>(), f), P.dt);
+      if (k + 1 < P.steps) s = planner::translate_point_mass(inertia, s, half, fa.force, f, P.dt);
       if (P.profile && leader) {
         const long long c5 = clock64();
-        acc_p[0] += c1 - c0;  // state -> query, grid walk
-        acc_p[1] += c2 - c1;  // block reduction
-        acc_p[2] += c3 - c2;  // cluster barrier
-        acc_p[3] += c4 - c3;  // gather partials, clip, block barrier
-        acc_p[4] += c5 - c4;  // sample store, integration step
+        acc_p[0] += c1 - c0;  // state -> query, attractor, rotor, list or grid walk
+        acc_p[1] += c2 - c1;  // warp reduction
+        acc_p[2] += c3 - c2;  // the step's barrier
+        acc_p[3] += c4 - c3;  // summing the partials, clip
+        acc_p[4] += c5 - c4;  // sample store, translation step
       }
     }
     if (P.profile && leader && agent == 0)
       for (int i = 0; i < 5; ++i) P.profile[i] = acc_p[i];
   });
   // No block may exit while another can still read its partials through distributed shared memory.
-  cluster.sync();
+  if constexpr (kCluster) cluster.sync();
   if (leader) {  // the costs from the samples this thread wrote
     planner::CostAccumulator acc;
     const std::size_t at = static_cast<std::size_t>(agent) * P.steps;
     for (int k = 0; k < P.steps; ++k) acc.add(P.poses[at + k].translation, P.clearance[at + k], P.goal.translation, P.cost);
     P.costs[agent] = acc.finish(P.cost, P.weights, P.min_clearance);
   }
+}
+
+template <int kThreads, bool kCluster>
+void prepare_kernel() {
+  GMAPP_CUDA(cudaFuncSetAttribute(rollout_kernel<kThreads, kCluster>, cudaFuncAttributeMaxDynamicSharedMemorySize,
+                                  int(kDynamicShared)));
 }
 
 class Rollouts final : public CudaRollouts {
@@ -209,13 +211,17 @@ class Rollouts final : public CudaRollouts {
       skin_ = static_cast<float>(std::atof(e));
       if (!(skin_ >= 0.0f && skin_ <= 1.0f)) throw Error("GMAPP_CUDA_SKIN must be in [0, 1] m");
     }
-    GMAPP_CUDA(cudaFuncSetAttribute(rollout_kernel<256>, cudaFuncAttributeMaxDynamicSharedMemorySize, int(kDynamicShared)));
-    GMAPP_CUDA(cudaFuncSetAttribute(rollout_kernel<512>, cudaFuncAttributeMaxDynamicSharedMemorySize, int(kDynamicShared)));
+    prepare_kernel<256, false>();
+    prepare_kernel<512, false>();
+    prepare_kernel<1024, false>();
+    prepare_kernel<256, true>();
+    prepare_kernel<512, true>();
+    prepare_kernel<1024, true>();
     if (profile_) profile_d_.reserve(8);
-    // For tuning and benchmarks: GMAPP_CUDA_THREADS=256|512 threads per block.
+    // For tuning and benchmarks: GMAPP_CUDA_THREADS=256|512|1024 threads per block.
     if (const char* e = std::getenv("GMAPP_CUDA_THREADS")) {
       threads_ = std::atoi(e);
-      if (threads_ != 256 && threads_ != 512) throw Error("GMAPP_CUDA_THREADS must be 256 or 512");
+      if (threads_ != 256 && threads_ != 512 && threads_ != 1024) throw Error("GMAPP_CUDA_THREADS must be 256, 512 or 1024");
     }
   }
   ~Rollouts() override {
@@ -294,11 +300,14 @@ class Rollouts final : public CudaRollouts {
     attr[0].val.clusterDim.y = 1;
     attr[0].val.clusterDim.z = 1;
     cfg.attrs = attr;
-    cfg.numAttrs = cc_major_ >= 9 ? 1 : 0;
-    if (threads_ == 512)
-      GMAPP_CUDA(cudaLaunchKernelEx(&cfg, rollout_kernel<512>, a));
+    const bool clustered = blocks_ > 1;  // one block an agent: no cluster, block barriers only
+    cfg.numAttrs = clustered ? 1 : 0;
+    if (threads_ == 1024)
+      GMAPP_CUDA(cudaLaunchKernelEx(&cfg, clustered ? rollout_kernel<1024, true> : rollout_kernel<1024, false>, a));
+    else if (threads_ == 512)
+      GMAPP_CUDA(cudaLaunchKernelEx(&cfg, clustered ? rollout_kernel<512, true> : rollout_kernel<512, false>, a));
     else
-      GMAPP_CUDA(cudaLaunchKernelEx(&cfg, rollout_kernel<256>, a));
+      GMAPP_CUDA(cudaLaunchKernelEx(&cfg, clustered ? rollout_kernel<256, true> : rollout_kernel<256, false>, a));
     const std::size_t samples = static_cast<std::size_t>(n_) * spec_.steps;
     GMAPP_CUDA(cudaMemcpyAsync(poses_h_.p, poses_d_.p, samples * sizeof(Motorf), cudaMemcpyDeviceToHost, stream_));
     GMAPP_CUDA(cudaMemcpyAsync(twists_h_.p, twists_d_.p, samples * sizeof(Twist<float>), cudaMemcpyDeviceToHost, stream_));
@@ -309,7 +318,7 @@ class Rollouts final : public CudaRollouts {
     if (profile_) {
       unsigned long long h[5];
       GMAPP_CUDA(cudaMemcpy(h, profile_d_.p, sizeof h, cudaMemcpyDeviceToHost));
-      std::fprintf(stderr, "rollout profile (agent 0, %d blocks x %d threads, cycles per step): walk %.0f reduce %.0f cluster-sync %.0f gather %.0f step %.0f\n",
+      std::fprintf(stderr, "rollout profile (agent 0, %d blocks x %d threads, cycles per step): walk %.0f warp-reduce %.0f barrier %.0f sum %.0f step %.0f\n",
                    blocks_, threads_, double(h[0]) / spec_.steps, double(h[1]) / spec_.steps, double(h[2]) / spec_.steps,
                    double(h[3]) / spec_.steps, double(h[4]) / spec_.steps);
     }

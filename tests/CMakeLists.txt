@@ -22,7 +22,14 @@ target_include_directories(gmapp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PRO
 target_compile_options(gmapp_tests PRIVATE ${GMAPP_WARNINGS})
 target_link_libraries(gmapp_tests PRIVATE gmapp GTest::gtest GTest::gtest_main Eigen3::Eigen Threads::Threads)
 # The reader tests write their own PNG and TIFF files (test_io.cpp).
-target_link_libraries(gmapp_tests PRIVATE PNG::PNG TIFF::TIFF)
+target_link_libraries(gmapp_tests PRIVATE PNG::PNG)
+if(GMAPP_WITH_TIFF)
+  target_link_libraries(gmapp_tests PRIVATE TIFF::TIFF)
+  target_compile_definitions(gmapp_tests PRIVATE GMAPP_HAVE_TIFF=1)
+endif()
+if(GMAPP_WITH_LZF)
+  target_compile_definitions(gmapp_tests PRIVATE GMAPP_HAVE_LZF=1)
+endif()
 include(GoogleTest)
 gtest_discover_tests(gmapp_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cpu)
 

@@ -1,7 +1,9 @@
 // Depth images (16-bit single-channel PNG through libpng, TIFF through libtiff), the intrinsics
 // string and the pinhole back-projection.
 #include <png.h>
+#if GMAPP_HAVE_TIFF
 #include <tiffio.h>
+#endif
 
 #include <algorithm>
 #include <csetjmp>
@@ -156,6 +158,7 @@ DepthImage read_png(const std::string& path) {
 }
 
 // ---- TIFF ---------------------------------------------------------------------------------------
+#if GMAPP_HAVE_TIFF
 
 struct TiffMessages {
   std::string first;
@@ -265,6 +268,13 @@ DepthImage read_tiff(const std::string& path) {
   }
   return d;
 }
+
+#else
+DepthImage read_tiff(const std::string& path) {
+  throw Error(path + ": cannot read TIFF: this gmapp was built without libtiff (GMAPP_WITH_TIFF=OFF); "
+              "use a PNG depth image or rebuild with libtiff");
+}
+#endif
 
 }  // namespace
 

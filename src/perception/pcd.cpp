@@ -3,7 +3,9 @@
 // binary is little-endian, point after point; binary_compressed is two little-endian uint32
 // (compressed size, uncompressed size) and an LZF block that holds the fields one after another
 // (all x, then all y, ...). Declared sizes are checked against the file before anything is allocated.
+#if GMAPP_HAVE_LZF
 #include <lzf.h>
+#endif
 
 #include <cmath>
 #include <limits>
@@ -287,7 +289,12 @@ PointCloud read_pcd(const std::string& path) {
                 std::to_string(csize) + " compressed bytes, more than LZF can produce");
   // Not value-initialised: lzf_decompress writes every byte it reports, and a shorter result is refused.
   const std::unique_ptr<unsigned char[]> raw(new unsigned char[usize]);
+#if GMAPP_HAVE_LZF
   const unsigned got_bytes = lzf_decompress(data + 8, csize, raw.get(), usize);
+#else
+  throw Error(path + ": cannot read PCD binary_compressed: this gmapp was built without liblzf (GMAPP_WITH_LZF=OFF)");
+  const unsigned got_bytes = 0;
+#endif
   if (got_bytes != usize)
     throw Error(path + ": PCD binary_compressed block decompresses to " + std::to_string(got_bytes) + " bytes, expected " +
                 std::to_string(usize) + " (corrupt LZF data or size mismatch)");

@@ -119,10 +119,11 @@ TEST(Gpu, BadInputIsRejected) {
 //    costs equal the CPU costs of those samples. A step may exceed that only where the force itself
 //    is not determined to the bound by the state: where moving the pose by 1e-7 m (float rounding)
 //    changes the double-precision reference force by more than the bound (a circular field's
-//    discrete switch: an obstacle counted as behind the agent or not). Such steps must be rare.
+//    discrete switch: an obstacle counted as behind the agent or not, a test that reads the
+//    velocity too, so the velocity is moved by float rounding as well). Such steps must be rare.
 // 2. Whole trajectories within 1e-4 m over 200 steps of the CPU planner's, for every rollout that
 //    is well-conditioned: one whose CPU trajectory moves by at most 1e-5 m when its start moves by
-//    1e-7 m. (Elsewhere a rounding difference at a switch sends the rollout on another path, on the
+//    1e-7 m along any axis or its velocity by 2e-7 relative. (Elsewhere a rounding difference at a switch sends the rollout on another path, on the
 //    CPU too; check 1 still covers every step of it.)
 double max_gap(const planner::Rollouts& a, const planner::Rollouts& b, int agent, int* first = nullptr) {
   double worst = 0;
@@ -136,6 +137,24 @@ double max_gap(const planner::Rollouts& a, const planner::Rollouts& b, int agent
 }
 
 int switch_steps = 0, steps_checked = 0;
+constexpr float Vec3<float>::*kAxis[3] = {&Vec3<float>::x, &Vec3<float>::y, &Vec3<float>::z};
+
+// How far the double reference force moves when the query state moves by float rounding: 1e-7 m
+// along each axis, or the velocity by 2e-7 relative (the circular fields' "behind" test reads the
+// velocity). Larger than the parity bound only at a discrete switch of the field.
+double force_jump(ForceEngine& exact, const AgentQuery& q) {
+  const Vec3<float> f0 = exact.reduce_one(q).wrench.force;
+  double jump = 0;
+  for (int k = 0; k < 4; ++k) {
+    AgentQuery q2 = q;
+    if (k < 3)
+      q2.pose.translation.*kAxis[k] += 1e-7f;
+    else
+      q2.twist.linear = q2.twist.linear * (1.0f + 2e-7f);
+    jump = std::max(jump, double(norm(Vec3<double>::cast(exact.reduce_one(q2).wrench.force - f0))));
+  }
+  return jump;
+}
 
 void check_scene(const char* scene_name, const std::vector<planner::AgentConfig>& agents, std::vector<int>& conditioned) {
   const eval::Scene scene = eval::builtin_scene(scene_name);
@@ -148,10 +167,17 @@ void check_scene(const char* scene_name, const std::vector<planner::AgentConfig>
   planner::AgentState s;
   s.pose = scene.start;
   s.twist = Twist<float>({0.0f, 0.0f, 0.1f}, {0.1f, 0.3f, 0.0f});
-  planner::AgentState s2 = s;
-  s2.pose.translation.x += 1e-7f;
   const planner::Rollouts rc = cpu.plan(s, scene.goal).rollouts;
-  const planner::Rollouts rc2 = cpu.plan(s2, scene.goal).rollouts;
+  // The CPU planner from float-rounding changes of the start: along each axis and of the velocity.
+  std::vector<planner::Rollouts> moved;
+  for (int k = 0; k < 4; ++k) {
+    planner::AgentState s2 = s;
+    if (k < 3)
+      s2.pose.translation.*kAxis[k] += 1e-7f;
+    else
+      s2.twist.linear = s2.twist.linear * (1.0f + 2e-7f);
+    moved.push_back(cpu.plan(s2, scene.goal).rollouts);
+  }
   const planner::Rollouts rg = gpu.plan(s, scene.goal).rollouts;
   ForceEngine engine(cpu_grid), exact(cpu_scalar_double);
   engine.set_world(snap);
@@ -176,10 +202,7 @@ void check_scene(const char* scene_name, const std::vector<planner::AgentConfig>
         const double df = 1e-5 * test::magnitude_sum(q, *snap);
         const double bound = 1e-6 + double(ps.dt) * ps.dt / agents[a].inertia.mass * df;
         if (gap > bound) {
-          AgentQuery q2 = q;
-          q2.pose.translation.x += 1e-7f;
-          q2.pose.translation.y += 1e-7f;
-          const double jump = norm(Vec3<double>::cast(exact.reduce_one(q2).wrench.force - exact.reduce_one(q).wrench.force));
+          const double jump = force_jump(exact, q);
           EXPECT_GT(jump, df) << scene_name << " agent " << a << " " << agents[a].name << " step " << k << ": the GPU step is "
                               << gap << " m off the CPU step (bound " << bound << ") where the force is continuous";
           ++switch_steps;
@@ -197,7 +220,8 @@ void check_scene(const char* scene_name, const std::vector<planner::AgentConfig>
     EXPECT_NEAR(rg.costs[a].total, want.total, 1e-5 * (1.0 + std::fabs(want.total))) << scene_name << " agent " << a;
     // 2. whole trajectories where they are well-conditioned
     int first = -1;
-    const double spread = max_gap(rc, rc2, a);
+    double spread = 0;
+    for (const planner::Rollouts& r : moved) spread = std::max(spread, max_gap(rc, r, a));
     const double gap = max_gap(rc, rg, a, &first);
     const bool well = spread <= 1e-5;
     if (well) {

@@ -2,7 +2,9 @@
 // small files written here for every format variant, and malformed files.
 #include <gtest/gtest.h>
 #include <png.h>
+#if GMAPP_HAVE_TIFF
 #include <tiffio.h>
+#endif
 #include <unistd.h>
 #include <zlib.h>
 
@@ -480,6 +482,11 @@ TEST(PcdRead, BinaryCompressedFieldsOneAfterAnother) {
   put<std::uint32_t>(s, static_cast<std::uint32_t>(z.size()));
   put<std::uint32_t>(s, static_cast<std::uint32_t>(raw.size()));
   s += z;
+#if !GMAPP_HAVE_LZF
+  const std::string p = dir.write("c.pcd", s);
+  EXPECT_IO_ERROR(read_pcd(p), p, "built without liblzf (GMAPP_WITH_LZF=OFF)");
+  return;
+#endif
   const PointCloud c = read_pcd(dir.write("c.pcd", s));
   ASSERT_EQ(c.size(), 3u);
   for (int i = 0; i < 3; ++i) {
@@ -531,6 +538,7 @@ TEST(DepthRead, SixteenBitPngRoundTrip) {
   EXPECT_EQ(d.at(1, 2), px[11]);
 }
 
+#if GMAPP_HAVE_TIFF
 void write_tiff(const std::string& path, std::uint32_t w, std::uint32_t h, int bits, bool tiled,
                 std::uint16_t compression, const std::vector<std::uint16_t>& px) {
   TIFF* t = TIFFOpen(path.c_str(), "w");
@@ -588,6 +596,14 @@ TEST(DepthRead, TiffStripsAndTilesAnyCompression) {
     EXPECT_EQ(d.data, px) << k.name;
   }
 }
+
+#else
+TEST(DepthRead, TiffWithoutLibtiffSaysSo) {
+  TempDir dir;
+  const std::string p = dir.write("depth.tiff", "II*\0");
+  EXPECT_IO_ERROR(read_depth(p), p, "built without libtiff (GMAPP_WITH_TIFF=OFF)");
+}
+#endif
 
 TEST(DepthCloud, BackProjectFormulaAndNaN) {
   DepthImage d;
@@ -727,8 +743,10 @@ TEST(ReaderErrors, PcdMalformed) {
       {"nosizes.pcd", pcd_header("binary_compressed") + "abc", "no size words"},
       {"usize.pcd", compressed(zs, rs + 4, z), "LZF size mismatch"},
       {"csize.pcd", compressed(zs + 100, rs, z), "truncated payload"},
+#if GMAPP_HAVE_LZF
       {"corrupt.pcd", compressed(zs, rs, bad_lzf), "corrupt LZF"},
       {"shortlzf.pcd", compressed(zs - 10, rs, z), "decompresses to"},
+#endif
       {"ratio.pcd",
        "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 100000000\nPOINTS 100000000\nDATA binary_compressed\n" +
            [] {
@@ -784,6 +802,7 @@ TEST(ReaderErrors, DepthMalformed) {
   huge += bytes.substr(33);  // the original chunks after IHDR
   const std::string hugep = dir.write("huge.png", huge);
   EXPECT_IO_ERROR(read_depth(hugep), hugep, "1000000 x 1000000 pixels");
+#if GMAPP_HAVE_TIFF
   // TIFF: 8-bit, truncated, not a TIFF.
   const std::string t8 = dir.path("eight.tiff");
   write_tiff(t8, 8, 4, 8, false, COMPRESSION_NONE, std::vector<std::uint16_t>(32, 3));
@@ -799,6 +818,7 @@ TEST(ReaderErrors, DepthMalformed) {
   EXPECT_IO_ERROR(read_depth(tcut), tcut, "TIFF");
   const std::string ttext = dir.write("text.tif", "this is not a TIFF file");
   EXPECT_IO_ERROR(read_depth(ttext), ttext, "cannot read TIFF");
+#endif
   const std::string other = dir.write("depth.jpg", "x");
   EXPECT_IO_ERROR(read_depth(other), other, "extension");
 }

@@ -2,7 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <random>
 
 #include "gmapp/core/error.hpp"
 #include "gmapp/planner/planner.hpp"
@@ -100,6 +102,37 @@ TEST(Agent, PointMassStepIsThePapersUpdate) {
   // Speed limits clip the velocity.
   a.inertia.v_max = 0.05f;
   EXPECT_NEAR(norm(step_point_mass(a, s, goal, f_r, dt).twist.linear), 0.05f, 1e-6f);
+}
+
+// The split step (rotor from the torques, then the translation from the forces: what the rollout
+// kernel computes in two phases) is ξ exp(δt v) with the rotor renormalised, bit for bit.
+TEST(Agent, SplitStepIsTheMotorProductBitForBit) {
+  AgentConfig a = apf_pair()[0];
+  a.inertia.v_max = 0.4f;
+  a.inertia.w_max = 0.3f;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  auto vec = [&](float s) { return Vec3<float>(u(rng) * s, u(rng) * s, u(rng) * s); };
+  for (int i = 0; i < 500; ++i) {
+    AgentState s;
+    s.pose = Motorf(Rotor<float>::from_rotation_vector(vec(2.0f)), vec(3.0f));
+    s.twist = Twist<float>(vec(0.5f), vec(0.5f));
+    const Motorf goal(Rotor<float>::from_rotation_vector(vec(1.0f)), vec(3.0f));
+    const Wrench<float> fa = attractor(a.gains, s, goal), fr(vec(0.2f), vec(2.0f));
+    const float dt = 0.01f;
+    const Twist<float> v = twist_update(a.inertia, s, fa, fr, dt);
+    Motorf want = s.pose * Motorf::exp(v * dt);
+    want.rotor = want.rotor.normalized();
+    const AgentState got = integrate_point_mass(a.inertia, s, fa, fr, dt);
+    const float w[] = {want.rotor.w, want.rotor.x, want.rotor.y, want.rotor.z,
+                       want.translation.x, want.translation.y, want.translation.z,
+                       v.angular.x, v.angular.y, v.angular.z, v.linear.x, v.linear.y, v.linear.z};
+    const float g[] = {got.pose.rotor.w, got.pose.rotor.x, got.pose.rotor.y, got.pose.rotor.z,
+                       got.pose.translation.x, got.pose.translation.y, got.pose.translation.z,
+                       got.twist.angular.x, got.twist.angular.y, got.twist.angular.z,
+                       got.twist.linear.x, got.twist.linear.y, got.twist.linear.z};
+    ASSERT_EQ(std::memcmp(w, g, sizeof w), 0) << "sample " << i;
+  }
 }
 
 TEST(Agent, FreeSpaceConvergesToTheGoal) {

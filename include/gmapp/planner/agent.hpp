@@ -68,24 +68,36 @@ inline exec::AgentQuery make_query(const AgentConfig& a, const AgentState& s, co
 
 /// The velocity half of a step, shared by every robot model: F = f_a + R̃ f_r, v̇ = 𝓘 F,
 /// v_k = v_{k−1} + ½ δt v̇_k, then the speed limits. f_a is the attractor (body frame), f_r is in the
-/// world frame (as the force engine returns it); the result is the new body twist.
-GMAPP_HD inline Twist<float> twist_update(const Inertia& inertia, const AgentState& s, const Wrench<float>& fa,
-                                          const Wrench<float>& f_r_world, float dt) {
-  const Rotor<float> r_inv = s.pose.rotor.reverse();
-  const Vec3<float> f = fa.force + r_inv.rotate(f_r_world.force);
-  const Vec3<float> m = fa.torque + r_inv.rotate(f_r_world.torque);
-  const Vec3<float> acc_lin = f * (1.0f / inertia.mass);
+/// world frame (as the force engine returns it); the result is the new body twist. The angular and
+/// the linear halves are separate functions (the angular one needs only the torque, which the
+/// paper's repulsion never has, so a kernel computes it before the obstacle force is known).
+GMAPP_HD inline Vec3<float> angular_update(const Inertia& inertia, const AgentState& s, const Vec3<float>& fa_torque,
+                                           const Vec3<float>& torque_r_world) {
+  const Vec3<float> m = fa_torque + s.pose.rotor.reverse().rotate(torque_r_world);
   const Vec3<float> acc_ang = m * (1.0f / inertia.rot_inertia);
-  Twist<float> v(s.twist.angular + acc_ang * (0.5f * dt), s.twist.linear + acc_lin * (0.5f * dt));
-  if (inertia.v_max > 0.0f) {
-    const float l = norm(v.linear);
-    if (l > inertia.v_max) v.linear = v.linear * (inertia.v_max / l);
-  }
-  if (inertia.w_max > 0.0f) {
-    const float l = norm(v.angular);
-    if (l > inertia.w_max) v.angular = v.angular * (inertia.w_max / l);
+  return acc_ang;
+}
+GMAPP_HD inline Vec3<float> clip_speed(const Vec3<float>& v, float limit) {
+  if (limit > 0.0f) {
+    const float l = norm(v);
+    if (l > limit) return v * (limit / l);
   }
   return v;
+}
+GMAPP_HD inline Vec3<float> angular_velocity(const Inertia& inertia, const AgentState& s, const Vec3<float>& fa_torque,
+                                             const Vec3<float>& torque_r_world, float dt) {
+  return clip_speed(s.twist.angular + angular_update(inertia, s, fa_torque, torque_r_world) * (0.5f * dt), inertia.w_max);
+}
+GMAPP_HD inline Vec3<float> linear_velocity(const Inertia& inertia, const AgentState& s, const Vec3<float>& fa_force,
+                                            const Vec3<float>& force_r_world, float dt) {
+  const Vec3<float> f = fa_force + s.pose.rotor.reverse().rotate(force_r_world);
+  const Vec3<float> acc_lin = f * (1.0f / inertia.mass);
+  return clip_speed(s.twist.linear + acc_lin * (0.5f * dt), inertia.v_max);
+}
+GMAPP_HD inline Twist<float> twist_update(const Inertia& inertia, const AgentState& s, const Wrench<float>& fa,
+                                          const Wrench<float>& f_r_world, float dt) {
+  return Twist<float>(angular_velocity(inertia, s, fa.torque, f_r_world.torque, dt),
+                      linear_velocity(inertia, s, fa.force, f_r_world.force, dt));
 }
 
 inline Twist<float> twist_update(const AgentConfig& a, const AgentState& s, const Motorf& goal,
@@ -94,16 +106,33 @@ inline Twist<float> twist_update(const AgentConfig& a, const AgentState& s, cons
 }
 
 /// The point mass's step given the attractor wrench f_a (body frame) and the repulsive wrench f_r
-/// (world frame): twist_update, then ξ_{k+1} = ξ_k exp(δt v_k). Split from step_point_mass so that
-/// a kernel can compute f_a (which needs no obstacle) while the repulsion is still being summed.
-/// (The arm's step is planner/arm_agent.hpp.)
+/// (world frame): twist_update, then ξ_{k+1} = ξ_k exp(δt v_k) with exp(ω, v) = (R(ω), v), so the
+/// new rotor R_k R(δt ω_k) depends on the torques only and the new translation t_k + R_k δt v_k on
+/// the forces. The two halves are separate so that a kernel can compute f_a and the rotor (which
+/// need no obstacle) while the repulsion is still being summed; integrate_point_mass is the two in
+/// one, with the same arithmetic. (The arm's step is planner/arm_agent.hpp.)
+struct PointMassHalfStep {
+  Vec3<float> angular;  ///< ω_k
+  Rotor<float> rotor;   ///< R_{k+1}, normalised
+};
+GMAPP_HD inline PointMassHalfStep rotate_point_mass(const Inertia& inertia, const AgentState& s, const Vec3<float>& fa_torque,
+                                                    const Vec3<float>& torque_r_world, float dt) {
+  PointMassHalfStep h;
+  h.angular = angular_velocity(inertia, s, fa_torque, torque_r_world, dt);
+  h.rotor = (s.pose.rotor * Rotor<float>::from_rotation_vector(h.angular * dt)).normalized();  // keep it unit
+  return h;
+}
+GMAPP_HD inline AgentState translate_point_mass(const Inertia& inertia, const AgentState& s, const PointMassHalfStep& h,
+                                                const Vec3<float>& fa_force, const Vec3<float>& force_r_world, float dt) {
+  AgentState n;
+  n.twist = Twist<float>(h.angular, linear_velocity(inertia, s, fa_force, force_r_world, dt));
+  n.pose = Motorf(h.rotor, s.pose.translation + s.pose.rotor.rotate(n.twist.linear * dt));
+  return n;
+}
 GMAPP_HD inline AgentState integrate_point_mass(const Inertia& inertia, const AgentState& s, const Wrench<float>& fa,
                                                 const Wrench<float>& f_r_world, float dt) {
-  AgentState n;
-  n.twist = twist_update(inertia, s, fa, f_r_world, dt);
-  n.pose = s.pose * Motorf::exp(n.twist * dt);
-  n.pose.rotor = n.pose.rotor.normalized();  // keep the rotor unit over long rollouts
-  return n;
+  return translate_point_mass(inertia, s, rotate_point_mass(inertia, s, fa.torque, f_r_world.torque, dt), fa.force,
+                              f_r_world.force, dt);
 }
 
 /// One integration step given the repulsive wrench f_r (world frame, as the force engine returns).
