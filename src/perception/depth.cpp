@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "file_bytes.hpp"
+#include "stages.hpp"
 #include "gmapp/perception/io.hpp"
 
 namespace gmapp::perception {
@@ -328,7 +329,7 @@ PointCloud back_project(const DepthImage& d, const Intrinsics& k, float scale) {
   c.y.resize(n);
   c.z.resize(n);
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  const double s = scale, fx = k.fx, fy = k.fy, cx = k.cx, cy = k.cy;
+  const stages::Camera cam{k.fx, k.fy, k.cx, k.cy, scale};
   for (std::uint32_t v = 0; v < d.height; ++v) {
     for (std::uint32_t u = 0; u < d.width; ++u) {
       const std::size_t i = static_cast<std::size_t>(v) * d.width + u;
@@ -337,10 +338,7 @@ PointCloud back_project(const DepthImage& d, const Intrinsics& k, float scale) {
         c.x[i] = c.y[i] = c.z[i] = nan;
         continue;
       }
-      const double z = raw * s;
-      c.x[i] = static_cast<float>((u - cx) * z / fx);
-      c.y[i] = static_cast<float>((v - cy) * z / fy);
-      c.z[i] = static_cast<float>(z);
+      stages::back_project(cam, raw, u, v, c.x[i], c.y[i], c.z[i]);
     }
   }
   return c;

@@ -9,7 +9,10 @@
 #include <string>
 #include <utility>
 
+#include "cuda_perception.hpp"
 #include "gmapp/core/error.hpp"
+#include "gmapp/exec/policy.hpp"
+#include "stages.hpp"
 
 namespace gmapp::perception {
 
@@ -96,11 +99,58 @@ void validate(const PipelineSettings& s) {
     throw Error("perception: unknown voxel_method");
 }
 
-Pipeline::Pipeline(const PipelineSettings& s) : settings_(s) { validate(s); }
+Pipeline::Pipeline(const PipelineSettings& s) : settings_(s) {
+  validate(s);
+  if (s.device == PipelineDevice::cuda) {
+    if (!exec::cuda_available()) throw Error("perception: device cuda: " + exec::cuda_unavailable_reason());
+#if defined(GMAPP_WITH_CUDA)
+    cuda_ = detail::make_cuda_perception();
+#endif
+  }
+}
+Pipeline::~Pipeline() = default;
+Pipeline::Pipeline(Pipeline&&) noexcept = default;
+Pipeline& Pipeline::operator=(Pipeline&&) noexcept = default;
+
+void Pipeline::reset() {
+  history_.clear();
+  if (cuda_) cuda_->reset();
+}
 
 void Pipeline::set_robot_spheres(world::SphereWorld spheres) {
   robot_ = std::move(spheres);
   build_self_grid();
+  if (cuda_) {
+    if (self_r2_.empty()) {
+      cuda_->clear_self_grid();
+    } else {
+      stages::SelfGrid g = self_grid_view();
+      cuda_->set_self_grid(g, self_start_.size() - 1, self_ids_.size(), self_r2_.size());
+    }
+  }
+}
+
+stages::SelfGrid Pipeline::self_grid_view() const {
+  stages::SelfGrid g{};
+  g.lx = self_lo_[0];
+  g.ly = self_lo_[1];
+  g.lz = self_lo_[2];
+  g.hx = self_hi_[0];
+  g.hy = self_hi_[1];
+  g.hz = self_hi_[2];
+  g.inv = 1.0f / self_cell_;
+  g.mx = self_dims_[0] - 1;
+  g.my = self_dims_[1] - 1;
+  g.mz = self_dims_[2] - 1;
+  g.ny = self_dims_[1];
+  g.nz = self_dims_[2];
+  g.start = self_start_.data();
+  g.ids = self_ids_.data();
+  g.sx = self_sx_.data();
+  g.sy = self_sy_.data();
+  g.sz = self_sz_.data();
+  g.r2 = self_r2_.data();
+  return g;
 }
 
 void Pipeline::build_self_grid() {
@@ -165,32 +215,88 @@ void Pipeline::build_self_grid() {
   }
 }
 
+namespace {
+
+// Checks every frame; returns the total number of points (pixels).
+std::size_t check_frames(const std::vector<SensorFrame>& frames) {
+  std::size_t total = 0;
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const SensorFrame& fr = frames[f];
+    const std::string which = "perception: frame " + std::to_string(f);
+    if ((fr.cloud == nullptr) == (fr.depth == nullptr))
+      throw Error(which + (fr.cloud ? " has both a cloud and a depth image" : " has neither a cloud nor a depth image"));
+    if (fr.cloud) {
+      const PointCloud& pc = *fr.cloud;
+      if (pc.y.size() != pc.x.size() || pc.z.size() != pc.x.size())
+        throw Error(which + ": the cloud's x, y, z arrays differ in length");
+      total += pc.size();
+    } else {
+      const DepthImage& d = *fr.depth;
+      const Intrinsics& k = fr.intrinsics;
+      if (!(k.fx > 0) || !(k.fy > 0) || !std::isfinite(k.fx) || !std::isfinite(k.fy))
+        throw Error(which + ": the intrinsics' fx and fy must be finite and > 0 (got " + num(k.fx) + ", " + num(k.fy) + ")");
+      if (!std::isfinite(k.cx) || !std::isfinite(k.cy)) throw Error(which + ": the intrinsics' cx and cy must be finite");
+      if (!(fr.depth_scale > 0) || !std::isfinite(fr.depth_scale))
+        throw Error(which + ": the depth scale must be finite and > 0 (got " + num(fr.depth_scale) + ")");
+      if (d.data.size() != static_cast<std::size_t>(d.width) * d.height)
+        throw Error(which + ": the depth image holds " + std::to_string(d.data.size()) + " values, not " +
+                    std::to_string(d.width) + " x " + std::to_string(d.height));
+      total += d.data.size();
+    }
+    const Rotor<float>& q = fr.extrinsics.rotor;
+    const Vec3<float>& t = fr.extrinsics.translation;
+    const float v[7] = {q.w, q.x, q.y, q.z, t.x, t.y, t.z};
+    for (float e : v)
+      if (!std::isfinite(e)) throw Error(which + ": the extrinsics are not finite");
+    if (std::fabs(q.squared_norm() - 1.0f) > 1e-3f)
+      throw Error(which + ": the extrinsics' rotation is not a unit quaternion (|q|² = " + num(q.squared_norm()) + ")");
+  }
+  return total;
+}
+
+stages::Camera camera_of(const SensorFrame& fr) {
+  return {fr.intrinsics.fx, fr.intrinsics.fy, fr.intrinsics.cx, fr.intrinsics.cy, fr.depth_scale};
+}
+
+}  // namespace
+
 PipelineResult Pipeline::run(const std::vector<SensorFrame>& frames) {
+  if (!cuda_) return run_cpu(frames);
+  const auto t_run = Clock::now();
+  check_frames(frames);
+  std::vector<detail::CudaFrame> cf(frames.size());
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const SensorFrame& fr = frames[f];
+    detail::CudaFrame& c = cf[f];
+    c.transform = stages::make_transform(fr.extrinsics);
+    if (fr.cloud) {
+      c.x = fr.cloud->x.data();
+      c.y = fr.cloud->y.data();
+      c.z = fr.cloud->z.data();
+      c.n = static_cast<std::uint32_t>(fr.cloud->size());
+    } else {
+      c.depth = fr.depth->data.data();
+      c.n = static_cast<std::uint32_t>(fr.depth->data.size());
+      c.width = fr.depth->width;
+      c.camera = camera_of(fr);
+    }
+  }
+  PipelineResult res;
+  cuda_->run(cf, settings_, res, out_keys_);
+  res.timings.total = ms_since(t_run);
+  return res;
+}
+
+PipelineResult Pipeline::run_cpu(const std::vector<SensorFrame>& frames) {
   const auto t_run = Clock::now();
   PipelineResult res;
   PipelineCounts& c = res.counts;
   PipelineTimings& tm = res.timings;
   const PipelineSettings& st = settings_;
 
-  // --- transform + merge + invalid ---------------------------------------------------------------
+  // --- back-projection + transform + merge + invalid ---------------------------------------------
   auto t0 = Clock::now();
-  std::size_t total = 0;
-  for (std::size_t f = 0; f < frames.size(); ++f) {
-    const SensorFrame& fr = frames[f];
-    if (fr.cloud == nullptr) throw Error("perception: frame " + std::to_string(f) + " has no cloud");
-    const PointCloud& pc = *fr.cloud;
-    if (pc.y.size() != pc.x.size() || pc.z.size() != pc.x.size())
-      throw Error("perception: frame " + std::to_string(f) + ": the cloud's x, y, z arrays differ in length");
-    const Rotor<float>& q = fr.extrinsics.rotor;
-    const Vec3<float>& t = fr.extrinsics.translation;
-    const float v[7] = {q.w, q.x, q.y, q.z, t.x, t.y, t.z};
-    for (float e : v)
-      if (!std::isfinite(e)) throw Error("perception: frame " + std::to_string(f) + ": the extrinsics are not finite");
-    if (std::fabs(q.squared_norm() - 1.0f) > 1e-3f)
-      throw Error("perception: frame " + std::to_string(f) + ": the extrinsics' rotation is not a unit quaternion (|q|² = " +
-                  num(q.squared_norm()) + ")");
-    total += pc.size();
-  }
+  const std::size_t total = check_frames(frames);
   c.points_in = total;
   if (px_.size() < total) {
     px_.resize(total);
@@ -199,27 +305,40 @@ PipelineResult Pipeline::run(const std::vector<SensorFrame>& frames) {
   }
   std::size_t n = 0;
   for (const SensorFrame& fr : frames) {
-    const PointCloud& pc = *fr.cloud;
-    float m[9];
-    fr.extrinsics.rotor.normalized().to_matrix(m);
-    const Vec3<float> t = fr.extrinsics.translation;
-    const float* xs = pc.x.data();
-    const float* ys = pc.y.data();
-    const float* zs = pc.z.data();
+    const stages::Transform tf = stages::make_transform(fr.extrinsics);
     float* ox = px_.data();
     float* oy = py_.data();
     float* oz = pz_.data();
-    const std::size_t np = pc.size();
-    for (std::size_t i = 0; i < np; ++i) {
-      const float x = xs[i], y = ys[i], z = zs[i];
-      const float X = m[0] * x + m[1] * y + m[2] * z + t.x;
-      const float Y = m[3] * x + m[4] * y + m[5] * z + t.y;
-      const float Z = m[6] * x + m[7] * y + m[8] * z + t.z;
-      ox[n] = X;
-      oy[n] = Y;
-      oz[n] = Z;
-      // x − x is 0 for finite x and NaN for NaN or ±inf.
-      n += static_cast<std::size_t>((X - X == 0.0f) & (Y - Y == 0.0f) & (Z - Z == 0.0f));
+    if (fr.cloud) {
+      const PointCloud& pc = *fr.cloud;
+      const float* xs = pc.x.data();
+      const float* ys = pc.y.data();
+      const float* zs = pc.z.data();
+      const std::size_t np = pc.size();
+      for (std::size_t i = 0; i < np; ++i) {
+        float X, Y, Z;
+        stages::apply(tf, xs[i], ys[i], zs[i], X, Y, Z);
+        ox[n] = X;
+        oy[n] = Y;
+        oz[n] = Z;
+        n += static_cast<std::size_t>(stages::finite3(X, Y, Z));
+      }
+    } else {
+      const DepthImage& d = *fr.depth;
+      const stages::Camera cam = camera_of(fr);
+      const std::uint16_t* raw = d.data.data();
+      for (std::uint32_t v = 0; v < d.height; ++v)
+        for (std::uint32_t u = 0; u < d.width; ++u) {
+          const std::uint16_t r = raw[static_cast<std::size_t>(v) * d.width + u];
+          if (r == 0) continue;  // no measurement: invalid
+          float x, y, z, X, Y, Z;
+          stages::back_project(cam, r, u, v, x, y, z);
+          stages::apply(tf, x, y, z, X, Y, Z);
+          ox[n] = X;
+          oy[n] = Y;
+          oz[n] = Z;
+          n += static_cast<std::size_t>(stages::finite3(X, Y, Z));
+        }
     }
   }
   c.invalid = total - n;
@@ -228,7 +347,7 @@ PipelineResult Pipeline::run(const std::vector<SensorFrame>& frames) {
   // --- crop ----------------------------------------------------------------------------------------
   t0 = Clock::now();
   {
-    const float x0 = st.crop[0], y0 = st.crop[1], z0 = st.crop[2], x1 = st.crop[3], y1 = st.crop[4], z1 = st.crop[5];
+    const stages::Crop box{st.crop[0], st.crop[1], st.crop[2], st.crop[3], st.crop[4], st.crop[5]};
     float* ox = px_.data();
     float* oy = py_.data();
     float* oz = pz_.data();
@@ -238,7 +357,7 @@ PipelineResult Pipeline::run(const std::vector<SensorFrame>& frames) {
       ox[k] = x;
       oy[k] = y;
       oz[k] = z;
-      k += static_cast<std::size_t>((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1) & (z >= z0) & (z <= z1));
+      k += static_cast<std::size_t>(stages::in_crop(box, x, y, z));
     }
     c.cropped = n - k;
     n = k;
@@ -248,35 +367,17 @@ PipelineResult Pipeline::run(const std::vector<SensorFrame>& frames) {
   // --- self-filter ---------------------------------------------------------------------------------
   t0 = Clock::now();
   if (!self_r2_.empty()) {
-    const float lx = self_lo_[0], ly = self_lo_[1], lz = self_lo_[2];
-    const float hx = self_hi_[0], hy = self_hi_[1], hz = self_hi_[2];
-    const float inv = 1.0f / self_cell_;
-    const std::int32_t dx = self_dims_[0] - 1, dy = self_dims_[1] - 1, dz = self_dims_[2] - 1;
+    const stages::SelfGrid g = self_grid_view();
     float* ox = px_.data();
     float* oy = py_.data();
     float* oz = pz_.data();
     std::size_t k = 0;
     for (std::size_t i = 0; i < n; ++i) {
       const float x = ox[i], y = oy[i], z = oz[i];
-      bool inside = false;
-      if (x >= lx && x <= hx && y >= ly && y <= hy && z >= lz && z <= hz) {
-        const std::int32_t cx = std::min(static_cast<std::int32_t>((x - lx) * inv), dx);
-        const std::int32_t cy = std::min(static_cast<std::int32_t>((y - ly) * inv), dy);
-        const std::int32_t cz = std::min(static_cast<std::int32_t>((z - lz) * inv), dz);
-        const std::size_t cell = (static_cast<std::size_t>(cx) * self_dims_[1] + cy) * self_dims_[2] + cz;
-        for (std::uint32_t j = self_start_[cell]; j < self_start_[cell + 1]; ++j) {
-          const std::uint32_t s = self_ids_[j];
-          const float ex = x - self_sx_[s], ey = y - self_sy_[s], ez = z - self_sz_[s];
-          if (ex * ex + ey * ey + ez * ez <= self_r2_[s]) {
-            inside = true;
-            break;
-          }
-        }
-      }
       ox[k] = x;
       oy[k] = y;
       oz[k] = z;
-      k += static_cast<std::size_t>(!inside);
+      k += static_cast<std::size_t>(!stages::inside_robot(g, x, y, z));
     }
     c.self_filtered = n - k;
     n = k;
@@ -298,14 +399,9 @@ PipelineResult Pipeline::run(const std::vector<SensorFrame>& frames) {
     std::int32_t* ix = ix_.data();
     std::int32_t* iy = iy_.data();
     std::int32_t* iz = iz_.data();
-    // floor(p / voxel), branchless so that it vectorises: the quotient is clamped to ±2^21 (which
-    // keeps the conversion defined), truncated, and lowered by one where truncation rounded up.
-    const auto findex = [](float q) {
-      q = std::min(std::max(q, -2097152.0f), 2097152.0f);
-      const auto t = static_cast<std::int32_t>(q);
-      return t - static_cast<std::int32_t>(q < static_cast<float>(t));
-    };
-    const auto in_range = [](std::int32_t i) { return (i >= -kVoxelIndexBias) & (i < kVoxelIndexBias); };
+    // floor(p / voxel), branchless so that it vectorises (stages::voxel_floor).
+    const auto findex = [](float q) { return stages::voxel_floor(q); };
+    const auto in_range = [](std::int32_t i) { return stages::index_in_range(i); };
     int bad = 0;
     for (std::size_t i = 0; i < n; ++i) {
       const std::int32_t a = findex(ox[i] / vox), b = findex(oy[i] / vox), cc = findex(oz[i] / vox);
@@ -499,9 +595,9 @@ PipelineResult Pipeline::run(const std::vector<SensorFrame>& frames) {
     const double vox = st.voxel;
     for (std::size_t j = 0; j < m; ++j) {
       const auto idx = voxel_index(out_keys_[j]);
-      sx[j] = static_cast<float>((idx[0] + 0.5) * vox);
-      sy[j] = static_cast<float>((idx[1] + 0.5) * vox);
-      sz[j] = static_cast<float>((idx[2] + 0.5) * vox);
+      sx[j] = stages::voxel_centre(idx[0], vox);
+      sy[j] = stages::voxel_centre(idx[1], vox);
+      sz[j] = stages::voxel_centre(idx[2], vox);
     }
     res.world = world::SphereWorld(std::move(sx), std::move(sy), std::move(sz), std::move(sr));
     c.spheres = m;

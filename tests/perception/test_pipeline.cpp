@@ -6,9 +6,12 @@
 #include <limits>
 #include <map>
 #include <random>
+#include <string>
 #include <tuple>
 
 #include "gmapp/core/error.hpp"
+#include "gmapp/exec/policy.hpp"
+#include "gmapp/perception/io.hpp"
 #include "gmapp/perception/pipeline.hpp"
 
 namespace gmapp::perception {
@@ -349,6 +352,88 @@ TEST(PipelineSettings, BadFramesThrow) {
   const auto r = p.run({});
   EXPECT_EQ(r.counts.points_in, 0u);
   EXPECT_TRUE(r.world.empty());
+}
+
+// A depth frame goes through the same back-projection as back_project(): the pipeline's counts and
+// voxels are those of the back-projected cloud.
+TEST(PipelineDepth, DepthFramesEqualTheirBackProjectedClouds) {
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> raw(0, 4000);
+  DepthImage d;
+  d.width = 97;
+  d.height = 61;
+  d.data.resize(97 * 61);
+  for (auto& v : d.data) v = static_cast<std::uint16_t>(raw(rng) < 400 ? 0 : raw(rng));
+  const Intrinsics k{70.0f, 72.0f, 48.3f, 30.1f};
+  const Motorf pose(Rotor<float>::from_rotation_vector({0.3f, -1.2f, 0.4f}), {0.5f, -0.2f, 1.1f});
+  const PointCloud c = back_project(d, k, 0.001f);
+  PipelineSettings s;
+  s.voxel = 0.03f;
+  s.crop = {-1.0f, -2.0f, -0.5f, 2.0f, 1.0f, 3.0f};
+  s.min_points = 2;
+  Pipeline a(s), b(s);
+  world::SphereWorld robot;
+  robot.add(0.5f, -0.2f, 1.5f, 0.3f);
+  a.set_robot_spheres(robot);
+  b.set_robot_spheres(robot);
+  const PipelineResult rd = a.run({{&d, k, 0.001f, pose}}), rc = b.run({{&c, pose}});
+  EXPECT_EQ(rd.counts.points_in, rc.counts.points_in);
+  EXPECT_EQ(rd.counts.invalid, rc.counts.invalid);
+  EXPECT_GT(rd.counts.invalid, 0u);
+  EXPECT_EQ(rd.counts.cropped, rc.counts.cropped);
+  EXPECT_EQ(rd.counts.self_filtered, rc.counts.self_filtered);
+  EXPECT_GT(rd.counts.self_filtered, 0u);
+  EXPECT_EQ(rd.counts.voxels, rc.counts.voxels);
+  EXPECT_EQ(rd.counts.spheres, rc.counts.spheres);
+  EXPECT_GT(rd.counts.spheres, 10u);
+  EXPECT_EQ(a.last_keys(), b.last_keys());
+}
+
+TEST(PipelineDepth, BadDepthFramesThrow) {
+  Pipeline p;
+  DepthImage d;
+  d.width = 4;
+  d.height = 3;
+  d.data.assign(12, 500);
+  PointCloud c;
+  c.push_back(0, 0, 0);
+  const Intrinsics k{50, 50, 2, 1.5f};
+  auto throws = [&](SensorFrame f, const char* needle) {
+    try {
+      p.run({SensorFrame(&c, Motorf()), f});
+      ADD_FAILURE() << "no throw for " << needle;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("frame 1"), std::string::npos) << e.what();
+    }
+  };
+  SensorFrame both(&d, k, 0.001f, Motorf());
+  both.cloud = &c;
+  throws(both, "both a cloud and a depth image");
+  throws(SensorFrame(), "neither a cloud nor a depth image");
+  throws(SensorFrame(&d, Intrinsics{0, 50, 2, 1}, 0.001f, Motorf()), "fx and fy must be finite and > 0");
+  throws(SensorFrame(&d, Intrinsics{50, 50, std::nanf(""), 1}, 0.001f, Motorf()), "cx and cy must be finite");
+  throws(SensorFrame(&d, k, 0.0f, Motorf()), "depth scale must be finite and > 0");
+  throws(SensorFrame(&d, k, std::numeric_limits<float>::infinity(), Motorf()), "depth scale must be finite and > 0");
+  DepthImage short_image = d;
+  short_image.data.resize(11);
+  throws(SensorFrame(&short_image, k, 0.001f, Motorf()), "holds 11 values, not 4 x 3");
+  // The pipeline is unharmed: a good pair still runs.
+  const PipelineResult r = p.run({SensorFrame(&c, Motorf()), SensorFrame(&d, k, 0.001f, Motorf())});
+  EXPECT_EQ(r.counts.points_in, 13u);
+  EXPECT_GT(r.counts.spheres, 0u);
+}
+
+TEST(PipelineDepth, DeviceCudaWithoutAGpuSaysWhy) {
+  if (exec::cuda_available()) GTEST_SKIP() << "this machine has a CUDA device (tests/gpu covers the CUDA pipeline)";
+  PipelineSettings s;
+  s.device = PipelineDevice::cuda;
+  try {
+    Pipeline p(s);
+    ADD_FAILURE() << "device cuda accepted without a GPU";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("perception: device cuda: "), std::string::npos) << e.what();
+  }
 }
 
 // --- FrameSync -----------------------------------------------------------------------------------

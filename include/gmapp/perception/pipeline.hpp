@@ -11,9 +11,11 @@
 #include <array>
 #include <cstdint>
 #include <deque>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "gmapp/perception/io.hpp"
 #include "gmapp/perception/point_cloud.hpp"
 #include "gmapp/world/sphere_world.hpp"
 
@@ -27,13 +29,20 @@ enum class VoxelMethod {
   hash,   ///< open-addressing hash of key → count, then std::sort of the distinct keys
 };
 
+/// Where the pipeline runs. Both give the same counts and the same spheres, bit for bit.
+enum class PipelineDevice {
+  cpu,
+  cuda,  ///< the CUDA pipeline (cuda/perception.cu): needs a build with GMAPP_WITH_CUDA and a GPU
+};
+
 struct PipelineSettings {
   float voxel = 0.04f;  ///< voxel edge = 2·r_O, m; the spheres get radius voxel/2
   std::array<float, 6> crop{-1e30f, -1e30f, -1e30f, 1e30f, 1e30f, 1e30f};  ///< xmin, ymin, zmin, xmax, ymax, zmax (base frame, inclusive)
   int min_points = 1;      ///< a voxel needs at least this many points in the frame
   int persistence = 1;     ///< ... and to have been occupied in each of the last this-many frames, this one included (1 = this frame only; at most 1000)
   float self_margin = 0.02f;  ///< self-filter margin added to each robot sphere's radius, m
-  VoxelMethod voxel_method = VoxelMethod::radix;
+  VoxelMethod voxel_method = VoxelMethod::radix;  ///< CPU only (the CUDA pipeline counts into a dense grid or radix-sorts)
+  PipelineDevice device = PipelineDevice::cpu;
 };
 /// Throws gmapp::Error naming the field and the problem.
 void validate(const PipelineSettings& s);
@@ -50,8 +59,11 @@ struct PipelineCounts {
   std::uint64_t not_persistent = 0;    ///< voxels (with enough points) not occupied in all of the last `persistence` frames
   std::uint64_t spheres = 0;        ///< spheres in the world
 };
-/// Wall time of each stage, ms (steady_clock). transform includes the merge and the invalid-point
-/// drop; filter is min_points and persistence; total is the whole run.
+/// Wall time of each stage, ms (steady_clock). transform includes the back-projection of depth
+/// frames, the merge and the invalid-point drop; filter is min_points and persistence; total is the
+/// whole run. On the CUDA pipeline (CUDA events) transform is the upload and the one kernel that
+/// also crops and self-filters (crop and self_filter are then 0), and spheres includes the copy of
+/// the result to the host.
 struct PipelineTimings {
   double transform = 0, crop = 0, self_filter = 0, voxelize = 0, filter = 0, spheres = 0, total = 0;
 };
@@ -62,12 +74,29 @@ struct PipelineResult {
   PipelineTimings timings;
 };
 
-/// A cloud and the pose of its sensor in the robot base frame.
+/// A cloud, or a depth image with its intrinsics, and the pose of its sensor in the robot base frame.
+/// Exactly one of cloud and depth is set. A depth frame is back-projected inside the pipeline (on
+/// the device for the CUDA pipeline, which then uploads 2 bytes a pixel instead of 12).
 struct SensorFrame {
+  SensorFrame() = default;
+  SensorFrame(const PointCloud* c, const Motorf& e, double t = 0.0) : cloud(c), extrinsics(e), stamp(t) {}
+  SensorFrame(const DepthImage* d, const Intrinsics& k, float scale, const Motorf& e, double t = 0.0)
+      : extrinsics(e), stamp(t), depth(d), intrinsics(k), depth_scale(scale) {}
+
   const PointCloud* cloud = nullptr;
   Motorf extrinsics;
   double stamp = 0.0;  ///< s
+  const DepthImage* depth = nullptr;
+  Intrinsics intrinsics;    ///< depth frames: pinhole intrinsics
+  float depth_scale = 0.0f;  ///< depth frames: metres per raw unit (> 0)
 };
+
+namespace detail {
+class CudaPerception;
+}
+namespace stages {
+struct SelfGrid;
+}
 
 /// Voxel index (floor(p / voxel), computed in float) packed into 64 bits: 21 bits per axis, biased
 /// by 2^20, x highest, so the key order is the lexicographic (ix, iy, iz) order. Indices must lie
@@ -87,22 +116,30 @@ inline std::array<std::int32_t, 3> voxel_index(std::uint64_t key) {
 
 class Pipeline {
  public:
-  /// Throws gmapp::Error on invalid settings (validate()).
+  /// Throws gmapp::Error on invalid settings (validate()), and for device cuda where this build has
+  /// no CUDA or no GPU is usable.
   explicit Pipeline(const PipelineSettings& s = {});
+  ~Pipeline();
+  Pipeline(Pipeline&&) noexcept;
+  Pipeline& operator=(Pipeline&&) noexcept;
   /// The robot's collision spheres (x, y, z, r in the base frame) for the self-filter; empty = none.
   void set_robot_spheres(world::SphereWorld spheres);
   /// One fused frame: all sensors' clouds through every stage. The world's spheres are sorted by
-  /// voxel key. Throws gmapp::Error on a null cloud or extrinsics that are not a finite unit motor.
+  /// voxel key. Throws gmapp::Error on a frame with neither or both of cloud and depth, bad
+  /// intrinsics or depth scale, or extrinsics that are not a finite unit motor.
   PipelineResult run(const std::vector<SensorFrame>& frames);
   /// The keys of the spheres of the last run (sorted), one per sphere.
   const std::vector<std::uint64_t>& last_keys() const { return out_keys_; }
   /// Forgets the persistence history.
-  void reset() { history_.clear(); }
+  void reset();
   const PipelineSettings& settings() const { return settings_; }
 
  private:
   void build_self_grid();
+  PipelineResult run_cpu(const std::vector<SensorFrame>& frames);
+  stages::SelfGrid self_grid_view() const;
   PipelineSettings settings_;
+  std::unique_ptr<detail::CudaPerception> cuda_;
   world::SphereWorld robot_;
   std::deque<std::vector<std::uint64_t>> history_;  ///< occupied voxel keys of the last frames (sorted)
   // Working buffers, kept between runs (no per-run allocation once warm).
