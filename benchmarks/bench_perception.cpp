@@ -3,11 +3,13 @@
 //
 //   bench_perception [--benchmark_filter=...]
 //
-// BM_Pipeline/method:M/nocrop:C (M: 0 radix, 1 sort, 2 hash) reports the total per frame pair and, as counters, each stage's mean time
-// (ms) and the stage counts; BM_BackProject the two back-projections that precede it.
+// BM_Pipeline/method:M/nocrop:C (M: 0 radix, 1 sort, 2 hash) runs the back-projected clouds and reports the total per frame
+// pair and, as counters, each stage's mean time (ms) and the stage counts; BM_BackProject the two back-projections;
+// BM_DepthPair/device:D/nocrop:C the depth pair itself, on the CPU (D = 0) or the CUDA pipeline (D = 1).
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
+#include <memory>
 
 #include "gmapp/perception/io.hpp"
 #include "gmapp/perception/pipeline.hpp"
@@ -54,11 +56,9 @@ PipelineSettings settings(VoxelMethod m, bool crop = true) {
   return s;
 }
 
-void BM_Pipeline(benchmark::State& state) {
-  const Rig& r = rig();
-  Pipeline p(settings(static_cast<VoxelMethod>(state.range(0)), state.range(1) == 0));
-  p.set_robot_spheres(r.robot);
-  const std::vector<SensorFrame> frames = {{&r.clouds[0], r.cams[0].pose, 0.0}, {&r.clouds[1], r.cams[1].pose, 0.0}};
+// Runs frames through p as often as the benchmark asks; each stage's mean time and the counts as
+// counters.
+void measure(benchmark::State& state, Pipeline& p, const std::vector<SensorFrame>& frames) {
   PipelineTimings sum;
   PipelineCounts counts;
   for (auto _ : state) {
@@ -88,6 +88,14 @@ void BM_Pipeline(benchmark::State& state) {
   state.counters["voxels"] = static_cast<double>(counts.voxels);
   state.counters["spheres"] = static_cast<double>(counts.spheres);
 }
+
+// The back-projected clouds through the CPU pipeline, each voxel method.
+void BM_Pipeline(benchmark::State& state) {
+  const Rig& r = rig();
+  Pipeline p(settings(static_cast<VoxelMethod>(state.range(0)), state.range(1) == 0));
+  p.set_robot_spheres(r.robot);
+  measure(state, p, {{&r.clouds[0], r.cams[0].pose, 0.0}, {&r.clouds[1], r.cams[1].pose, 0.0}});
+}
 BENCHMARK(BM_Pipeline)
     ->ArgsProduct({{static_cast<int>(VoxelMethod::radix), static_cast<int>(VoxelMethod::sort), static_cast<int>(VoxelMethod::hash)}, {0, 1}})
     ->ArgNames({"method", "nocrop"})
@@ -104,19 +112,27 @@ void BM_BackProject(benchmark::State& state) {
 }
 BENCHMARK(BM_BackProject)->Unit(benchmark::kMillisecond);
 
-// Back-projection and pipeline together: depth pair → sphere world.
-void BM_DepthPairToWorld(benchmark::State& state) {
+// The paper's input: the depth pair itself → sphere world (back-projection inside the pipeline),
+// on the CPU (device:0) and the GPU (device:1; upload of the raw depth, the whole pipeline on the
+// device, the spheres back to the host).
+void BM_DepthPair(benchmark::State& state) {
   const Rig& r = rig();
-  Pipeline p(settings(VoxelMethod::radix));
-  p.set_robot_spheres(r.robot);
-  for (auto _ : state) {
-    std::array<PointCloud, 2> pc;
-    for (int c = 0; c < 2; ++c) pc[c] = back_project(r.depth[c], r.cams[c].k, 0.001f);
-    PipelineResult res = p.run({{&pc[0], r.cams[0].pose, 0.0}, {&pc[1], r.cams[1].pose, 0.0}});
-    benchmark::DoNotOptimize(res.world.x().data());
+  PipelineSettings s = settings(VoxelMethod::radix, state.range(1) == 0);
+  s.device = state.range(0) == 1 ? PipelineDevice::cuda : PipelineDevice::cpu;
+  std::unique_ptr<Pipeline> p;
+  try {
+    p = std::make_unique<Pipeline>(s);
+  } catch (const std::exception& e) {
+    state.SkipWithError(e.what());
+    return;
   }
+  p->set_robot_spheres(r.robot);
+  const std::vector<SensorFrame> frames = {{&r.depth[0], r.cams[0].k, 0.001f, r.cams[0].pose},
+                                           {&r.depth[1], r.cams[1].k, 0.001f, r.cams[1].pose}};
+  p->run(frames);  // warm-up: buffers, first launches
+  measure(state, *p, frames);
 }
-BENCHMARK(BM_DepthPairToWorld)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_DepthPair)->ArgsProduct({{0, 1}, {0, 1}})->ArgNames({"device", "nocrop"})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 
