@@ -313,8 +313,9 @@ class Perception final : public CudaPerception {
     }
     if (points >= (std::size_t{1} << 32)) throw Error("perception (cuda): more than 2^32 points in one fused frame");
     c.points_in = points;
-    stage_h_.reserve((bytes + 15) / 16);
-    input_d_.reserve((bytes + 15) / 16);
+    const std::size_t slots = bytes / 16 + frames.size() + 1;  // each frame starts 16-byte aligned
+    stage_h_.reserve(slots);
+    input_d_.reserve(slots);
     keys_d_.reserve(std::max<std::size_t>(points, 1));
     PointArgs A{};
     char* hp = reinterpret_cast<char*>(stage_h_.p);
