@@ -29,6 +29,8 @@ struct Cluster {
   __device__ unsigned rank() const { return g.block_rank(); }
   __device__ unsigned size() const { return g.num_blocks(); }
   __device__ void sync() { g.sync(); }
+  __device__ void arrive() { (void)g.barrier_arrive(); }
+  __device__ void wait() { g.barrier_wait(); }
   template <class T>
   __device__ T* map(T* p, unsigned r) {
     return g.map_shared_rank(p, r);
@@ -37,6 +39,8 @@ struct Cluster {
   __device__ unsigned rank() const { return 0; }
   __device__ unsigned size() const { return 1; }
   __device__ void sync() { __syncthreads(); }
+  __device__ void arrive() {}
+  __device__ void wait() { __syncthreads(); }
   template <class T>
   __device__ T* map(T* p, unsigned) {
     return p;
@@ -65,17 +69,20 @@ struct RolloutArgs {
 
 // Every thread of every block of the agent's cluster holds the agent's state in registers and
 // integrates it itself from the same summed force (the arithmetic is deterministic, so all copies
-// agree): a step needs one barrier (a cluster barrier, or a block barrier where the agent has one
-// block) and no broadcast. Each warp's partial sum goes to shared memory, double-buffered by step
-// parity (a warp can be at most one step ahead of the slowest reader), and after the barrier every
-// warp of every block sums all of them (through distributed shared memory for the cluster's other
-// blocks) in the same order, so every thread gets the same bits. The rotor half of the step needs
-// no obstacle (the repulsion has no torque) and is computed before the sum, as is the attractor.
+// agree): no broadcast is needed. A step's force: each warp's partial sum goes to shared memory;
+// with one block an agent, after a block barrier every warp sums them all; with a cluster, warp 0
+// first sums its block's into one block partial, and after the cluster barrier every warp sums the
+// cluster's block partials through distributed shared memory. The barrier is split (arrive, then
+// wait), and what needs no obstacle force (the attractor, and the rotor half of the step, since
+// the repulsion has no torque) is computed between the two, while the other blocks catch up.
+// Partials are double-buffered by step parity (a warp can be at most one step ahead of the slowest
+// reader), and every warp sums in the same order, so every thread gets the same bits.
 template <int kThreads, bool kCluster>
 __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
   constexpr int kWarps = kThreads / 32;
   __shared__ GridTile<kThreads> tile;
   __shared__ float4 warp_part[2][kWarps];  // (f_x, f_y, f_z, min clearance) of each warp
+  __shared__ float4 block_part[2];         // the block's sum (clusters)
   // The agent's neighbourhood, gathered into shared memory (a Verlet list with a skin): rebuilt
   // when the agent has moved more than the skin since the last gather, so every step visits a
   // superset of the spheres within its cutoff from shared memory instead of walking the grid.
@@ -109,9 +116,6 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       if (P.profile && leader) c0 = clock64();
       set_motion(q, s.pose, s.twist);
       const AgentView<float> a = agent_view<float>(q);
-      // What needs no obstacle is computed now; its latency hides under the walk's loads.
-      const Wrench<float> fa = planner::attractor(gains, s, P.goal);
-      const planner::PointMassHalfStep half = planner::rotate_point_mass(inertia, s, fa.torque, no_torque, P.dt);
       ThreadSum t;
       if (P.skin > 0.0f && !(norm(a.p - built) <= P.skin)) {  // every thread decides alike
         iters = grid_gather<kThreads>(a.p, radius + P.skin, P.w, tile, rank, n_ranks, list,
@@ -131,19 +135,41 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       const float wx = warp_sum(t.f.x), wy = warp_sum(t.f.y), wz = warp_sum(t.f.z), wm = warp_min(t.min_c);
       float4* part = warp_part[k & 1];
       if (lane == 0) part[warp] = make_float4(wx, wy, wz, wm);
-      if (P.profile && leader) c2 = clock64();
-      if constexpr (kCluster) cluster.sync(); else __syncthreads();
-      if (P.profile && leader) c3 = clock64();
-      // All the partials of the agent, in the same order and by the same shuffle tree in every warp.
+      __syncthreads();
       double fx = 0, fy = 0, fz = 0;
       float min_c = kInf;
-      for (int e = lane; e < static_cast<int>(n_ranks) * kWarps; e += 32) {
-        const float4* src = part + (e % kWarps);
-        const float4 v = kCluster ? *cluster.map(src, static_cast<unsigned>(e / kWarps)) : *src;
-        fx += v.x;
-        fy += v.y;
-        fz += v.z;
-        min_c = fminf(min_c, v.w);
+      if constexpr (kCluster) {
+        if (warp == 0) {  // the block's partial
+          const float4 v = lane < kWarps ? part[lane] : make_float4(0.0f, 0.0f, 0.0f, kInf);
+          const float bx = warp_sum(v.x), by = warp_sum(v.y), bz = warp_sum(v.z), bm = warp_min(v.w);
+          if (lane == 0) block_part[k & 1] = make_float4(bx, by, bz, bm);
+        }
+        if (P.profile && leader) c2 = clock64();
+        cluster.arrive();
+      } else {
+        if (P.profile && leader) c2 = clock64();
+      }
+      // What needs no obstacle: for clusters, while the other blocks reach the barrier.
+      const Wrench<float> fa = planner::attractor(gains, s, P.goal);
+      const planner::PointMassHalfStep half = planner::rotate_point_mass(inertia, s, fa.torque, no_torque, P.dt);
+      if constexpr (kCluster) cluster.wait();
+      if (P.profile && leader) c3 = clock64();
+      if constexpr (kCluster) {
+        if (lane < static_cast<int>(n_ranks)) {
+          const float4 v = *cluster.map(&block_part[k & 1], static_cast<unsigned>(lane));
+          fx = v.x;
+          fy = v.y;
+          fz = v.z;
+          min_c = v.w;
+        }
+      } else {
+        if (lane < kWarps) {
+          const float4 v = part[lane];
+          fx = v.x;
+          fy = v.y;
+          fz = v.z;
+          min_c = v.w;
+        }
       }
       for (int o = 16; o > 0; o >>= 1) {
         fx += __shfl_xor_sync(0xffffffffu, fx, o);
@@ -164,9 +190,9 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       if (k + 1 < P.steps) s = planner::translate_point_mass(inertia, s, half, fa.force, f, P.dt);
       if (P.profile && leader) {
         const long long c5 = clock64();
-        acc_p[0] += c1 - c0;  // state -> query, attractor, rotor, list or grid walk
-        acc_p[1] += c2 - c1;  // warp reduction
-        acc_p[2] += c3 - c2;  // the step's barrier
+        acc_p[0] += c1 - c0;  // state -> query, list or grid walk
+        acc_p[1] += c2 - c1;  // warp (and block) reduction
+        acc_p[2] += c3 - c2;  // attractor and rotor, inside the step's barrier
         acc_p[3] += c4 - c3;  // summing the partials, clip
         acc_p[4] += c5 - c4;  // sample store, translation step
       }
@@ -318,7 +344,7 @@ class Rollouts final : public CudaRollouts {
     if (profile_) {
       unsigned long long h[5];
       GMAPP_CUDA(cudaMemcpy(h, profile_d_.p, sizeof h, cudaMemcpyDeviceToHost));
-      std::fprintf(stderr, "rollout profile (agent 0, %d blocks x %d threads, cycles per step): walk %.0f warp-reduce %.0f barrier %.0f sum %.0f step %.0f\n",
+      std::fprintf(stderr, "rollout profile (agent 0, %d blocks x %d threads, cycles per step): walk %.0f reduce %.0f attractor+barrier %.0f sum %.0f step %.0f\n",
                    blocks_, threads_, double(h[0]) / spec_.steps, double(h[1]) / spec_.steps, double(h[2]) / spec_.steps,
                    double(h[3]) / spec_.steps, double(h[4]) / spec_.steps);
     }

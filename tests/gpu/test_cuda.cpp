@@ -120,11 +120,12 @@ TEST(Gpu, BadInputIsRejected) {
 //    is not determined to the bound by the state: where moving the pose by 1e-7 m (float rounding)
 //    changes the double-precision reference force by more than the bound (a circular field's
 //    discrete switch: an obstacle counted as behind the agent or not, a test that reads the
-//    velocity too, so the velocity is moved by float rounding as well). Such steps must be rare.
+//    velocity too, so the velocity is moved by float rounding as well: force_jump). Such steps
+//    must be rare.
 // 2. Whole trajectories within 1e-4 m over 200 steps of the CPU planner's, for every rollout that
 //    is well-conditioned: one whose CPU trajectory moves by at most 1e-5 m when its start moves by
-//    1e-7 m along any axis or its velocity by 2e-7 relative. (Elsewhere a rounding difference at a switch sends the rollout on another path, on the
-//    CPU too; check 1 still covers every step of it.)
+//    1e-7 m along any axis or its velocity by 2e-7 relative. (Elsewhere a rounding difference at a
+//    switch sends the rollout on another path, on the CPU too; check 1 still covers every step.)
 double max_gap(const planner::Rollouts& a, const planner::Rollouts& b, int agent, int* first = nullptr) {
   double worst = 0;
   if (first) *first = -1;
@@ -140,17 +141,25 @@ int switch_steps = 0, steps_checked = 0;
 constexpr float Vec3<float>::*kAxis[3] = {&Vec3<float>::x, &Vec3<float>::y, &Vec3<float>::z};
 
 // How far the double reference force moves when the query state moves by float rounding: 1e-7 m
-// along each axis, or the velocity by 2e-7 relative (the circular fields' "behind" test reads the
-// velocity). Larger than the parity bound only at a discrete switch of the field.
+// either way along each axis, or the velocity's direction by 2e-7 rad either way about each axis
+// (the circular fields read the velocity: their "behind" test, and v̂, which a slow agent's
+// rounding turns). Larger than the parity bound only where the force is not determined by the
+// state to that bound: at a discrete switch of the field, or where v̂ is ill-conditioned.
 double force_jump(ForceEngine& exact, const AgentQuery& q) {
   const Vec3<float> f0 = exact.reduce_one(q).wrench.force;
+  const float speed = norm(q.twist.linear);
   double jump = 0;
-  for (int k = 0; k < 4; ++k) {
+  for (int k = 0; k < 12; ++k) {
     AgentQuery q2 = q;
-    if (k < 3)
-      q2.pose.translation.*kAxis[k] += 1e-7f;
-    else
-      q2.twist.linear = q2.twist.linear * (1.0f + 2e-7f);
+    const float sign = k % 2 ? -1.0f : 1.0f;
+    const int axis = (k / 2) % 3;
+    if (k < 6) {
+      q2.pose.translation.*kAxis[axis] += sign * 1e-7f;
+    } else {
+      Vec3<float> e;
+      e.*kAxis[axis] = 1.0f;
+      q2.twist.linear = q.twist.linear + cross(e, q.twist.linear) * (sign * 2e-7f) + e * (sign * 2e-7f * speed);
+    }
     jump = std::max(jump, double(norm(Vec3<double>::cast(exact.reduce_one(q2).wrench.force - f0))));
   }
   return jump;
