@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <memory>
+#include <utility>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -11,6 +13,7 @@
 #include "cli.hpp"
 #include "gmapp/core/error.hpp"
 #include "gmapp/eval/scene.hpp"
+#include "gmapp/exec/policy.hpp"
 #include "gmapp/perception/io.hpp"
 #include "gmapp/perception/pipeline.hpp"
 #include "gmapp/robot/panda.hpp"
@@ -49,13 +52,16 @@ int run_perceive(int argc, char** argv) {
   using Clock = std::chrono::steady_clock;
   perception::PipelineSettings ps;
   std::vector<perception::PointCloud> clouds;
+  std::vector<perception::DepthImage> images;
+  std::vector<std::pair<perception::Intrinsics, float>> cameras;
+  std::vector<char> is_depth;
   std::vector<perception::SensorFrame> frames;
   std::vector<std::string> names;
   robot::JointVector q = robot::kPandaReady;
   double read_ms = 0;
   try {
-    if (device == "cuda") throw Error("--device cuda: the CUDA perception pipeline does not exist yet; use --device cpu");
-    if (device != "cpu" && device != "auto") throw Error("--device must be cpu, cuda or auto");
+    if (device != "cpu" && device != "cuda" && device != "auto") throw Error("--device must be cpu, cuda or auto");
+    if (device == "cuda" && !exec::cuda_available()) throw Error("--device cuda: " + exec::cuda_unavailable_reason());
     if (robot != "none" && robot != "panda") throw Error("--robot must be none or panda");
     if (!joints_s.empty() && robot != "panda") throw Error("--joints needs --robot panda");
     if (depth_files.empty() && cloud_files.empty()) throw Error("no input: give at least one --depth or --cloud");
@@ -96,28 +102,48 @@ int run_perceive(int argc, char** argv) {
         if (!scale_s.empty())
           scale = static_cast<float>(parse_numbers("--depth-scale", scale_s[scale_s.size() == 1 ? 0 : di], {1})[0]);
         if (!(scale > 0)) throw Error("--depth-scale must be > 0");
-        clouds.push_back(perception::back_project(perception::read_depth(f), k, scale));
+        // The pipeline back-projects depth frames itself (on the device for --device cuda).
+        images.push_back(perception::read_depth(f));
+        cameras.emplace_back(k, scale);
+        is_depth.push_back(1);
         names.push_back(f);
         ++di;
       } else {
         clouds.push_back(perception::read_cloud(cloud_files[ci]));
+        is_depth.push_back(0);
         names.push_back(cloud_files[ci]);
         ++ci;
       }
     }
     read_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_read).count();
-    for (std::size_t i = 0; i < clouds.size(); ++i) {
+    std::size_t nc = 0, ni = 0;
+    for (std::size_t i = 0; i < is_depth.size(); ++i) {
       Motorf e;
       if (i < extrinsics_s.size()) e = parse_pose("--extrinsics", extrinsics_s[i]);
-      frames.push_back({&clouds[i], e, 0.0});
+      if (is_depth[i]) {
+        frames.emplace_back(&images[ni], cameras[ni].first, cameras[ni].second, e);
+        ++ni;
+      } else {
+        frames.emplace_back(&clouds[nc++], e);
+      }
     }
   } catch (const Error& e) {
     std::cerr << "gmapp perceive: " << e.what() << "\n";
     return kExitUsage;
   }
-  if (device == "auto") (json ? std::cerr : std::cout) << "device: auto -> cpu (no CUDA perception pipeline yet)\n";
-
-  perception::Pipeline pipe(ps);
+  const bool use_cuda = device == "cuda" || (device == "auto" && exec::cuda_available());
+  if (device == "auto")
+    (json ? std::cerr : std::cout) << "device: auto -> "
+                                   << (use_cuda ? std::string("cuda") : "cpu (" + exec::cuda_unavailable_reason() + ")") << "\n";
+  ps.device = use_cuda ? perception::PipelineDevice::cuda : perception::PipelineDevice::cpu;
+  std::unique_ptr<perception::Pipeline> pipe_ptr;
+  try {
+    pipe_ptr = std::make_unique<perception::Pipeline>(ps);
+  } catch (const Error& e) {
+    std::cerr << "gmapp perceive: " << e.what() << "\n";
+    return kExitUsage;
+  }
+  perception::Pipeline& pipe = *pipe_ptr;
   std::vector<world::Sphere> arm;
   if (robot == "panda") {
     arm = robot::posed_spheres(q);
@@ -162,7 +188,7 @@ int run_perceive(int argc, char** argv) {
   if (json) {
     nlohmann::json j;
     j["inputs"] = names;
-    j["device"] = "cpu";
+    j["device"] = use_cuda ? "cuda" : "cpu";
     j["voxel"] = std::round(static_cast<double>(ps.voxel) * 1e9) / 1e9;
     j["points_in"] = c.points_in;
     j["invalid"] = c.invalid;

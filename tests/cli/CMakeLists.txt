@@ -56,7 +56,8 @@ cli_test(perceive_json "\"cropped\":1,.*\"invalid\":2,.*\"points_in\":10,\"self_
          perceive --cloud ${PLY} --voxel 0.1 --crop -1,-1,-1,1,1,1 --json)
 cli_test(perceive_text "device: auto -> cpu.*transform +8 +2.*crop +7 +1.*filter +2 +1.*spheres +2"
          perceive --cloud ${PLY} --voxel 0.1 --crop -1,-1,-1,1,1,1 --min-points 2 --robot panda --extrinsics 0,0,0.2)
-cli_fails(perceive_cuda "--device cuda: the CUDA perception pipeline does not exist yet" perceive --cloud ${PLY} --device cuda)
+# The CLI tests run where there is no GPU (CI): --device cuda fails with the reason.
+cli_fails(perceive_cuda "--device cuda: " perceive --cloud ${PLY} --device cuda)
 cli_fails(perceive_no_input "no input: give at least one --depth or --cloud" perceive --voxel 0.1)
 cli_fails(perceive_missing_file "nonexistent.ply" perceive --cloud /nonexistent.ply)
 cli_fails(perceive_bad_crop "--crop: expected 6" perceive --cloud ${PLY} --crop 0,0,0,1,1)
