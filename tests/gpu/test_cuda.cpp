@@ -114,8 +114,9 @@ TEST(Gpu, BadInputIsRejected) {
 
 // The whole-rollout kernel against the CPU. Two checks:
 // 1. Step by step along the GPU's own trajectories: each sample's clearance equals the CPU engine's
-//    minimum distance at that pose, each next sample equals the CPU step from it within what the
-//    force parity bound (1e-5 · Σ‖f_i‖) allows (Δp = ½δt²Δf/m, twice that for the clip), and the
+//    minimum distance at that pose, each next sample equals the CPU step from it (from the CPU
+//    engine's float force, or from the double reference force) within what the force parity bound
+//    (1e-5 · Σ‖f_i‖) allows (Δp = ½δt²Δf/m, twice that for the clip), and the
 //    costs equal the CPU costs of those samples. A step may exceed that only where the force itself
 //    is not determined to the bound by the state: where moving the pose by 1e-7 m (float rounding)
 //    changes the double-precision reference force by more than the bound (a circular field's
@@ -205,11 +206,18 @@ void check_scene(const char* scene_name, const std::vector<planner::AgentConfig>
         clear_gap = std::max(clear_gap, double(std::fabs(f.min_distance - rg.clearance[at])));
       acc.add(sk.pose.translation, rg.clearance[at], scene.goal.translation, ps.cost);
       if (k + 1 < rg.steps) {
-        const planner::AgentState next = planner::step_point_mass(agents[a], sk, scene.goal, f.wrench, ps.dt);
-        const double gap = std::max(double(norm(next.pose.translation - rg.poses[at + 1].translation)),
-                                    double(norm(next.twist.linear - rg.twists[at + 1].linear)) * ps.dt);
+        const auto gap_from = [&](const Wrench<float>& fr) {
+          const planner::AgentState next = planner::step_point_mass(agents[a], sk, scene.goal, fr, ps.dt);
+          return std::max(double(norm(next.pose.translation - rg.poses[at + 1].translation)),
+                          double(norm(next.twist.linear - rg.twists[at + 1].linear)) * ps.dt);
+        };
         const double df = 1e-5 * test::magnitude_sum(q, *snap);
         const double bound = 1e-6 + double(ps.dt) * ps.dt / agents[a].inertia.mass * df;
+        // Against the CPU engine's float step, else against the step from the double-precision
+        // reference force (the oracle: where float rounding decides a switch, the CPU's float
+        // evaluation may be the one that is off).
+        double gap = gap_from(f.wrench);
+        if (gap > bound) gap = std::min(gap, gap_from(exact.reduce_one(q).wrench));
         if (gap > bound) {
           const double jump = force_jump(exact, q);
           EXPECT_GT(jump, df) << scene_name << " agent " << a << " " << agents[a].name << " step " << k << ": the GPU step is "
