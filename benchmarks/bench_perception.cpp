@@ -5,7 +5,8 @@
 //
 // BM_Pipeline/method:M/nocrop:C (M: 0 radix, 1 sort, 2 hash) runs the back-projected clouds and reports the total per frame
 // pair and, as counters, each stage's mean time (ms) and the stage counts; BM_BackProject the two back-projections;
-// BM_DepthPair/device:D/nocrop:C the depth pair itself, on the CPU (D = 0) or the CUDA pipeline (D = 1).
+// BM_DepthPair/device:D/nocrop:C the depth pair itself, on the CPU (D = 0) or the CUDA pipeline (D = 1); threads:N the
+// CPU threads (PipelineSettings::threads; the CUDA pipeline ignores it).
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
@@ -92,14 +93,17 @@ void measure(benchmark::State& state, Pipeline& p, const std::vector<SensorFrame
 // The back-projected clouds through the CPU pipeline, each voxel method.
 void BM_Pipeline(benchmark::State& state) {
   const Rig& r = rig();
-  Pipeline p(settings(static_cast<VoxelMethod>(state.range(0)), state.range(1) == 0));
+  PipelineSettings s = settings(static_cast<VoxelMethod>(state.range(0)), state.range(1) == 0);
+  s.threads = static_cast<int>(state.range(2));
+  Pipeline p(s);
   p.set_robot_spheres(r.robot);
   measure(state, p, {{&r.clouds[0], r.cams[0].pose, 0.0}, {&r.clouds[1], r.cams[1].pose, 0.0}});
 }
 BENCHMARK(BM_Pipeline)
-    ->ArgsProduct({{static_cast<int>(VoxelMethod::radix), static_cast<int>(VoxelMethod::sort), static_cast<int>(VoxelMethod::hash)}, {0, 1}})
-    ->ArgNames({"method", "nocrop"})
-    ->Unit(benchmark::kMillisecond);
+    ->ArgsProduct({{static_cast<int>(VoxelMethod::radix), static_cast<int>(VoxelMethod::sort), static_cast<int>(VoxelMethod::hash)}, {0, 1}, {1, 2}})
+    ->ArgNames({"method", "nocrop", "threads"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 void BM_BackProject(benchmark::State& state) {
   const Rig& r = rig();
@@ -119,6 +123,7 @@ void BM_DepthPair(benchmark::State& state) {
   const Rig& r = rig();
   PipelineSettings s = settings(VoxelMethod::radix, state.range(1) == 0);
   s.device = state.range(0) == 1 ? PipelineDevice::cuda : PipelineDevice::cpu;
+  s.threads = static_cast<int>(state.range(2));
   std::unique_ptr<Pipeline> p;
   try {
     p = std::make_unique<Pipeline>(s);
@@ -132,7 +137,7 @@ void BM_DepthPair(benchmark::State& state) {
   p->run(frames);  // warm-up: buffers, first launches
   measure(state, *p, frames);
 }
-BENCHMARK(BM_DepthPair)->ArgsProduct({{0, 1}, {0, 1}})->ArgNames({"device", "nocrop"})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_DepthPair)->ArgsProduct({{0, 1}, {0, 1}, {1, 2}})->ArgNames({"device", "nocrop", "threads"})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

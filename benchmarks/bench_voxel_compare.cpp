@@ -71,6 +71,7 @@ void BM_Gmapp(benchmark::State& state) {
   PipelineSettings s;
   s.voxel = static_cast<float>(state.range(1)) * 1e-3f;
   s.min_points = 1;
+  s.threads = static_cast<int>(state.range(2));
   Pipeline p(s);
   const std::vector<SensorFrame> frames = {{&c, Motorf(), 0.0}};
   std::size_t out = 0;
@@ -82,7 +83,7 @@ void BM_Gmapp(benchmark::State& state) {
   state.counters["points"] = static_cast<double>(c.size());
   state.counters["voxels"] = static_cast<double>(out);
 }
-BENCHMARK(BM_Gmapp)->ArgsProduct({{0, 1}, {10, 20, 40}})->ArgNames({"random", "voxel_mm"})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Gmapp)->ArgsProduct({{0, 1}, {10, 20, 40}, {1, 2}})->ArgNames({"random", "voxel_mm", "threads"})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 #if defined(GMAPP_BENCH_PCL)
 void BM_PclVoxelGrid(benchmark::State& state) {

@@ -5,13 +5,16 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 #include <string>
+#include <thread>
 #include <utility>
 
 #include "cuda_perception.hpp"
 #include "gmapp/core/error.hpp"
 #include "gmapp/exec/policy.hpp"
+#include "../exec/worker_pool.hpp"
 #include "stages.hpp"
 
 namespace gmapp::perception {
@@ -28,36 +31,54 @@ std::string num(double v) {
 }
 
 
-std::vector<std::uint32_t>& radix_count() {
-  thread_local std::vector<std::uint32_t> c;
-  return c;
+// Runs f(t) for t in [0, T): on the pool's threads, or inline without a pool.
+template <class F>
+void parallel(exec::detail::WorkerPool* pool, int T, F&& f) {
+  if (!pool || T == 1) {
+    for (int t = 0; t < T; ++t) f(t);
+    return;
+  }
+  auto g = [&](std::size_t t, int) { f(static_cast<int>(t)); };
+  pool->run(static_cast<std::size_t>(T), g);
 }
 
 // LSD radix sort of n keys < 2^bits, digits of at most 12 bits (as few passes as that allows, the
-// digits as even as possible), ping-ponging between a and b; the result ends up in a.
+// digits as even as possible), ping-ponging between a and b; the result ends up in a. With T
+// threads each pass counts and scatters T slices in parallel (slice t's keys of a digit go after
+// slices < t's: the same stable order as one thread).
 template <class K>
-void radix_sort(std::vector<K>& a, std::vector<K>& b, std::size_t n, int bits) {
+void radix_sort(std::vector<K>& a, std::vector<K>& b, std::size_t n, int bits, exec::detail::WorkerPool* pool, int T,
+                std::vector<std::uint32_t>& count) {
   if (b.size() < n) b.resize(n);
   if (bits == 0) return;
   const int passes = (bits + 11) / 12;
   const int digit = (bits + passes - 1) / passes;
   const std::size_t buckets = std::size_t{1} << digit;
-  std::vector<std::uint32_t>& count = radix_count();
-  count.resize(buckets);
+  count.resize(buckets * static_cast<std::size_t>(T));
+  const auto slice = [&](int t) { return std::pair<std::size_t, std::size_t>(n * t / T, n * (t + 1) / T); };
   for (int shift = 0; shift < bits; shift += digit) {
-    std::fill(count.begin(), count.end(), 0u);
     const K* src = a.data();
     K* dst = b.data();
-    std::uint32_t* cnt = count.data();
     const K mask = static_cast<K>(buckets - 1);
-    for (std::size_t i = 0; i < n; ++i) ++cnt[(src[i] >> shift) & mask];
+    parallel(pool, T, [&](int t) {
+      std::uint32_t* cnt = count.data() + buckets * t;
+      std::fill(cnt, cnt + buckets, 0u);
+      const auto [i0, i1] = slice(t);
+      for (std::size_t i = i0; i < i1; ++i) ++cnt[(src[i] >> shift) & mask];
+    });
     std::uint32_t sum = 0;
-    for (std::size_t d = 0; d < buckets; ++d) {
-      const std::uint32_t c = cnt[d];
-      cnt[d] = sum;
-      sum += c;
-    }
-    for (std::size_t i = 0; i < n; ++i) dst[cnt[(src[i] >> shift) & mask]++] = src[i];
+    for (std::size_t d = 0; d < buckets; ++d)
+      for (int t = 0; t < T; ++t) {
+        std::uint32_t& c = count[buckets * t + d];
+        const std::uint32_t v = c;
+        c = sum;
+        sum += v;
+      }
+    parallel(pool, T, [&](int t) {
+      std::uint32_t* cnt = count.data() + buckets * t;
+      const auto [i0, i1] = slice(t);
+      for (std::size_t i = i0; i < i1; ++i) dst[cnt[(src[i] >> shift) & mask]++] = src[i];
+    });
     a.swap(b);
   }
 }
@@ -97,10 +118,14 @@ void validate(const PipelineSettings& s) {
     throw Error("perception: self_margin must be a finite distance >= 0 m (got " + num(s.self_margin) + ")");
   if (s.voxel_method != VoxelMethod::radix && s.voxel_method != VoxelMethod::sort && s.voxel_method != VoxelMethod::hash)
     throw Error("perception: unknown voxel_method");
+  if (s.threads < 0 || s.threads > 256)
+    throw Error("perception: threads must be in [0, 256] (0 = one a hardware thread; got " + std::to_string(s.threads) + ")");
 }
 
 Pipeline::Pipeline(const PipelineSettings& s) : settings_(s) {
   validate(s);
+  const int threads = s.threads > 0 ? s.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  if (s.device == PipelineDevice::cpu && threads > 1) pool_ = std::make_unique<exec::detail::WorkerPool>(threads);
   if (s.device == PipelineDevice::cuda) {
     if (!exec::cuda_available()) throw Error("perception: device cuda: " + exec::cuda_unavailable_reason());
 #if defined(GMAPP_WITH_CUDA)
@@ -293,6 +318,30 @@ PipelineResult Pipeline::run_cpu(const std::vector<SensorFrame>& frames) {
   PipelineCounts& c = res.counts;
   PipelineTimings& tm = res.timings;
   const PipelineSettings& st = settings_;
+  // With T threads the points are split into T segments, one a thread, each compacted in place by
+  // every stage up to the voxel indices; the segments are then closed up (in order, so the result
+  // is the one-thread result).
+  const int T = pool_ ? pool_->threads() : 1;
+  struct Segment {
+    std::size_t begin = 0, len = 0;
+    std::uint64_t dropped = 0;
+    std::int32_t lo[3] = {kVoxelIndexBias, kVoxelIndexBias, kVoxelIndexBias};
+    std::int32_t hi[3] = {-kVoxelIndexBias, -kVoxelIndexBias, -kVoxelIndexBias};
+  };
+  std::vector<Segment> seg(static_cast<std::size_t>(T));
+  const auto total_len = [&]() {
+    std::size_t n = 0;
+    for (const Segment& g : seg) n += g.len;
+    return n;
+  };
+  const auto total_dropped = [&]() {
+    std::uint64_t n = 0;
+    for (Segment& g : seg) {
+      n += g.dropped;
+      g.dropped = 0;
+    }
+    return n;
+  };
 
   // --- back-projection + transform + merge + invalid ---------------------------------------------
   auto t0 = Clock::now();
@@ -303,44 +352,64 @@ PipelineResult Pipeline::run_cpu(const std::vector<SensorFrame>& frames) {
     py_.resize(total);
     pz_.resize(total);
   }
-  std::size_t n = 0;
-  for (const SensorFrame& fr : frames) {
-    const stages::Transform tf = stages::make_transform(fr.extrinsics);
+  std::vector<std::size_t> frame_start(frames.size() + 1, 0);
+  std::vector<stages::Transform> tfs(frames.size());
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    frame_start[f + 1] = frame_start[f] + (frames[f].cloud ? frames[f].cloud->size() : frames[f].depth->data.size());
+    tfs[f] = stages::make_transform(frames[f].extrinsics);
+  }
+  parallel(pool_.get(), T, [&](int t) {
+    Segment& g = seg[static_cast<std::size_t>(t)];
+    const std::size_t a = total * t / T, b = total * (t + 1) / T;  // global point range of this thread
+    g.begin = a;
+    std::size_t n = a;
     float* ox = px_.data();
     float* oy = py_.data();
     float* oz = pz_.data();
-    if (fr.cloud) {
-      const PointCloud& pc = *fr.cloud;
-      const float* xs = pc.x.data();
-      const float* ys = pc.y.data();
-      const float* zs = pc.z.data();
-      const std::size_t np = pc.size();
-      for (std::size_t i = 0; i < np; ++i) {
-        float X, Y, Z;
-        stages::apply(tf, xs[i], ys[i], zs[i], X, Y, Z);
-        ox[n] = X;
-        oy[n] = Y;
-        oz[n] = Z;
-        n += static_cast<std::size_t>(stages::finite3(X, Y, Z));
-      }
-    } else {
-      const DepthImage& d = *fr.depth;
-      const stages::Camera cam = camera_of(fr);
-      const std::uint16_t* raw = d.data.data();
-      for (std::uint32_t v = 0; v < d.height; ++v)
-        for (std::uint32_t u = 0; u < d.width; ++u) {
-          const std::uint16_t r = raw[static_cast<std::size_t>(v) * d.width + u];
-          if (r == 0) continue;  // no measurement: invalid
-          float x, y, z, X, Y, Z;
-          stages::back_project(cam, r, u, v, x, y, z);
-          stages::apply(tf, x, y, z, X, Y, Z);
+    for (std::size_t f = 0; f < frames.size(); ++f) {
+      const std::size_t f0 = std::max(a, frame_start[f]), f1 = std::min(b, frame_start[f + 1]);
+      if (f0 >= f1) continue;
+      const SensorFrame& fr = frames[f];
+      const stages::Transform& tf = tfs[f];
+      const std::size_t i0 = f0 - frame_start[f], i1 = f1 - frame_start[f];
+      if (fr.cloud) {
+        const float* xs = fr.cloud->x.data();
+        const float* ys = fr.cloud->y.data();
+        const float* zs = fr.cloud->z.data();
+        for (std::size_t i = i0; i < i1; ++i) {
+          float X, Y, Z;
+          stages::apply(tf, xs[i], ys[i], zs[i], X, Y, Z);
           ox[n] = X;
           oy[n] = Y;
           oz[n] = Z;
           n += static_cast<std::size_t>(stages::finite3(X, Y, Z));
         }
+      } else {
+        const DepthImage& d = *fr.depth;
+        const stages::Camera cam = camera_of(fr);
+        const std::uint16_t* raw = d.data.data();
+        auto u = static_cast<std::uint32_t>(i0 % d.width), v = static_cast<std::uint32_t>(i0 / d.width);
+        for (std::size_t i = i0; i < i1; ++i) {
+          const std::uint16_t r = raw[i];
+          if (r != 0) {  // 0: no measurement, invalid
+            float x, y, z, X, Y, Z;
+            stages::back_project(cam, r, u, v, x, y, z);
+            stages::apply(tf, x, y, z, X, Y, Z);
+            ox[n] = X;
+            oy[n] = Y;
+            oz[n] = Z;
+            n += static_cast<std::size_t>(stages::finite3(X, Y, Z));
+          }
+          if (++u == d.width) {
+            u = 0;
+            ++v;
+          }
+        }
+      }
     }
-  }
+    g.len = n - a;
+  });
+  std::size_t n = total_len();
   c.invalid = total - n;
   tm.transform = ms_since(t0);
 
@@ -348,94 +417,128 @@ PipelineResult Pipeline::run_cpu(const std::vector<SensorFrame>& frames) {
   t0 = Clock::now();
   {
     const stages::Crop box{st.crop[0], st.crop[1], st.crop[2], st.crop[3], st.crop[4], st.crop[5]};
-    float* ox = px_.data();
-    float* oy = py_.data();
-    float* oz = pz_.data();
-    std::size_t k = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      const float x = ox[i], y = oy[i], z = oz[i];
-      ox[k] = x;
-      oy[k] = y;
-      oz[k] = z;
-      k += static_cast<std::size_t>(stages::in_crop(box, x, y, z));
-    }
-    c.cropped = n - k;
-    n = k;
+    parallel(pool_.get(), T, [&](int t) {
+      Segment& g = seg[static_cast<std::size_t>(t)];
+      float* ox = px_.data() + g.begin;
+      float* oy = py_.data() + g.begin;
+      float* oz = pz_.data() + g.begin;
+      std::size_t k = 0;
+      for (std::size_t i = 0; i < g.len; ++i) {
+        const float x = ox[i], y = oy[i], z = oz[i];
+        ox[k] = x;
+        oy[k] = y;
+        oz[k] = z;
+        k += static_cast<std::size_t>(stages::in_crop(box, x, y, z));
+      }
+      g.dropped = g.len - k;
+      g.len = k;
+    });
+    c.cropped = total_dropped();
+    n = total_len();
   }
   tm.crop = ms_since(t0);
 
   // --- self-filter ---------------------------------------------------------------------------------
   t0 = Clock::now();
   if (!self_r2_.empty()) {
-    const stages::SelfGrid g = self_grid_view();
-    float* ox = px_.data();
-    float* oy = py_.data();
-    float* oz = pz_.data();
-    std::size_t k = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      const float x = ox[i], y = oy[i], z = oz[i];
-      ox[k] = x;
-      oy[k] = y;
-      oz[k] = z;
-      k += static_cast<std::size_t>(!stages::inside_robot(g, x, y, z));
-    }
-    c.self_filtered = n - k;
-    n = k;
+    const stages::SelfGrid sg = self_grid_view();
+    parallel(pool_.get(), T, [&](int t) {
+      Segment& g = seg[static_cast<std::size_t>(t)];
+      float* ox = px_.data() + g.begin;
+      float* oy = py_.data() + g.begin;
+      float* oz = pz_.data() + g.begin;
+      std::size_t k = 0;
+      for (std::size_t i = 0; i < g.len; ++i) {
+        const float x = ox[i], y = oy[i], z = oz[i];
+        ox[k] = x;
+        oy[k] = y;
+        oz[k] = z;
+        k += static_cast<std::size_t>(!stages::inside_robot(sg, x, y, z));
+      }
+      g.dropped = g.len - k;
+      g.len = k;
+    });
+    c.self_filtered = total_dropped();
+    n = total_len();
   }
   tm.self_filter = ms_since(t0);
 
   // --- voxelize ------------------------------------------------------------------------------------
   t0 = Clock::now();
   {
-    if (ix_.size() < n) {
-      ix_.resize(n);
-      iy_.resize(n);
-      iz_.resize(n);
+    if (ix_.size() < total) {
+      ix_.resize(total);
+      iy_.resize(total);
+      iz_.resize(total);
     }
     const float vox = st.voxel;
-    float* ox = px_.data();
-    float* oy = py_.data();
-    float* oz = pz_.data();
+    // floor(p / voxel), branchless so that it vectorises (stages::voxel_floor); points beyond the
+    // key's index range (rare) count as cropped.
+    parallel(pool_.get(), T, [&](int t) {
+      Segment& g = seg[static_cast<std::size_t>(t)];
+      const float* ox = px_.data() + g.begin;
+      const float* oy = py_.data() + g.begin;
+      const float* oz = pz_.data() + g.begin;
+      std::int32_t* ix = ix_.data() + g.begin;
+      std::int32_t* iy = iy_.data() + g.begin;
+      std::int32_t* iz = iz_.data() + g.begin;
+      const auto in_range = [](std::int32_t i) { return stages::index_in_range(i); };
+      int bad = 0;
+      for (std::size_t i = 0; i < g.len; ++i) {
+        const std::int32_t a = stages::voxel_floor(ox[i] / vox), b = stages::voxel_floor(oy[i] / vox),
+                           cc = stages::voxel_floor(oz[i] / vox);
+        ix[i] = a;
+        iy[i] = b;
+        iz[i] = cc;
+        bad |= !(in_range(a) & in_range(b) & in_range(cc));
+      }
+      if (bad) {
+        std::size_t k = 0;
+        for (std::size_t i = 0; i < g.len; ++i) {
+          if (!(in_range(ix[i]) & in_range(iy[i]) & in_range(iz[i]))) continue;
+          ix[k] = ix[i];
+          iy[k] = iy[i];
+          iz[k] = iz[i];
+          ++k;
+        }
+        g.dropped = g.len - k;
+        g.len = k;
+      }
+      std::int32_t* idx[3] = {ix, iy, iz};
+      for (int a = 0; a < 3; ++a) {
+        std::int32_t l = g.lo[a], h = g.hi[a];
+        const std::int32_t* q = idx[a];
+        for (std::size_t i = 0; i < g.len; ++i) {
+          l = std::min(l, q[i]);
+          h = std::max(h, q[i]);
+        }
+        g.lo[a] = l;
+        g.hi[a] = h;
+      }
+    });
+    c.cropped += total_dropped();
+    // Close the segments up, in order.
+    std::size_t off = seg[0].len;
+    for (std::size_t t = 1; t < seg.size(); ++t) {
+      const Segment& g = seg[t];
+      if (g.len && g.begin != off) {
+        std::memmove(ix_.data() + off, ix_.data() + g.begin, g.len * sizeof(std::int32_t));
+        std::memmove(iy_.data() + off, iy_.data() + g.begin, g.len * sizeof(std::int32_t));
+        std::memmove(iz_.data() + off, iz_.data() + g.begin, g.len * sizeof(std::int32_t));
+      }
+      off += g.len;
+    }
+    n = off;
     std::int32_t* ix = ix_.data();
     std::int32_t* iy = iy_.data();
     std::int32_t* iz = iz_.data();
-    // floor(p / voxel), branchless so that it vectorises (stages::voxel_floor).
-    const auto findex = [](float q) { return stages::voxel_floor(q); };
-    const auto in_range = [](std::int32_t i) { return stages::index_in_range(i); };
-    int bad = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      const std::int32_t a = findex(ox[i] / vox), b = findex(oy[i] / vox), cc = findex(oz[i] / vox);
-      ix[i] = a;
-      iy[i] = b;
-      iz[i] = cc;
-      bad |= !(in_range(a) & in_range(b) & in_range(cc));
-    }
-    if (bad) {  // rare: points beyond the key's index range count as cropped
-      std::size_t k = 0;
-      for (std::size_t i = 0; i < n; ++i) {
-        if (!(in_range(ix[i]) & in_range(iy[i]) & in_range(iz[i]))) continue;
-        ix[k] = ix[i];
-        iy[k] = iy[i];
-        iz[k] = iz[i];
-        ++k;
-      }
-      c.cropped += n - k;
-      n = k;
-    }
     std::int32_t lo[3] = {kVoxelIndexBias, kVoxelIndexBias, kVoxelIndexBias};
     std::int32_t hi[3] = {-kVoxelIndexBias, -kVoxelIndexBias, -kVoxelIndexBias};
-    for (std::size_t i = 0; i < n; ++i) {
-      lo[0] = std::min(lo[0], ix[i]);
-      hi[0] = std::max(hi[0], ix[i]);
-    }
-    for (std::size_t i = 0; i < n; ++i) {
-      lo[1] = std::min(lo[1], iy[i]);
-      hi[1] = std::max(hi[1], iy[i]);
-    }
-    for (std::size_t i = 0; i < n; ++i) {
-      lo[2] = std::min(lo[2], iz[i]);
-      hi[2] = std::max(hi[2], iz[i]);
-    }
+    for (const Segment& g : seg)
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::min(lo[a], g.lo[a]);
+        hi[a] = std::max(hi[a], g.hi[a]);
+      }
     // 64-bit keys per point only where they are needed (each new buffer costs page faults).
     if (st.voxel_method != VoxelMethod::radix && keys_.size() < n) keys_.resize(n);
     std::uint64_t* kk = keys_.data();
@@ -489,7 +592,7 @@ PipelineResult Pipeline::run_cpu(const std::vector<SensorFrame>& frames) {
           for (std::size_t i = 0; i < n; ++i)
             k32[i] = (static_cast<std::uint32_t>(ix[i] - lo[0]) * ny32 + static_cast<std::uint32_t>(iy[i] - lo[1])) * nz32 +
                      static_cast<std::uint32_t>(iz[i] - lo[2]);
-          radix_sort(keys32_, tmp32_, n, bits);
+          radix_sort(keys32_, tmp32_, n, bits, pool_.get(), T, radix_count_);
           run_length(keys32_.data(), n, occ_keys_, occ_counts_);
         } else {
           if (keys_.size() < n) keys_.resize(n);
@@ -497,7 +600,7 @@ PipelineResult Pipeline::run_cpu(const std::vector<SensorFrame>& frames) {
           for (std::size_t i = 0; i < n; ++i)
             kk[i] = (static_cast<std::uint64_t>(ix[i] - lo[0]) * ny + static_cast<std::uint64_t>(iy[i] - lo[1])) * nz +
                     static_cast<std::uint64_t>(iz[i] - lo[2]);
-          radix_sort(keys_, tmp_, n, bits);
+          radix_sort(keys_, tmp_, n, bits, pool_.get(), T, radix_count_);
           run_length(keys_.data(), n, occ_keys_, occ_counts_);
         }
         for (std::uint64_t& key : occ_keys_) {

@@ -5,6 +5,7 @@
 // same voxels bit for bit. Private to the library.
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 
@@ -86,13 +87,19 @@ GMAPP_HD GMAPP_INLINE bool inside_robot(const SelfGrid& g, float x, float y, flo
   return false;
 }
 
-/// floor(q) for the voxel index, branchless: clamped to ±2^21 (which keeps the conversion defined),
-/// truncated, and lowered by one where truncation rounded up.
+/// floor(q) for the voxel index, branchless (so that GCC vectorises the CPU loop, which a clamp
+/// before the conversion prevents): where |q| < 2^21 the quotient is truncated and lowered by one
+/// where truncation rounded up; elsewhere (which keeps the conversion defined) the result is 2^22,
+/// outside the key's index range, so the point counts as cropped.
 GMAPP_HD GMAPP_INLINE std::int32_t voxel_floor(float q) {
-  q = q < -2097152.0f ? -2097152.0f : q;
-  q = q > 2097152.0f ? 2097152.0f : q;
-  const auto t = static_cast<std::int32_t>(q);
-  return t - static_cast<std::int32_t>(q < static_cast<float>(t));
+#if defined(GMAPP_ON_DEVICE)
+  const std::int32_t ok = fabsf(q) < 2097152.0f;
+#else
+  const std::int32_t ok = std::fabs(q) < 2097152.0f;
+#endif
+  const float qs = q * static_cast<float>(ok);
+  const auto t = static_cast<std::int32_t>(qs);
+  return t - static_cast<std::int32_t>(qs < static_cast<float>(t)) + (1 - ok) * 4194304;
 }
 /// Inside the voxel key's index range [−2^20, 2^20).
 GMAPP_HD GMAPP_INLINE bool index_in_range(std::int32_t i) { return (i >= -(1 << 20)) & (i < (1 << 20)); }

@@ -436,6 +436,68 @@ TEST(PipelineDepth, DeviceCudaWithoutAGpuSaysWhy) {
   }
 }
 
+// Threads split the points into segments; any number gives the one-thread result: every count and
+// every key, for every voxel method (radix: the dense path at a coarse voxel, the sorted 32-bit
+// path at a fine one), with crop, self-filter, invalid points, out-of-range points, a depth frame
+// and persistence.
+TEST(PipelineThreads, AnyNumberGivesTheOneThreadResult) {
+  PointCloud a = random_cloud(30011, 7, 1.5f), b = random_cloud(12345, 8, 3.0f);
+  a.x[5] = std::numeric_limits<float>::quiet_NaN();
+  b.z[17] = std::numeric_limits<float>::infinity();
+  b.x[99] = 5.0e6f;  // beyond the key's index range at these voxels
+  DepthImage d;
+  d.width = 53;
+  d.height = 41;
+  d.data.resize(53 * 41);
+  for (std::size_t i = 0; i < d.data.size(); ++i) d.data[i] = static_cast<std::uint16_t>(i % 7 == 0 ? 0 : 500 + (i * 37) % 3000);
+  world::SphereWorld robot;
+  robot.add(0.2f, 0.1f, 0.0f, 0.4f);
+  robot.add(-0.5f, 0.3f, 0.2f, 0.25f);
+  const std::vector<SensorFrame> frames = {{&a, Motorf()},
+                                           {&d, Intrinsics{40, 40, 26, 20}, 0.001f, Motorf::from_translation({0.1f, 0, 0})},
+                                           {&b, Motorf(Rotor<float>::from_rotation_vector({0.2f, 0.1f, -0.3f}), {0.3f, 0, 0})}};
+  for (VoxelMethod m : kMethods)
+    for (float voxel : {0.011f, 0.3f}) {
+      PipelineSettings s;
+      s.voxel = voxel;
+      s.voxel_method = m;
+      s.min_points = 2;
+      s.persistence = 2;
+      s.crop = {-2.0f, -2.5f, -2.0f, 2.0f, 2.0f, 1e7f};
+      std::vector<Pipeline> pipes;
+      for (int threads : {1, 2, 3, 5}) {
+        s.threads = threads;
+        pipes.emplace_back(s);
+        pipes.back().set_robot_spheres(robot);
+      }
+      for (int frame = 0; frame < 2; ++frame) {
+        const PipelineResult ref = pipes[0].run(frames);
+        EXPECT_GT(ref.counts.self_filtered, 0u);
+        EXPECT_GT(ref.counts.invalid, 0u);
+        if (frame == 1) {
+          EXPECT_GT(ref.counts.spheres, 0u);
+        }
+        for (std::size_t k = 1; k < pipes.size(); ++k) {
+          const PipelineResult r = pipes[k].run(frames);
+          const std::string what = std::string(method_name(m)) + " voxel " + std::to_string(voxel) + " pipe " + std::to_string(k);
+          EXPECT_EQ(r.counts.points_in, ref.counts.points_in) << what;
+          EXPECT_EQ(r.counts.invalid, ref.counts.invalid) << what;
+          EXPECT_EQ(r.counts.cropped, ref.counts.cropped) << what;
+          EXPECT_EQ(r.counts.self_filtered, ref.counts.self_filtered) << what;
+          EXPECT_EQ(r.counts.voxels, ref.counts.voxels) << what;
+          EXPECT_EQ(r.counts.below_min_points, ref.counts.below_min_points) << what;
+          EXPECT_EQ(r.counts.not_persistent, ref.counts.not_persistent) << what;
+          EXPECT_EQ(pipes[k].last_keys(), pipes[0].last_keys()) << what;
+        }
+      }
+    }
+  PipelineSettings bad;
+  bad.threads = -1;
+  EXPECT_THROW(Pipeline{bad}, Error);
+  bad.threads = 257;
+  EXPECT_THROW(Pipeline{bad}, Error);
+}
+
 // --- FrameSync -----------------------------------------------------------------------------------
 
 PointCloud tagged(float v) {

@@ -43,6 +43,9 @@ struct PipelineSettings {
   float self_margin = 0.02f;  ///< self-filter margin added to each robot sphere's radius, m
   VoxelMethod voxel_method = VoxelMethod::radix;  ///< CPU only (the CUDA pipeline counts into a dense grid or radix-sorts)
   PipelineDevice device = PipelineDevice::cpu;
+  /// CPU threads (the caller's included) for the per-point stages and the radix sort: 1 (default),
+  /// up to 256, or 0 for one a hardware thread. Any number gives the same result.
+  int threads = 1;
 };
 /// Throws gmapp::Error naming the field and the problem.
 void validate(const PipelineSettings& s);
@@ -94,6 +97,11 @@ struct SensorFrame {
 namespace detail {
 class CudaPerception;
 }
+}  // namespace gmapp::perception
+namespace gmapp::exec::detail {
+class WorkerPool;
+}
+namespace gmapp::perception {
 namespace stages {
 struct SelfGrid;
 }
@@ -140,6 +148,8 @@ class Pipeline {
   stages::SelfGrid self_grid_view() const;
   PipelineSettings settings_;
   std::unique_ptr<detail::CudaPerception> cuda_;
+  std::unique_ptr<exec::detail::WorkerPool> pool_;  ///< threads > 1
+  std::vector<std::uint32_t> radix_count_;
   world::SphereWorld robot_;
   std::deque<std::vector<std::uint64_t>> history_;  ///< occupied voxel keys of the last frames (sorted)
   // Working buffers, kept between runs (no per-run allocation once warm).
