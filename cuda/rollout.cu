@@ -72,10 +72,9 @@ struct RolloutArgs {
 // agree): no broadcast is needed. A step's force: each warp's partial sum goes to shared memory;
 // with one block an agent, after a block barrier every warp sums them all; with a cluster, warp 0
 // first sums its block's into one block partial, and after the cluster barrier every warp sums the
-// cluster's block partials through distributed shared memory. What needs no obstacle force is
-// computed off the critical path: the attractor before the walk (under its loads), and the rotor
-// half of the step (the repulsion has no torque) between the two halves of a split cluster
-// barrier (arrive, then wait), while the other blocks catch up.
+// cluster's block partials through distributed shared memory. The barrier is split (arrive, then
+// wait), and what needs no obstacle force (the attractor, and the rotor half of the step, since
+// the repulsion has no torque) is computed between the two, while the other blocks catch up.
 // Partials are double-buffered by step parity (a warp can be at most one step ahead of the slowest
 // reader), and every warp sums in the same order, so every thread gets the same bits.
 template <int kThreads, bool kCluster>
@@ -117,8 +116,6 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       if (P.profile && leader) c0 = clock64();
       set_motion(q, s.pose, s.twist);
       const AgentView<float> a = agent_view<float>(q);
-      // The attractor needs no obstacle: computed now, its latency hides under the walk's loads.
-      const Wrench<float> fa = planner::attractor(gains, s, P.goal);
       ThreadSum t;
       if (P.skin > 0.0f && !(norm(a.p - built) <= P.skin)) {  // every thread decides alike
         iters = grid_gather<kThreads>(a.p, radius + P.skin, P.w, tile, rank, n_ranks, list,
@@ -152,8 +149,8 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       } else {
         if (P.profile && leader) c2 = clock64();
       }
-      // The rotor half of the step needs no obstacle either: for clusters, computed while the other
-      // blocks reach the barrier.
+      // What needs no obstacle: for clusters, while the other blocks reach the barrier.
+      const Wrench<float> fa = planner::attractor(gains, s, P.goal);
       const planner::PointMassHalfStep half = planner::rotate_point_mass(inertia, s, fa.torque, no_torque, P.dt);
       if constexpr (kCluster) cluster.wait();
       if (P.profile && leader) c3 = clock64();
@@ -174,19 +171,12 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
           min_c = v.w;
         }
       }
-      // A butterfly over the lanes that hold partials (n_ranks or kWarps, a power of two; lanes
-      // beyond hold zeros and pair only among themselves), then lane 0's sum to every lane.
-      const int width = kCluster ? static_cast<int>(n_ranks) : (kWarps < 32 ? kWarps : 32);
-      for (int o = width >> 1; o > 0; o >>= 1) {
+      for (int o = 16; o > 0; o >>= 1) {
         fx += __shfl_xor_sync(0xffffffffu, fx, o);
         fy += __shfl_xor_sync(0xffffffffu, fy, o);
         fz += __shfl_xor_sync(0xffffffffu, fz, o);
         min_c = fminf(min_c, __shfl_xor_sync(0xffffffffu, min_c, o));
       }
-      fx = __shfl_sync(0xffffffffu, fx, 0);
-      fy = __shfl_sync(0xffffffffu, fy, 0);
-      fz = __shfl_sync(0xffffffffu, fz, 0);
-      min_c = __shfl_sync(0xffffffffu, min_c, 0);
       clip_force(fx, fy, fz, q.f_max);
       if (P.profile && leader) c4 = clock64();
       const Vec3<float> f(static_cast<float>(fx), static_cast<float>(fy), static_cast<float>(fz));
@@ -202,7 +192,7 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
         const long long c5 = clock64();
         acc_p[0] += c1 - c0;  // state -> query, list or grid walk
         acc_p[1] += c2 - c1;  // warp (and block) reduction
-        acc_p[2] += c3 - c2;  // rotor half-step, inside the step's barrier
+        acc_p[2] += c3 - c2;  // attractor and rotor, inside the step's barrier
         acc_p[3] += c4 - c3;  // summing the partials, clip
         acc_p[4] += c5 - c4;  // sample store, translation step
       }
@@ -354,7 +344,7 @@ class Rollouts final : public CudaRollouts {
     if (profile_) {
       unsigned long long h[5];
       GMAPP_CUDA(cudaMemcpy(h, profile_d_.p, sizeof h, cudaMemcpyDeviceToHost));
-      std::fprintf(stderr, "rollout profile (agent 0, %d blocks x %d threads, cycles per step): walk %.0f reduce %.0f rotor+barrier %.0f sum %.0f step %.0f\n",
+      std::fprintf(stderr, "rollout profile (agent 0, %d blocks x %d threads, cycles per step): walk %.0f reduce %.0f attractor+barrier %.0f sum %.0f step %.0f\n",
                    blocks_, threads_, double(h[0]) / spec_.steps, double(h[1]) / spec_.steps, double(h[2]) / spec_.steps,
                    double(h[3]) / spec_.steps, double(h[4]) / spec_.steps);
     }
