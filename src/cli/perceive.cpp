@@ -25,7 +25,7 @@ int run_perceive(int argc, char** argv) {
   std::vector<std::string> depth_files, cloud_files, intrinsics_s, scale_s, extrinsics_s;
   std::string crop_s, robot = "none", joints_s, device = "auto", out_path, start_s, goal_s;
   float voxel = 0.04f, margin = 0.02f;
-  int min_points = 1;
+  int min_points = 1, threads = 1;
   bool json = false;
   auto* o_depth = app.add_option("--depth", depth_files, "16-bit depth image (PNG or TIFF), repeatable");
   app.add_option("--intrinsics", intrinsics_s, "fx,fy,cx,cy (pixels) per --depth in order, or one for all");
@@ -37,6 +37,7 @@ int run_perceive(int argc, char** argv) {
   app.add_option("--crop", crop_s, "workspace box xmin,ymin,zmin,xmax,ymax,zmax (base frame, m; default none)");
   app.add_option("--voxel", voxel, "voxel edge = 2 r_O, m (default 0.04)");
   app.add_option("--min-points", min_points, "points a voxel needs (default 1)");
+  app.add_option("--threads", threads, "CPU threads for the pipeline (default 1; 0 = all)");
   app.add_option("--self-margin", margin, "self-filter margin added to each robot sphere, m (default 0.02)");
   app.add_option("--robot", robot, "none | panda: remove the robot's collision spheres (default none)");
   app.add_option("--joints", joints_s, "the Panda's joint angles q1,...,q7 (rad; default the ready pose)");
@@ -83,6 +84,7 @@ int run_perceive(int argc, char** argv) {
     }
     ps.voxel = voxel;
     ps.min_points = min_points;
+    ps.threads = threads;
     ps.self_margin = margin;
     perception::validate(ps);
     if (robot == "panda" && !joints_s.empty()) {

@@ -58,6 +58,9 @@ cli_test(perceive_text "device: auto -> cpu.*transform +8 +2.*crop +7 +1.*filter
          perceive --cloud ${PLY} --voxel 0.1 --crop -1,-1,-1,1,1,1 --min-points 2 --robot panda --extrinsics 0,0,0.2)
 # The CLI tests run where there is no GPU (CI): --device cuda fails with the reason.
 cli_fails(perceive_cuda "--device cuda: " perceive --cloud ${PLY} --device cuda)
+cli_test(perceive_threads "\"cropped\":1,.*\"invalid\":2,.*\"points_in\":10,\"self_filtered\":0,\"spheres\":3"
+         perceive --cloud ${PLY} --voxel 0.1 --crop -1,-1,-1,1,1,1 --threads 3 --json)
+cli_fails(perceive_bad_threads "threads must be in \\[0, 256\\]" perceive --cloud ${PLY} --threads -2)
 cli_fails(perceive_no_input "no input: give at least one --depth or --cloud" perceive --voxel 0.1)
 cli_fails(perceive_missing_file "nonexistent.ply" perceive --cloud /nonexistent.ply)
 cli_fails(perceive_bad_crop "--crop: expected 6" perceive --cloud ${PLY} --crop 0,0,0,1,1)
