@@ -75,11 +75,19 @@ void BM_Gmapp(benchmark::State& state) {
   Pipeline p(s);
   const std::vector<SensorFrame> frames = {{&c, Motorf(), 0.0}};
   std::size_t out = 0;
+  PipelineTimings sum;
   for (auto _ : state) {
     PipelineResult r = p.run(frames);
     out = r.world.size();
     benchmark::DoNotOptimize(r.world.x().data());
+    sum.transform += r.timings.transform + r.timings.crop + r.timings.self_filter;
+    sum.voxelize += r.timings.voxelize;
+    sum.filter += r.timings.filter + r.timings.spheres;
   }
+  const double it = static_cast<double>(state.iterations());
+  state.counters["transform_crop_ms"] = sum.transform / it;
+  state.counters["voxelize_ms"] = sum.voxelize / it;
+  state.counters["filter_spheres_ms"] = sum.filter / it;
   state.counters["points"] = static_cast<double>(c.size());
   state.counters["voxels"] = static_cast<double>(out);
 }

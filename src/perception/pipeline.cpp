@@ -603,10 +603,26 @@ PipelineResult Pipeline::run_cpu(const std::vector<SensorFrame>& frames) {
           radix_sort(keys_, tmp_, n, bits, pool_.get(), T, radix_count_);
           run_length(keys_.data(), n, occ_keys_, occ_counts_);
         }
-        for (std::uint64_t& key : occ_keys_) {
-          const std::uint64_t z = key % nz, yx = key / nz, y = yx % ny, x = yx / ny;
-          key = ((x + bx) << (2 * kVoxelKeyBits)) | ((y + by) << kVoxelKeyBits) | (z + bz);
-        }
+        // Compact keys back to voxel keys, a slice a thread (32-bit divisions where they fit).
+        const std::size_t nk = occ_keys_.size();
+        std::uint64_t* ok = occ_keys_.data();
+        parallel(pool_.get(), T, [&](int t) {
+          const std::size_t j0 = nk * t / T, j1 = nk * (t + 1) / T;
+          if (cells <= (std::uint64_t{1} << 32)) {
+            const auto ny32 = static_cast<std::uint32_t>(ny), nz32 = static_cast<std::uint32_t>(nz);
+            for (std::size_t j = j0; j < j1; ++j) {
+              const auto key = static_cast<std::uint32_t>(ok[j]);
+              const std::uint32_t z = key % nz32, yx = key / nz32, y = yx % ny32, x = yx / ny32;
+              ok[j] = ((x + bx) << (2 * kVoxelKeyBits)) | ((y + by) << kVoxelKeyBits) | (z + bz);
+            }
+          } else {
+            for (std::size_t j = j0; j < j1; ++j) {
+              const std::uint64_t key = ok[j];
+              const std::uint64_t z = key % nz, yx = key / nz, y = yx % ny, x = yx / ny;
+              ok[j] = ((x + bx) << (2 * kVoxelKeyBits)) | ((y + by) << kVoxelKeyBits) | (z + bz);
+            }
+          }
+        });
         break;
       }
       case VoxelMethod::hash: {
@@ -661,16 +677,24 @@ PipelineResult Pipeline::run_cpu(const std::vector<SensorFrame>& frames) {
   // --- filter: min_points, persistence -----------------------------------------------------------
   t0 = Clock::now();
   {
-    std::vector<std::uint64_t> cur;
-    cur.reserve(occ_keys_.size());
-    const auto minp = static_cast<std::uint32_t>(st.min_points);
-    for (std::size_t j = 0; j < occ_keys_.size(); ++j)
-      if (occ_counts_[j] >= minp) cur.push_back(occ_keys_[j]);
-    c.below_min_points = occ_keys_.size() - cur.size();
     const std::size_t need = static_cast<std::size_t>(st.persistence) - 1;  // earlier frames
+    // cur: the voxels with enough points, in a buffer kept between runs unless the history keeps it.
+    std::vector<std::uint64_t> cur;
+    if (need == 0) cur.swap(cur_);
+    cur.clear();
+    const auto minp = static_cast<std::uint32_t>(st.min_points);
+    const std::size_t nv = occ_keys_.size();
+    cur.resize(nv);
+    std::size_t kept = 0;
+    for (std::size_t j = 0; j < nv; ++j) {
+      cur[kept] = occ_keys_[j];
+      kept += static_cast<std::size_t>(occ_counts_[j] >= minp);
+    }
+    cur.resize(kept);
+    c.below_min_points = nv - kept;
     out_keys_.clear();
     if (history_.size() >= need) {
-      out_keys_ = cur;
+      out_keys_.assign(cur.begin(), cur.end());
       for (const auto& h : history_) {
         std::size_t w = 0;
         auto it = h.begin();
@@ -686,6 +710,8 @@ PipelineResult Pipeline::run_cpu(const std::vector<SensorFrame>& frames) {
     if (need > 0) {
       history_.push_back(std::move(cur));
       while (history_.size() > need) history_.pop_front();
+    } else {
+      cur_.swap(cur);
     }
   }
   tm.filter = ms_since(t0);
@@ -696,12 +722,14 @@ PipelineResult Pipeline::run_cpu(const std::vector<SensorFrame>& frames) {
     const std::size_t m = out_keys_.size();
     std::vector<float> sx(m), sy(m), sz(m), sr(m, st.voxel * 0.5f);
     const double vox = st.voxel;
-    for (std::size_t j = 0; j < m; ++j) {
-      const auto idx = voxel_index(out_keys_[j]);
-      sx[j] = stages::voxel_centre(idx[0], vox);
-      sy[j] = stages::voxel_centre(idx[1], vox);
-      sz[j] = stages::voxel_centre(idx[2], vox);
-    }
+    parallel(pool_.get(), T, [&](int t) {
+      for (std::size_t j = m * t / T; j < m * (t + 1) / T; ++j) {
+        const auto idx = voxel_index(out_keys_[j]);
+        sx[j] = stages::voxel_centre(idx[0], vox);
+        sy[j] = stages::voxel_centre(idx[1], vox);
+        sz[j] = stages::voxel_centre(idx[2], vox);
+      }
+    });
     res.world = world::SphereWorld(std::move(sx), std::move(sy), std::move(sz), std::move(sr));
     c.spheres = m;
   }

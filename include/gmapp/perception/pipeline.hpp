@@ -154,7 +154,7 @@ class Pipeline {
   std::deque<std::vector<std::uint64_t>> history_;  ///< occupied voxel keys of the last frames (sorted)
   // Working buffers, kept between runs (no per-run allocation once warm).
   std::vector<float> px_, py_, pz_;
-  std::vector<std::uint64_t> keys_, tmp_, occ_keys_, out_keys_;
+  std::vector<std::uint64_t> keys_, tmp_, occ_keys_, out_keys_, cur_;
   std::vector<std::uint32_t> keys32_, tmp32_;
   std::vector<std::uint16_t> dense_;  ///< radix method, small index boxes: per-cell counts (saturating)
   std::vector<std::int32_t> ix_, iy_, iz_;
