@@ -22,10 +22,20 @@ SphereWorld::SphereWorld(std::vector<float> x, std::vector<float> y, std::vector
   if (y_.size() != x_.size() || z_.size() != x_.size() || r_.size() != x_.size())
     throw Error("SphereWorld: x, y, z and r must have the same length (got " + std::to_string(x_.size()) + ", " +
                 std::to_string(y_.size()) + ", " + std::to_string(z_.size()) + ", " + std::to_string(r_.size()) + ")");
-  for (std::size_t i = 0; i < x_.size(); ++i) {
-    check_sphere(i, x_[i], y_[i], z_[i], r_[i]);
-    r_max_ = std::max(r_max_, r_[i]);
+  // One branch-free pass (x − x is 0 exactly for finite x); the throwing check only to name the
+  // first bad sphere.
+  const std::size_t n = x_.size();
+  const float *px = x_.data(), *py = y_.data(), *pz = z_.data(), *pr = r_.data();
+  bool ok = true;
+  float r_max = 0.0f;
+  for (std::size_t i = 0; i < n; ++i) {
+    ok &= (px[i] - px[i] == 0.0f) & (py[i] - py[i] == 0.0f) & (pz[i] - pz[i] == 0.0f) & (pr[i] - pr[i] == 0.0f) &
+          (pr[i] > 0.0f);
+    r_max = std::max(r_max, pr[i]);
   }
+  if (!ok)
+    for (std::size_t i = 0; i < n; ++i) check_sphere(i, px[i], py[i], pz[i], pr[i]);
+  r_max_ = r_max;
 }
 
 void SphereWorld::add(float x, float y, float z, float r) {

@@ -28,6 +28,28 @@ TEST(SphereWorld, RejectsBadSpheresNamingTheIndex) {
   EXPECT_THROW(w.add(0, std::numeric_limits<float>::infinity(), 0, 1.0f), Error);
   EXPECT_EQ(w.size(), 1u) << "a rejected sphere must not be added";
   EXPECT_THROW(SphereWorld({0.f}, {0.f, 1.f}, {0.f}, {1.f}), Error);
+  // The array constructor checks every sphere and names the first bad one.
+  const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+  struct Bad {
+    std::vector<float> x, y, z, r;
+    const char* words;
+  } cases[] = {{{0, 1, nan, 3}, {0, 0, 0, 0}, {0, 0, 0, 0}, {1, 1, 1, 1}, "sphere 2: centre is not finite"},
+               {{0, 1, 2, 3}, {0, 0, 0, -inf}, {0, 0, 0, 0}, {1, 1, 1, 1}, "sphere 3: centre is not finite"},
+               {{0, 1, 2, 3}, {0, 0, 0, 0}, {0, inf, 0, 0}, {1, 1, 1, 1}, "sphere 1: centre is not finite"},
+               {{0, 1, 2, 3}, {0, 0, 0, 0}, {0, 0, 0, 0}, {1, 0, 1, 1}, "sphere 1: radius must be finite and > 0"},
+               {{0, 1, 2, 3}, {0, 0, 0, 0}, {0, 0, 0, 0}, {1, 1, -2, nan}, "sphere 2: radius must be finite and > 0"},
+               {{0, 1, 2, 3}, {0, 0, 0, 0}, {0, 0, 0, 0}, {1, 1, 1, nan}, "sphere 3: radius must be finite and > 0"},
+               {{0, 1, 2, 3}, {0, 0, 0, 0}, {0, 0, 0, 0}, {inf, 1, 1, 1}, "sphere 0: radius must be finite and > 0"}};
+  for (const Bad& b : cases) {
+    try {
+      SphereWorld bad(b.x, b.y, b.z, b.r);
+      ADD_FAILURE() << "accepted: " << b.words;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(b.words), std::string::npos) << e.what();
+    }
+  }
+  const SphereWorld good({0, 1, 2}, {0, 0, 0}, {0, 0, 0}, {0.1f, 0.7f, 0.2f});
+  EXPECT_EQ(good.max_radius(), 0.7f);
 }
 
 TEST(Primitives, BoxSamplesTheLattice) {
