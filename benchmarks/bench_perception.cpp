@@ -62,8 +62,9 @@ PipelineSettings settings(VoxelMethod m, bool crop = true) {
 void measure(benchmark::State& state, Pipeline& p, const std::vector<SensorFrame>& frames) {
   PipelineTimings sum;
   PipelineCounts counts;
+  PipelineResult res;  // reused: the realtime use, no allocation once warm
   for (auto _ : state) {
-    PipelineResult res = p.run(frames);
+    p.run(frames, res);
     benchmark::DoNotOptimize(res.world.x().data());
     sum.transform += res.timings.transform;
     sum.crop += res.timings.crop;

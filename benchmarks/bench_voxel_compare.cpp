@@ -76,8 +76,9 @@ void BM_Gmapp(benchmark::State& state) {
   const std::vector<SensorFrame> frames = {{&c, Motorf(), 0.0}};
   std::size_t out = 0;
   PipelineTimings sum;
+  PipelineResult r;  // reused, as VoxelGrid's output cloud is below
   for (auto _ : state) {
-    PipelineResult r = p.run(frames);
+    p.run(frames, r);
     out = r.world.size();
     benchmark::DoNotOptimize(r.world.x().data());
     sum.transform += r.timings.transform + r.timings.crop + r.timings.self_filter;

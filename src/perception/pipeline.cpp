@@ -286,7 +286,18 @@ stages::Camera camera_of(const SensorFrame& fr) {
 }  // namespace
 
 PipelineResult Pipeline::run(const std::vector<SensorFrame>& frames) {
-  if (!cuda_) return run_cpu(frames);
+  PipelineResult res;
+  run(frames, res);
+  return res;
+}
+
+void Pipeline::run(const std::vector<SensorFrame>& frames, PipelineResult& res) {
+  res.counts = {};
+  res.timings = {};
+  if (!cuda_) {
+    run_cpu(frames, res);
+    return;
+  }
   const auto t_run = Clock::now();
   check_frames(frames);
   std::vector<detail::CudaFrame> cf(frames.size());
@@ -306,15 +317,12 @@ PipelineResult Pipeline::run(const std::vector<SensorFrame>& frames) {
       c.camera = camera_of(fr);
     }
   }
-  PipelineResult res;
   cuda_->run(cf, settings_, res, out_keys_);
   res.timings.total = ms_since(t_run);
-  return res;
 }
 
-PipelineResult Pipeline::run_cpu(const std::vector<SensorFrame>& frames) {
+void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& res) {
   const auto t_run = Clock::now();
-  PipelineResult res;
   PipelineCounts& c = res.counts;
   PipelineTimings& tm = res.timings;
   const PipelineSettings& st = settings_;
@@ -720,7 +728,14 @@ PipelineResult Pipeline::run_cpu(const std::vector<SensorFrame>& frames) {
   t0 = Clock::now();
   {
     const std::size_t m = out_keys_.size();
-    std::vector<float> sx(m), sy(m), sz(m), sr(m, st.voxel * 0.5f);
+    // The result's own arrays, reused when the caller passes the same result again (no page
+    // faults for fresh memory once warm).
+    std::vector<float> sx, sy, sz, sr;
+    res.world.release(sx, sy, sz, sr);
+    sx.resize(m);
+    sy.resize(m);
+    sz.resize(m);
+    sr.assign(m, st.voxel * 0.5f);
     const double vox = st.voxel;
     parallel(pool_.get(), T, [&](int t) {
       for (std::size_t j = m * t / T; j < m * (t + 1) / T; ++j) {
@@ -735,7 +750,6 @@ PipelineResult Pipeline::run_cpu(const std::vector<SensorFrame>& frames) {
   }
   tm.spheres = ms_since(t0);
   tm.total = ms_since(t_run);
-  return res;
 }
 
 // --- FrameSync -----------------------------------------------------------------------------------

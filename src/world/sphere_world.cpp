@@ -38,6 +38,18 @@ SphereWorld::SphereWorld(std::vector<float> x, std::vector<float> y, std::vector
   r_max_ = r_max;
 }
 
+void SphereWorld::release(std::vector<float>& x, std::vector<float>& y, std::vector<float>& z, std::vector<float>& r) {
+  x = std::move(x_);
+  y = std::move(y_);
+  z = std::move(z_);
+  r = std::move(r_);
+  x_.clear();
+  y_.clear();
+  z_.clear();
+  r_.clear();
+  r_max_ = 0.0f;
+}
+
 void SphereWorld::add(float x, float y, float z, float r) {
   check_sphere(x_.size(), x, y, z, r);
   x_.push_back(x);

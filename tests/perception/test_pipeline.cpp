@@ -498,6 +498,37 @@ TEST(PipelineThreads, AnyNumberGivesTheOneThreadResult) {
   EXPECT_THROW(Pipeline{bad}, Error);
 }
 
+// run(frames, out) refills the caller's result: the same answer as run(frames), in the same memory
+// once warm.
+TEST(PipelineReuse, RunIntoTheSameResultReusesItsMemory) {
+  const PointCloud a = random_cloud(20000, 11, 1.0f);
+  PipelineSettings s;
+  s.voxel = 0.05f;
+  Pipeline p(s), q(s);
+  PipelineResult out;
+  p.run({{&a, Motorf()}}, out);
+  const PipelineResult want = q.run({{&a, Motorf()}});
+  ASSERT_GT(want.world.size(), 100u);
+  const float* x0 = out.world.x().data();
+  for (int k = 0; k < 3; ++k) {
+    p.run({{&a, Motorf()}}, out);
+    EXPECT_EQ(out.world.x().data(), x0) << "run " << k << " reallocated the world";
+    EXPECT_EQ(out.world.x(), want.world.x());
+    EXPECT_EQ(out.world.y(), want.world.y());
+    EXPECT_EQ(out.world.z(), want.world.z());
+    EXPECT_EQ(out.world.r(), want.world.r());
+    EXPECT_EQ(out.counts.spheres, want.counts.spheres);
+    EXPECT_EQ(out.counts.points_in, want.counts.points_in);
+  }
+  // A smaller frame into the same result: the counts are this frame's, not accumulated.
+  PointCloud b;
+  b.push_back(0.01f, 0.01f, 0.01f);
+  p.run({{&b, Motorf()}}, out);
+  EXPECT_EQ(out.counts.points_in, 1u);
+  EXPECT_EQ(out.world.size(), 1u);
+  EXPECT_EQ(out.world.max_radius(), 0.025f);
+}
+
 // --- FrameSync -----------------------------------------------------------------------------------
 
 PointCloud tagged(float v) {

@@ -136,6 +136,9 @@ class Pipeline {
   /// voxel key. Throws gmapp::Error on a frame with neither or both of cloud and depth, bad
   /// intrinsics or depth scale, or extrinsics that are not a finite unit motor.
   PipelineResult run(const std::vector<SensorFrame>& frames);
+  /// The same into `out`, reusing the memory of out.world: a caller that passes the same result
+  /// every frame allocates nothing once warm.
+  void run(const std::vector<SensorFrame>& frames, PipelineResult& out);
   /// The keys of the spheres of the last run (sorted), one per sphere.
   const std::vector<std::uint64_t>& last_keys() const { return out_keys_; }
   /// Forgets the persistence history.
@@ -144,7 +147,7 @@ class Pipeline {
 
  private:
   void build_self_grid();
-  PipelineResult run_cpu(const std::vector<SensorFrame>& frames);
+  void run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& res);
   stages::SelfGrid self_grid_view() const;
   PipelineSettings settings_;
   std::unique_ptr<detail::CudaPerception> cuda_;

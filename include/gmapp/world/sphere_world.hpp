@@ -21,6 +21,9 @@ class SphereWorld {
   /// Appends all spheres of another world.
   void append(const SphereWorld& other);
   void reserve(std::size_t n);
+  /// Moves the arrays out (their memory can be refilled and given back through the constructor),
+  /// leaving the world empty.
+  void release(std::vector<float>& x, std::vector<float>& y, std::vector<float>& z, std::vector<float>& r);
 
   std::size_t size() const { return x_.size(); }
   bool empty() const { return x_.empty(); }
