@@ -421,10 +421,9 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
   c.invalid = total - n;
   tm.transform = ms_since(t0);
 
-  // --- crop ----------------------------------------------------------------------------------------
-  t0 = Clock::now();
-  {
-    const stages::Crop box{st.crop[0], st.crop[1], st.crop[2], st.crop[3], st.crop[4], st.crop[5]};
+  // Keeps, in every segment, the points where keep(x, y, z) holds (in order, in place); returns how
+  // many were dropped.
+  const auto compact_points = [&](auto keep) {
     parallel(pool_.get(), T, [&](int t) {
       Segment& g = seg[static_cast<std::size_t>(t)];
       float* ox = px_.data() + g.begin;
@@ -436,12 +435,19 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
         ox[k] = x;
         oy[k] = y;
         oz[k] = z;
-        k += static_cast<std::size_t>(stages::in_crop(box, x, y, z));
+        k += static_cast<std::size_t>(keep(x, y, z));
       }
       g.dropped = g.len - k;
       g.len = k;
     });
-    c.cropped = total_dropped();
+    return total_dropped();
+  };
+
+  // --- crop ----------------------------------------------------------------------------------------
+  t0 = Clock::now();
+  {
+    const stages::Crop box{st.crop[0], st.crop[1], st.crop[2], st.crop[3], st.crop[4], st.crop[5]};
+    c.cropped = compact_points([&](float x, float y, float z) { return stages::in_crop(box, x, y, z); });
     n = total_len();
   }
   tm.crop = ms_since(t0);
@@ -450,23 +456,7 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
   t0 = Clock::now();
   if (!self_r2_.empty()) {
     const stages::SelfGrid sg = self_grid_view();
-    parallel(pool_.get(), T, [&](int t) {
-      Segment& g = seg[static_cast<std::size_t>(t)];
-      float* ox = px_.data() + g.begin;
-      float* oy = py_.data() + g.begin;
-      float* oz = pz_.data() + g.begin;
-      std::size_t k = 0;
-      for (std::size_t i = 0; i < g.len; ++i) {
-        const float x = ox[i], y = oy[i], z = oz[i];
-        ox[k] = x;
-        oy[k] = y;
-        oz[k] = z;
-        k += static_cast<std::size_t>(!stages::inside_robot(sg, x, y, z));
-      }
-      g.dropped = g.len - k;
-      g.len = k;
-    });
-    c.self_filtered = total_dropped();
+    c.self_filtered = compact_points([&](float x, float y, float z) { return !stages::inside_robot(sg, x, y, z); });
     n = total_len();
   }
   tm.self_filter = ms_since(t0);

@@ -20,6 +20,7 @@
 #include "gmapp/perception/io.hpp"
 #include "gmapp/perception/pipeline.hpp"
 #include "gmapp/robot/panda.hpp"
+#include "perception/real_files.hpp"
 #include "perception/synthetic_rig.hpp"
 
 namespace gmapp::perception {
@@ -228,27 +229,18 @@ TEST(CudaPerception, RealFilesMatchTheCpu) {
   const char* dir = std::getenv("GMAPP_DATA_DIR");
   if (dir == nullptr || *dir == '\0') GTEST_SKIP() << "GMAPP_DATA_DIR is not set (the folder holding real/ and check/)";
   int files = 0;
-  for (const char* sub : {"real", "check"}) {
-    const fs::path d = fs::path(dir) / sub;
-    if (!fs::is_directory(d)) continue;
-    std::set<fs::path> paths;
-    for (const auto& e : fs::directory_iterator(d)) paths.insert(e.path());
-    for (const fs::path& path : paths) {
-      std::string ext = path.extension().string();
-      for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  {
+    for (const fs::path& path : testing::real_sensor_files(dir)) {
       PointCloud cloud;
       DepthImage img;
       std::vector<SensorFrame> frames;
       try {
-        if (ext == ".ply" || ext == ".pcd") {
+        if (testing::is_cloud_file(path)) {
           cloud = read_cloud(path.string());
           frames.emplace_back(&cloud, Motorf());
-        } else if (ext == ".png" || ext == ".tiff" || ext == ".tif") {
-          img = read_depth(path.string());
-          frames.emplace_back(&img, Intrinsics{525.0f, 525.0f, 0.5f * static_cast<float>(img.width), 0.5f * static_cast<float>(img.height)},
-                              0.001f, Motorf());
         } else {
-          continue;
+          img = read_depth(path.string());
+          frames.emplace_back(&img, testing::nominal_intrinsics(img), 0.001f, Motorf());
         }
       } catch (const Error& e) {
         // This build may lack a decoder (the GPU machine has no libtiff or liblzf): say so.

@@ -13,6 +13,7 @@
 #include "gmapp/perception/io.hpp"
 #include "gmapp/perception/pipeline.hpp"
 #include "gmapp/robot/panda.hpp"
+#include "perception/real_files.hpp"
 #include "perception/synthetic_rig.hpp"
 
 namespace gmapp::perception {
@@ -25,23 +26,14 @@ TEST(PipelineData, VoxelizationMatchesBruteForceOnEveryRealFile) {
   const char* dir = std::getenv("GMAPP_DATA_DIR");
   if (dir == nullptr || *dir == '\0') GTEST_SKIP() << "GMAPP_DATA_DIR is not set (the folder holding real/ and check/)";
   int files = 0;
-  for (const char* sub : {"real", "check"}) {
-    const fs::path d = fs::path(dir) / sub;
-    if (!fs::is_directory(d)) continue;
-    std::set<fs::path> paths;
-    for (const auto& e : fs::directory_iterator(d)) paths.insert(e.path());
-    for (const fs::path& p : paths) {
-      std::string ext = p.extension().string();
-      for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  {
+    for (const fs::path& p : testing::real_sensor_files(dir)) {
       PointCloud cloud;
-      if (ext == ".ply" || ext == ".pcd") {
+      if (testing::is_cloud_file(p)) {
         cloud = read_cloud(p.string());
-      } else if (ext == ".png" || ext == ".tiff" || ext == ".tif") {
-        // Nominal intrinsics and millimetres: the voxelization, not the metric accuracy, is checked.
-        const DepthImage img = read_depth(p.string());
-        cloud = back_project(img, {525.0f, 525.0f, 0.5f * static_cast<float>(img.width), 0.5f * static_cast<float>(img.height)}, 0.001f);
       } else {
-        continue;
+        const DepthImage img = read_depth(p.string());
+        cloud = back_project(img, testing::nominal_intrinsics(img), 0.001f);
       }
       ++files;
       for (float voxel : {0.01f, 0.05f}) {
