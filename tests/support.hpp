@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "gmapp/exec/query.hpp"
+#include "gmapp/heuristics/registry.hpp"
 #include "gmapp/world/snapshot.hpp"
 
 namespace gmapp::test {
@@ -57,6 +58,42 @@ inline double magnitude_sum(const exec::AgentQuery& q, const world::WorldSnapsho
     visit_heuristic(q.heuristic, [&](auto h) { sum += norm(contribution<decltype(h)>(a, sv, pg)); });
   }
   return sum;
+}
+
+/// Agents just inside or at the surface of an obstacle whose goal_obstacle currents cancel: the
+/// goal's tangential direction equals the nearest neighbour's, so goal_c + obst_c = 0 but for the
+/// rounding of the float inputs, and the 1/d_O² field (d_O clamped to ε inside the sphere)
+/// amplifies whatever float makes of that residual. depth: how far inside (m; negative = outside).
+struct NearContactCase {
+  world::SphereWorld world;
+  exec::AgentQuery query;
+};
+inline std::vector<NearContactCase> near_contact_cases(std::uint32_t seed, int n) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> gauss;
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  std::vector<NearContactCase> out;
+  const auto unit = [](const Vec3<float>& v) { return v * (1.0f / norm(v)); };
+  for (int i = 0; i < n; ++i) {
+    const Vec3<float> nh = unit(Vec3<float>(gauss(rng), gauss(rng), gauss(rng)));  // agent -> obstacle centre
+    Vec3<float> t = Vec3<float>(gauss(rng), gauss(rng), gauss(rng));
+    t = unit(t - nh * dot(nh, t));
+    const float r = 0.02f, r_a = heuristic_info(HeuristicId::goal_obstacle).defaults.r_a;
+    const float depth = (i % 4 == 3) ? -0.004f * u(rng) : 0.001f * u(rng);
+    const Vec3<float> c(0.3f * u(rng), 0.3f * u(rng), 0.3f * u(rng));
+    NearContactCase k;
+    k.world.add(c.x, c.y, c.z, r);
+    const Vec3<float> nn = (nh * (2.0f * u(rng) - 1.0f) + t) * 0.04f;
+    k.world.add(c.x + nn.x, c.y + nn.y, c.z + nn.z, r);
+    const Vec3<float> p = c - nh * (r + r_a - depth);
+    k.query.heuristic = HeuristicId::goal_obstacle;
+    k.query.params = heuristic_info(HeuristicId::goal_obstacle).defaults;
+    k.query.pose = Motorf::from_translation(p);
+    k.query.twist = Twist<float>({}, {gauss(rng), gauss(rng), gauss(rng)});
+    k.query.goal = Motorf::from_translation(p + (nh * (2.0f * u(rng) - 1.0f) + t) * (1.0f + 2.0f * u(rng)));
+    out.push_back(std::move(k));
+  }
+  return out;
 }
 
 }  // namespace gmapp::test

@@ -33,6 +33,26 @@ void reduce_scalar_impl(const PreparedQuery& q, const WorldView& w, Partial& out
 
 }  // namespace
 
+Vec3<float> sphere_in_double(const PreparedQuery& q, const WorldView& w, std::size_t i) {
+  SphereView<float> s;
+  s.c = Vec3<float>(w.x[i], w.y[i], w.z[i]);
+  s.r = w.r[i];
+  if (w.nnx) s.nn = Vec3<float>(w.nnx[i], w.nny[i], w.nnz[i]);
+  HeuristicParams k;
+  k.k_f = q.k_f;
+  k.r_d = q.r_d;
+  k.r_a = q.r_a;
+  k.eps = q.eps;
+  k.k_r = q.k_r;
+  k.seed = q.seed;
+  Vec3<float> f;
+  visit_heuristic(q.heuristic, [&](auto h) {
+    f = contribution_in_double<decltype(h)>(Vec3<float>(q.px, q.py, q.pz), Vec3<float>(q.vx, q.vy, q.vz),
+                                            Vec3<float>(q.gx, q.gy, q.gz), k, s);
+  });
+  return f;
+}
+
 void reduce_scalar_float(const PreparedQuery& q, const WorldView& w, Partial& out) {
   visit_heuristic(q.heuristic, [&](auto h) { reduce_scalar_impl<decltype(h), float>(q, w, out); });
 }

@@ -3,6 +3,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <type_traits>
 
 #include "gmapp/core/config.hpp"
 #include "gmapp/heuristics/list.hpp"
@@ -66,15 +67,60 @@ GMAPP_HD GMAPP_INLINE AgentView<T> agent_view(const PreparedQuery& q) {
                             q.k_f, q.r_d, q.r_a, q.eps, q.seed, q.k_r);
 }
 
+/// Below this surface distance d_O (m) the float backends evaluate a sphere's contribution in
+/// double. The fields scale as 1/d_O² (1e10 at the ε clamp, inside an obstacle) and the circular
+/// fields' currents are differences of unit vectors that can cancel (the goal and obstacle currents
+/// of goal_obstacle, a current along v̂): float's rounding of those unit vectors (~1e-7), times
+/// k_f/d_O², is then far above the exact contribution (measured: 29 N against 6e-8 N for an agent
+/// 0.3 mm inside a sphere, where the parity bound 1e-5·Σ‖f_i‖ was 1e-3 N). At 2 cm that rounding is
+/// at most ~1e-6·k_f/d_O² = 2.5e-3·k_f N; closer spheres are few, so the double path is rare.
+constexpr float kDoubleBelow = 0.02f;
+
+/// One sphere's contribution evaluated in double from the float inputs (as the cpu_scalar_double
+/// oracle evaluates it), rounded once to float. Out of line: it is the rare path.
+template <class H>
+GMAPP_HD GMAPP_NOINLINE Vec3<float> contribution_in_double(const Vec3<float>& p, const Vec3<float>& v, const Vec3<float>& goal,
+                                                           const HeuristicParams& k, const SphereView<float>& s) {
+  const AgentView<double> a = make_agent_view<double>(Vec3<double>::cast(p), Vec3<double>::cast(v), Vec3<double>::cast(goal),
+                                                      double(k.k_f), double(k.r_d), double(k.r_a), double(k.eps), k.seed,
+                                                      double(k.k_r));
+  SphereView<double> sd;
+  sd.c = Vec3<double>::cast(s.c);
+  sd.r = double(s.r);
+  sd.nn = Vec3<double>::cast(s.nn);
+  const Vec3<double> f = contribution<H>(a, sd, pair_geometry(a, sd));
+  return Vec3<float>(static_cast<float>(f.x), static_cast<float>(f.y), static_cast<float>(f.z));
+}
+
+/// The agent's parameters back from a float view (for contribution_in_double).
+GMAPP_HD GMAPP_INLINE HeuristicParams params_of(const AgentView<float>& a) {
+  HeuristicParams k;
+  k.k_f = a.k_f;
+  k.r_d = a.r_d;
+  k.r_a = a.r_a;
+  k.eps = a.eps;
+  k.k_r = a.k_r;
+  k.seed = a.seed;
+  return k;
+}
+
 /// One sphere of Algorithm 1's loop (lines 5-11): its contribution where it is within r_d (line 8),
 /// and its clearance where it is within the query's reach. The scalar reference and the CUDA
-/// kernels run exactly this; the SIMD loop runs its masked equivalent.
+/// kernels run exactly this; the SIMD loop runs its masked equivalent. In float, a sphere nearer
+/// than kDoubleBelow is evaluated in double.
 template <class H, class T>
 GMAPP_HD GMAPP_INLINE void accumulate_sphere(const AgentView<T>& a, const T& reach, const SphereView<T>& s, Vec3<T>& f,
                                              T& min_c, std::uint32_t& count) {
   const PairGeometry<T> g = pair_geometry(a, s);
   if (g.active) {
-    f += contribution<H>(a, s, g);
+    if constexpr (std::is_same_v<T, float>) {
+      if (g.d_o < kDoubleBelow)
+        f += contribution_in_double<H>(a.p, a.v, a.g, params_of(a), s);
+      else
+        f += contribution<H>(a, s, g);
+    } else {
+      f += contribution<H>(a, s, g);
+    }
     ++count;
   }
   if (g.d_o <= reach && g.clearance < min_c) min_c = g.clearance;
@@ -90,6 +136,10 @@ GMAPP_HD GMAPP_INLINE void clip_force(double& fx, double& fy, double& fz, double
     fz *= s;
   }
 }
+
+/// contribution_in_double for a sphere of the sorted arrays, for the SIMD loops (compiled once, in
+/// cpu_scalar.cpp: the SIMD targets' files must not instantiate shared inline code).
+Vec3<float> sphere_in_double(const PreparedQuery& q, const WorldView& w, std::size_t i);
 
 /// Scalar reference loops over all spheres (cpu_scalar.cpp), in float or in double.
 void reduce_scalar_float(const PreparedQuery& q, const WorldView& w, Partial& out);

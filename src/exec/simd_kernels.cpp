@@ -65,7 +65,17 @@ void reduce_runs_impl(const PreparedQuery& q, const WorldView& w, const std::uin
     if constexpr (H::kUsesNeighbour) s.nn = Vec3<V>(load(w.nnx + i), load(w.nny + i), load(w.nnz + i));
     const PairGeometry<V> g = pair_geometry(a, s);
     const M active = g.active && near;
-    const Vec3<V> f = contribution<H>(a, s, g);
+    Vec3<V> f = contribution<H>(a, s, g);
+    const M close = active && (g.d_o < V(kDoubleBelow));  // rare: those lanes again, in double
+    if (stdx::any_of(close)) [[unlikely]] {
+      for (int j = 0; j < L; ++j) {
+        if (!close[j]) continue;
+        const Vec3<float> fd = sphere_in_double(q, w, i + static_cast<std::uint32_t>(j));
+        f.x[j] = fd.x;
+        f.y[j] = fd.y;
+        f.z[j] = fd.z;
+      }
+    }
     acc_f += select(active, f, Vec3<V>());
     stdx::where((g.d_o <= dist_reach) && near, acc_min) = stdx::min(acc_min, g.clearance);
     stdx::where(active, acc_count) += V(1.0f);

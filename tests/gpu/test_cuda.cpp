@@ -100,6 +100,25 @@ TEST(Gpu, MixedBatchEqualsSingleQueriesAndWorldsSwitch) {
   }
 }
 
+// The CPU test of the same name: an agent at or inside an obstacle whose currents cancel. Every GPU
+// path evaluates spheres nearer than kDoubleBelow in double, as the CPU float paths do.
+TEST(Gpu, NearContactCancellingCurrentsMatchTheDoubleReference) {
+  GMAPP_NEED_GPU();
+  for (const test::NearContactCase& k : test::near_contact_cases(77, 40)) {
+    const auto snap = world::make_snapshot(k.world);
+    ForceEngine ref(cpu_scalar_double);
+    ref.set_world(snap);
+    const ForceResult want = ref.reduce_one(k.query);
+    const double bound = 1e-5 * test::magnitude_sum(k.query, *snap);
+    for (const Policy& p : kGpuPolicies) {
+      ForceEngine e(p);
+      e.set_world(snap);
+      const ForceResult got = e.reduce_one(k.query);
+      EXPECT_LE(norm(Vec3<double>::cast(got.wrench.force - want.wrench.force)), bound + 1e-30) << to_string(p.backend);
+    }
+  }
+}
+
 TEST(Gpu, BadInputIsRejected) {
   GMAPP_NEED_GPU();
   ForceEngine e(cuda);
@@ -220,6 +239,32 @@ void check_scene(const char* scene_name, const std::vector<planner::AgentConfig>
         if (gap > bound) gap = std::min(gap, gap_from(exact.reduce_one(q).wrench));
         if (gap > bound) {
           const double jump = force_jump(exact, q);
+          if (jump <= df) {  // what the failure report needs: the forces, and the jump at coarser probes
+            ForceEngine gpu_engine(cuda_grid);
+            gpu_engine.set_world(snap);
+            const Vec3<float> fc = f.wrench.force, fe = exact.reduce_one(q).wrench.force,
+                              fg = gpu_engine.reduce_one(q).wrench.force;
+            const planner::AgentState next = planner::step_point_mass(agents[a], sk, scene.goal, exact.reduce_one(q).wrench, ps.dt);
+            const Vec3<float> dv = rg.twists[at + 1].linear - next.twist.linear;
+            std::printf("[ rollout diag ] p (%.9g %.9g %.9g) v (%.9g %.9g %.9g) |v| %.3g\n"
+                        "  f_cpu (%.7g %.7g %.7g) f_exact (%.7g %.7g %.7g) f_cuda_grid (%.7g %.7g %.7g) sum|f_i| %.4g contributing %d\n"
+                        "  next v gpu-exact (%.3g %.3g %.3g) -> implied force gap %.4g N; next p gap %.3g m\n",
+                        sk.pose.translation.x, sk.pose.translation.y, sk.pose.translation.z, sk.twist.linear.x,
+                        sk.twist.linear.y, sk.twist.linear.z, double(norm(sk.twist.linear)), fc.x, fc.y, fc.z, fe.x, fe.y,
+                        fe.z, fg.x, fg.y, fg.z, test::magnitude_sum(q, *snap), int(f.contributing), dv.x, dv.y, dv.z,
+                        double(norm(dv)) * agents[a].inertia.mass / ps.dt,
+                        double(norm(next.pose.translation - rg.poses[at + 1].translation)));
+            for (float scale : {1e-6f, 1e-5f, 1e-4f}) {
+              double jmp = 0;
+              for (int ax = 0; ax < 3; ++ax)
+                for (float sg : {-1.0f, 1.0f}) {
+                  AgentQuery q2 = q;
+                  q2.pose.translation.*kAxis[ax] += sg * scale;
+                  jmp = std::max(jmp, double(norm(Vec3<double>::cast(exact.reduce_one(q2).wrench.force - fe))));
+                }
+              std::printf("  jump under %.0e m: %.4g N\n", double(scale), jmp);
+            }
+          }
           EXPECT_GT(jump, df) << scene_name << " agent " << a << " " << agents[a].name << " step " << k << ": the GPU step is "
                               << gap << " m off the CPU step (bound " << bound << ") where the force is continuous";
           ++switch_steps;

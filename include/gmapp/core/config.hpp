@@ -24,6 +24,15 @@
 #define GMAPP_INLINE inline
 #endif
 
+// A rarely taken path that must stay out of the hot loop's registers and code.
+#if defined(__CUDACC__)
+#define GMAPP_NOINLINE __noinline__
+#elif defined(__GNUC__) || defined(__clang__)
+#define GMAPP_NOINLINE __attribute__((noinline))
+#else
+#define GMAPP_NOINLINE
+#endif
+
 #define GMAPP_VERSION_MAJOR 0
 #define GMAPP_VERSION_MINOR 1
 #define GMAPP_VERSION_PATCH 0
