@@ -8,6 +8,32 @@
 
 namespace gmapp::world {
 
+GridShape grid_shape(const float lo[3], const float hi[3], std::size_t n, float cell_size) {
+  // Grow the cell until the dense grid is at most max(8 N, 2^16) cells.
+  const double max_cells = static_cast<double>(grid_max_cells(n));
+  double cs = cell_size;
+  auto count = [&](double c) {
+    double t = 1.0;
+    for (int a = 0; a < 3; ++a) t *= std::floor((static_cast<double>(hi[a]) - lo[a]) / c) + 1.0;
+    return t;
+  };
+  while (count(cs) > max_cells) cs *= 1.25;
+  GridShape g;
+  g.cell = static_cast<float>(cs);
+  g.ox = lo[0];
+  g.oy = lo[1];
+  g.oz = lo[2];
+  int dims[3];
+  for (int a = 0; a < 3; ++a) dims[a] = static_cast<int>(std::floor((static_cast<double>(hi[a]) - lo[a]) / cs)) + 1;
+  g.nx = dims[0];
+  g.ny = dims[1];
+  g.nz = dims[2];
+  const float extent = std::max({std::fabs(lo[0]), std::fabs(lo[1]), std::fabs(lo[2]), std::fabs(hi[0]),
+                                 std::fabs(hi[1]), std::fabs(hi[2])});
+  g.margin = 4e-7f * (extent + g.cell);
+  return g;
+}
+
 GridIndex::GridIndex(const SphereWorld& w, float cell_size) : n_(w.size()), r_max_(w.max_radius()) {
   if (!std::isfinite(cell_size) || !(cell_size > 0.0f))
     throw Error("grid cell size must be finite and > 0, got " + std::to_string(cell_size));
@@ -32,31 +58,15 @@ GridIndex::GridIndex(const SphereWorld& w, float cell_size) : n_(w.size()), r_ma
       hi[a] = std::max(hi[a], c[a]);
     }
   }
-  // Grow the cell until the dense grid is at most max(8 N, 2^16) cells.
-  const double max_cells = std::max<double>(8.0 * static_cast<double>(n_), 65536.0);
-  double cs = cell_size;
-  auto count = [&](double c) {
-    double t = 1.0;
-    for (int a = 0; a < 3; ++a) t *= std::floor((static_cast<double>(hi[a]) - lo[a]) / c) + 1.0;
-    return t;
-  };
-  while (count(cs) > max_cells) cs *= 1.25;
-  cell_ = static_cast<float>(cs);
-  origin_ = {lo[0], lo[1], lo[2]};
-  int dims[3];
-  for (int a = 0; a < 3; ++a) dims[a] = static_cast<int>(std::floor((static_cast<double>(hi[a]) - lo[a]) / cs)) + 1;
-  nx_ = dims[0];
-  ny_ = dims[1];
-  nz_ = dims[2];
-  const float extent = std::max({std::fabs(lo[0]), std::fabs(lo[1]), std::fabs(lo[2]), std::fabs(hi[0]),
-                                 std::fabs(hi[1]), std::fabs(hi[2])});
-  margin_ = 4e-7f * (extent + cell_);
+  const GridShape shape = grid_shape(lo, hi, n_, cell_size);
+  cell_ = shape.cell;
+  origin_ = {shape.ox, shape.oy, shape.oz};
+  nx_ = shape.nx;
+  ny_ = shape.ny;
+  nz_ = shape.nz;
+  margin_ = shape.margin;
 
-  auto cell_of = [&](float v, float o, int n) {
-    const float f = (v - o) / cell_;
-    int i = f <= 0.0f ? 0 : static_cast<int>(f);
-    return i >= n ? n - 1 : i;
-  };
+  auto cell_of = [&](float v, float o, int n) { return grid_cell_of(v, o, cell_, n); };
   const std::size_t ncells = static_cast<std::size_t>(nx_) * ny_ * nz_;
   std::vector<std::uint32_t> cell_of_sphere(n_);
   cell_start_.assign(ncells + 1, 0);

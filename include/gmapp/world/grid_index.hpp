@@ -18,6 +18,18 @@
 
 namespace gmapp::world {
 
+/// A grid's shape: origin (the spheres' lower corner), cell edge, cells per axis, rounding margin.
+struct GridShape {
+  float ox = 0, oy = 0, oz = 0, cell = 1.0f, margin = 0.0f;
+  int nx = 1, ny = 1, nz = 1;
+};
+/// The most cells a grid over n spheres has: max(8·n, 2^16).
+inline std::size_t grid_max_cells(std::size_t n) { return std::max<std::size_t>(8 * n, 65536); }
+/// The shape of the grid over centres within [lo, hi] (n >= 1 spheres) for a requested cell edge:
+/// the cell grows by 1.25× until the grid has at most grid_max_cells(n) cells. GridIndex and the
+/// device-built snapshot both call this.
+GridShape grid_shape(const float lo[3], const float hi[3], std::size_t n, float cell_size);
+
 class GridIndex {
  public:
   /// SIMD padding of the sorted arrays: size() rounded up to kPad, plus kPad more. Padding spheres

@@ -87,4 +87,62 @@ GMAPP_HD GMAPP_INLINE void grid_row_run(const GridView& g, const GridQueryBox& b
   *e = g.cell_start[rowc + static_cast<std::uint32_t>(x1) + 1];
 }
 
+/// The cell of coordinate v along one axis (clamped to the grid: border cells extend to infinity).
+GMAPP_HD GMAPP_INLINE int grid_cell_of(float v, float o, float cell, int n) {
+  const float f = (v - o) / cell;
+  const int i = f <= 0.0f ? 0 : static_cast<int>(f);
+  return i >= n ? n - 1 : i;
+}
+
+/// Nearest other sphere centre of sorted sphere k of a grid (pos(j) gives centre j as three
+/// doubles), by growing shells of cells: a sphere in ring k+1 of the home cell is at least k·cell
+/// away, so the search stops once the best distance is <= k·cell. Ties go to the lower sorted
+/// index. Returns k when the grid holds no other sphere. Host (WorldSnapshot) and device (the
+/// device-built snapshot) run this same search.
+template <class Pos>
+GMAPP_HD inline std::uint32_t grid_nearest_other(const GridView& g, const Pos& pos, std::uint32_t k) {
+  const int dims[3] = {g.nx, g.ny, g.nz};
+  const int max_ring = dims[0] > dims[1] ? (dims[0] > dims[2] ? dims[0] : dims[2]) : (dims[1] > dims[2] ? dims[1] : dims[2]);
+  double pk[3];
+  pos(k, pk);
+  const int h[3] = {grid_cell_of(static_cast<float>(pk[0]), g.ox, g.cell, dims[0]),
+                    grid_cell_of(static_cast<float>(pk[1]), g.oy, g.cell, dims[1]),
+                    grid_cell_of(static_cast<float>(pk[2]), g.oz, g.cell, dims[2])};
+  double best = __builtin_huge_val();
+  std::uint32_t best_j = k;
+  for (int ring = 0; ring <= max_ring; ++ring) {
+    auto visit = [&](int ix, int iy, int iz) {
+      const std::uint32_t c = (static_cast<std::uint32_t>(iz) * static_cast<std::uint32_t>(dims[1]) + static_cast<std::uint32_t>(iy)) *
+                                  static_cast<std::uint32_t>(dims[0]) + static_cast<std::uint32_t>(ix);
+      for (std::uint32_t j = g.cell_start[c]; j < g.cell_start[c + 1]; ++j) {
+        if (j == k) continue;
+        double pj[3];
+        pos(j, pj);
+        const double ddx = pj[0] - pk[0], ddy = pj[1] - pk[1], ddz = pj[2] - pk[2];
+        const double d2 = ddx * ddx + ddy * ddy + ddz * ddz;
+        if (d2 < best || (d2 == best && j < best_j)) {
+          best = d2;
+          best_j = j;
+        }
+      }
+    };
+    const int z0 = -ring > -h[2] ? -ring : -h[2], z1 = ring < dims[2] - 1 - h[2] ? ring : dims[2] - 1 - h[2];
+    const int y0 = -ring > -h[1] ? -ring : -h[1], y1 = ring < dims[1] - 1 - h[1] ? ring : dims[1] - 1 - h[1];
+    const int x0 = -ring > -h[0] ? -ring : -h[0], x1 = ring < dims[0] - 1 - h[0] ? ring : dims[0] - 1 - h[0];
+    for (int dz = z0; dz <= z1; ++dz) {
+      for (int dy = y0; dy <= y1; ++dy) {
+        if (dz == ring || dz == -ring || dy == ring || dy == -ring) {
+          for (int dx = x0; dx <= x1; ++dx) visit(h[0] + dx, h[1] + dy, h[2] + dz);
+        } else {
+          if (-ring >= x0) visit(h[0] - ring, h[1] + dy, h[2] + dz);
+          if (ring <= x1 && ring != 0) visit(h[0] + ring, h[1] + dy, h[2] + dz);
+        }
+      }
+    }
+    const double reach = static_cast<double>(ring) * g.cell;
+    if (best <= reach * reach) break;
+  }
+  return best_j;
+}
+
 }  // namespace gmapp::world
