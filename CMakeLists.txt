@@ -45,6 +45,8 @@ if(GMAPP_WITH_CUDA)
   enable_language(CUDA)
   set(CMAKE_CUDA_STANDARD 17)
   find_package(CUDAToolkit REQUIRED)
+else()
+  target_sources(gmapp PRIVATE src/world/device_snapshot_stub.cpp)
 endif()
 if(GMAPP_WITH_FCL)
   find_package(fcl REQUIRED)
@@ -146,13 +148,14 @@ foreach(t IN LISTS GMAPP_SIMD_TARGETS)
 endforeach()
 
 if(GMAPP_WITH_CUDA)
-  target_sources(gmapp PRIVATE cuda/device.cu cuda/world.cu cuda/forces.cu cuda/rollout.cu cuda/perception.cu)
+  target_sources(gmapp PRIVATE cuda/device.cu cuda/world.cu cuda/device_snapshot.cu cuda/forces.cu cuda/rollout.cu cuda/perception.cu)
   target_include_directories(gmapp PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/exec ${CMAKE_CURRENT_SOURCE_DIR}/cuda
                                            ${CMAKE_CURRENT_SOURCE_DIR}/src/perception)
   # The rollouts are compared with the CPU planner's over 200 steps: no contraction into FMAs, so
   # the integration rounds like the host code (which is compiled without FMA).
-  # The perception kernels likewise, so that they find the CPU pipeline's voxels bit for bit.
-  set_source_files_properties(cuda/rollout.cu cuda/perception.cu PROPERTIES COMPILE_OPTIONS "--fmad=false")
+  # The perception kernels likewise, so that they find the CPU pipeline's voxels bit for bit, and the
+  # device-built snapshot, whose neighbour distances must round like WorldSnapshot's.
+  set_source_files_properties(cuda/rollout.cu cuda/perception.cu cuda/device_snapshot.cu PROPERTIES COMPILE_OPTIONS "--fmad=false")
   # Line info for compute-sanitizer and profilers; no effect on the generated code.
   target_compile_options(gmapp PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:-lineinfo>)
   target_compile_definitions(gmapp PRIVATE GMAPP_WITH_CUDA)

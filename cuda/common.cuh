@@ -12,6 +12,7 @@
 
 #include "gmapp/core/error.hpp"
 #include "gmapp/heuristics/list.hpp"
+#include "gmapp/world/device_snapshot.hpp"
 #include "gmapp/world/grid_view.hpp"
 #include "gmapp/world/snapshot.hpp"
 #include "kernels.hpp"
@@ -70,6 +71,44 @@ using DeviceBuffer = Buffer<T, DeviceMemory>;
 template <class T>
 using PinnedBuffer = Buffer<T, PinnedMemory>;
 
+}  // namespace gmapp::exec::detail
+
+namespace gmapp::world {
+/// A device snapshot's buffers (grow only: a refilled snapshot allocates nothing once sized) and
+/// the scratch of its build.
+struct DeviceSnapshot::Impl {
+  exec::detail::DeviceBuffer<float4> s, nn;
+  exec::detail::DeviceBuffer<std::uint32_t> cells, order;
+  exec::detail::DeviceWorldView view;
+  GridShape shape;
+  float max_radius = 0.0f;
+  std::uint32_t n = 0;
+  bool has_nn = false;
+  std::uint64_t id = 0;
+  cudaEvent_t ready = nullptr;       ///< recorded after the build, on the stream that built it
+  cudaStream_t own_stream = nullptr;  ///< make_device_snapshot's stream (null when built on a caller's)
+  // build scratch
+  exec::detail::DeviceBuffer<std::uint64_t> keys, keys_alt;
+  exec::detail::DeviceBuffer<std::uint32_t> idx, order_alt, fine_order, fine_cells;
+  exec::detail::DeviceBuffer<float4> fine_s;
+  exec::detail::DeviceBuffer<unsigned char> temp;
+  exec::detail::DeviceBuffer<int> bounds;
+  exec::detail::PinnedBuffer<int> bounds_h;
+
+  Impl();
+  ~Impl();
+  /// Builds from n device spheres (x, y, z, r) on stream st; records `ready`. Synchronises st once
+  /// (the grid's size, from the spheres' bounds, decides the allocations).
+  void build(const float4* in, std::uint32_t n, const SnapshotOptions& opt, cudaStream_t st);
+
+ private:
+  void sort_into_grid(const float4* in, std::uint32_t n, const GridShape& g, float4* out, std::uint32_t* order,
+                      std::uint32_t* cells, cudaStream_t st);
+};
+}  // namespace gmapp::world
+
+namespace gmapp::exec::detail {
+
 /// The world on the device, double-buffered: a new snapshot is staged in pinned memory and copied
 /// asynchronously on the upload stream into the slot not in use; work on the compute stream waits
 /// for that copy through an event. Buffers grow, never shrink: no allocation once sized.
@@ -81,8 +120,10 @@ class DeviceWorld {
   DeviceWorld& operator=(const DeviceWorld&) = delete;
   /// Uploads snap unless it is already current; `compute` then waits for the copy.
   void set(const world::SnapshotPtr& snap, cudaStream_t compute);
-  const DeviceWorldView& view() const { return slots_[cur_].view; }
-  bool has_world() const { return snap_ != nullptr; }
+  /// A world already on the device: no copy; `compute` waits for its build.
+  void set(const world::DeviceSnapshotPtr& snap, cudaStream_t compute);
+  const DeviceWorldView& view() const { return dev_ ? dev_->impl().view : slots_[cur_].view; }
+  bool has_world() const { return snap_ != nullptr || dev_ != nullptr; }
   const world::SnapshotPtr& snapshot() const { return snap_; }
 
  private:
@@ -98,6 +139,7 @@ class DeviceWorld {
   cudaStream_t upload_ = nullptr;
   cudaEvent_t done_ = nullptr;
   world::SnapshotPtr snap_;
+  world::DeviceSnapshotPtr dev_;
 };
 
 constexpr float kInf = __builtin_huge_valf();

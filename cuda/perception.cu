@@ -478,7 +478,7 @@ class Perception final : public CudaPerception {
       n_out = none ? 0u : (need > 0 ? nn[1] : nn[0]);
       keys_h_.reserve(std::max<std::uint32_t>(n_out, 1));
       spheres_h_.reserve(std::max<std::uint32_t>(n_out, 1));
-      if (n_out) {
+      if (n_out && s.host_world) {
         GMAPP_CUDA(cudaMemcpyAsync(keys_h_.p, out_keys, n_out * sizeof(std::uint64_t), cudaMemcpyDeviceToHost, stream_));
         GMAPP_CUDA(cudaMemcpyAsync(spheres_h_.p, spheres_d_.p, n_out * sizeof(float4), cudaMemcpyDeviceToHost, stream_));
       }
@@ -515,6 +515,22 @@ class Perception final : public CudaPerception {
     tm.voxelize = ms[1];
     tm.filter = ms[2];
     tm.spheres = ms[3];
+    // --- the planner's world, built where the spheres are -----------------------------------------
+    tm.device_world = 0;
+    if (s.device_world) {
+      const auto tw = Clock::now();
+      world::DeviceSnapshot& d = device_snapshot_for(out);
+      world::SnapshotOptions opt;
+      opt.cell_size = s.device_cell;
+      d.impl().build(spheres_d_.p, n_out, opt, stream_);
+      GMAPP_CUDA(cudaStreamSynchronize(stream_));
+      tm.device_world = std::chrono::duration<double, std::milli>(Clock::now() - tw).count();
+    }
+    if (!s.host_world) {
+      out.world = world::SphereWorld{};
+      keys_out.clear();
+      return;
+    }
     std::vector<float> sx(n_out), sy(n_out), sz(n_out), sr(n_out);
     for (std::uint32_t j = 0; j < n_out; ++j) {
       const float4 q = spheres_h_.p[j];
@@ -540,6 +556,23 @@ class Perception final : public CudaPerception {
     GMAPP_CUDA(cub::DeviceScan::ExclusiveSum(temp_d_.p, tb, in, out, static_cast<std::int64_t>(n), stream_));
   }
 
+  // A device snapshot nobody but this pipeline (and the result being refilled) holds, else a new
+  // one: the planner may still hold the previous frame's, and a pooled one is refilled in place.
+  world::DeviceSnapshot& device_snapshot_for(PipelineResult& out) {
+    for (auto& e : pool_) {
+      const long users = e.use_count() - (out.device_world.get() == e.get() ? 1 : 0);
+      if (users == 1) {
+        out.device_world = e;
+        return *e;
+      }
+    }
+    auto e = std::make_shared<world::DeviceSnapshot>(std::make_unique<world::DeviceSnapshot::Impl>());
+    if (pool_.size() < 4) pool_.push_back(e);
+    out.device_world = e;
+    return *e;
+  }
+
+  std::vector<std::shared_ptr<world::DeviceSnapshot>> pool_;
   struct Slot {
     DeviceBuffer<std::uint64_t> keys;
     std::uint32_t n = 0;

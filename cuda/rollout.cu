@@ -255,6 +255,7 @@ class Rollouts final : public CudaRollouts {
     if (own_) cudaStreamDestroy(own_);
   }
   void set_world(const world::SnapshotPtr& snapshot) override { world_.set(snapshot, stream_); }
+  void set_world(const world::DeviceSnapshotPtr& snapshot) override { world_.set(snapshot, stream_); }
   void set_agents(const std::vector<RolloutAgent>& agents, const RolloutSpec& spec) override {
     if (agents.empty() || spec.steps < 1) throw Error("CUDA rollouts: no agents or no steps");
     n_ = static_cast<int>(agents.size());

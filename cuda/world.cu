@@ -17,6 +17,7 @@ DeviceWorld::~DeviceWorld() {
 void DeviceWorld::set(const world::SnapshotPtr& snap, cudaStream_t compute) {
   if (!snap) throw Error("CUDA world: the snapshot is null");
   if (snap_ && snap_->id() == snap->id()) return;
+  dev_.reset();
   const world::GridIndex& g = snap->grid();
   const std::size_t n = g.size();
   if (n > 0xFFFFFFF0u) throw Error("CUDA world: more than 2^32 spheres");
@@ -33,7 +34,7 @@ void DeviceWorld::set(const world::SnapshotPtr& snap, cudaStream_t compute) {
     for (std::size_t i = 0; i < n; ++i) stage_nn_.p[i] = make_float4(snap->nn_x()[i], snap->nn_y()[i], snap->nn_z()[i], 0.0f);
   }
   // Work already queued on `compute` may still read the current slot: fill the other one, after it.
-  const int next = snap_ ? 1 - cur_ : cur_;
+  const int next = 1 - cur_;
   Slot& s = slots_[next];
   GMAPP_CUDA(cudaEventRecord(done_, compute));
   GMAPP_CUDA(cudaStreamWaitEvent(upload_, done_, 0));
@@ -56,6 +57,14 @@ void DeviceWorld::set(const world::SnapshotPtr& snap, cudaStream_t compute) {
   GMAPP_CUDA(cudaStreamWaitEvent(compute, done_, 0));
   cur_ = next;
   snap_ = snap;
+}
+
+void DeviceWorld::set(const world::DeviceSnapshotPtr& snap, cudaStream_t compute) {
+  if (!snap) throw Error("CUDA world: the device snapshot is null");
+  if (dev_ && dev_->id() == snap->id()) return;
+  GMAPP_CUDA(cudaStreamWaitEvent(compute, snap->impl().ready, 0));
+  dev_ = snap;
+  snap_.reset();
 }
 
 }  // namespace gmapp::exec::detail

@@ -34,7 +34,7 @@ include(GoogleTest)
 gtest_discover_tests(gmapp_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cpu)
 
 if(GMAPP_WITH_CUDA)
-  add_executable(gmapp_gpu_tests gpu/test_cuda.cpp gpu/test_perception_cuda.cpp)
+  add_executable(gmapp_gpu_tests gpu/test_cuda.cpp gpu/test_perception_cuda.cpp gpu/test_device_world.cpp)
   target_include_directories(gmapp_gpu_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_options(gmapp_gpu_tests PRIVATE ${GMAPP_WARNINGS})
   target_link_libraries(gmapp_gpu_tests PRIVATE gmapp GTest::gtest GTest::gtest_main)

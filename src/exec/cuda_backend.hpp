@@ -9,6 +9,7 @@
 #include "gmapp/exec/policy.hpp"
 #include "gmapp/planner/agent.hpp"
 #include "gmapp/planner/cost_terms.hpp"
+#include "gmapp/world/device_snapshot.hpp"
 #include "gmapp/world/snapshot.hpp"
 #include "kernels.hpp"
 
@@ -46,6 +47,8 @@ class CudaRollouts {
  public:
   virtual ~CudaRollouts() = default;
   virtual void set_world(const world::SnapshotPtr& snapshot) = 0;
+  /// A world built on the device (no upload).
+  virtual void set_world(const world::DeviceSnapshotPtr& snapshot) = 0;
   virtual void set_agents(const std::vector<RolloutAgent>& agents, const RolloutSpec& spec) = 0;
   /// Throws gmapp::Error if a force became non-finite (overflow without f_max).
   virtual void run(const planner::AgentState& start, const Motorf& goal, Motorf* poses, Twist<float>* twists,

@@ -120,6 +120,12 @@ void validate(const PipelineSettings& s) {
     throw Error("perception: unknown voxel_method");
   if (s.threads < 0 || s.threads > 256)
     throw Error("perception: threads must be in [0, 256] (0 = one a hardware thread; got " + std::to_string(s.threads) + ")");
+  if (s.device_world && s.device != PipelineDevice::cuda)
+    throw Error("perception: device_world needs device cuda (the CPU pipeline's world is on the host: use world::make_snapshot)");
+  if (!s.host_world && !s.device_world)
+    throw Error("perception: host_world off needs device_world on (the run would return no world at all)");
+  if (!(std::isfinite(s.device_cell) && s.device_cell > 0.0f))
+    throw Error("perception: device_cell must be a finite size > 0 m (got " + num(s.device_cell) + ")");
 }
 
 Pipeline::Pipeline(const PipelineSettings& s) : settings_(s) {

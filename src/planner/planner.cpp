@@ -39,6 +39,18 @@ void Planner::set_world(world::SnapshotPtr snapshot) {
   if (gpu_ && snapshot) gpu_->rollouts->set_world(snapshot);
 #endif
   engine_.set_world(std::move(snapshot));
+  device_world_.reset();
+}
+
+void Planner::set_world(world::DeviceSnapshotPtr snapshot) {
+  if (!snapshot) throw Error("planner: the device snapshot is null");
+  if (!gpu_)
+    throw Error("planner: a world in GPU memory needs the GPU rollouts (exec::cuda with point-mass agents); "
+                "use a host snapshot (world::make_snapshot) with this policy");
+#if defined(GMAPP_WITH_CUDA)
+  gpu_->rollouts->set_world(snapshot);
+#endif
+  device_world_ = std::move(snapshot);
 }
 
 Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& settings, const exec::Policy& policy)
@@ -122,7 +134,7 @@ const PlanResult& Planner::plan(const AgentState& s, const Motorf& goal) {
 }
 
 const PlanResult& Planner::plan(const RobotState& rs, const Motorf& goal) {
-  if (!engine_.world()) throw Error("planner: no world set");
+  if (!engine_.world() && !device_world_) throw Error("planner: no world set");
   const AgentState& s = rs.agent;
   if (!finite_state(s)) throw Error("planner: the robot state is not finite");
   const bool panda = settings_.robot.is_panda();

@@ -30,8 +30,10 @@ void nearest_offsets(const GridIndex& g, std::vector<float>& ox, std::vector<flo
 }
 }  // namespace
 
+std::uint64_t new_snapshot_id() { return g_next_id.fetch_add(1); }
+
 WorldSnapshot::WorldSnapshot(const SphereWorld& w, const SnapshotOptions& opt)
-    : grid_(w, opt.cell_size), has_nn_(opt.nearest_neighbours), id_(g_next_id.fetch_add(1)) {
+    : grid_(w, opt.cell_size), has_nn_(opt.nearest_neighbours), id_(new_snapshot_id()) {
   nn_x_.assign(grid_.padded_size(), 0.0f);
   nn_y_.assign(grid_.padded_size(), 0.0f);
   nn_z_.assign(grid_.padded_size(), 0.0f);

@@ -22,6 +22,7 @@
 #include "gmapp/robot/panda.hpp"
 #include "perception/real_files.hpp"
 #include "perception/synthetic_rig.hpp"
+#include "gpu/device_world_check.hpp"
 
 namespace gmapp::perception {
 namespace {
@@ -259,6 +260,54 @@ TEST(CudaPerception, RealFilesMatchTheCpu) {
     }
   }
   EXPECT_GT(files, 5);
+}
+
+}  // namespace
+}  // namespace gmapp::perception
+
+namespace gmapp::perception {
+namespace {
+
+// The pipeline's device world is the host snapshot of its spheres, bit for bit; without the host
+// copy the counts are the same and the world comes back empty; a result nobody else holds is
+// refilled in place, one a planner holds is not touched.
+TEST(CudaPerception, DeviceWorldIsTheSnapshotOfItsSpheres) {
+  GMAPP_NEED_GPU();
+  const Rig rig(23u);
+  for (bool crop : {true, false}) {
+    PipelineSettings s = rig_settings(crop);
+    s.device = PipelineDevice::cuda;
+    s.device_world = true;
+    Pipeline p(s);
+    p.set_robot_spheres(rig.robot);
+    PipelineResult r;
+    p.run(rig.depth_frames(), r);
+    ASSERT_TRUE(r.device_world);
+    ASSERT_GT(r.world.size(), 100u);
+    EXPECT_GT(r.timings.device_world, 0.0);
+    test::expect_same_snapshot(r.device_world->download(), *world::make_snapshot(r.world), crop ? "rig, crop" : "rig, no crop");
+    const world::SphereWorld depth_world = r.world;
+    const world::DeviceSnapshot* first = r.device_world.get();
+    const std::uint64_t id = r.device_world->id();
+    p.run(rig.depth_frames(), r);  // nobody else holds it: refilled in place, with a new id
+    EXPECT_EQ(r.device_world.get(), first);
+    EXPECT_NE(r.device_world->id(), id);
+    const world::DeviceSnapshotPtr held = r.device_world;  // a planner's copy
+    const world::DeviceSnapshotCopy before = held->download();
+    p.run(rig.cloud_frames(), r);
+    EXPECT_NE(r.device_world.get(), held.get());
+    EXPECT_EQ(held->download().x, before.x) << "a held snapshot must not change";
+
+    PipelineSettings d = s;
+    d.host_world = false;
+    Pipeline q(d);
+    q.set_robot_spheres(rig.robot);
+    PipelineResult e;
+    q.run(rig.depth_frames(), e);
+    EXPECT_EQ(e.world.size(), 0u);
+    EXPECT_EQ(e.counts.spheres, depth_world.size());
+    test::expect_same_snapshot(e.device_world->download(), *world::make_snapshot(depth_world), "rig, device only");
+  }
 }
 
 }  // namespace

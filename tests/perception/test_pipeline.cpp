@@ -334,6 +334,15 @@ TEST(PipelineSettings, BadSettingsThrow) {
   s = {};
   s.self_margin = -0.1f;
   throws(s, "self_margin");
+  s = {};
+  s.device_world = true;  // the CPU pipeline's world is on the host
+  throws(s, "device_world needs device cuda");
+  s = {};
+  s.host_world = false;
+  throws(s, "host_world off needs device_world on");
+  s = {};
+  s.device_cell = -1.0f;
+  throws(s, "device_cell must be");
   EXPECT_NO_THROW(Pipeline(PipelineSettings{}));
 }
 

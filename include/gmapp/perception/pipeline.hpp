@@ -17,6 +17,7 @@
 
 #include "gmapp/perception/io.hpp"
 #include "gmapp/perception/point_cloud.hpp"
+#include "gmapp/world/device_snapshot.hpp"
 #include "gmapp/world/sphere_world.hpp"
 
 namespace gmapp::perception {
@@ -46,6 +47,14 @@ struct PipelineSettings {
   /// CPU threads (the caller's included) for the per-point stages and the radix sort: 1 (default),
   /// up to 256, or 0 for one a hardware thread. Any number gives the same result.
   int threads = 1;
+  /// CUDA pipeline only: also build the planner's world on the device (PipelineResult::device_world:
+  /// grid index and neighbour offsets made there from the spheres, which never leave the GPU).
+  bool device_world = false;
+  /// With device_world: also copy the spheres back into PipelineResult::world (false: the host
+  /// world stays empty and only the counts come back).
+  bool host_world = true;
+  /// The device world's grid cell edge, m (as world::SnapshotOptions::cell_size).
+  float device_cell = 0.14f;
 };
 /// Throws gmapp::Error naming the field and the problem.
 void validate(const PipelineSettings& s);
@@ -69,10 +78,14 @@ struct PipelineCounts {
 /// the result to the host.
 struct PipelineTimings {
   double transform = 0, crop = 0, self_filter = 0, voxelize = 0, filter = 0, spheres = 0, total = 0;
+  double device_world = 0;  ///< building the device world (device_world on), within total
 };
 
 struct PipelineResult {
   world::SphereWorld world;
+  /// With PipelineSettings::device_world: the world in GPU memory, ready for Planner::set_world.
+  /// Refilled in place by the next run when nobody else holds it (no allocation once warm).
+  world::DeviceSnapshotPtr device_world;
   PipelineCounts counts;
   PipelineTimings timings;
 };

@@ -11,6 +11,7 @@
 #include "gmapp/planner/agent.hpp"
 #include "gmapp/planner/arm_agent.hpp"
 #include "gmapp/planner/costs.hpp"
+#include "gmapp/world/device_snapshot.hpp"
 
 namespace gmapp::planner {
 
@@ -75,6 +76,10 @@ class Planner {
   Planner& operator=(Planner&&) noexcept;
 
   void set_world(world::SnapshotPtr snapshot);
+  /// A world already in GPU memory (world::make_device_snapshot, or the CUDA perception pipeline's
+  /// PipelineResult::device_world): the rollouts read it where it is. Needs the GPU rollouts
+  /// (exec::cuda with point-mass agents, gpu_rollouts()); throws gmapp::Error otherwise or if null.
+  void set_world(world::DeviceSnapshotPtr snapshot);
   const world::SnapshotPtr& world() const { return engine_.world(); }
 
   /// One planning cycle from the robot state s towards goal. The result stays valid until the
@@ -105,6 +110,7 @@ class Planner {
   std::vector<float> totals_;
   struct Gpu;
   std::unique_ptr<Gpu> gpu_;
+  world::DeviceSnapshotPtr device_world_;  ///< the current world when it lives on the device
 };
 
 /// The paper's MULTI ensemble: each heuristic (apf, mfi, goal, obstacle, goal_obstacle, random)

@@ -41,6 +41,9 @@ class WorldSnapshot {
   std::uint64_t id_ = 0;
 };
 
+/// A new snapshot id (WorldSnapshot and DeviceSnapshot draw from the same counter).
+std::uint64_t new_snapshot_id();
+
 using SnapshotPtr = std::shared_ptr<const WorldSnapshot>;
 inline SnapshotPtr make_snapshot(const SphereWorld& w, const SnapshotOptions& opt = {}) {
   return std::make_shared<const WorldSnapshot>(w, opt);
