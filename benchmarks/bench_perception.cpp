@@ -6,14 +6,17 @@
 // BM_Pipeline/method:M/nocrop:C (M: 0 radix, 1 sort, 2 hash) runs the back-projected clouds and reports the total per frame
 // pair and, as counters, each stage's mean time (ms) and the stage counts; BM_BackProject the two back-projections;
 // BM_DepthPair/device:D/nocrop:C the depth pair itself, on the CPU (D = 0) or the CUDA pipeline (D = 1); threads:N the
-// CPU threads (PipelineSettings::threads; the CUDA pipeline ignores it).
+// CPU threads (PipelineSettings::threads; the CUDA pipeline ignores it). BM_PerceiveToPlan/route:R the depth pair to
+// one GPU planning cycle, the world handed over through the host (R = 0) or kept on the device (R = 1).
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <cstdio>
 #include <memory>
 
 #include "gmapp/perception/io.hpp"
 #include "gmapp/perception/pipeline.hpp"
+#include "gmapp/planner/planner.hpp"
 #include "gmapp/robot/panda.hpp"
 #include "perception/synthetic_rig.hpp"
 
@@ -139,6 +142,66 @@ void BM_DepthPair(benchmark::State& state) {
   measure(state, *p, frames);
 }
 BENCHMARK(BM_DepthPair)->ArgsProduct({{0, 1}, {0, 1}, {1, 2}})->ArgNames({"device", "nocrop", "threads"})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Sensor to plan on the GPU: the depth pair through the CUDA pipeline, the world into a CUDA
+// planner (MULTI, 11 × 200), one planning cycle. route:0 hands the world over through the host
+// (spheres copied back, WorldSnapshot built on the CPU, uploaded by Planner::set_world); route:1
+// keeps it on the device (PipelineSettings::device_world: grid index built there, no copy).
+// Counters: perceive_ms (pipeline run, incl. the device world build), handoff_ms (host snapshot +
+// set_world), plan_ms, and the spheres.
+void BM_PerceiveToPlan(benchmark::State& state) {
+  const Rig& r = rig();
+  const bool device = state.range(0) == 1;
+  PipelineSettings s = settings(VoxelMethod::radix, state.range(1) == 0);
+  s.device = PipelineDevice::cuda;
+  s.device_world = device;
+  s.host_world = !device;
+  std::unique_ptr<Pipeline> p;
+  std::unique_ptr<planner::Planner> pl;
+  try {
+    p = std::make_unique<Pipeline>(s);
+    auto agents = planner::multi_ensemble();
+    agents.resize(11);
+    pl = std::make_unique<planner::Planner>(agents, planner::PlannerSettings{}, exec::cuda);
+  } catch (const std::exception& e) {
+    state.SkipWithError(e.what());
+    return;
+  }
+  p->set_robot_spheres(r.robot);
+  const std::vector<SensorFrame> frames = {{&r.depth[0], r.cams[0].k, 0.001f, r.cams[0].pose},
+                                           {&r.depth[1], r.cams[1].k, 0.001f, r.cams[1].pose}};
+  planner::AgentState start;
+  start.pose = Motorf::from_translation({0.1f, -0.4f, 0.9f});
+  const Motorf goal = Motorf::from_translation({0.9f, 0.5f, 0.4f});
+  PipelineResult res;
+  double perceive = 0, handoff = 0, plan = 0;
+  using Clock = std::chrono::steady_clock;
+  const auto ms = [](Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
+  const auto cycle = [&] {
+    const auto t0 = Clock::now();
+    p->run(frames, res);
+    const auto t1 = Clock::now();
+    if (device)
+      pl->set_world(res.device_world);
+    else
+      pl->set_world(world::make_snapshot(res.world));
+    const auto t2 = Clock::now();
+    benchmark::DoNotOptimize(pl->plan(start, goal).best);
+    const auto t3 = Clock::now();
+    perceive += ms(t0, t1);
+    handoff += ms(t1, t2);
+    plan += ms(t2, t3);
+  };
+  cycle();  // warm-up
+  perceive = handoff = plan = 0;
+  for (auto _ : state) cycle();
+  const double n = static_cast<double>(state.iterations());
+  state.counters["perceive_ms"] = perceive / n;
+  state.counters["handoff_ms"] = handoff / n;
+  state.counters["plan_ms"] = plan / n;
+  state.counters["spheres"] = static_cast<double>(res.counts.spheres);
+}
+BENCHMARK(BM_PerceiveToPlan)->ArgsProduct({{0, 1}, {0, 1}})->ArgNames({"route", "nocrop"})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 
