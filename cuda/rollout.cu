@@ -71,18 +71,19 @@ struct RolloutArgs {
 // integrates it itself from the same summed force (the arithmetic is deterministic, so all copies
 // agree): no broadcast is needed. A step's force: each warp's partial sum goes to shared memory;
 // with one block an agent, after a block barrier every warp sums them all; with a cluster, warp 0
-// first sums its block's into one block partial, and after the cluster barrier every warp sums the
-// cluster's block partials through distributed shared memory. The barrier is split (arrive, then
-// wait), and what needs no obstacle force (the attractor, and the rotor half of the step, since
-// the repulsion has no torque) is computed between the two, while the other blocks catch up.
-// Partials are double-buffered by step parity (a warp can be at most one step ahead of the slowest
-// reader), and every warp sums in the same order, so every thread gets the same bits.
+// first sums its block's into one block partial and stores it into every block's inbox (remote
+// stores, before the barrier), and after the cluster barrier every warp sums its own inbox. The
+// barrier is split (arrive, then wait), and the rotor half of the step, which needs no obstacle
+// force (the repulsion has no torque), is computed between the two while the other blocks catch
+// up; the attractor, which needs none either, is computed before the walk. Partials are
+// double-buffered by step parity (a block can be at most one step ahead of the slowest), and every
+// warp sums in the same order, so every thread gets the same bits.
 template <int kThreads, bool kCluster>
 __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
   constexpr int kWarps = kThreads / 32;
   __shared__ GridTile<kThreads> tile;
   __shared__ float4 warp_part[2][kWarps];  // (f_x, f_y, f_z, min clearance) of each warp
-  __shared__ float4 block_part[2];         // the block's sum (clusters)
+  __shared__ float4 inbox[2][8];           // clusters: every block's sum, pushed here by its warp 0
   // The agent's neighbourhood, gathered into shared memory (a Verlet list with a skin): rebuilt
   // when the agent has moved more than the skin since the last gather, so every step visits a
   // superset of the spheres within its cutoff from shared memory instead of walking the grid.
@@ -99,6 +100,8 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
   const int lane = static_cast<int>(threadIdx.x & 31u), warp = static_cast<int>(threadIdx.x >> 5);
   const bool leader = rank == 0 && threadIdx.x == 0;
   planner::AgentState s = P.start;
+  // Blocks write into each other's shared memory from the first step on: all must have started.
+  if constexpr (kCluster) cluster.sync();
   with_heuristic(ag.query.heuristic, [&](auto h) {
     using H = decltype(h);
     PreparedQuery q = ag.query;
@@ -116,6 +119,8 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       if (P.profile && leader) c0 = clock64();
       set_motion(q, s.pose, s.twist);
       const AgentView<float> a = agent_view<float>(q);
+      // The attractor needs no obstacle either: computed here, its latency under the list loads.
+      const Wrench<float> fa = planner::attractor(gains, s, P.goal);
       ThreadSum t;
       if (P.skin > 0.0f && !(norm(a.p - built) <= P.skin)) {  // every thread decides alike
         iters = grid_gather<kThreads>(a.p, radius + P.skin, P.w, tile, rank, n_ranks, list,
@@ -139,10 +144,12 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       double fx = 0, fy = 0, fz = 0;
       float min_c = kInf;
       if constexpr (kCluster) {
-        if (warp == 0) {  // the block's partial
+        if (warp == 0) {  // the block's partial, pushed into every block's inbox (remote stores
+                          // before the barrier: after it, each warp reads its own shared memory)
           const float4 v = lane < kWarps ? part[lane] : make_float4(0.0f, 0.0f, 0.0f, kInf);
           const float bx = warp_sum(v.x), by = warp_sum(v.y), bz = warp_sum(v.z), bm = warp_min(v.w);
-          if (lane == 0) block_part[k & 1] = make_float4(bx, by, bz, bm);
+          if (lane < static_cast<int>(n_ranks))
+            *cluster.map(&inbox[k & 1][rank], static_cast<unsigned>(lane)) = make_float4(bx, by, bz, bm);
         }
         if (P.profile && leader) c2 = clock64();
         cluster.arrive();
@@ -150,13 +157,12 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
         if (P.profile && leader) c2 = clock64();
       }
       // What needs no obstacle: for clusters, while the other blocks reach the barrier.
-      const Wrench<float> fa = planner::attractor(gains, s, P.goal);
       const planner::PointMassHalfStep half = planner::rotate_point_mass(inertia, s, fa.torque, no_torque, P.dt);
       if constexpr (kCluster) cluster.wait();
       if (P.profile && leader) c3 = clock64();
       if constexpr (kCluster) {
         if (lane < static_cast<int>(n_ranks)) {
-          const float4 v = *cluster.map(&block_part[k & 1], static_cast<unsigned>(lane));
+          const float4 v = inbox[k & 1][lane];
           fx = v.x;
           fy = v.y;
           fz = v.z;
@@ -171,12 +177,19 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
           min_c = v.w;
         }
       }
-      for (int o = 16; o > 0; o >>= 1) {
+      // A butterfly over the lanes that hold a partial (every one of them ends with the same bits),
+      // then lane 0's sum to all.
+      const int width = kCluster ? static_cast<int>(n_ranks) : (kWarps < 32 ? kWarps : 32);
+      for (int o = width >> 1; o > 0; o >>= 1) {
         fx += __shfl_xor_sync(0xffffffffu, fx, o);
         fy += __shfl_xor_sync(0xffffffffu, fy, o);
         fz += __shfl_xor_sync(0xffffffffu, fz, o);
         min_c = fminf(min_c, __shfl_xor_sync(0xffffffffu, min_c, o));
       }
+      fx = __shfl_sync(0xffffffffu, fx, 0);
+      fy = __shfl_sync(0xffffffffu, fy, 0);
+      fz = __shfl_sync(0xffffffffu, fz, 0);
+      min_c = __shfl_sync(0xffffffffu, min_c, 0);
       clip_force(fx, fy, fz, q.f_max);
       if (P.profile && leader) c4 = clock64();
       const Vec3<float> f(static_cast<float>(fx), static_cast<float>(fy), static_cast<float>(fz));
@@ -200,7 +213,7 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
     if (P.profile && leader && agent == 0)
       for (int i = 0; i < 5; ++i) P.profile[i] = acc_p[i];
   });
-  // No block may exit while another can still read its partials through distributed shared memory.
+  // No block may exit while another can still write to it through distributed shared memory.
   if constexpr (kCluster) cluster.sync();
   if (leader) {  // the costs from the samples this thread wrote
     planner::CostAccumulator acc;
