@@ -83,19 +83,57 @@ void radix_sort(std::vector<K>& a, std::vector<K>& b, std::size_t n, int bits, e
   }
 }
 
-// Run-length of a sorted key array into distinct keys and their counts.
+// Run-length of a sorted key array into distinct keys and their counts. With T threads: slices
+// aligned to run starts, each written at its slice's start (a slice has at most as many runs as
+// keys), then moved down behind the slices before it — one pass over the keys either way.
 template <class K>
-void run_length(const K* k, std::size_t n, std::vector<std::uint64_t>& keys, std::vector<std::uint32_t>& counts) {
-  keys.clear();
-  counts.clear();
-  std::size_t i = 0;
-  while (i < n) {
-    std::size_t j = i + 1;
-    while (j < n && k[j] == k[i]) ++j;
-    keys.push_back(k[i]);
-    counts.push_back(static_cast<std::uint32_t>(j - i));
-    i = j;
+void run_length(const K* k, std::size_t n, std::vector<std::uint64_t>& keys, std::vector<std::uint32_t>& counts,
+                exec::detail::WorkerPool* pool = nullptr, int T = 1) {
+  if (T <= 1 || n < (std::size_t{1} << 14)) {
+    keys.clear();
+    counts.clear();
+    std::size_t i = 0;
+    while (i < n) {
+      std::size_t j = i + 1;
+      while (j < n && k[j] == k[i]) ++j;
+      keys.push_back(k[i]);
+      counts.push_back(static_cast<std::uint32_t>(j - i));
+      i = j;
+    }
+    return;
   }
+  std::vector<std::size_t> start(static_cast<std::size_t>(T) + 1), runs(static_cast<std::size_t>(T));
+  start[0] = 0;
+  start[static_cast<std::size_t>(T)] = n;
+  for (int t = 1; t < T; ++t) {
+    std::size_t b = std::max(n * static_cast<std::size_t>(t) / static_cast<std::size_t>(T), start[static_cast<std::size_t>(t) - 1]);
+    while (b > 0 && b < n && k[b] == k[b - 1]) ++b;
+    start[static_cast<std::size_t>(t)] = b;
+  }
+  keys.resize(n);
+  counts.resize(n);
+  parallel(pool, T, [&](int t) {
+    const std::size_t e = start[static_cast<std::size_t>(t) + 1];
+    std::size_t i = start[static_cast<std::size_t>(t)], w = i;
+    while (i < e) {
+      std::size_t j = i + 1;
+      while (j < e && k[j] == k[i]) ++j;
+      keys[w] = k[i];
+      counts[w] = static_cast<std::uint32_t>(j - i);
+      ++w;
+      i = j;
+    }
+    runs[static_cast<std::size_t>(t)] = w - start[static_cast<std::size_t>(t)];
+  });
+  std::size_t total = runs[0];
+  for (int t = 1; t < T; ++t) {
+    const std::size_t from = start[static_cast<std::size_t>(t)], m = runs[static_cast<std::size_t>(t)];
+    std::memmove(keys.data() + total, keys.data() + from, m * sizeof(std::uint64_t));
+    std::memmove(counts.data() + total, counts.data() + from, m * sizeof(std::uint32_t));
+    total += m;
+  }
+  keys.resize(total);
+  counts.resize(total);
 }
 
 }  // namespace
@@ -597,7 +635,7 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
             k32[i] = (static_cast<std::uint32_t>(ix[i] - lo[0]) * ny32 + static_cast<std::uint32_t>(iy[i] - lo[1])) * nz32 +
                      static_cast<std::uint32_t>(iz[i] - lo[2]);
           radix_sort(keys32_, tmp32_, n, bits, pool_.get(), T, radix_count_);
-          run_length(keys32_.data(), n, occ_keys_, occ_counts_);
+          run_length(keys32_.data(), n, occ_keys_, occ_counts_, pool_.get(), T);
         } else {
           if (keys_.size() < n) keys_.resize(n);
           kk = keys_.data();
@@ -605,7 +643,7 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
             kk[i] = (static_cast<std::uint64_t>(ix[i] - lo[0]) * ny + static_cast<std::uint64_t>(iy[i] - lo[1])) * nz +
                     static_cast<std::uint64_t>(iz[i] - lo[2]);
           radix_sort(keys_, tmp_, n, bits, pool_.get(), T, radix_count_);
-          run_length(keys_.data(), n, occ_keys_, occ_counts_);
+          run_length(keys_.data(), n, occ_keys_, occ_counts_, pool_.get(), T);
         }
         // Compact keys back to voxel keys, a slice a thread (32-bit divisions where they fit).
         const std::size_t nk = occ_keys_.size();
