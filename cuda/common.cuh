@@ -75,7 +75,9 @@ using PinnedBuffer = Buffer<T, PinnedMemory>;
 
 namespace gmapp::world {
 /// A device snapshot's buffers (grow only: a refilled snapshot allocates nothing once sized) and
-/// the scratch of its build.
+/// the scratch of its build. A pooled snapshot (the CUDA perception pipeline's) is refilled only
+/// when nobody else holds it; every reader (the rollouts) synchronises its stream before it
+/// returns, so a snapshot nobody holds has no queued reader either.
 struct DeviceSnapshot::Impl {
   exec::detail::DeviceBuffer<float4> s, nn;
   exec::detail::DeviceBuffer<std::uint32_t> cells, order;

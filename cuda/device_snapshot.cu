@@ -155,6 +155,7 @@ void DeviceSnapshot::Impl::sort_into_grid(const float4* in, std::uint32_t n, con
   std::size_t tb = 0;
   GMAPP_CUDA(cub::DeviceRadixSort::SortPairs(nullptr, tb, keys.p, keys_alt.p, idx.p, order_alt.p, static_cast<int>(n), 0,
                                              bits, st));
+  if (tb > temp.cap) GMAPP_CUDA(cudaStreamSynchronize(st));  // an earlier sort may still use the old scratch
   temp.reserve(tb);
   GMAPP_CUDA(cub::DeviceRadixSort::SortPairs(temp.p, tb, keys.p, keys_alt.p, idx.p, order_alt.p, static_cast<int>(n), 0,
                                              bits, st));
@@ -165,10 +166,16 @@ void DeviceSnapshot::Impl::sort_into_grid(const float4* in, std::uint32_t n, con
   GMAPP_CUDA(cudaMemcpyAsync(order, order_alt.p, n * sizeof(std::uint32_t), cudaMemcpyDeviceToDevice, st));
 }
 
-void DeviceSnapshot::Impl::build(const float4* in, std::uint32_t n, const SnapshotOptions& opt, cudaStream_t st) {
+namespace {
+void check_options(const SnapshotOptions& opt, std::size_t n) {
   if (!std::isfinite(opt.cell_size) || !(opt.cell_size > 0.0f))
     throw Error("grid cell size must be finite and > 0, got " + std::to_string(opt.cell_size));
-  if (n >= (std::uint32_t(1) << 31)) throw Error("device snapshot: too many spheres (" + std::to_string(n) + ")");
+  if (n >= (std::size_t(1) << 31)) throw Error("device snapshot: too many spheres (" + std::to_string(n) + ")");
+}
+}  // namespace
+
+void DeviceSnapshot::Impl::build(const float4* in, std::uint32_t n, const SnapshotOptions& opt, cudaStream_t st) {
+  check_options(opt, n);
   this->n = n;
   has_nn = opt.nearest_neighbours;
   id = new_snapshot_id();
@@ -266,10 +273,10 @@ DeviceSnapshotCopy DeviceSnapshot::download() const {
 
 DeviceSnapshotPtr make_device_snapshot(const SphereWorld& w, const SnapshotOptions& opt) {
   if (!exec::cuda_available()) throw Error("device snapshot: " + exec::cuda_unavailable_reason());
+  const std::size_t n = w.size();
+  check_options(opt, n);  // before anything is queued
   auto impl = std::make_unique<DeviceSnapshot::Impl>();
   GMAPP_CUDA(cudaStreamCreateWithFlags(&impl->own_stream, cudaStreamNonBlocking));
-  const std::size_t n = w.size();
-  if (n >= (std::size_t(1) << 31)) throw Error("device snapshot: too many spheres (" + std::to_string(n) + ")");
   exec::detail::PinnedBuffer<float4> stage;
   exec::detail::DeviceBuffer<float4> raw;
   stage.reserve(std::max<std::size_t>(n, 1));

@@ -20,9 +20,9 @@ GridShape grid_shape(const float lo[3], const float hi[3], std::size_t n, float 
   while (count(cs) > max_cells) cs *= 1.25;
   GridShape g;
   g.cell = static_cast<float>(cs);
-  g.ox = lo[0];
-  g.oy = lo[1];
-  g.oz = lo[2];
+  g.ox = lo[0] + 0.0f;  // -0 folded onto +0: the origin does not depend on which zero came first
+  g.oy = lo[1] + 0.0f;
+  g.oz = lo[2] + 0.0f;
   int dims[3];
   for (int a = 0; a < 3; ++a) dims[a] = static_cast<int>(std::floor((static_cast<double>(hi[a]) - lo[a]) / cs)) + 1;
   g.nx = dims[0];

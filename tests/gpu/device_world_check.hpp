@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <cstring>
 #include <string>
 
@@ -15,11 +16,16 @@ inline void expect_same_snapshot(const world::DeviceSnapshotCopy& d, const world
   const world::GridIndex& g = h.grid();
   const std::size_t n = g.size();
   ASSERT_EQ(d.x.size(), n) << what;
-  EXPECT_EQ(d.shape.cell, g.cell_size()) << what;
-  EXPECT_EQ(d.shape.ox, g.origin().x) << what;
-  EXPECT_EQ(d.shape.oy, g.origin().y) << what;
-  EXPECT_EQ(d.shape.oz, g.origin().z) << what;
-  EXPECT_EQ(d.shape.margin, g.margin()) << what;
+  const auto bits = [](float v) {
+    std::uint32_t u;
+    std::memcpy(&u, &v, sizeof u);
+    return u;
+  };
+  EXPECT_EQ(bits(d.shape.cell), bits(g.cell_size())) << what;
+  EXPECT_EQ(bits(d.shape.ox), bits(g.origin().x)) << what;
+  EXPECT_EQ(bits(d.shape.oy), bits(g.origin().y)) << what;
+  EXPECT_EQ(bits(d.shape.oz), bits(g.origin().z)) << what;
+  EXPECT_EQ(bits(d.shape.margin), bits(g.margin())) << what;
   EXPECT_EQ(d.shape.nx, g.nx()) << what;
   EXPECT_EQ(d.shape.ny, g.ny()) << what;
   EXPECT_EQ(d.shape.nz, g.nz()) << what;

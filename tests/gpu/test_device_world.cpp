@@ -44,6 +44,11 @@ TEST(DeviceSnapshot, EqualsTheHostSnapshotBitForBit) {
   two.add(-0.0f, 0.0f, 0.0f, 0.02f);  // -0: the host's sort compares floats
   two.add(0.0f, 0.0f, 0.0f, 0.02f);   // a duplicate centre
   worlds.push_back({"duplicates and -0", two});
+  SphereWorld zeros;  // +0 before -0: the lower corner is -0 or +0 depending on the order
+  zeros.add(0.0f, 0.0f, 0.0f, 0.02f);
+  zeros.add(-0.0f, -0.0f, -0.0f, 0.02f);
+  zeros.add(0.1f, 0.2f, 0.3f, 0.02f);
+  worlds.push_back({"+0 then -0", zeros});
   for (std::size_t n : {33u, 1000u, 100003u})
     worlds.push_back({"random " + std::to_string(n), test::random_world(n, static_cast<std::uint32_t>(n) + 3)});
   worlds.push_back({"lattice", lattice(60, 40, 30, 0.02f)});
