@@ -589,11 +589,13 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
 
     switch (st.voxel_method) {
       case VoxelMethod::sort:
+        voxel_path_ = "sort";
         std::sort(keys_.begin(), keys_.begin() + static_cast<std::ptrdiff_t>(n));
         run_length(keys_.data(), n, occ_keys_, occ_counts_);
         break;
       case VoxelMethod::radix: {
         if (n == 0) {
+          voxel_path_ = "none";
           occ_keys_.clear();
           occ_counts_.clear();
           break;
@@ -611,6 +613,7 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
           // Few cells for the points (a coarse voxel, a compact cloud): count into a dense grid in
           // compact-key order and read the occupied cells back in that order — the radix sort's
           // result without sorting. Counts saturate at 65535 (min_points is at most that here).
+          voxel_path_ = "dense";
           dense_.assign(static_cast<std::size_t>(cells), 0);
           std::uint16_t* d = dense_.data();
           const auto ny32 = static_cast<std::uint32_t>(ny), nz32 = static_cast<std::uint32_t>(nz);
@@ -631,12 +634,68 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
           if (keys32_.size() < n) keys32_.resize(n);
           std::uint32_t* k32 = keys32_.data();
           const auto ny32 = static_cast<std::uint32_t>(ny), nz32 = static_cast<std::uint32_t>(nz);
-          for (std::size_t i = 0; i < n; ++i)
-            k32[i] = (static_cast<std::uint32_t>(ix[i] - lo[0]) * ny32 + static_cast<std::uint32_t>(iy[i] - lo[1])) * nz32 +
-                     static_cast<std::uint32_t>(iz[i] - lo[2]);
-          radix_sort(keys32_, tmp32_, n, bits, pool_.get(), T, radix_count_);
-          run_length(keys32_.data(), n, occ_keys_, occ_counts_, pool_.get(), T);
+          parallel(pool_.get(), T, [&](int t) {
+            for (std::size_t i = n * t / T; i < n * (t + 1) / T; ++i)
+              k32[i] = (static_cast<std::uint32_t>(ix[i] - lo[0]) * ny32 + static_cast<std::uint32_t>(iy[i] - lo[1])) * nz32 +
+                       static_cast<std::uint32_t>(iz[i] - lo[2]);
+          });
+          // Occupancy only, where min_points is 1 (a voxel's count then does not matter) and the
+          // points are coherent (a depth image's neighbours fall into nearby cells; measured on
+          // every 8th consecutive pair): one bit a cell in compact-key order, set by the thread
+          // that owns its word range, read back in order — the sorted distinct keys without a
+          // sort. Scattered points (a random cloud) miss the cache on every bit and sort faster.
+          // Words are cleared as they are read, so the bitmap is all zeros between runs.
+          bool bitmap = st.min_points == 1 && cells <= (std::uint64_t{1} << 31) && cells <= 128 * static_cast<std::uint64_t>(n);
+          if (bitmap) {
+            std::size_t pairs = 0, near = 0;
+            for (std::size_t i = 8; i < n; i += 8, ++pairs) near += (k32[i] > k32[i - 1] ? k32[i] - k32[i - 1] : k32[i - 1] - k32[i]) < 512u;
+            bitmap = 2 * near >= pairs;
+          }
+          voxel_path_ = bitmap ? "bitmap" : "radix32";
+          if (bitmap) {
+            const std::size_t words = static_cast<std::size_t>((cells + 63) / 64);
+            if (occupancy_.size() < words) occupancy_.resize(words, 0);
+            std::uint64_t* bm = occupancy_.data();
+            const auto word_begin = [&](int t) { return words * static_cast<std::size_t>(t) / static_cast<std::size_t>(T); };
+            parallel(pool_.get(), T, [&](int t) {
+              const std::uint64_t b0 = std::uint64_t{word_begin(t)} * 64, b1 = std::uint64_t{word_begin(t + 1)} * 64;
+              if (T == 1) {
+                for (std::size_t i = 0; i < n; ++i) bm[k32[i] >> 6] |= std::uint64_t{1} << (k32[i] & 63u);
+              } else {
+                for (std::size_t i = 0; i < n; ++i) {
+                  const std::uint32_t k = k32[i];
+                  if (k >= b0 && k < b1) bm[k >> 6] |= std::uint64_t{1} << (k & 63u);
+                }
+              }
+            });
+            std::vector<std::size_t> found(static_cast<std::size_t>(T) + 1, 0);
+            parallel(pool_.get(), T, [&](int t) {
+              std::size_t c = 0;
+              for (std::size_t w = word_begin(t); w < word_begin(t + 1); ++w) c += static_cast<std::size_t>(__builtin_popcountll(bm[w]));
+              found[static_cast<std::size_t>(t) + 1] = c;
+            });
+            for (int t = 0; t < T; ++t) found[static_cast<std::size_t>(t) + 1] += found[static_cast<std::size_t>(t)];
+            occ_keys_.resize(found[static_cast<std::size_t>(T)]);
+            occ_counts_.assign(occ_keys_.size(), 1u);  // occupied (counts are not kept: min_points is 1)
+            std::uint64_t* okk = occ_keys_.data();
+            parallel(pool_.get(), T, [&](int t) {
+              std::size_t o = found[static_cast<std::size_t>(t)];
+              for (std::size_t w = word_begin(t); w < word_begin(t + 1); ++w) {
+                std::uint64_t v = bm[w];
+                if (v == 0) continue;
+                bm[w] = 0;
+                while (v) {
+                  okk[o++] = std::uint64_t{w} * 64 + static_cast<std::uint64_t>(__builtin_ctzll(v));
+                  v &= v - 1;
+                }
+              }
+            });
+          } else {
+            radix_sort(keys32_, tmp32_, n, bits, pool_.get(), T, radix_count_);
+            run_length(keys32_.data(), n, occ_keys_, occ_counts_, pool_.get(), T);
+          }
         } else {
+          voxel_path_ = "radix64";
           if (keys_.size() < n) keys_.resize(n);
           kk = keys_.data();
           for (std::size_t i = 0; i < n; ++i)
@@ -668,6 +727,7 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
         break;
       }
       case VoxelMethod::hash: {
+        voxel_path_ = "hash";
         // Open addressing, linear probing, load <= 1/2; ~0 marks an empty slot (no real key has
         // all 64 bits set: bit 63 is always 0).
         constexpr std::uint64_t kEmpty = ~std::uint64_t{0};

@@ -105,6 +105,52 @@ TEST(PipelineVoxel, MatchesBruteForceOnRandomClouds) {
   }
 }
 
+// A raster over a wavy surface (consecutive points in nearby voxels, as from a depth image) with
+// min_points 1 takes the occupancy bitmap; a random cloud of the same box and the same points in
+// shuffled order sort instead. All give the brute-force voxels, with any number of threads.
+TEST(PipelineVoxel, CoherentCloudTakesTheOccupancyBitmapAndMatches) {
+  PointCloud raster;
+  for (int v = 0; v < 220; ++v)
+    for (int u = 0; u < 300; ++u) {
+      raster.x.push_back(-0.4f + 0.004f * static_cast<float>(u));
+      raster.y.push_back(0.1f + 0.0037f * static_cast<float>(v));
+      raster.z.push_back(0.3f * std::sin(0.02f * static_cast<float>(u)) + 0.2f * std::cos(0.03f * static_cast<float>(v)));
+    }
+  PointCloud shuffled = raster;
+  std::mt19937 rng(5);
+  for (std::size_t i = shuffled.size() - 1; i > 0; --i) {
+    const std::size_t j = std::uniform_int_distribution<std::size_t>(0, i)(rng);
+    std::swap(shuffled.x[i], shuffled.x[j]);
+    std::swap(shuffled.y[i], shuffled.y[j]);
+    std::swap(shuffled.z[i], shuffled.z[j]);
+  }
+  const float voxel = 0.01f;
+  for (int min_points : {1, 2}) {
+    for (const PointCloud* c : {&raster, &shuffled}) {
+      const auto ref = reference_voxels({c}, voxel);
+      std::vector<std::uint64_t> keys1;
+      for (int threads : {1, 2, 3}) {
+        PipelineSettings s;
+        s.voxel = voxel;
+        s.min_points = min_points;
+        s.threads = threads;
+        Pipeline p(s);
+        PipelineResult r;
+        for (int run = 0; run < 2; ++run) {  // the bitmap must be clean again for the second run
+          p.run({{c, Motorf()}}, r);
+          const std::string what = std::string(c == &raster ? "raster" : "shuffled") + " min_points " +
+                                   std::to_string(min_points) + " threads " + std::to_string(threads);
+          const bool want_bitmap = c == &raster && min_points == 1;
+          EXPECT_STREQ(p.last_voxel_path(), want_bitmap ? "bitmap" : "radix32") << what;
+          expect_world_matches(r, ref, voxel, min_points, what.c_str());
+          if (threads == 1 && run == 0) keys1 = p.last_keys();
+          EXPECT_EQ(p.last_keys(), keys1) << what;
+        }
+      }
+    }
+  }
+}
+
 TEST(PipelineVoxel, BoundariesAndNegativeCoordinates) {
   // Points exactly on voxel faces (multiples of the voxel edge) belong to the voxel above: floor.
   PointCloud c;
@@ -465,12 +511,14 @@ TEST(PipelineThreads, AnyNumberGivesTheOneThreadResult) {
   const std::vector<SensorFrame> frames = {{&a, Motorf()},
                                            {&d, Intrinsics{40, 40, 26, 20}, 0.001f, Motorf::from_translation({0.1f, 0, 0})},
                                            {&b, Motorf(Rotor<float>::from_rotation_vector({0.2f, 0.1f, -0.3f}), {0.3f, 0, 0})}};
+  // Voxels of 11 mm (radix sort), 6 cm (with min_points 1: the occupancy bitmap) and 30 cm (dense counts).
   for (VoxelMethod m : kMethods)
-    for (float voxel : {0.011f, 0.3f}) {
+    for (float voxel : {0.011f, 0.06f, 0.3f})
+    for (int min_points : {1, 2}) {
       PipelineSettings s;
       s.voxel = voxel;
       s.voxel_method = m;
-      s.min_points = 2;
+      s.min_points = min_points;
       s.persistence = 2;
       s.crop = {-2.0f, -2.5f, -2.0f, 2.0f, 2.0f, 1e7f};
       std::vector<Pipeline> pipes;

@@ -154,6 +154,11 @@ class Pipeline {
   void run(const std::vector<SensorFrame>& frames, PipelineResult& out);
   /// The keys of the spheres of the last run (sorted), one per sphere.
   const std::vector<std::uint64_t>& last_keys() const { return out_keys_; }
+  /// How the CPU pipeline's last run found the occupied voxels: "sort", "hash", or for the radix
+  /// method "dense" (counts in a grid over a compact index box), "bitmap" (occupancy bits; min_points
+  /// 1 and coherent points), "radix32" or "radix64" (the key width sorted), "none" (no point left); "" before a run and on
+  /// the CUDA pipeline. Every path gives the same voxels; this says which one paid.
+  const char* last_voxel_path() const { return voxel_path_; }
   /// Forgets the persistence history.
   void reset();
   const PipelineSettings& settings() const { return settings_; }
@@ -173,6 +178,8 @@ class Pipeline {
   std::vector<std::uint64_t> keys_, tmp_, occ_keys_, out_keys_, cur_;
   std::vector<std::uint32_t> keys32_, tmp32_;
   std::vector<std::uint16_t> dense_;  ///< radix method, small index boxes: per-cell counts (saturating)
+  const char* voxel_path_ = "";
+  std::vector<std::uint64_t> occupancy_;  ///< radix method, min_points 1: one bit a cell (all zero between runs)
   std::vector<std::int32_t> ix_, iy_, iz_;
   std::vector<std::uint32_t> occ_counts_;
   std::vector<std::uint64_t> hash_keys_;
