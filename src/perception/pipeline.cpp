@@ -635,9 +635,16 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
           std::uint32_t* k32 = keys32_.data();
           const auto ny32 = static_cast<std::uint32_t>(ny), nz32 = static_cast<std::uint32_t>(nz);
           parallel(pool_.get(), T, [&](int t) {
-            for (std::size_t i = n * t / T; i < n * (t + 1) / T; ++i)
-              k32[i] = (static_cast<std::uint32_t>(ix[i] - lo[0]) * ny32 + static_cast<std::uint32_t>(iy[i] - lo[1])) * nz32 +
-                       static_cast<std::uint32_t>(iz[i] - lo[2]);
+            // Locals and restrict: the compiler vectorises this only when it may assume no aliasing.
+            const std::int32_t* __restrict X = ix;
+            const std::int32_t* __restrict Y = iy;
+            const std::int32_t* __restrict Z = iz;
+            std::uint32_t* __restrict K = k32;
+            const std::int32_t l0 = lo[0], l1 = lo[1], l2 = lo[2];
+            const std::size_t i1 = n * (t + 1) / T;
+            for (std::size_t i = n * t / T; i < i1; ++i)
+              K[i] = (static_cast<std::uint32_t>(X[i] - l0) * ny32 + static_cast<std::uint32_t>(Y[i] - l1)) * nz32 +
+                     static_cast<std::uint32_t>(Z[i] - l2);
           });
           // Occupancy only, where min_points is 1 (a voxel's count then does not matter) and the
           // points are coherent (a depth image's neighbours fall into nearby cells; measured on
