@@ -656,7 +656,7 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
           if (bitmap) {
             std::size_t pairs = 0, near = 0;
             for (std::size_t i = 8; i < n; i += 8, ++pairs) near += (k32[i] > k32[i - 1] ? k32[i] - k32[i - 1] : k32[i - 1] - k32[i]) < 512u;
-            bitmap = 2 * near >= pairs;
+            bitmap = 8 * near >= 3 * pairs;  // at least 3 in 8 (the fused rig cloud at 1 cm: 48 %; a random cloud: ~0)
           }
           voxel_path_ = bitmap ? "bitmap" : "radix32";
           if (bitmap) {
