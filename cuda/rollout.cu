@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <string>
 #include <vector>
 
 #include "common.cuh"
@@ -65,25 +66,30 @@ struct RolloutArgs {
   int* error;  ///< set to agent + 1 when a force was not finite
   float skin;  ///< Verlet-list skin, m (0 = walk the grid every step)
   unsigned long long* profile;  ///< null, or 6 cycle counters (GMAPP_CUDA_PROFILE=1): per-phase sums of the leader
+  bool push;  ///< the push exchange of block partials (GMAPP_CUDA_EXCHANGE=push), else pull
 };
 
 // Every thread of every block of the agent's cluster holds the agent's state in registers and
 // integrates it itself from the same summed force (the arithmetic is deterministic, so all copies
 // agree): no broadcast is needed. A step's force: each warp's partial sum goes to shared memory;
 // with one block an agent, after a block barrier every warp sums them all; with a cluster, warp 0
-// first sums its block's into one block partial and stores it into every block's inbox (remote
-// stores, before the barrier), and after the cluster barrier every warp sums its own inbox. The
-// barrier is split (arrive, then wait), and the rotor half of the step, which needs no obstacle
-// force (the repulsion has no torque), is computed between the two while the other blocks catch
-// up; the attractor, which needs none either, is computed before the walk. Partials are
-// double-buffered by step parity (a block can be at most one step ahead of the slowest), and every
-// warp sums in the same order, so every thread gets the same bits.
+// first sums its block's into one block partial, and after the cluster barrier every warp sums the
+// cluster's block partials through distributed shared memory. The barrier is split (arrive, then
+// wait), and what needs no obstacle force (the attractor, and the rotor half of the step, since
+// the repulsion has no torque) is computed between the two, while the other blocks catch up.
+// Partials are double-buffered by step parity (a block can be at most one step ahead of the
+// slowest reader), and every warp sums in the same order, so every thread gets the same bits.
+// The push exchange (GMAPP_CUDA_EXCHANGE=push; not yet measured on a card, so not the default):
+// warp 0 stores its block partial into every block's inbox before the barrier (remote stores), so
+// that after it each warp reads its own shared memory; the attractor moves before the walk (under
+// the list loads), and the butterfly spans only the lanes that hold a partial. Same bits.
 template <int kThreads, bool kCluster>
 __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
   constexpr int kWarps = kThreads / 32;
   __shared__ GridTile<kThreads> tile;
   __shared__ float4 warp_part[2][kWarps];  // (f_x, f_y, f_z, min clearance) of each warp
-  __shared__ float4 inbox[2][8];           // clusters: every block's sum, pushed here by its warp 0
+  __shared__ float4 block_part[2];         // the block's sum (clusters, pull exchange)
+  __shared__ float4 inbox[2][8];           // clusters, push exchange: every block's sum, stored here by its warp 0
   // The agent's neighbourhood, gathered into shared memory (a Verlet list with a skin): rebuilt
   // when the agent has moved more than the skin since the last gather, so every step visits a
   // superset of the spheres within its cutoff from shared memory instead of walking the grid.
@@ -100,8 +106,9 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
   const int lane = static_cast<int>(threadIdx.x & 31u), warp = static_cast<int>(threadIdx.x >> 5);
   const bool leader = rank == 0 && threadIdx.x == 0;
   planner::AgentState s = P.start;
-  // Blocks write into each other's shared memory from the first step on: all must have started.
-  if constexpr (kCluster) cluster.sync();
+  // Push: blocks write into each other's shared memory from the first step on; all must have started.
+  if constexpr (kCluster)
+    if (P.push) cluster.sync();
   with_heuristic(ag.query.heuristic, [&](auto h) {
     using H = decltype(h);
     PreparedQuery q = ag.query;
@@ -119,8 +126,9 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       if (P.profile && leader) c0 = clock64();
       set_motion(q, s.pose, s.twist);
       const AgentView<float> a = agent_view<float>(q);
-      // The attractor needs no obstacle either: computed here, its latency under the list loads.
-      const Wrench<float> fa = planner::attractor(gains, s, P.goal);
+      // Push: the attractor (it needs no obstacle) here, its latency under the list loads.
+      Wrench<float> fa;
+      if (P.push) fa = planner::attractor(gains, s, P.goal);
       ThreadSum t;
       if (P.skin > 0.0f && !(norm(a.p - built) <= P.skin)) {  // every thread decides alike
         iters = grid_gather<kThreads>(a.p, radius + P.skin, P.w, tile, rank, n_ranks, list,
@@ -144,12 +152,15 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       double fx = 0, fy = 0, fz = 0;
       float min_c = kInf;
       if constexpr (kCluster) {
-        if (warp == 0) {  // the block's partial, pushed into every block's inbox (remote stores
-                          // before the barrier: after it, each warp reads its own shared memory)
+        if (warp == 0) {  // the block's partial (push: into every block's inbox, before the barrier)
           const float4 v = lane < kWarps ? part[lane] : make_float4(0.0f, 0.0f, 0.0f, kInf);
           const float bx = warp_sum(v.x), by = warp_sum(v.y), bz = warp_sum(v.z), bm = warp_min(v.w);
-          if (lane < static_cast<int>(n_ranks))
-            *cluster.map(&inbox[k & 1][rank], static_cast<unsigned>(lane)) = make_float4(bx, by, bz, bm);
+          if (P.push) {
+            if (lane < static_cast<int>(n_ranks))
+              *cluster.map(&inbox[k & 1][rank], static_cast<unsigned>(lane)) = make_float4(bx, by, bz, bm);
+          } else if (lane == 0) {
+            block_part[k & 1] = make_float4(bx, by, bz, bm);
+          }
         }
         if (P.profile && leader) c2 = clock64();
         cluster.arrive();
@@ -157,12 +168,13 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
         if (P.profile && leader) c2 = clock64();
       }
       // What needs no obstacle: for clusters, while the other blocks reach the barrier.
+      if (!P.push) fa = planner::attractor(gains, s, P.goal);
       const planner::PointMassHalfStep half = planner::rotate_point_mass(inertia, s, fa.torque, no_torque, P.dt);
       if constexpr (kCluster) cluster.wait();
       if (P.profile && leader) c3 = clock64();
       if constexpr (kCluster) {
         if (lane < static_cast<int>(n_ranks)) {
-          const float4 v = inbox[k & 1][lane];
+          const float4 v = P.push ? inbox[k & 1][lane] : *cluster.map(&block_part[k & 1], static_cast<unsigned>(lane));
           fx = v.x;
           fy = v.y;
           fz = v.z;
@@ -177,19 +189,25 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
           min_c = v.w;
         }
       }
-      // A butterfly over the lanes that hold a partial (every one of them ends with the same bits),
-      // then lane 0's sum to all.
-      const int width = kCluster ? static_cast<int>(n_ranks) : (kWarps < 32 ? kWarps : 32);
-      for (int o = width >> 1; o > 0; o >>= 1) {
+      // A butterfly (every lane ends with the same bits); push: over the lanes that hold a
+      // partial only, then lane 0's sum to all.
+      const auto butterfly = [&](int o) {
         fx += __shfl_xor_sync(0xffffffffu, fx, o);
         fy += __shfl_xor_sync(0xffffffffu, fy, o);
         fz += __shfl_xor_sync(0xffffffffu, fz, o);
         min_c = fminf(min_c, __shfl_xor_sync(0xffffffffu, min_c, o));
+      };
+      if (!P.push) {
+#pragma unroll
+        for (int o = 16; o > 0; o >>= 1) butterfly(o);
+      } else {
+        const int width = kCluster ? static_cast<int>(n_ranks) : (kWarps < 32 ? kWarps : 32);
+        for (int o = width >> 1; o > 0; o >>= 1) butterfly(o);
+        fx = __shfl_sync(0xffffffffu, fx, 0);
+        fy = __shfl_sync(0xffffffffu, fy, 0);
+        fz = __shfl_sync(0xffffffffu, fz, 0);
+        min_c = __shfl_sync(0xffffffffu, min_c, 0);
       }
-      fx = __shfl_sync(0xffffffffu, fx, 0);
-      fy = __shfl_sync(0xffffffffu, fy, 0);
-      fz = __shfl_sync(0xffffffffu, fz, 0);
-      min_c = __shfl_sync(0xffffffffu, min_c, 0);
       clip_force(fx, fy, fz, q.f_max);
       if (P.profile && leader) c4 = clock64();
       const Vec3<float> f(static_cast<float>(fx), static_cast<float>(fy), static_cast<float>(fz));
@@ -213,7 +231,7 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
     if (P.profile && leader && agent == 0)
       for (int i = 0; i < 5; ++i) P.profile[i] = acc_p[i];
   });
-  // No block may exit while another can still write to it through distributed shared memory.
+  // No block may exit while another can still read or write its shared memory.
   if constexpr (kCluster) cluster.sync();
   if (leader) {  // the costs from the samples this thread wrote
     planner::CostAccumulator acc;
@@ -245,6 +263,12 @@ class Rollouts final : public CudaRollouts {
     GMAPP_CUDA(cudaDeviceGetAttribute(&cc_major_, cudaDevAttrComputeCapabilityMajor, dev));
     GMAPP_CUDA(cudaDeviceGetAttribute(&sms_, cudaDevAttrMultiProcessorCount, dev));
     if (const char* e = std::getenv("GMAPP_CUDA_PROFILE")) profile_ = std::atoi(e) != 0;
+    // For tuning: GMAPP_CUDA_EXCHANGE=push|pull, how the blocks of a cluster share their partials.
+    if (const char* e = std::getenv("GMAPP_CUDA_EXCHANGE")) {
+      const std::string v = e;
+      if (v != "push" && v != "pull") throw Error("GMAPP_CUDA_EXCHANGE must be push or pull");
+      push_ = v == "push";
+    }
     // For tuning: GMAPP_CUDA_SKIN=metres (0 = walk the grid every step).
     if (const char* e = std::getenv("GMAPP_CUDA_SKIN")) {
       skin_ = static_cast<float>(std::atof(e));
@@ -328,6 +352,7 @@ class Rollouts final : public CudaRollouts {
     a.error = error_d_.p;
     a.profile = profile_ ? profile_d_.p : nullptr;
     a.skin = skin_;
+    a.push = push_;
     GMAPP_CUDA(cudaMemsetAsync(error_d_.p, 0, sizeof(int), stream_));
     cudaLaunchConfig_t cfg = {};
     cfg.gridDim = dim3(static_cast<unsigned>(n_ * blocks_));
@@ -375,6 +400,7 @@ class Rollouts final : public CudaRollouts {
   int threads_ = 512;
   bool profile_ = false;
   float skin_ = 0.1f;
+  bool push_ = false;
   DeviceBuffer<unsigned long long> profile_d_;
   int forced_ = 0, blocks_ = 1, cc_major_ = 0, sms_ = 1, n_ = 0;
   RolloutSpec spec_;
