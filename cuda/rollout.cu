@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -67,6 +68,9 @@ struct RolloutArgs {
   float skin;  ///< Verlet-list skin, m (0 = walk the grid every step)
   unsigned long long* profile;  ///< null, or 6 cycle counters (GMAPP_CUDA_PROFILE=1): per-phase sums of the leader
   bool push;  ///< the push exchange of block partials (GMAPP_CUDA_EXCHANGE=push), else pull
+  /// Null, or the rotor halves of every step computed on the host (GMAPP_CUDA_ANGULAR=host):
+  /// agent class c, step k at c·steps + k (planner::point_mass_rotor_halves).
+  const planner::PointMassHalfStep* halves;
 };
 
 // Every thread of every block of the agent's cluster holds the agent's state in registers and
@@ -126,9 +130,17 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       if (P.profile && leader) c0 = clock64();
       set_motion(q, s.pose, s.twist);
       const AgentView<float> a = agent_view<float>(q);
+      // Host rotor halves: this step's, loaded now, used after the walk.
+      planner::PointMassHalfStep host_half{};
+      if (P.halves && k + 1 < P.steps) host_half = P.halves[static_cast<std::size_t>(ag.angular_class) * P.steps + k];
       // Push: the attractor (it needs no obstacle) here, its latency under the list loads.
       Wrench<float> fa;
-      if (P.push) fa = planner::attractor(gains, s, P.goal);
+      if (P.push) {
+        if (P.halves)
+          fa.force = planner::attractor_force(gains, s, P.goal);
+        else
+          fa = planner::attractor(gains, s, P.goal);
+      }
       ThreadSum t;
       if (P.skin > 0.0f && !(norm(a.p - built) <= P.skin)) {  // every thread decides alike
         iters = grid_gather<kThreads>(a.p, radius + P.skin, P.w, tile, rank, n_ranks, list,
@@ -168,8 +180,14 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
         if (P.profile && leader) c2 = clock64();
       }
       // What needs no obstacle: for clusters, while the other blocks reach the barrier.
-      if (!P.push) fa = planner::attractor(gains, s, P.goal);
-      const planner::PointMassHalfStep half = planner::rotate_point_mass(inertia, s, fa.torque, no_torque, P.dt);
+      planner::PointMassHalfStep half;
+      if (P.halves) {  // the rotor half came from the host: only the attractor's force is left
+        if (!P.push) fa.force = planner::attractor_force(gains, s, P.goal);
+        half = host_half;
+      } else {
+        if (!P.push) fa = planner::attractor(gains, s, P.goal);
+        half = planner::rotate_point_mass(inertia, s, fa.torque, no_torque, P.dt);
+      }
       if constexpr (kCluster) cluster.wait();
       if (P.profile && leader) c3 = clock64();
       if constexpr (kCluster) {
@@ -269,6 +287,13 @@ class Rollouts final : public CudaRollouts {
       if (v != "push" && v != "pull") throw Error("GMAPP_CUDA_EXCHANGE must be push or pull");
       push_ = v == "push";
     }
+    // GMAPP_CUDA_ANGULAR=host|device: the rotor half of every step computed ahead on the host (the
+    // rotation does not depend on the obstacles) or in the kernel, step by step.
+    if (const char* e = std::getenv("GMAPP_CUDA_ANGULAR")) {
+      const std::string v = e;
+      if (v != "host" && v != "device") throw Error("GMAPP_CUDA_ANGULAR must be host or device");
+      angular_host_ = v == "host";
+    }
     // For tuning: GMAPP_CUDA_SKIN=metres (0 = walk the grid every step).
     if (const char* e = std::getenv("GMAPP_CUDA_SKIN")) {
       skin_ = static_cast<float>(std::atof(e));
@@ -297,8 +322,22 @@ class Rollouts final : public CudaRollouts {
     if (agents.empty() || spec.steps < 1) throw Error("CUDA rollouts: no agents or no steps");
     n_ = static_cast<int>(agents.size());
     spec_ = spec;
+    // Classes of agents with bitwise equal gains and inertia: one rotor trajectory each.
+    std::vector<RolloutAgent> with_class = agents;
+    classes_.clear();
+    for (RolloutAgent& a : with_class) {
+      std::size_t c = 0;
+      while (c < classes_.size() && !(std::memcmp(&classes_[c].gains, &a.gains, sizeof a.gains) == 0 &&
+                                      std::memcmp(&classes_[c].inertia, &a.inertia, sizeof a.inertia) == 0))
+        ++c;
+      if (c == classes_.size()) classes_.push_back(a);
+      a.angular_class = static_cast<int>(c);
+    }
+    const std::size_t halves = classes_.size() * static_cast<std::size_t>(spec.steps);
+    halves_h_.reserve(halves);
+    halves_d_.reserve(halves);
     agents_d_.reserve(agents.size());
-    GMAPP_CUDA(cudaMemcpy(agents_d_.p, agents.data(), agents.size() * sizeof(RolloutAgent), cudaMemcpyHostToDevice));
+    GMAPP_CUDA(cudaMemcpy(agents_d_.p, with_class.data(), agents.size() * sizeof(RolloutAgent), cudaMemcpyHostToDevice));
     const std::size_t samples = agents.size() * static_cast<std::size_t>(spec.steps);
     poses_d_.reserve(samples);
     twists_d_.reserve(samples);
@@ -353,6 +392,16 @@ class Rollouts final : public CudaRollouts {
     a.profile = profile_ ? profile_d_.p : nullptr;
     a.skin = skin_;
     a.push = push_;
+    a.halves = nullptr;
+    if (angular_host_ && spec_.steps > 1) {  // the rotor trajectories, one per class of agents
+      const std::size_t per = static_cast<std::size_t>(spec_.steps);
+      for (std::size_t c = 0; c < classes_.size(); ++c)
+        planner::point_mass_rotor_halves(classes_[c].gains, classes_[c].inertia, start, goal, spec_.dt, spec_.steps,
+                                         halves_h_.p + c * per);
+      GMAPP_CUDA(cudaMemcpyAsync(halves_d_.p, halves_h_.p, classes_.size() * per * sizeof(planner::PointMassHalfStep),
+                                 cudaMemcpyHostToDevice, stream_));
+      a.halves = halves_d_.p;
+    }
     GMAPP_CUDA(cudaMemsetAsync(error_d_.p, 0, sizeof(int), stream_));
     cudaLaunchConfig_t cfg = {};
     cfg.gridDim = dim3(static_cast<unsigned>(n_ * blocks_));
@@ -401,6 +450,10 @@ class Rollouts final : public CudaRollouts {
   bool profile_ = false;
   float skin_ = 0.1f;
   bool push_ = false;
+  bool angular_host_ = false;
+  std::vector<RolloutAgent> classes_;  ///< one agent of each (gains, inertia) class
+  PinnedBuffer<planner::PointMassHalfStep> halves_h_;
+  DeviceBuffer<planner::PointMassHalfStep> halves_d_;
   DeviceBuffer<unsigned long long> profile_d_;
   int forced_ = 0, blocks_ = 1, cc_major_ = 0, sms_ = 1, n_ = 0;
   RolloutSpec spec_;

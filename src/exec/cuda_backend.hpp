@@ -32,6 +32,7 @@ struct RolloutAgent {
   PreparedQuery query;  ///< heuristic, params and reach; the pose fields are ignored
   planner::AttractorGains gains;
   planner::Inertia inertia;
+  int angular_class = 0;  ///< agents of equal gains and inertia share one rotor trajectory (set by the backend)
 };
 struct RolloutSpec {
   int steps = 0;

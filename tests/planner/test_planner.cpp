@@ -135,6 +135,35 @@ TEST(Agent, SplitStepIsTheMotorProductBitForBit) {
   }
 }
 
+// The rotation of a rollout follows from its start and goal alone (the repulsion has no torque):
+// point_mass_rotor_halves gives, bit for bit, the rotors and angular velocities the CPU planner's
+// rollouts reach step by step among obstacles, and attractor_force is attractor()'s force.
+TEST(Agent, RotorTrajectoryAheadOfTimeIsTheRolloutsOwn) {
+  const world::SphereWorld w = world::sample(world::Box{Motorf::from_translation({0.6f, 0.0f, 0.0f}), {0.05f, 0.8f, 0.8f}}, 0.02f);
+  PlannerSettings ps;
+  Planner planner(multi_ensemble(), ps, exec::cpu_grid);
+  planner.set_world(world::make_snapshot(w));
+  AgentState s;
+  s.pose = Motorf(Rotor<float>::from_rotation_vector({0.4f, -0.3f, 1.2f}), {0.0f, 0.05f, 0.0f});
+  s.twist = Twist<float>({0.1f, 0.0f, -0.2f}, {0.2f, 0.1f, 0.0f});
+  const Motorf goal(Rotor<float>::from_rotation_vector({-1.0f, 2.0f, 0.5f}), {1.2f, 0.0f, 0.1f});
+  const Rollouts& r = planner.plan(s, goal).rollouts;
+  std::vector<PointMassHalfStep> h(static_cast<std::size_t>(r.steps));
+  for (int a = 0; a < r.agents; ++a) {
+    const AgentConfig& ag = planner.agents()[static_cast<std::size_t>(a)];
+    point_mass_rotor_halves(ag.gains, ag.inertia, s, goal, ps.dt, r.steps, h.data());
+    for (int k = 0; k + 1 < r.steps; ++k) {
+      const Motorf& p = r.pose(a, k + 1);
+      const Twist<float>& v = r.twists[static_cast<std::size_t>(a) * r.steps + k + 1];
+      ASSERT_EQ(std::memcmp(&p.rotor, &h[k].rotor, sizeof p.rotor), 0) << "agent " << a << " step " << k;
+      ASSERT_EQ(std::memcmp(&v.angular, &h[k].angular, sizeof v.angular), 0) << "agent " << a << " step " << k;
+      const AgentState sk{r.pose(a, k), r.twists[static_cast<std::size_t>(a) * r.steps + k]};
+      const Vec3<float> f1 = attractor(ag.gains, sk, goal).force, f2 = attractor_force(ag.gains, sk, goal);
+      ASSERT_EQ(std::memcmp(&f1, &f2, sizeof f1), 0) << "agent " << a << " step " << k;
+    }
+  }
+}
+
 TEST(Agent, FreeSpaceConvergesToTheGoal) {
   AgentConfig a = apf_pair()[0];
   AgentState s;

@@ -48,11 +48,19 @@ struct AgentState {
   Twist<float> twist;
 };
 
+/// The force half of the attractor: the translation part of log(ξ⁻¹ ξ_g) (the paper's log keeps
+/// the translation of ξ⁻¹ξ_g as it is, and canonical() changes only the rotor's sign), so it needs
+/// no logarithm: K_lin·t(ξ⁻¹ξ_g) − D_lin·v.
+GMAPP_HD inline Vec3<float> attractor_force(const AttractorGains& k, const AgentState& s, const Motorf& goal) {
+  return s.pose.between(goal).translation * k.k_lin - s.twist.linear * k.d_lin;
+}
+
 /// f_a = K·log(ξ⁻¹ ξ_g) − D·v in the body frame. The error uses the shorter of the two rotors of
-/// ξ⁻¹ξ_g (canonical()), so an agent never turns the long way round.
+/// ξ⁻¹ξ_g (canonical()), so an agent never turns the long way round. Its torque depends on the
+/// rotors and the angular velocity only; its force is attractor_force.
 GMAPP_HD inline Wrench<float> attractor(const AttractorGains& k, const AgentState& s, const Motorf& goal) {
   const Twist<float> e = s.pose.between(goal).canonical().log();
-  return Wrench<float>(e.angular * k.k_ang - s.twist.angular * k.d_ang, e.linear * k.k_lin - s.twist.linear * k.d_lin);
+  return Wrench<float>(e.angular * k.k_ang - s.twist.angular * k.d_ang, attractor_force(k, s, goal));
 }
 
 /// The force query for this agent in state s.
@@ -129,6 +137,22 @@ GMAPP_HD inline AgentState translate_point_mass(const Inertia& inertia, const Ag
   n.pose = Motorf(h.rotor, s.pose.translation + s.pose.rotor.rotate(n.twist.linear * dt));
   return n;
 }
+/// The point mass's rotor half of every step of a rollout from `start`, ahead of time: the rotation
+/// never feels the obstacles (the repulsion has no torque) and the attractor's torque reads only
+/// the rotors and the angular velocity, so the whole angular trajectory follows from the start and
+/// the goal. out[k] = rotate_point_mass at step k (k < steps − 1), exactly as a rollout computes it
+/// step by step. The GPU rollouts can take it from the host (GMAPP_CUDA_ANGULAR=host).
+inline void point_mass_rotor_halves(const AttractorGains& gains, const Inertia& inertia, const AgentState& start,
+                                    const Motorf& goal, float dt, int steps, PointMassHalfStep* out) {
+  AgentState a = start;
+  const Vec3<float> no_torque;
+  for (int k = 0; k + 1 < steps; ++k) {
+    out[k] = rotate_point_mass(inertia, a, attractor(gains, a, goal).torque, no_torque, dt);
+    a.pose.rotor = out[k].rotor;
+    a.twist.angular = out[k].angular;
+  }
+}
+
 GMAPP_HD inline AgentState integrate_point_mass(const Inertia& inertia, const AgentState& s, const Wrench<float>& fa,
                                                 const Wrench<float>& f_r_world, float dt) {
   return translate_point_mass(inertia, s, rotate_point_mass(inertia, s, fa.torque, f_r_world.torque, dt), fa.force,
