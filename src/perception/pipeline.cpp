@@ -785,7 +785,25 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
 
   // --- filter: min_points, persistence -----------------------------------------------------------
   t0 = Clock::now();
-  {
+  if (st.persistence == 1) {
+    // No history: the voxels with enough points are the output (with min_points 1, all of them:
+    // the occupied list itself, swapped in; both buffers keep their memory for the next run).
+    const auto minp = static_cast<std::uint32_t>(st.min_points);
+    const std::size_t nv = occ_keys_.size();
+    if (minp <= 1) {
+      out_keys_.swap(occ_keys_);
+    } else {
+      out_keys_.resize(nv);
+      std::size_t kept = 0;
+      for (std::size_t j = 0; j < nv; ++j) {
+        out_keys_[kept] = occ_keys_[j];
+        kept += static_cast<std::size_t>(occ_counts_[j] >= minp);
+      }
+      out_keys_.resize(kept);
+    }
+    c.below_min_points = nv - out_keys_.size();
+    c.not_persistent = 0;
+  } else {
     const std::size_t need = static_cast<std::size_t>(st.persistence) - 1;  // earlier frames
     // cur: the voxels with enough points, in a buffer kept between runs unless the history keeps it.
     std::vector<std::uint64_t> cur;
