@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <random>
 #include <string>
 
@@ -309,6 +310,54 @@ TEST(Gpu, RolloutKernelMatchesTheCpuPlanner) {
               switch_steps, steps_checked);
   EXPECT_GE(well, 10) << "too few well-conditioned rollouts: the whole-trajectory check says little";
   EXPECT_LE(switch_steps * 200, steps_checked) << "more than 0.5% of the steps sit at a force switch";
+}
+
+// The rollout kernel's variants (scripts/gpu-check exchange): the push exchange gives the pull
+// exchange's bits; with the rotor halves from the host, every rotor and angular velocity is the
+// CPU planner's bit for bit (the rotation never sees an obstacle), and the rest is the same rollout.
+planner::Rollouts gpu_rollouts_with(const char* exchange, const char* angular, const char* scene_name) {
+  setenv("GMAPP_CUDA_EXCHANGE", exchange, 1);
+  setenv("GMAPP_CUDA_ANGULAR", angular, 1);
+  const eval::Scene scene = eval::builtin_scene(scene_name);
+  planner::PlannerSettings ps;
+  planner::Planner gpu(planner::multi_ensemble(), ps, cuda);
+  unsetenv("GMAPP_CUDA_EXCHANGE");
+  unsetenv("GMAPP_CUDA_ANGULAR");
+  gpu.set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
+  planner::AgentState s;
+  s.pose = Motorf(Rotor<float>::from_rotation_vector({0.3f, -0.2f, 0.9f}), scene.start.translation);
+  s.twist = Twist<float>({0.0f, 0.0f, 0.1f}, {0.1f, 0.3f, 0.0f});
+  return gpu.plan(s, scene.goal).rollouts;
+}
+
+TEST(Gpu, RolloutVariantsAgree) {
+  GMAPP_NEED_GPU();
+  for (const char* name : {"trap", "complex"}) {
+    const planner::Rollouts pull = gpu_rollouts_with("pull", "device", name), push = gpu_rollouts_with("push", "device", name);
+    EXPECT_EQ(std::memcmp(pull.poses.data(), push.poses.data(), pull.poses.size() * sizeof(Motorf)), 0) << name;
+    EXPECT_EQ(std::memcmp(pull.clearance.data(), push.clearance.data(), pull.clearance.size() * sizeof(float)), 0) << name;
+    // Host rotors: against the CPU planner's, from the same start.
+    const eval::Scene scene = eval::builtin_scene(name);
+    planner::PlannerSettings ps;
+    planner::Planner cpu(planner::multi_ensemble(), ps, cpu_grid);
+    cpu.set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
+    planner::AgentState s;
+    s.pose = Motorf(Rotor<float>::from_rotation_vector({0.3f, -0.2f, 0.9f}), scene.start.translation);
+    s.twist = Twist<float>({0.0f, 0.0f, 0.1f}, {0.1f, 0.3f, 0.0f});
+    const planner::Rollouts rc = cpu.plan(s, scene.goal).rollouts;
+    for (const char* exchange : {"pull", "push"}) {
+      const planner::Rollouts host = gpu_rollouts_with(exchange, "host", name);
+      ASSERT_EQ(host.poses.size(), rc.poses.size());
+      std::size_t rotor_diff = 0;
+      for (std::size_t i = 0; i < rc.poses.size(); ++i)
+        rotor_diff += std::memcmp(&rc.poses[i].rotor, &host.poses[i].rotor, sizeof(Rotor<float>)) != 0 ||
+                      std::memcmp(&rc.twists[i].angular, &host.twists[i].angular, sizeof(Vec3<float>)) != 0;
+      EXPECT_EQ(rotor_diff, 0u) << name << " " << exchange << ": samples whose rotor differs from the CPU's";
+      // Positions: the first steps, before float summation order can matter, agree closely.
+      for (int a = 0; a < rc.agents; ++a)
+        EXPECT_LE(norm(host.pose(a, 10).translation - rc.pose(a, 10).translation), 1e-5f) << name << " agent " << a;
+    }
+  }
 }
 
 TEST(Gpu, RolloutInEmptyWorldAndBadState) {
