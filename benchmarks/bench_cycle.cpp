@@ -25,10 +25,12 @@ using Key = std::tuple<std::string, std::size_t, int, int>;  // path, N_O, N_a, 
 std::map<Key, double> g_ms;
 std::map<std::string, Key> g_names;
 
+// n: wall worlds; kFar + n: the same neighbourhood for every n (bench::far_world).
+constexpr std::size_t kFar = std::size_t{1} << 40;
 const world::SnapshotPtr& world_of(std::size_t n) {
   static std::map<std::size_t, world::SnapshotPtr> cache;
   auto& s = cache[n];
-  if (!s) s = world::make_snapshot(bench::wall_world(n).world);
+  if (!s) s = world::make_snapshot(n >= kFar ? bench::far_world(n - kFar).world : bench::wall_world(n).world);
   return s;
 }
 
@@ -94,6 +96,17 @@ int main(int argc, char** argv) {
               ->Unit(benchmark::kMicrosecond)
               ->UseRealTime();
         }
+  // The same neighbourhood with N_O growing elsewhere, 11 × 200, for the CPU grid and the rollout kernel.
+  for (std::size_t n : sizes)
+    for (const auto& [name, policy] : paths) {
+      if (std::string(name) != "cpu_grid" && std::string(name) != "cuda_rollout") continue;
+      if (exec::is_cuda(policy.backend) && !exec::cuda_available()) continue;
+      const std::string b = std::string(name) + "/far" + std::to_string(n) + "/11x200";
+      g_names[b] = Key{name, kFar + n, 11, 200};
+      benchmark::RegisterBenchmark(b.c_str(), [policy = policy, n](benchmark::State& s) { cycle(s, policy, kFar + n, 11, 200); })
+          ->Unit(benchmark::kMicrosecond)
+          ->UseRealTime();
+    }
   TableReporter rep;
   benchmark::RunSpecifiedBenchmarks(&rep);
   benchmark::Shutdown();
@@ -115,5 +128,13 @@ int main(int argc, char** argv) {
         std::printf("%8zu %3dx%-3d %10.3f %10.3f %10.3f %10.3f %10.3f %9.1fx %9.1fx\n", n, na, nk, c, a, b, g, r,
                     ratio(a, r), ratio(c, r));
       }
+  std::printf("\nSame neighbourhood (one small wall near the agents, the other spheres >= 5 m away), 11x200, ms\n");
+  std::printf("%8s %10s %10s\n", "spheres", "cpu_grid", "rollout");
+  for (std::size_t n : sizes) {
+    const auto c = g_ms.find(Key{"cpu_grid", kFar + n, 11, 200});
+    const auto r = g_ms.find(Key{"cuda_rollout", kFar + n, 11, 200});
+    if (c == g_ms.end() && r == g_ms.end()) continue;
+    std::printf("%8zu %10.3f %10.3f\n", n, c == g_ms.end() ? 0.0 : c->second, r == g_ms.end() ? 0.0 : r->second);
+  }
   return 0;
 }

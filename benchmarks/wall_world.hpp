@@ -40,6 +40,19 @@ inline WallWorld wall_world(std::size_t n) {
   return w;
 }
 
+/// The same neighbourhood for every n: wall_world(1000)'s small wall at the origin, and the other
+/// n − 1000 spheres as 2 m walls from x = 6 m on (rows of 10 along x, 2.5 m apart, rows 1 m apart
+/// along y), out of every agent's reach on the bench's path (x ≈ 0). T_C over this series measures
+/// how the planning cycle scales with N_O alone.
+inline WallWorld far_world(std::size_t n) {
+  WallWorld w = wall_world(n < 1000 ? n : 1000);
+  if (n <= 1000) return w;
+  WallWorld far = wall_world(n - 1000);
+  for (std::size_t i = 0; i < far.world.size(); ++i)
+    w.world.add(far.world.x()[i] + 6.0f, far.world.y()[i], far.world.z()[i], far.world.r()[i]);
+  return w;
+}
+
 /// Queries 0.02–0.25 m in front of or behind a random point of a random wall, moving towards it.
 inline std::vector<exec::AgentQuery> wall_queries(const WallWorld& w, HeuristicId h, std::size_t count,
                                                   std::uint32_t seed, float r_d = 0.3f) {
