@@ -531,7 +531,14 @@ class Perception final : public CudaPerception {
       keys_out.clear();
       return;
     }
-    std::vector<float> sx(n_out), sy(n_out), sz(n_out), sr(n_out);
+    // The result's own arrays, reused when the caller passes the same result again (as the CPU
+    // pipeline does: no fresh memory to fault in once warm).
+    std::vector<float> sx, sy, sz, sr;
+    out.world.release(sx, sy, sz, sr);
+    sx.resize(n_out);
+    sy.resize(n_out);
+    sz.resize(n_out);
+    sr.resize(n_out);
     for (std::uint32_t j = 0; j < n_out; ++j) {
       const float4 q = spheres_h_.p[j];
       sx[j] = q.x;
