@@ -298,6 +298,19 @@ TEST(CudaPerception, DeviceWorldIsTheSnapshotOfItsSpheres) {
     EXPECT_NE(r.device_world.get(), held.get());
     EXPECT_EQ(held->download().x, before.x) << "a held snapshot must not change";
 
+    {  // the host world refilled in the result's own arrays
+      PipelineSettings h = s;
+      h.device_world = false;
+      Pipeline ph(h);
+      ph.set_robot_spheres(rig.robot);
+      PipelineResult rh;
+      ph.run(rig.depth_frames(), rh);
+      const float* x0 = rh.world.x().data();
+      const std::vector<float> xs = rh.world.x();
+      ph.run(rig.depth_frames(), rh);
+      EXPECT_EQ(rh.world.x().data(), x0) << "the same memory";
+      EXPECT_EQ(rh.world.x(), xs) << "the same answer";
+    }
     PipelineSettings d = s;
     d.host_world = false;
     Pipeline q(d);
