@@ -1,3 +1,11 @@
 add_executable(forces_demo forces_demo.cpp)
 target_compile_options(forces_demo PRIVATE ${GMAPP_WARNINGS})
 target_link_libraries(forces_demo PRIVATE gmapp)
+add_executable(sense_and_plan sense_and_plan.cpp)
+target_compile_options(sense_and_plan PRIVATE ${GMAPP_WARNINGS})
+target_link_libraries(sense_and_plan PRIVATE gmapp)
+if(GMAPP_BUILD_TESTS)
+  # The example end to end on the CPU (a synthetic frame, the MULTI planner): it must find spheres and plan.
+  add_test(NAME example_sense_and_plan COMMAND sense_and_plan --cpu)
+  set_tests_properties(example_sense_and_plan PROPERTIES LABELS cpu)
+endif()
