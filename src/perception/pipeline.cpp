@@ -662,6 +662,11 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
           if (bitmap) {
             const std::size_t words = static_cast<std::size_t>((cells + 63) / 64);
             if (occupancy_.size() < words) occupancy_.resize(words, 0);
+            // Everything that allocates comes before the first bit is set: nothing may throw
+            // while the bitmap holds bits (it must be all zeros for the next run).
+            std::vector<std::size_t> found(static_cast<std::size_t>(T) + 1, 0);
+            occ_keys_.reserve(n);
+            occ_counts_.reserve(n);
             std::uint64_t* bm = occupancy_.data();
             const auto word_begin = [&](int t) { return words * static_cast<std::size_t>(t) / static_cast<std::size_t>(T); };
             parallel(pool_.get(), T, [&](int t) {
@@ -675,7 +680,6 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
                 }
               }
             });
-            std::vector<std::size_t> found(static_cast<std::size_t>(T) + 1, 0);
             parallel(pool_.get(), T, [&](int t) {
               std::size_t c = 0;
               for (std::size_t w = word_begin(t); w < word_begin(t + 1); ++w) c += static_cast<std::size_t>(__builtin_popcountll(bm[w]));
