@@ -367,6 +367,7 @@ void Pipeline::run(const std::vector<SensorFrame>& frames, PipelineResult& res) 
 
 void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& res) {
   const auto t_run = Clock::now();
+  voxel_path_ = "";
   PipelineCounts& c = res.counts;
   PipelineTimings& tm = res.timings;
   const PipelineSettings& st = settings_;
@@ -669,9 +670,13 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
             occ_counts_.reserve(n);
             std::uint64_t* bm = occupancy_.data();
             const auto word_begin = [&](int t) { return words * static_cast<std::size_t>(t) / static_cast<std::size_t>(T); };
+            // Setting bits: every thread reads all keys and keeps its own words, so at most 4 do it.
+            const int Ts = std::min(T, 4);
+            const auto set_begin = [&](int t) { return words * static_cast<std::size_t>(t) / static_cast<std::size_t>(Ts); };
             parallel(pool_.get(), T, [&](int t) {
-              const std::uint64_t b0 = std::uint64_t{word_begin(t)} * 64, b1 = std::uint64_t{word_begin(t + 1)} * 64;
-              if (T == 1) {
+              if (t >= Ts) return;
+              const std::uint64_t b0 = std::uint64_t{set_begin(t)} * 64, b1 = std::uint64_t{set_begin(t + 1)} * 64;
+              if (Ts == 1) {
                 for (std::size_t i = 0; i < n; ++i) bm[k32[i] >> 6] |= std::uint64_t{1} << (k32[i] & 63u);
               } else {
                 for (std::size_t i = 0; i < n; ++i) {
@@ -808,11 +813,9 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
     c.below_min_points = nv - out_keys_.size();
     c.not_persistent = 0;
   } else {
-    const std::size_t need = static_cast<std::size_t>(st.persistence) - 1;  // earlier frames
-    // cur: the voxels with enough points, in a buffer kept between runs unless the history keeps it.
+    const std::size_t need = static_cast<std::size_t>(st.persistence) - 1;  // earlier frames (>= 1 here)
+    // cur: the voxels with enough points; it joins the history.
     std::vector<std::uint64_t> cur;
-    if (need == 0) cur.swap(cur_);
-    cur.clear();
     const auto minp = static_cast<std::uint32_t>(st.min_points);
     const std::size_t nv = occ_keys_.size();
     cur.resize(nv);
@@ -838,12 +841,8 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
       }
     }
     c.not_persistent = cur.size() - out_keys_.size();
-    if (need > 0) {
-      history_.push_back(std::move(cur));
-      while (history_.size() > need) history_.pop_front();
-    } else {
-      cur_.swap(cur);
-    }
+    history_.push_back(std::move(cur));
+    while (history_.size() > need) history_.pop_front();
   }
   tm.filter = ms_since(t0);
 

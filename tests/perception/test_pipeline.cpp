@@ -129,7 +129,7 @@ TEST(PipelineVoxel, CoherentCloudTakesTheOccupancyBitmapAndMatches) {
     for (const PointCloud* c : {&raster, &shuffled}) {
       const auto ref = reference_voxels({c}, voxel);
       std::vector<std::uint64_t> keys1;
-      for (int threads : {1, 2, 3}) {
+      for (int threads : {1, 2, 3, 5}) {  // 5: more threads than set bits (at most 4 do)
         PipelineSettings s;
         s.voxel = voxel;
         s.min_points = min_points;

@@ -156,8 +156,9 @@ class Pipeline {
   const std::vector<std::uint64_t>& last_keys() const { return out_keys_; }
   /// How the CPU pipeline's last run found the occupied voxels: "sort", "hash", or for the radix
   /// method "dense" (counts in a grid over a compact index box), "bitmap" (occupancy bits; min_points
-  /// 1 and coherent points), "radix32" or "radix64" (the key width sorted), "none" (no point left); "" before a run and on
-  /// the CUDA pipeline. Every path gives the same voxels; this says which one paid.
+  /// 1 and coherent points), "radix32" or "radix64" (the key width sorted), "none" (no point left);
+  /// "" before a run, on the CUDA pipeline and after a run that threw. Every path gives the same
+  /// voxels; this says which one paid.
   const char* last_voxel_path() const { return voxel_path_; }
   /// Forgets the persistence history.
   void reset();
@@ -175,7 +176,7 @@ class Pipeline {
   std::deque<std::vector<std::uint64_t>> history_;  ///< occupied voxel keys of the last frames (sorted)
   // Working buffers, kept between runs (no per-run allocation once warm).
   std::vector<float> px_, py_, pz_;
-  std::vector<std::uint64_t> keys_, tmp_, occ_keys_, out_keys_, cur_;
+  std::vector<std::uint64_t> keys_, tmp_, occ_keys_, out_keys_;
   std::vector<std::uint32_t> keys32_, tmp32_;
   std::vector<std::uint16_t> dense_;  ///< radix method, small index boxes: per-cell counts (saturating)
   const char* voxel_path_ = "";
