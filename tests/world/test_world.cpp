@@ -5,8 +5,12 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <string>
 
 #include "gmapp/core/error.hpp"
+#include "gmapp/exec/policy.hpp"
+#include "gmapp/planner/planner.hpp"
+#include "gmapp/world/device_snapshot.hpp"
 #include "gmapp/world/primitives.hpp"
 #include "gmapp/world/snapshot.hpp"
 #include "support.hpp"
@@ -105,6 +109,22 @@ std::vector<std::uint32_t> brute_query(const SphereWorld& w, const Vec3<float>& 
     if (std::sqrt(dx * dx + dy * dy + dz * dz) - w.r()[i] <= radius) out.push_back(static_cast<std::uint32_t>(i));
   }
   return out;
+}
+
+// Without a usable GPU (CI, this build's CPU tests) a device snapshot cannot be made: a clear
+// error, and a CPU planner refuses a null one. (With a GPU: tests/gpu/test_device_world.cpp.)
+TEST(DeviceSnapshot, WithoutAGpuTheErrorSaysWhy) {
+  SphereWorld w;
+  w.add(0, 0, 0, 0.1f);
+  if (exec::cuda_available()) GTEST_SKIP() << "a GPU is present: the GPU tests cover the device snapshot";
+  try {
+    (void)make_device_snapshot(w);
+    ADD_FAILURE() << "no throw";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("device snapshot: "), std::string::npos) << e.what();
+  }
+  planner::Planner cpu(planner::multi_ensemble(), planner::PlannerSettings{}, exec::cpu_grid);
+  EXPECT_THROW(cpu.set_world(DeviceSnapshotPtr{}), Error);
 }
 
 TEST(GridIndex, QueryEqualsBruteForce) {
