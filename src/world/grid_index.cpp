@@ -86,6 +86,11 @@ GridIndex::GridIndex(const SphereWorld& w, float cell_size) : n_(w.size()), r_ma
     std::sort(order_.begin() + cell_start_[c], order_.begin() + cell_start_[c + 1],
               [wx](std::uint32_t a, std::uint32_t b) { return wx[a] < wx[b] || (wx[a] == wx[b] && a < b); });
   }
+  const std::size_t nrows = static_cast<std::size_t>(ny_) * static_cast<std::size_t>(nz_);
+  row_bits_.assign((nrows + 63) / 64, 0);
+  for (std::size_t r = 0; r < nrows; ++r)
+    if (cell_start_[r * static_cast<std::size_t>(nx_)] < cell_start_[(r + 1) * static_cast<std::size_t>(nx_)])
+      row_bits_[r >> 6] |= std::uint64_t{1} << (r & 63u);
   for (std::size_t k = 0; k < n_; ++k) {
     const std::uint32_t i = order_[k];
     x_[k] = w.x()[i];

@@ -63,17 +63,23 @@ class GridIndex {
 
   /// Calls f(begin, end) for runs of sorted spheres covering every sphere whose centre is within
   /// `radius` of p (a superset; rows of cells entirely beyond `radius` are skipped).
+  /// Rows of cells with no sphere are skipped from a bit a row (a sparse world's query box crosses
+  /// many: the same runs, without reading the cell list for them).
   template <class F>
   void for_each_run(const Vec3<float>& p, float radius, F&& f) const {
     if (n_ == 0) return;
     const GridView g = view();
     const GridQueryBox box = grid_query_box(g, p, radius);
-    const int rows = box.rows();
-    for (int row = 0; row < rows; ++row) {
-      std::uint32_t b, e;
-      grid_row_run(g, box, p, row, &b, &e);
-      if (b < e) f(b, e);
-    }
+    if (box.rows() == 0) return;
+    const int ry = box.rows_y();
+    for (int iz = box.lo[2]; iz <= box.hi[2]; ++iz)
+      for (int iy = box.lo[1]; iy <= box.hi[1]; ++iy) {
+        const std::size_t r = static_cast<std::size_t>(iz) * static_cast<std::size_t>(ny_) + static_cast<std::size_t>(iy);
+        if (!((row_bits_[r >> 6] >> (r & 63u)) & 1u)) continue;
+        std::uint32_t b, e;
+        grid_row_run(g, box, p, (iz - box.lo[2]) * ry + (iy - box.lo[1]), &b, &e);
+        if (b < e) f(b, e);
+      }
   }
 
   /// The cell list as plain numbers (pointers into this index).
@@ -101,6 +107,7 @@ class GridIndex {
   std::size_t n_ = 0;
   std::vector<float> x_, y_, z_, r_;
   std::vector<std::uint32_t> order_, cell_start_;
+  std::vector<std::uint64_t> row_bits_;  ///< bit iz·ny + iy: the row of cells holds a sphere
   Vec3<float> origin_;
   float cell_ = 1.0f, r_max_ = 0.0f, margin_ = 0.0f;  // margin_: rounding allowance, m
   int nx_ = 0, ny_ = 0, nz_ = 0;
