@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "gmapp/exec/force_engine.hpp"
 #include "gmapp/exec/query.hpp"
 #include "support.hpp"
 
@@ -35,6 +36,31 @@ inline void expect_parity(const std::vector<exec::AgentQuery>& qs, const std::ve
       EXPECT_TRUE(std::isinf(got[i].min_distance)) << what << " query " << i;
     }
   }
+}
+
+/// The near-contact cases of support.hpp (an agent at or inside an obstacle whose currents cancel)
+/// through every given backend, against cpu_scalar in double with the parity bound. Returns how
+/// many cases were inside the obstacle.
+inline int expect_near_contact_parity(const std::vector<exec::Policy>& policies) {
+  int inside = 0;
+  for (const NearContactCase& k : near_contact_cases(77, 40)) {
+    const auto snap = world::make_snapshot(k.world);
+    exec::ForceEngine ref(exec::cpu_scalar_double);
+    ref.set_world(snap);
+    const exec::ForceResult want = ref.reduce_one(k.query);
+    const double bound = 1e-5 * magnitude_sum(k.query, *snap);
+    inside += want.min_distance < 0.0f;
+    for (const exec::Policy& p : policies) {
+      exec::ForceEngine e(p);
+      e.set_world(snap);
+      const exec::ForceResult got = e.reduce_one(k.query);
+      EXPECT_LE(norm(Vec3<double>::cast(got.wrench.force - want.wrench.force)), bound + 1e-30)
+          << exec::to_string(p.backend) << (p.backend == exec::Backend::cpu_simd || p.backend == exec::Backend::cpu_grid
+                                                ? std::string("/") + exec::to_string(p.simd)
+                                                : std::string());
+    }
+  }
+  return inside;
 }
 
 }  // namespace gmapp::test

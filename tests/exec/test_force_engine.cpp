@@ -266,22 +266,7 @@ TEST(Engine, IllConditionedCurrentsMatchTheDoubleReference) {
 // tens of newtons where the exact contribution is ~1e-7 N. Float backends evaluate spheres nearer
 // than kDoubleBelow in double, so they meet the parity bound there too.
 TEST(Engine, NearContactCancellingCurrentsMatchTheDoubleReference) {
-  int strong = 0;
-  for (const test::NearContactCase& k : test::near_contact_cases(77, 40)) {
-    const auto snap = world::make_snapshot(k.world);
-    ForceEngine ref(cpu_scalar_double);
-    ref.set_world(snap);
-    const ForceResult want = ref.reduce_one(k.query);
-    const double bound = 1e-5 * test::magnitude_sum(k.query, *snap);
-    strong += want.min_distance < 0.0f;
-    for (const Policy& p : float_backends()) {
-      ForceEngine e(p);
-      e.set_world(snap);
-      const ForceResult got = e.reduce_one(k.query);
-      EXPECT_LE(norm(Vec3<double>::cast(got.wrench.force - want.wrench.force)), bound + 1e-30) << describe(p);
-    }
-  }
-  EXPECT_GT(strong, 20) << "most cases should be inside the obstacle";
+  EXPECT_GT(test::expect_near_contact_parity(float_backends()), 20) << "most cases should be inside the obstacle";
 }
 
 TEST(Engine, OverflowIsReportedNotPassedOn) {

@@ -105,19 +105,7 @@ TEST(Gpu, MixedBatchEqualsSingleQueriesAndWorldsSwitch) {
 // path evaluates spheres nearer than kDoubleBelow in double, as the CPU float paths do.
 TEST(Gpu, NearContactCancellingCurrentsMatchTheDoubleReference) {
   GMAPP_NEED_GPU();
-  for (const test::NearContactCase& k : test::near_contact_cases(77, 40)) {
-    const auto snap = world::make_snapshot(k.world);
-    ForceEngine ref(cpu_scalar_double);
-    ref.set_world(snap);
-    const ForceResult want = ref.reduce_one(k.query);
-    const double bound = 1e-5 * test::magnitude_sum(k.query, *snap);
-    for (const Policy& p : kGpuPolicies) {
-      ForceEngine e(p);
-      e.set_world(snap);
-      const ForceResult got = e.reduce_one(k.query);
-      EXPECT_LE(norm(Vec3<double>::cast(got.wrench.force - want.wrench.force)), bound + 1e-30) << to_string(p.backend);
-    }
-  }
+  EXPECT_GT(test::expect_near_contact_parity({std::begin(kGpuPolicies), std::end(kGpuPolicies)}), 20);
 }
 
 TEST(Gpu, BadInputIsRejected) {
