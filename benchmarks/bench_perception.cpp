@@ -30,6 +30,10 @@ struct Rig {
   std::array<DepthImage, 2> depth;
   std::array<PointCloud, 2> clouds;
   world::SphereWorld robot;
+  /// The two depth images as the pipeline takes them (it back-projects them itself).
+  std::vector<SensorFrame> depth_pair() const {
+    return {{&depth[0], cams[0].k, 0.001f, cams[0].pose}, {&depth[1], cams[1].k, 0.001f, cams[1].pose}};
+  }
   Rig() {
     testing::SyntheticScene scene = testing::table_scene();
     for (const auto& s : robot::posed_spheres(robot::kPandaReady)) {
@@ -136,8 +140,7 @@ void BM_DepthPair(benchmark::State& state) {
     return;
   }
   p->set_robot_spheres(r.robot);
-  const std::vector<SensorFrame> frames = {{&r.depth[0], r.cams[0].k, 0.001f, r.cams[0].pose},
-                                           {&r.depth[1], r.cams[1].k, 0.001f, r.cams[1].pose}};
+  const std::vector<SensorFrame> frames = r.depth_pair();
   p->run(frames);  // warm-up: buffers, first launches
   measure(state, *p, frames);
 }
@@ -168,8 +171,7 @@ void BM_PerceiveToPlan(benchmark::State& state) {
     return;
   }
   p->set_robot_spheres(r.robot);
-  const std::vector<SensorFrame> frames = {{&r.depth[0], r.cams[0].k, 0.001f, r.cams[0].pose},
-                                           {&r.depth[1], r.cams[1].k, 0.001f, r.cams[1].pose}};
+  const std::vector<SensorFrame> frames = r.depth_pair();
   planner::AgentState start;
   start.pose = Motorf::from_translation({0.1f, -0.4f, 0.9f});
   const Motorf goal = Motorf::from_translation({0.9f, 0.5f, 0.4f});
