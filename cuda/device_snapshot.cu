@@ -119,20 +119,6 @@ __global__ void nearest(GridView fine, const float4* fs, const std::uint32_t* ba
   nn[back[k]] = o;
 }
 
-GridView view_of(const GridShape& s, const std::uint32_t* cell_start) {
-  GridView g;
-  g.ox = s.ox;
-  g.oy = s.oy;
-  g.oz = s.oz;
-  g.cell = s.cell;
-  g.margin = s.margin;
-  g.nx = s.nx;
-  g.ny = s.ny;
-  g.nz = s.nz;
-  g.cell_start = cell_start;
-  return g;
-}
-
 std::size_t cell_count(const GridShape& s) {
   return static_cast<std::size_t>(s.nx) * static_cast<std::size_t>(s.ny) * static_cast<std::size_t>(s.nz);
 }
@@ -214,7 +200,7 @@ void DeviceSnapshot::Impl::build(const float4* in, std::uint32_t n, const Snapsh
       fine_order.reserve(n);
       fine_cells.reserve(cell_count(fine) + 1);
       sort_into_grid(s.p, n, fine, fine_s.p, fine_order.p, fine_cells.p, st);
-      nearest<<<blocks_for(n), kThreads, 0, st>>>(view_of(fine, fine_cells.p), fine_s.p, fine_order.p, n, nn.p);
+      nearest<<<blocks_for(n), kThreads, 0, st>>>(grid_view(fine, fine_cells.p), fine_s.p, fine_order.p, n, nn.p);
       GMAPP_CUDA_LAUNCHED("device snapshot nearest");
     }
   }
@@ -223,7 +209,7 @@ void DeviceSnapshot::Impl::build(const float4* in, std::uint32_t n, const Snapsh
   view.nn = has_nn ? nn.p : nullptr;
   view.n = n;
   view.max_radius = max_radius;
-  view.grid = view_of(shape, cells.p);
+  view.grid = grid_view(shape, cells.p);
   GMAPP_CUDA(cudaEventRecord(ready, st));
 }
 

@@ -38,17 +38,10 @@ Vec3<float> sphere_in_double(const PreparedQuery& q, const WorldView& w, std::si
   s.c = Vec3<float>(w.x[i], w.y[i], w.z[i]);
   s.r = w.r[i];
   if (w.nnx) s.nn = Vec3<float>(w.nnx[i], w.nny[i], w.nnz[i]);
-  HeuristicParams k;
-  k.k_f = q.k_f;
-  k.r_d = q.r_d;
-  k.r_a = q.r_a;
-  k.eps = q.eps;
-  k.k_r = q.k_r;
-  k.seed = q.seed;
+  const AgentView<float> a = agent_view<float>(q);
   Vec3<float> f;
   visit_heuristic(q.heuristic, [&](auto h) {
-    f = contribution_in_double<decltype(h)>(Vec3<float>(q.px, q.py, q.pz), Vec3<float>(q.vx, q.vy, q.vz),
-                                            Vec3<float>(q.gx, q.gy, q.gz), k, s);
+    f = contribution_in_double<decltype(h)>(a.p, a.v, a.g, params_of(a), s);
   });
   return f;
 }

@@ -29,6 +29,20 @@ inline std::size_t grid_max_cells(std::size_t n) { return std::max<std::size_t>(
 /// the cell grows by 1.25× until the grid has at most grid_max_cells(n) cells. GridIndex and the
 /// device-built snapshot both call this.
 GridShape grid_shape(const float lo[3], const float hi[3], std::size_t n, float cell_size);
+/// A grid of that shape over the cell list cell_start (host or device pointer).
+inline GridView grid_view(const GridShape& s, const std::uint32_t* cell_start) {
+  GridView g;
+  g.ox = s.ox;
+  g.oy = s.oy;
+  g.oz = s.oz;
+  g.cell = s.cell;
+  g.margin = s.margin;
+  g.nx = s.nx;
+  g.ny = s.ny;
+  g.nz = s.nz;
+  g.cell_start = cell_start;
+  return g;
+}
 
 class GridIndex {
  public:
@@ -82,9 +96,9 @@ class GridIndex {
       }
   }
 
-  /// The cell list as plain numbers (pointers into this index).
-  GridView view() const {
-    GridView g;
+  /// The grid's shape (origin, cell, cells per axis, margin).
+  GridShape shape() const {
+    GridShape g;
     g.ox = origin_.x;
     g.oy = origin_.y;
     g.oz = origin_.z;
@@ -93,9 +107,10 @@ class GridIndex {
     g.nx = nx_;
     g.ny = ny_;
     g.nz = nz_;
-    g.cell_start = cell_start_.data();
     return g;
   }
+  /// The cell list as plain numbers (pointers into this index).
+  GridView view() const { return grid_view(shape(), cell_start_.data()); }
   /// Rounding allowance of the run enumeration, m.
   float margin() const { return margin_; }
 
