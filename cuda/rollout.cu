@@ -85,8 +85,9 @@ struct RolloutArgs {
 // slowest reader), and every warp sums in the same order, so every thread gets the same bits.
 // The push exchange (GMAPP_CUDA_EXCHANGE=push; not yet measured on a card, so not the default):
 // warp 0 stores its block partial into every block's inbox before the barrier (remote stores), so
-// that after it each warp reads its own shared memory; the attractor moves before the walk (under
-// the list loads), and the butterfly spans only the lanes that hold a partial. Same bits.
+// that after it every thread sums the partials from its own shared memory in rank order (no
+// shuffles); the attractor moves before the walk (under the list loads). Its sums are in another
+// order than pull's butterfly, so the bits differ from pull's; both are checked against the CPU.
 template <int kThreads, bool kCluster>
 __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
   constexpr int kWarps = kThreads / 32;
@@ -164,15 +165,20 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       double fx = 0, fy = 0, fz = 0;
       float min_c = kInf;
       if constexpr (kCluster) {
-        if (warp == 0) {  // the block's partial (push: into every block's inbox, before the barrier)
+        if (P.push) {  // the block's partial into every block's inbox, before the barrier
+          if (warp == 0 && lane < static_cast<int>(n_ranks)) {  // lane r: for rank r, summed in warp order
+            float4 b = part[0];
+#pragma unroll
+            for (int w = 1; w < kWarps; ++w) {
+              const float4 v = part[w];
+              b = make_float4(b.x + v.x, b.y + v.y, b.z + v.z, fminf(b.w, v.w));
+            }
+            *cluster.map(&inbox[k & 1][rank], static_cast<unsigned>(lane)) = b;
+          }
+        } else if (warp == 0) {  // the block's partial
           const float4 v = lane < kWarps ? part[lane] : make_float4(0.0f, 0.0f, 0.0f, kInf);
           const float bx = warp_sum(v.x), by = warp_sum(v.y), bz = warp_sum(v.z), bm = warp_min(v.w);
-          if (P.push) {
-            if (lane < static_cast<int>(n_ranks))
-              *cluster.map(&inbox[k & 1][rank], static_cast<unsigned>(lane)) = make_float4(bx, by, bz, bm);
-          } else if (lane == 0) {
-            block_part[k & 1] = make_float4(bx, by, bz, bm);
-          }
+          if (lane == 0) block_part[k & 1] = make_float4(bx, by, bz, bm);
         }
         if (P.profile && leader) c2 = clock64();
         cluster.arrive();
@@ -190,41 +196,44 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       }
       if constexpr (kCluster) cluster.wait();
       if (P.profile && leader) c3 = clock64();
-      if constexpr (kCluster) {
-        if (lane < static_cast<int>(n_ranks)) {
-          const float4 v = P.push ? inbox[k & 1][lane] : *cluster.map(&block_part[k & 1], static_cast<unsigned>(lane));
-          fx = v.x;
-          fy = v.y;
-          fz = v.z;
-          min_c = v.w;
+      if (P.push) {
+        // Every thread sums the partials itself, in rank (or warp) order from its own shared
+        // memory: broadcast loads and a short chain of adds instead of a butterfly of shuffles.
+        const float4* in = kCluster ? inbox[k & 1] : part;
+        const int n_in = kCluster ? static_cast<int>(n_ranks) : kWarps;
+        for (int r = 0; r < n_in; ++r) {
+          const float4 v = in[r];
+          fx += v.x;
+          fy += v.y;
+          fz += v.z;
+          min_c = fminf(min_c, v.w);
         }
       } else {
-        if (lane < kWarps) {
-          const float4 v = part[lane];
-          fx = v.x;
-          fy = v.y;
-          fz = v.z;
-          min_c = v.w;
+        if constexpr (kCluster) {
+          if (lane < static_cast<int>(n_ranks)) {
+            const float4 v = *cluster.map(&block_part[k & 1], static_cast<unsigned>(lane));
+            fx = v.x;
+            fy = v.y;
+            fz = v.z;
+            min_c = v.w;
+          }
+        } else {
+          if (lane < kWarps) {
+            const float4 v = part[lane];
+            fx = v.x;
+            fy = v.y;
+            fz = v.z;
+            min_c = v.w;
+          }
         }
-      }
-      // A butterfly (every lane ends with the same bits); push: over the lanes that hold a
-      // partial only, then lane 0's sum to all.
-      const auto butterfly = [&](int o) {
-        fx += __shfl_xor_sync(0xffffffffu, fx, o);
-        fy += __shfl_xor_sync(0xffffffffu, fy, o);
-        fz += __shfl_xor_sync(0xffffffffu, fz, o);
-        min_c = fminf(min_c, __shfl_xor_sync(0xffffffffu, min_c, o));
-      };
-      if (!P.push) {
+        // A butterfly: every lane ends with the same bits.
 #pragma unroll
-        for (int o = 16; o > 0; o >>= 1) butterfly(o);
-      } else {
-        const int width = kCluster ? static_cast<int>(n_ranks) : (kWarps < 32 ? kWarps : 32);
-        for (int o = width >> 1; o > 0; o >>= 1) butterfly(o);
-        fx = __shfl_sync(0xffffffffu, fx, 0);
-        fy = __shfl_sync(0xffffffffu, fy, 0);
-        fz = __shfl_sync(0xffffffffu, fz, 0);
-        min_c = __shfl_sync(0xffffffffu, min_c, 0);
+        for (int o = 16; o > 0; o >>= 1) {
+          fx += __shfl_xor_sync(0xffffffffu, fx, o);
+          fy += __shfl_xor_sync(0xffffffffu, fy, o);
+          fz += __shfl_xor_sync(0xffffffffu, fz, o);
+          min_c = fminf(min_c, __shfl_xor_sync(0xffffffffu, min_c, o));
+        }
       }
       clip_force(fx, fy, fz, q.f_max);
       if (P.profile && leader) c4 = clock64();
