@@ -4,6 +4,7 @@
 // spheres and combine their partial sums through distributed shared memory, so a step needs one
 // barrier, no grid-wide synchronisation and no host round trip.
 #include <cooperative_groups.h>
+#include <cuda/ptx>
 
 #include <algorithm>
 #include <cstdio>
@@ -50,6 +51,49 @@ struct Cluster {
 #endif
 };
 
+constexpr int kPull = 0, kPush = 1, kAsync = 2;
+constexpr long long kExchangeTimeout = 4000000000LL;  // SM cycles (~2 s): a lost message is a bug, reported, not a hang
+
+// The async exchange (sm_90): a block's partial goes into every block's inbox by st.async, which
+// completes bytes on the receiver's mbarrier; the receiver waits on its own mbarrier for the
+// cluster's n·16 bytes of the step. No cluster barrier, one message per block pair and step.
+struct Inbox {
+  float4 slot[2][8];    // by step parity, then sender rank
+  std::uint64_t bar[2];  // by step parity; phase k/2 of bar[k&1] is step k
+};
+__device__ __forceinline__ void inbox_arm(Inbox& in, int parity, unsigned n_ranks) {
+#if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
+  (void)cuda::ptx::mbarrier_arrive_expect_tx(cuda::ptx::sem_release, cuda::ptx::scope_cluster, cuda::ptx::space_shared,
+                                             &in.bar[parity], n_ranks * static_cast<unsigned>(sizeof(float4)));
+#endif
+}
+__device__ __forceinline__ void inbox_init(Inbox& in, unsigned n_ranks, int steps) {
+#if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
+  cuda::ptx::mbarrier_init(&in.bar[0], 1u);
+  cuda::ptx::mbarrier_init(&in.bar[1], 1u);
+  cuda::ptx::fence_mbarrier_init(cuda::ptx::sem_release, cuda::ptx::scope_cluster);
+  inbox_arm(in, 0, n_ranks);
+  if (steps > 1) inbox_arm(in, 1, n_ranks);
+#endif
+}
+/// st.async of v into slot `from` of the inbox of block `to` (both mapped by the caller).
+__device__ __forceinline__ void inbox_send(float4* remote_slot, std::uint64_t* remote_bar, const float4& v) {
+#if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
+  const float vals[4] = {v.x, v.y, v.z, v.w};
+  cuda::ptx::st_async(reinterpret_cast<float*>(remote_slot), vals, remote_bar);
+#endif
+}
+/// Waits for step k's messages; false when they did not come within kExchangeTimeout.
+__device__ __forceinline__ bool inbox_wait(Inbox& in, int k) {
+#if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
+  const std::uint32_t parity = static_cast<std::uint32_t>((k >> 1) & 1);
+  const long long t0 = clock64();
+  while (!cuda::ptx::mbarrier_try_wait_parity(cuda::ptx::sem_acquire, cuda::ptx::scope_cluster, &in.bar[k & 1], parity))
+    if (clock64() - t0 > kExchangeTimeout) return false;
+#endif
+  return true;
+}
+
 struct RolloutArgs {
   DeviceWorldView w;
   const RolloutAgent* agents;
@@ -67,7 +111,7 @@ struct RolloutArgs {
   int* error;  ///< set to agent + 1 when a force was not finite
   float skin;  ///< Verlet-list skin, m (0 = walk the grid every step)
   unsigned long long* profile;  ///< null, or 6 cycle counters (GMAPP_CUDA_PROFILE=1): per-phase sums of the leader
-  bool push;  ///< the push exchange of block partials (GMAPP_CUDA_EXCHANGE=push), else pull
+  int exchange;  ///< how the blocks of a cluster share their partials: kPull, kPush or kAsync (GMAPP_CUDA_EXCHANGE)
   /// Null, or the rotor halves of every step computed on the host (GMAPP_CUDA_ANGULAR=host):
   /// agent class c, step k at c·steps + k (planner::point_mass_rotor_halves).
   const planner::PointMassHalfStep* halves;
@@ -94,7 +138,7 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
   __shared__ GridTile<kThreads> tile;
   __shared__ float4 warp_part[2][kWarps];  // (f_x, f_y, f_z, min clearance) of each warp
   __shared__ float4 block_part[2];         // the block's sum (clusters, pull exchange)
-  __shared__ float4 inbox[2][8];           // clusters, push exchange: every block's sum, stored here by its warp 0
+  __shared__ Inbox inbox;                  // clusters, push and async exchanges: every block's sum, stored here by its warp 0
   // The agent's neighbourhood, gathered into shared memory (a Verlet list with a skin): rebuilt
   // when the agent has moved more than the skin since the last gather, so every step visits a
   // superset of the spheres within its cutoff from shared memory instead of walking the grid.
@@ -111,9 +155,13 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
   const int lane = static_cast<int>(threadIdx.x & 31u), warp = static_cast<int>(threadIdx.x >> 5);
   const bool leader = rank == 0 && threadIdx.x == 0;
   planner::AgentState s = P.start;
-  // Push: blocks write into each other's shared memory from the first step on; all must have started.
-  if constexpr (kCluster)
-    if (P.push) cluster.sync();
+  // Push and async: blocks write into each other's shared memory from the first step on; all must
+  // have started (and, async, armed their mbarriers).
+  const bool push = P.exchange != kPull;
+  if constexpr (kCluster) {
+    if (P.exchange == kAsync && threadIdx.x == 0) inbox_init(inbox, n_ranks, P.steps);
+    if (push) cluster.sync();
+  }
   with_heuristic(ag.query.heuristic, [&](auto h) {
     using H = decltype(h);
     PreparedQuery q = ag.query;
@@ -136,7 +184,7 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       if (P.halves && k + 1 < P.steps) host_half = P.halves[static_cast<std::size_t>(ag.angular_class) * P.steps + k];
       // Push: the attractor (it needs no obstacle) here, its latency under the list loads.
       Wrench<float> fa;
-      if (P.push) {
+      if (push) {
         if (P.halves)
           fa.force = planner::attractor_force(gains, s, P.goal);
         else
@@ -165,7 +213,7 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       double fx = 0, fy = 0, fz = 0;
       float min_c = kInf;
       if constexpr (kCluster) {
-        if (P.push) {  // the block's partial into every block's inbox, before the barrier
+        if (push) {  // the block's partial into every block's inbox, before the barrier
           if (warp == 0 && lane < static_cast<int>(n_ranks)) {  // lane r: for rank r, summed in warp order
             float4 b = part[0];
 #pragma unroll
@@ -173,7 +221,11 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
               const float4 v = part[w];
               b = make_float4(b.x + v.x, b.y + v.y, b.z + v.z, fminf(b.w, v.w));
             }
-            *cluster.map(&inbox[k & 1][rank], static_cast<unsigned>(lane)) = b;
+            const unsigned to = static_cast<unsigned>(lane);
+            if (P.exchange == kAsync)
+              inbox_send(cluster.map(&inbox.slot[k & 1][rank], to), cluster.map(&inbox.bar[k & 1], to), b);
+            else
+              *cluster.map(&inbox.slot[k & 1][rank], to) = b;
           }
         } else if (warp == 0) {  // the block's partial
           const float4 v = lane < kWarps ? part[lane] : make_float4(0.0f, 0.0f, 0.0f, kInf);
@@ -181,25 +233,32 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
           if (lane == 0) block_part[k & 1] = make_float4(bx, by, bz, bm);
         }
         if (P.profile && leader) c2 = clock64();
-        cluster.arrive();
+        if (P.exchange != kAsync) cluster.arrive();
       } else {
         if (P.profile && leader) c2 = clock64();
       }
       // What needs no obstacle: for clusters, while the other blocks reach the barrier.
       planner::PointMassHalfStep half;
       if (P.halves) {  // the rotor half came from the host: only the attractor's force is left
-        if (!P.push) fa.force = planner::attractor_force(gains, s, P.goal);
+        if (!push) fa.force = planner::attractor_force(gains, s, P.goal);
         half = host_half;
       } else {
-        if (!P.push) fa = planner::attractor(gains, s, P.goal);
+        if (!push) fa = planner::attractor(gains, s, P.goal);
         half = planner::rotate_point_mass(inertia, s, fa.torque, no_torque, P.dt);
       }
-      if constexpr (kCluster) cluster.wait();
+      if constexpr (kCluster) {
+        if (P.exchange == kAsync) {
+          if (!inbox_wait(inbox, k) && threadIdx.x == 0) atomicCAS(P.error, 0, -1 - agent);
+          if (threadIdx.x == 0 && k + 2 < P.steps) inbox_arm(inbox, k & 1, n_ranks);  // for step k + 2
+        } else {
+          cluster.wait();
+        }
+      }
       if (P.profile && leader) c3 = clock64();
-      if (P.push) {
+      if (push) {
         // Every thread sums the partials itself, in rank (or warp) order from its own shared
         // memory: broadcast loads and a short chain of adds instead of a butterfly of shuffles.
-        const float4* in = kCluster ? inbox[k & 1] : part;
+        const float4* in = kCluster ? inbox.slot[k & 1] : part;
         const int n_in = kCluster ? static_cast<int>(n_ranks) : kWarps;
         for (int r = 0; r < n_in; ++r) {
           const float4 v = in[r];
@@ -290,11 +349,11 @@ class Rollouts final : public CudaRollouts {
     GMAPP_CUDA(cudaDeviceGetAttribute(&cc_major_, cudaDevAttrComputeCapabilityMajor, dev));
     GMAPP_CUDA(cudaDeviceGetAttribute(&sms_, cudaDevAttrMultiProcessorCount, dev));
     if (const char* e = std::getenv("GMAPP_CUDA_PROFILE")) profile_ = std::atoi(e) != 0;
-    // For tuning: GMAPP_CUDA_EXCHANGE=push|pull, how the blocks of a cluster share their partials.
+    // For tuning: GMAPP_CUDA_EXCHANGE=pull|push|async, how the blocks of a cluster share their partials.
     if (const char* e = std::getenv("GMAPP_CUDA_EXCHANGE")) {
       const std::string v = e;
-      if (v != "push" && v != "pull") throw Error("GMAPP_CUDA_EXCHANGE must be push or pull");
-      push_ = v == "push";
+      if (v != "push" && v != "pull" && v != "async") throw Error("GMAPP_CUDA_EXCHANGE must be pull, push or async");
+      exchange_ = v == "pull" ? kPull : v == "push" ? kPush : kAsync;
     }
     // GMAPP_CUDA_ANGULAR=host|device: the rotor half of every step computed ahead on the host (the
     // rotation does not depend on the obstacles) or in the kernel, step by step.
@@ -400,7 +459,7 @@ class Rollouts final : public CudaRollouts {
     a.error = error_d_.p;
     a.profile = profile_ ? profile_d_.p : nullptr;
     a.skin = skin_;
-    a.push = push_;
+    a.exchange = exchange_;
     a.halves = nullptr;
     if (angular_host_ && spec_.steps > 1) {  // the rotor trajectories, one per class of agents
       const std::size_t per = static_cast<std::size_t>(spec_.steps);
@@ -445,6 +504,9 @@ class Rollouts final : public CudaRollouts {
                    blocks_, threads_, double(h[0]) / spec_.steps, double(h[1]) / spec_.steps, double(h[2]) / spec_.steps,
                    double(h[3]) / spec_.steps, double(h[4]) / spec_.steps);
     }
+    if (*error_h_.p < 0)
+      throw Error("CUDA rollouts: agent " + std::to_string(-1 - *error_h_.p) +
+                  ": the blocks' partial sums did not arrive (async exchange); this is a bug, please report it");
     if (*error_h_.p != 0)
       throw Error("CUDA rollouts: agent " + std::to_string(*error_h_.p - 1) +
                   ": the repulsive force overflowed float (agent within eps of many spheres with a large k_f?); set f_max to clip it");
@@ -458,7 +520,7 @@ class Rollouts final : public CudaRollouts {
   int threads_ = 512;
   bool profile_ = false;
   float skin_ = 0.1f;
-  bool push_ = false;
+  int exchange_ = kPull;
   bool angular_host_ = false;
   std::vector<RolloutAgent> classes_;  ///< one agent of each (gains, inertia) class
   PinnedBuffer<planner::PointMassHalfStep> halves_h_;

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <random>
 #include <string>
+#include <utility>
 
 #include "gmapp/core/error.hpp"
 #include "gmapp/eval/scene.hpp"
@@ -301,7 +302,7 @@ TEST(Gpu, RolloutKernelMatchesTheCpuPlanner) {
 }
 
 // The rollout kernel's variants (scripts/gpu-check exchange): the push exchange gives the pull
-// exchange's rollout to float rounding; with the rotor halves from the host, every rotor and angular velocity is the
+// exchange's rollout to float rounding, the async exchange push's bits; with the rotor halves from the host, every rotor and angular velocity is the
 // CPU planner's bit for bit (the rotation never sees an obstacle), and the rest is the same rollout.
 planner::Rollouts gpu_rollouts_with(const char* exchange, const char* angular, const char* scene_name) {
   setenv("GMAPP_CUDA_EXCHANGE", exchange, 1);
@@ -321,7 +322,12 @@ planner::Rollouts gpu_rollouts_with(const char* exchange, const char* angular, c
 TEST(Gpu, RolloutVariantsAgree) {
   GMAPP_NEED_GPU();
   for (const char* name : {"trap", "complex"}) {
-    const planner::Rollouts pull = gpu_rollouts_with("pull", "device", name), push = gpu_rollouts_with("push", "device", name);
+    const planner::Rollouts pull = gpu_rollouts_with("pull", "device", name), push = gpu_rollouts_with("push", "device", name),
+                            async = gpu_rollouts_with("async", "device", name);
+    // Async sends the same partials as push (st.async instead of stores, an mbarrier instead of
+    // the cluster barrier) and sums them in the same order: the same bits.
+    EXPECT_EQ(std::memcmp(push.poses.data(), async.poses.data(), push.poses.size() * sizeof(Motorf)), 0) << name;
+    EXPECT_EQ(std::memcmp(push.clearance.data(), async.clearance.data(), push.clearance.size() * sizeof(float)), 0) << name;
     // Push sums the partials in rank order, pull in a butterfly: the same rollout to float rounding
     // over the first steps (the whole trajectories are checked against the CPU planner by
     // RolloutKernelMatchesTheCpuPlanner under GMAPP_CUDA_EXCHANGE=push, scripts/gpu-check exchange).
@@ -341,7 +347,7 @@ TEST(Gpu, RolloutVariantsAgree) {
     s.pose = Motorf(Rotor<float>::from_rotation_vector({0.3f, -0.2f, 0.9f}), scene.start.translation);
     s.twist = Twist<float>({0.0f, 0.0f, 0.1f}, {0.1f, 0.3f, 0.0f});
     const planner::Rollouts rc = cpu.plan(s, scene.goal).rollouts;
-    for (const char* exchange : {"pull", "push"}) {
+    for (const char* exchange : {"pull", "push", "async"}) {
       const planner::Rollouts host = gpu_rollouts_with(exchange, "host", name);
       ASSERT_EQ(host.poses.size(), rc.poses.size());
       std::size_t rotor_diff = 0;
@@ -353,6 +359,21 @@ TEST(Gpu, RolloutVariantsAgree) {
       for (int a = 0; a < rc.agents; ++a)
         EXPECT_LE(norm(host.pose(a, 10).translation - rc.pose(a, 10).translation), 1e-5f) << name << " agent " << a;
     }
+  }
+}
+
+TEST(Gpu, RolloutTuningVariablesAreChecked) {
+  GMAPP_NEED_GPU();
+  for (const auto& [var, bad] : {std::pair{"GMAPP_CUDA_EXCHANGE", "fast"}, std::pair{"GMAPP_CUDA_ANGULAR", "both"},
+                                 std::pair{"GMAPP_CUDA_SKIN", "-1"}, std::pair{"GMAPP_CUDA_THREADS", "100"}}) {
+    setenv(var, bad, 1);
+    try {
+      planner::Planner gpu(planner::multi_ensemble(), planner::PlannerSettings{}, cuda);
+      ADD_FAILURE() << var << "=" << bad << " was accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(var), std::string::npos) << e.what();
+    }
+    unsetenv(var);
   }
 }
 
