@@ -94,6 +94,12 @@ __device__ __forceinline__ bool inbox_wait(Inbox& in, int k) {
   return true;
 }
 
+__device__ __forceinline__ unsigned long long global_ns() {
+  unsigned long long t;
+  asm volatile("mov.u64 %0, %globaltimer;" : "=l"(t));
+  return t;
+}
+
 struct RolloutArgs {
   DeviceWorldView w;
   const RolloutAgent* agents;
@@ -110,7 +116,9 @@ struct RolloutArgs {
   planner::Costs* costs;
   int* error;  ///< set to agent + 1 when a force was not finite
   float skin;  ///< Verlet-list skin, m (0 = walk the grid every step)
-  unsigned long long* profile;  ///< null, or 6 cycle counters (GMAPP_CUDA_PROFILE=1): per-phase sums of the leader
+  /// Null, or (GMAPP_CUDA_PROFILE=1) [0, 5): agent 0's per-phase cycle sums; 5, 6: agent 0's loop
+  /// in cycles and in globaltimer ns; [8, 8 + agents): every agent's loop in cycles.
+  unsigned long long* profile;
   int exchange;  ///< how the blocks of a cluster share their partials: kPull, kPush or kAsync (GMAPP_CUDA_EXCHANGE)
   /// Null, or the rotor halves of every step computed on the host (GMAPP_CUDA_ANGULAR=host):
   /// agent class c, step k at c·steps + k (planner::point_mass_rotor_halves).
@@ -175,6 +183,8 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
     int iters = -1;  // entries a thread has in the list; -1: walk the grid this step
     long long c0 = 0, c1 = 0, c2 = 0, c3 = 0, c4 = 0;
     unsigned long long acc_p[5] = {0, 0, 0, 0, 0};
+    const long long loop_c0 = P.profile && leader ? clock64() : 0;
+    const unsigned long long loop_t0 = P.profile && leader ? global_ns() : 0;
     for (int k = 0; k < P.steps; ++k) {
       if (P.profile && leader) c0 = clock64();
       set_motion(q, s.pose, s.twist);
@@ -314,8 +324,14 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
         acc_p[4] += c5 - c4;  // sample store, translation step
       }
     }
-    if (P.profile && leader && agent == 0)
-      for (int i = 0; i < 5; ++i) P.profile[i] = acc_p[i];
+    if (P.profile && leader) {
+      P.profile[8 + agent] = static_cast<unsigned long long>(clock64() - loop_c0);
+      if (agent == 0) {
+        for (int i = 0; i < 5; ++i) P.profile[i] = acc_p[i];
+        P.profile[5] = P.profile[8];
+        P.profile[6] = global_ns() - loop_t0;
+      }
+    }
   });
   // No block may exit while another can still read or write its shared memory.
   if constexpr (kCluster) cluster.sync();
@@ -373,7 +389,6 @@ class Rollouts final : public CudaRollouts {
     prepare_kernel<256, true>();
     prepare_kernel<512, true>();
     prepare_kernel<1024, true>();
-    if (profile_) profile_d_.reserve(8);
     // For tuning and benchmarks: GMAPP_CUDA_THREADS=256|512|1024 threads per block.
     if (const char* e = std::getenv("GMAPP_CUDA_THREADS")) {
       threads_ = std::atoi(e);
@@ -382,6 +397,8 @@ class Rollouts final : public CudaRollouts {
   }
   ~Rollouts() override {
     cudaStreamSynchronize(stream_);
+    for (cudaEvent_t e : ev_)
+      if (e) cudaEventDestroy(e);
     if (own_) cudaStreamDestroy(own_);
   }
   void set_world(const world::SnapshotPtr& snapshot) override { world_.set(snapshot, stream_); }
@@ -416,6 +433,7 @@ class Rollouts final : public CudaRollouts {
     clear_h_.reserve(samples);
     costs_h_.reserve(agents.size());
     error_d_.reserve(1);
+    if (profile_) profile_d_.reserve(8 + agents.size());
     error_h_.reserve(1);
     // Clusters only on sm_90 and newer; as many blocks per agent as fill the chip, at most 8.
     blocks_ = 1;
@@ -471,6 +489,13 @@ class Rollouts final : public CudaRollouts {
       a.halves = halves_d_.p;
     }
     GMAPP_CUDA(cudaMemsetAsync(error_d_.p, 0, sizeof(int), stream_));
+    if (profile_) {
+      if (!ev_[0]) {
+        GMAPP_CUDA(cudaEventCreate(&ev_[0]));
+        GMAPP_CUDA(cudaEventCreate(&ev_[1]));
+      }
+      GMAPP_CUDA(cudaEventRecord(ev_[0], stream_));
+    }
     cudaLaunchConfig_t cfg = {};
     cfg.gridDim = dim3(static_cast<unsigned>(n_ * blocks_));
     cfg.blockDim = dim3(static_cast<unsigned>(threads_));
@@ -490,6 +515,7 @@ class Rollouts final : public CudaRollouts {
       GMAPP_CUDA(cudaLaunchKernelEx(&cfg, clustered ? rollout_kernel<512, true> : rollout_kernel<512, false>, a));
     else
       GMAPP_CUDA(cudaLaunchKernelEx(&cfg, clustered ? rollout_kernel<256, true> : rollout_kernel<256, false>, a));
+    if (profile_) GMAPP_CUDA(cudaEventRecord(ev_[1], stream_));
     const std::size_t samples = static_cast<std::size_t>(n_) * spec_.steps;
     GMAPP_CUDA(cudaMemcpyAsync(poses_h_.p, poses_d_.p, samples * sizeof(Motorf), cudaMemcpyDeviceToHost, stream_));
     GMAPP_CUDA(cudaMemcpyAsync(twists_h_.p, twists_d_.p, samples * sizeof(Twist<float>), cudaMemcpyDeviceToHost, stream_));
@@ -497,12 +523,10 @@ class Rollouts final : public CudaRollouts {
     GMAPP_CUDA(cudaMemcpyAsync(costs_h_.p, costs_d_.p, n_ * sizeof(planner::Costs), cudaMemcpyDeviceToHost, stream_));
     GMAPP_CUDA(cudaMemcpyAsync(error_h_.p, error_d_.p, sizeof(int), cudaMemcpyDeviceToHost, stream_));
     GMAPP_CUDA(cudaStreamSynchronize(stream_));
+    float kernel_ms = 0.0f;
     if (profile_) {
-      unsigned long long h[5];
-      GMAPP_CUDA(cudaMemcpy(h, profile_d_.p, sizeof h, cudaMemcpyDeviceToHost));
-      std::fprintf(stderr, "rollout profile (agent 0, %d blocks x %d threads, cycles per step): walk %.0f reduce %.0f attractor+barrier %.0f sum %.0f step %.0f\n",
-                   blocks_, threads_, double(h[0]) / spec_.steps, double(h[1]) / spec_.steps, double(h[2]) / spec_.steps,
-                   double(h[3]) / spec_.steps, double(h[4]) / spec_.steps);
+      GMAPP_CUDA(cudaEventElapsedTime(&kernel_ms, ev_[0], ev_[1]));
+      print_profile(kernel_ms);
     }
     if (*error_h_.p < 0)
       throw Error("CUDA rollouts: agent " + std::to_string(-1 - *error_h_.p) +
@@ -517,6 +541,23 @@ class Rollouts final : public CudaRollouts {
   }
 
  private:
+  // GMAPP_CUDA_PROFILE=1: where agent 0's steps go, the slowest agent, the SM clock and the kernel's time.
+  void print_profile(float kernel_ms) const {
+    std::vector<unsigned long long> h(8 + static_cast<std::size_t>(n_));
+    GMAPP_CUDA(cudaMemcpy(h.data(), profile_d_.p, h.size() * sizeof(unsigned long long), cudaMemcpyDeviceToHost));
+    const double steps = spec_.steps;
+    int slowest = 0;
+    for (int a = 1; a < n_; ++a)
+      if (h[8 + a] > h[8 + slowest]) slowest = a;
+    std::fprintf(stderr,
+                 "rollout profile (agent 0, %d blocks x %d threads, cycles per step): walk %.0f reduce %.0f attractor+barrier %.0f "
+                 "sum %.0f step %.0f | loop %.0f; slowest agent %d: %.0f | SM clock %.2f GHz | kernel %.1f us\n",
+                 blocks_, threads_, double(h[0]) / steps, double(h[1]) / steps, double(h[2]) / steps, double(h[3]) / steps,
+                 double(h[4]) / steps, double(h[5]) / steps, slowest, double(h[8 + slowest]) / steps,
+                 h[6] ? double(h[5]) / double(h[6]) : 0.0, double(kernel_ms) * 1e3);
+  }
+
+  cudaEvent_t ev_[2] = {nullptr, nullptr};
   int threads_ = 512;
   bool profile_ = false;
   float skin_ = 0.1f;
