@@ -181,6 +181,7 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
     const Vec3<float> no_torque;
     Vec3<float> built(far, far, far);
     int iters = -1;  // entries a thread has in the list; -1: walk the grid this step
+    bool lost = false;  // async exchange: a step's messages did not come (a bug; reported, the rollout is void)
     long long c0 = 0, c1 = 0, c2 = 0, c3 = 0, c4 = 0;
     unsigned long long acc_p[5] = {0, 0, 0, 0, 0};
     const long long loop_c0 = P.profile && leader ? clock64() : 0;
@@ -258,8 +259,13 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       }
       if constexpr (kCluster) {
         if (P.exchange == kAsync) {
-          if (!inbox_wait(inbox, k) && threadIdx.x == 0) atomicCAS(P.error, 0, -1 - agent);
-          if (threadIdx.x == 0 && k + 2 < P.steps) inbox_arm(inbox, k & 1, n_ranks);  // for step k + 2
+          // A thread whose wait timed out reports it (over any other error) and waits no more;
+          // thread 0 re-arms the barrier for step k + 2 only after a completed phase.
+          if (!lost && !inbox_wait(inbox, k)) {
+            lost = true;
+            atomicExch(P.error, -1 - agent);
+          }
+          if (threadIdx.x == 0 && !lost && k + 2 < P.steps) inbox_arm(inbox, k & 1, n_ranks);
         } else {
           cluster.wait();
         }
