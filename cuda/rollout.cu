@@ -76,7 +76,8 @@ __device__ __forceinline__ void inbox_init(Inbox& in, unsigned n_ranks, int step
   if (steps > 1) inbox_arm(in, 1, n_ranks);
 #endif
 }
-/// st.async of v into slot `from` of the inbox of block `to` (both mapped by the caller).
+/// st.async of v into another block's inbox slot; both pointers already mapped to that block
+/// (cluster.map), the bytes completing on its mbarrier.
 __device__ __forceinline__ void inbox_send(float4* remote_slot, std::uint64_t* remote_bar, const float4& v) {
 #if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
   const float vals[4] = {v.x, v.y, v.z, v.w};
@@ -92,12 +93,6 @@ __device__ __forceinline__ bool inbox_wait(Inbox& in, int k) {
     if (clock64() - t0 > kExchangeTimeout) return false;
 #endif
   return true;
-}
-
-__device__ __forceinline__ unsigned long long global_ns() {
-  unsigned long long t;
-  asm volatile("mov.u64 %0, %globaltimer;" : "=l"(t));
-  return t;
 }
 
 struct RolloutArgs {
@@ -185,7 +180,7 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
     long long c0 = 0, c1 = 0, c2 = 0, c3 = 0, c4 = 0;
     unsigned long long acc_p[5] = {0, 0, 0, 0, 0};
     const long long loop_c0 = P.profile && leader ? clock64() : 0;
-    const unsigned long long loop_t0 = P.profile && leader ? global_ns() : 0;
+    const unsigned long long loop_t0 = P.profile && leader ? cuda::ptx::get_sreg_globaltimer() : 0;  // ns
     for (int k = 0; k < P.steps; ++k) {
       if (P.profile && leader) c0 = clock64();
       set_motion(q, s.pose, s.twist);
@@ -335,7 +330,7 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       if (agent == 0) {
         for (int i = 0; i < 5; ++i) P.profile[i] = acc_p[i];
         P.profile[5] = P.profile[8];
-        P.profile[6] = global_ns() - loop_t0;
+        P.profile[6] = cuda::ptx::get_sreg_globaltimer() - loop_t0;
       }
     }
   });
