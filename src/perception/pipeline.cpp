@@ -286,6 +286,18 @@ void Pipeline::build_self_grid() {
 
 namespace {
 
+/// The occupied voxels with at least minp points, in order (branch-free compaction).
+void keep_min_points(const std::vector<std::uint64_t>& keys, const std::vector<std::uint32_t>& counts, std::uint32_t minp,
+                     std::vector<std::uint64_t>& out) {
+  out.resize(keys.size());
+  std::size_t kept = 0;
+  for (std::size_t j = 0; j < keys.size(); ++j) {
+    out[kept] = keys[j];
+    kept += static_cast<std::size_t>(counts[j] >= minp);
+  }
+  out.resize(kept);
+}
+
 // Checks every frame; returns the total number of points (pixels).
 std::size_t check_frames(const std::vector<SensorFrame>& frames) {
   std::size_t total = 0;
@@ -802,13 +814,7 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
     if (minp <= 1) {
       out_keys_.swap(occ_keys_);
     } else {
-      out_keys_.resize(nv);
-      std::size_t kept = 0;
-      for (std::size_t j = 0; j < nv; ++j) {
-        out_keys_[kept] = occ_keys_[j];
-        kept += static_cast<std::size_t>(occ_counts_[j] >= minp);
-      }
-      out_keys_.resize(kept);
+      keep_min_points(occ_keys_, occ_counts_, minp, out_keys_);
     }
     c.below_min_points = nv - out_keys_.size();
     c.not_persistent = 0;
@@ -818,14 +824,8 @@ void Pipeline::run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& r
     std::vector<std::uint64_t> cur;
     const auto minp = static_cast<std::uint32_t>(st.min_points);
     const std::size_t nv = occ_keys_.size();
-    cur.resize(nv);
-    std::size_t kept = 0;
-    for (std::size_t j = 0; j < nv; ++j) {
-      cur[kept] = occ_keys_[j];
-      kept += static_cast<std::size_t>(occ_counts_[j] >= minp);
-    }
-    cur.resize(kept);
-    c.below_min_points = nv - kept;
+    keep_min_points(occ_keys_, occ_counts_, minp, cur);
+    c.below_min_points = nv - cur.size();
     out_keys_.clear();
     if (history_.size() >= need) {
       out_keys_.assign(cur.begin(), cur.end());
