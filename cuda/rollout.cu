@@ -25,6 +25,10 @@ namespace {
 namespace cg = cooperative_groups;
 constexpr int kListSlots = 4096;  // spheres a block can hold in its list (64 KB, + 64 KB of neighbour offsets)
 constexpr std::size_t kDynamicShared = 2 * kListSlots * sizeof(float4);
+constexpr int kMaxClusterBlocks = 16;  // 16 is a non-portable cluster size (sm_90 allows it on request)
+/// List slots of a block with `blocks` blocks an agent: the cluster holds at most 8 · kListSlots,
+/// so that 16 blocks of half the shared memory can share an SM two by two.
+constexpr int list_slots(int blocks) { return blocks > 8 ? kListSlots / 2 : kListSlots; }
 
 struct Cluster {
 #if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
@@ -58,7 +62,7 @@ constexpr long long kExchangeTimeout = 4000000000LL;  // SM cycles (~2 s): a los
 // completes bytes on the receiver's mbarrier; the receiver waits on its own mbarrier for the
 // cluster's n·16 bytes of the step. No cluster barrier, one message per block pair and step.
 struct Inbox {
-  float4 slot[2][8];    // by step parity, then sender rank
+  float4 slot[2][kMaxClusterBlocks];  // by step parity, then sender rank
   std::uint64_t bar[2];  // by step parity; phase k/2 of bar[k&1] is step k
 };
 __device__ __forceinline__ void inbox_arm(Inbox& in, int parity, unsigned n_ranks) {
@@ -118,6 +122,7 @@ struct RolloutArgs {
   /// Null, or the rotor halves of every step computed on the host (GMAPP_CUDA_ANGULAR=host):
   /// agent class c, step k at c·steps + k (planner::point_mass_rotor_halves).
   const planner::PointMassHalfStep* halves;
+  int list_slots;  ///< spheres a block's list holds (list_slots(blocks per agent)), a multiple of the block size
 };
 
 // Every thread of every block of the agent's cluster holds the agent's state in registers and
@@ -146,9 +151,9 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
   // when the agent has moved more than the skin since the last gather, so every step visits a
   // superset of the spheres within its cutoff from shared memory instead of walking the grid.
   extern __shared__ float4 dyn[];
-  constexpr int kCapIters = kListSlots / kThreads;
+  const int cap_iters = P.list_slots / kThreads;
   float4* list = dyn;
-  float4* nn_list = dyn + kListSlots;
+  float4* nn_list = dyn + P.list_slots;
   Cluster cluster;
   const unsigned rank = kCluster ? cluster.rank() : 0u, n_ranks = kCluster ? cluster.size() : 1u;
   const int agent = static_cast<int>(blockIdx.x / n_ranks);
@@ -199,7 +204,7 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       ThreadSum t;
       if (P.skin > 0.0f && !(norm(a.p - built) <= P.skin)) {  // every thread decides alike
         iters = grid_gather<kThreads>(a.p, radius + P.skin, P.w, tile, rank, n_ranks, list,
-                                      H::kUsesNeighbour ? nn_list : nullptr, kCapIters);
+                                      H::kUsesNeighbour ? nn_list : nullptr, cap_iters);
         built = a.p;
       }
       if (iters >= 0) {
@@ -348,13 +353,14 @@ template <int kThreads, bool kCluster>
 void prepare_kernel() {
   GMAPP_CUDA(cudaFuncSetAttribute(rollout_kernel<kThreads, kCluster>, cudaFuncAttributeMaxDynamicSharedMemorySize,
                                   int(kDynamicShared)));
+  if (kCluster) GMAPP_CUDA(cudaFuncSetAttribute(rollout_kernel<kThreads, kCluster>, cudaFuncAttributeNonPortableClusterSizeAllowed, 1));
 }
 
 class Rollouts final : public CudaRollouts {
  public:
   Rollouts(void* stream, int blocks) : forced_(blocks) {
-    if (blocks != 0 && blocks != 1 && blocks != 2 && blocks != 4 && blocks != 8)
-      throw Error("CUDA rollouts: blocks per agent must be 0 (automatic), 1, 2, 4 or 8");
+    if (blocks != 0 && blocks != 1 && blocks != 2 && blocks != 4 && blocks != 8 && blocks != 16)
+      throw Error("CUDA rollouts: blocks per agent must be 0 (automatic), 1, 2, 4, 8 or 16");
     if (stream) {
       stream_ = static_cast<cudaStream_t>(stream);
     } else {
@@ -441,10 +447,10 @@ class Rollouts final : public CudaRollouts {
     if (cc_major_ >= 9) {
       int forced = forced_;
       if (forced == 0) {
-        // For tuning and benchmarks: GMAPP_CUDA_BLOCKS_PER_AGENT=1|2|4|8 overrides the choice.
+        // For tuning and benchmarks: GMAPP_CUDA_BLOCKS_PER_AGENT=1|2|4|8|16 overrides the choice.
         if (const char* e = std::getenv("GMAPP_CUDA_BLOCKS_PER_AGENT")) forced = std::atoi(e);
-        if (forced != 0 && forced != 1 && forced != 2 && forced != 4 && forced != 8)
-          throw Error("GMAPP_CUDA_BLOCKS_PER_AGENT must be 1, 2, 4 or 8");
+        if (forced != 0 && forced != 1 && forced != 2 && forced != 4 && forced != 8 && forced != 16)
+          throw Error("GMAPP_CUDA_BLOCKS_PER_AGENT must be 1, 2, 4, 8 or 16");
       }
       if (forced > 0) {
         blocks_ = forced;
@@ -480,6 +486,7 @@ class Rollouts final : public CudaRollouts {
     a.skin = skin_;
     a.exchange = exchange_;
     a.halves = nullptr;
+    a.list_slots = list_slots(blocks_);
     if (angular_host_ && spec_.steps > 1) {  // the rotor trajectories, one per class of agents
       const std::size_t per = static_cast<std::size_t>(spec_.steps);
       for (std::size_t c = 0; c < classes_.size(); ++c)
@@ -501,7 +508,7 @@ class Rollouts final : public CudaRollouts {
     cfg.gridDim = dim3(static_cast<unsigned>(n_ * blocks_));
     cfg.blockDim = dim3(static_cast<unsigned>(threads_));
     cfg.stream = stream_;
-    cfg.dynamicSmemBytes = kDynamicShared;
+    cfg.dynamicSmemBytes = 2 * static_cast<std::size_t>(a.list_slots) * sizeof(float4);
     cudaLaunchAttribute attr[1];
     attr[0].id = cudaLaunchAttributeClusterDimension;
     attr[0].val.clusterDim.x = static_cast<unsigned>(blocks_);

@@ -57,7 +57,7 @@ class CudaRollouts {
   /// Blocks per agent the last run used (a thread-block cluster when > 1).
   virtual int blocks_per_agent() const = 0;
 };
-/// blocks_per_agent: 0 = chosen from the device; >= 1 forces a cluster size (1, 2, 4, 8).
+/// blocks_per_agent: 0 = chosen from the device; >= 1 forces a cluster size (1, 2, 4, 8, or 16: a non-portable size, half the list a block).
 std::unique_ptr<CudaRollouts> make_cuda_rollouts(void* stream, int blocks_per_agent = 0);
 
 }  // namespace gmapp::exec::detail
