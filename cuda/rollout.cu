@@ -594,8 +594,21 @@ class Rollouts final : public CudaRollouts {
 
 }  // namespace
 
-std::unique_ptr<CudaRollouts> make_cuda_rollouts(void* stream, int blocks_per_agent) {
+#if defined(GMAPP_ROLLOUT_FMA)
+std::unique_ptr<CudaRollouts> make_cuda_rollouts_fma(void* stream, int blocks_per_agent) {
   return std::make_unique<Rollouts>(stream, blocks_per_agent);
 }
+#else
+std::unique_ptr<CudaRollouts> make_cuda_rollouts_fma(void* stream, int blocks_per_agent);
+std::unique_ptr<CudaRollouts> make_cuda_rollouts(void* stream, int blocks_per_agent) {
+  // For tuning: GMAPP_CUDA_FMA=1 runs this kernel as compiled with FMA contraction (cuda/rollout_fma.cu).
+  if (const char* e = std::getenv("GMAPP_CUDA_FMA")) {
+    const std::string v = e;
+    if (v != "0" && v != "1") throw Error("GMAPP_CUDA_FMA must be 0 or 1");
+    if (v == "1") return make_cuda_rollouts_fma(stream, blocks_per_agent);
+  }
+  return std::make_unique<Rollouts>(stream, blocks_per_agent);
+}
+#endif
 
 }  // namespace gmapp::exec::detail

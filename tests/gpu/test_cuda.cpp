@@ -365,7 +365,8 @@ TEST(Gpu, RolloutVariantsAgree) {
 TEST(Gpu, RolloutTuningVariablesAreChecked) {
   GMAPP_NEED_GPU();
   for (const auto& [var, bad] : {std::pair{"GMAPP_CUDA_EXCHANGE", "fast"}, std::pair{"GMAPP_CUDA_ANGULAR", "both"},
-                                 std::pair{"GMAPP_CUDA_SKIN", "-1"}, std::pair{"GMAPP_CUDA_THREADS", "100"}}) {
+                                 std::pair{"GMAPP_CUDA_SKIN", "-1"}, std::pair{"GMAPP_CUDA_THREADS", "100"},
+                                 std::pair{"GMAPP_CUDA_FMA", "2"}, std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "3"}}) {
     setenv(var, bad, 1);
     try {
       planner::Planner gpu(planner::multi_ensemble(), planner::PlannerSettings{}, cuda);
