@@ -146,8 +146,7 @@ foreach(t IN LISTS GMAPP_SIMD_TARGETS)
 endforeach()
 
 if(GMAPP_WITH_CUDA)
-  target_sources(gmapp PRIVATE cuda/device.cu cuda/world.cu cuda/device_snapshot.cu cuda/forces.cu cuda/rollout.cu cuda/rollout_fma.cu
-                             cuda/perception.cu)
+  target_sources(gmapp PRIVATE cuda/device.cu cuda/world.cu cuda/device_snapshot.cu cuda/forces.cu cuda/rollout.cu cuda/perception.cu)
   target_include_directories(gmapp PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/exec ${CMAKE_CURRENT_SOURCE_DIR}/cuda
                                            ${CMAKE_CURRENT_SOURCE_DIR}/src/perception)
   # The rollouts are compared with the CPU planner's over 200 steps: no contraction into FMAs, so

@@ -25,10 +25,6 @@ namespace {
 namespace cg = cooperative_groups;
 constexpr int kListSlots = 4096;  // spheres a block can hold in its list (64 KB, + 64 KB of neighbour offsets)
 constexpr std::size_t kDynamicShared = 2 * kListSlots * sizeof(float4);
-constexpr int kMaxClusterBlocks = 16;  // 16 is a non-portable cluster size (sm_90 allows it on request)
-/// List slots of a block with `blocks` blocks an agent: the cluster holds at most 8 · kListSlots,
-/// so that 16 blocks of half the shared memory can share an SM two by two.
-constexpr int list_slots(int blocks) { return blocks > 8 ? kListSlots / 2 : kListSlots; }
 
 struct Cluster {
 #if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
@@ -55,53 +51,9 @@ struct Cluster {
 #endif
 };
 
-constexpr int kPull = 0, kPush = 1, kAsync = 2;
-constexpr long long kExchangeTimeout = 4000000000LL;  // SM cycles (~2 s): a lost message is a bug, reported, not a hang
-
-// The async exchange (sm_90): a block's partial goes into every block's inbox by st.async, which
-// completes bytes on the receiver's mbarrier; the receiver waits on its own mbarrier for the
-// cluster's n·16 bytes of the step. No cluster barrier, one message per block pair and step.
-struct Inbox {
-  float4 slot[2][kMaxClusterBlocks];  // by step parity, then sender rank
-  std::uint64_t bar[2];  // by step parity; phase k/2 of bar[k&1] is step k
-};
-__device__ __forceinline__ void inbox_arm(Inbox& in, int parity, unsigned n_ranks) {
-#if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
-  (void)cuda::ptx::mbarrier_arrive_expect_tx(cuda::ptx::sem_release, cuda::ptx::scope_cluster, cuda::ptx::space_shared,
-                                             &in.bar[parity], n_ranks * static_cast<unsigned>(sizeof(float4)));
-#endif
-}
-__device__ __forceinline__ void inbox_init(Inbox& in, unsigned n_ranks, int steps) {
-#if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
-  cuda::ptx::mbarrier_init(&in.bar[0], 1u);
-  cuda::ptx::mbarrier_init(&in.bar[1], 1u);
-  cuda::ptx::fence_mbarrier_init(cuda::ptx::sem_release, cuda::ptx::scope_cluster);
-  inbox_arm(in, 0, n_ranks);
-  if (steps > 1) inbox_arm(in, 1, n_ranks);
-#endif
-}
-/// st.async of v into another block's inbox slot; both pointers already mapped to that block
-/// (cluster.map), the bytes completing on its mbarrier.
-__device__ __forceinline__ void inbox_send(float4* remote_slot, std::uint64_t* remote_bar, const float4& v) {
-#if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
-  const float vals[4] = {v.x, v.y, v.z, v.w};
-  cuda::ptx::st_async(reinterpret_cast<float*>(remote_slot), vals, remote_bar);
-#endif
-}
-/// Waits for step k's messages; false when they did not come within kExchangeTimeout.
-__device__ __forceinline__ bool inbox_wait(Inbox& in, int k) {
-#if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
-  const std::uint32_t parity = static_cast<std::uint32_t>((k >> 1) & 1);
-  const long long t0 = clock64();
-  while (!cuda::ptx::mbarrier_try_wait_parity(cuda::ptx::sem_acquire, cuda::ptx::scope_cluster, &in.bar[k & 1], parity))
-    if (clock64() - t0 > kExchangeTimeout) return false;
-#endif
-  return true;
-}
-
 struct RolloutArgs {
   DeviceWorldView w;
-  const RolloutAgent* agents;
+  const RolloutAgent* __restrict__ agents;
   int steps;
   float dt;
   planner::CostParams cost;
@@ -118,11 +70,9 @@ struct RolloutArgs {
   /// Null, or (GMAPP_CUDA_PROFILE=1) [0, 5): agent 0's per-phase cycle sums; 5, 6: agent 0's loop
   /// in cycles and in globaltimer ns; [8, 8 + agents): every agent's loop in cycles.
   unsigned long long* profile;
-  int exchange;  ///< how the blocks of a cluster share their partials: kPull, kPush or kAsync (GMAPP_CUDA_EXCHANGE)
-  /// Null, or the rotor halves of every step computed on the host (GMAPP_CUDA_ANGULAR=host):
-  /// agent class c, step k at c·steps + k (planner::point_mass_rotor_halves).
-  const planner::PointMassHalfStep* halves;
-  int list_slots;  ///< spheres a block's list holds (list_slots(blocks per agent)), a multiple of the block size
+  /// The rotor half of every step, computed ahead on the host (the rotation never sees an
+  /// obstacle): agent class c, step k at c·steps + k (planner::point_mass_rotor_halves).
+  const planner::PointMassHalfStep* __restrict__ halves;
 };
 
 // Every thread of every block of the agent's cluster holds the agent's state in registers and
@@ -131,45 +81,33 @@ struct RolloutArgs {
 // with one block an agent, after a block barrier every warp sums them all; with a cluster, warp 0
 // first sums its block's into one block partial, and after the cluster barrier every warp sums the
 // cluster's block partials through distributed shared memory. The barrier is split (arrive, then
-// wait), and what needs no obstacle force (the attractor, and the rotor half of the step, since
-// the repulsion has no torque) is computed between the two, while the other blocks catch up.
-// Partials are double-buffered by step parity (a block can be at most one step ahead of the
-// slowest reader), and every warp sums in the same order, so every thread gets the same bits.
-// The push exchange (GMAPP_CUDA_EXCHANGE=push; not yet measured on a card, so not the default):
-// warp 0 stores its block partial into every block's inbox before the barrier (remote stores), so
-// that after it every thread sums the partials from its own shared memory in rank order (no
-// shuffles); the attractor moves before the walk (under the list loads). Its sums are in another
-// order than pull's butterfly, so the bits differ from pull's; both are checked against the CPU.
-template <int kThreads, bool kCluster>
+// wait): the attractor's force and the load of the step's rotor half (both need no obstacle) fill
+// the wait for the other blocks. Partials are double-buffered by step parity (a block can be at
+// most one step ahead of the slowest reader), and every warp sums in the same order, so every
+// thread gets the same bits. The rotor halves come from the host: the in-kernel rotor (motor log,
+// exp, atan2, sin, cos) was 2.5k cycles of the step's chain and, with the variants that measured
+// no better (docs/benchmarks.md), pushed the 512-thread kernel past its 128 registers.
+template <int kThreads, bool kCluster, bool kProfile>
 __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
   constexpr int kWarps = kThreads / 32;
+  constexpr int kCapIters = kListSlots / kThreads;
   __shared__ GridTile<kThreads> tile;
   __shared__ float4 warp_part[2][kWarps];  // (f_x, f_y, f_z, min clearance) of each warp
-  __shared__ float4 block_part[2];         // the block's sum (clusters, pull exchange)
-  __shared__ Inbox inbox;                  // clusters, push and async exchanges: every block's sum, stored here by its warp 0
+  __shared__ float4 block_part[2];         // the block's sum (clusters)
   // The agent's neighbourhood, gathered into shared memory (a Verlet list with a skin): rebuilt
   // when the agent has moved more than the skin since the last gather, so every step visits a
   // superset of the spheres within its cutoff from shared memory instead of walking the grid.
   extern __shared__ float4 dyn[];
-  const int cap_iters = P.list_slots / kThreads;
   float4* list = dyn;
-  float4* nn_list = dyn + P.list_slots;
+  float4* nn_list = dyn + kListSlots;
   Cluster cluster;
   const unsigned rank = kCluster ? cluster.rank() : 0u, n_ranks = kCluster ? cluster.size() : 1u;
   const int agent = static_cast<int>(blockIdx.x / n_ranks);
   const RolloutAgent& ag = P.agents[agent];
-  const planner::Inertia inertia = ag.inertia;
-  const planner::AttractorGains gains = ag.gains;
   const int lane = static_cast<int>(threadIdx.x & 31u), warp = static_cast<int>(threadIdx.x >> 5);
   const bool leader = rank == 0 && threadIdx.x == 0;
+  const planner::PointMassHalfStep* halves = P.halves + static_cast<std::size_t>(ag.angular_class) * P.steps;
   planner::AgentState s = P.start;
-  // Push and async: blocks write into each other's shared memory from the first step on; all must
-  // have started (and, async, armed their mbarriers).
-  const bool push = P.exchange != kPull;
-  if constexpr (kCluster) {
-    if (P.exchange == kAsync && threadIdx.x == 0) inbox_init(inbox, n_ranks, P.steps);
-    if (push) cluster.sync();
-  }
   with_heuristic(ag.query.heuristic, [&](auto h) {
     using H = decltype(h);
     PreparedQuery q = ag.query;
@@ -178,33 +116,25 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
     q.gz = P.goal.translation.z;
     const float radius = q.reach + q.r_a + P.w.max_radius;
     const float far = kListFar;  // a value: Vec3 takes references, which device code cannot bind to a host constant
-    const Vec3<float> no_torque;
     Vec3<float> built(far, far, far);
     int iters = -1;  // entries a thread has in the list; -1: walk the grid this step
-    bool lost = false;  // async exchange: a step's messages did not come (a bug; reported, the rollout is void)
-    long long c0 = 0, c1 = 0, c2 = 0, c3 = 0, c4 = 0;
-    unsigned long long acc_p[5] = {0, 0, 0, 0, 0};
-    const long long loop_c0 = P.profile && leader ? clock64() : 0;
-    const unsigned long long loop_t0 = P.profile && leader ? cuda::ptx::get_sreg_globaltimer() : 0;  // ns
+    [[maybe_unused]] long long c0 = 0, c1 = 0, c2 = 0, c3 = 0, c4 = 0;
+    [[maybe_unused]] unsigned long long acc_p[5] = {0, 0, 0, 0, 0}, loop_t0 = 0;
+    [[maybe_unused]] long long loop_c0 = 0;
+    if constexpr (kProfile) {
+      if (leader) {
+        loop_c0 = clock64();
+        loop_t0 = cuda::ptx::get_sreg_globaltimer();  // ns
+      }
+    }
     for (int k = 0; k < P.steps; ++k) {
-      if (P.profile && leader) c0 = clock64();
+      if constexpr (kProfile) c0 = clock64();
       set_motion(q, s.pose, s.twist);
       const AgentView<float> a = agent_view<float>(q);
-      // Host rotor halves: this step's, loaded now, used after the walk.
-      planner::PointMassHalfStep host_half{};
-      if (P.halves && k + 1 < P.steps) host_half = P.halves[static_cast<std::size_t>(ag.angular_class) * P.steps + k];
-      // Push: the attractor (it needs no obstacle) here, its latency under the list loads.
-      Wrench<float> fa;
-      if (push) {
-        if (P.halves)
-          fa.force = planner::attractor_force(gains, s, P.goal);
-        else
-          fa = planner::attractor(gains, s, P.goal);
-      }
       ThreadSum t;
       if (P.skin > 0.0f && !(norm(a.p - built) <= P.skin)) {  // every thread decides alike
         iters = grid_gather<kThreads>(a.p, radius + P.skin, P.w, tile, rank, n_ranks, list,
-                                      H::kUsesNeighbour ? nn_list : nullptr, cap_iters);
+                                      H::kUsesNeighbour ? nn_list : nullptr, kCapIters);
         built = a.p;
       }
       if (iters >= 0) {
@@ -216,102 +146,57 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
       } else {
         grid_walk<H, kThreads>(a, q.reach, radius, P.w, tile, rank, n_ranks, t);
       }
-      if (P.profile && leader) c1 = clock64();
+      if constexpr (kProfile) c1 = clock64();
       const float wx = warp_sum(t.f.x), wy = warp_sum(t.f.y), wz = warp_sum(t.f.z), wm = warp_min(t.min_c);
       float4* part = warp_part[k & 1];
       if (lane == 0) part[warp] = make_float4(wx, wy, wz, wm);
       __syncthreads();
-      double fx = 0, fy = 0, fz = 0;
-      float min_c = kInf;
       if constexpr (kCluster) {
-        if (push) {  // the block's partial into every block's inbox, before the barrier
-          if (warp == 0 && lane < static_cast<int>(n_ranks)) {  // lane r: for rank r, summed in warp order
-            float4 b = part[0];
-#pragma unroll
-            for (int w = 1; w < kWarps; ++w) {
-              const float4 v = part[w];
-              b = make_float4(b.x + v.x, b.y + v.y, b.z + v.z, fminf(b.w, v.w));
-            }
-            const unsigned to = static_cast<unsigned>(lane);
-            if (P.exchange == kAsync)
-              inbox_send(cluster.map(&inbox.slot[k & 1][rank], to), cluster.map(&inbox.bar[k & 1], to), b);
-            else
-              *cluster.map(&inbox.slot[k & 1][rank], to) = b;
-          }
-        } else if (warp == 0) {  // the block's partial
+        if (warp == 0) {  // the block's partial
           const float4 v = lane < kWarps ? part[lane] : make_float4(0.0f, 0.0f, 0.0f, kInf);
           const float bx = warp_sum(v.x), by = warp_sum(v.y), bz = warp_sum(v.z), bm = warp_min(v.w);
           if (lane == 0) block_part[k & 1] = make_float4(bx, by, bz, bm);
         }
-        if (P.profile && leader) c2 = clock64();
-        if (P.exchange != kAsync) cluster.arrive();
+        if constexpr (kProfile) c2 = clock64();
+        cluster.arrive();
       } else {
-        if (P.profile && leader) c2 = clock64();
+        if constexpr (kProfile) c2 = clock64();
       }
-      // What needs no obstacle: for clusters, while the other blocks reach the barrier.
-      planner::PointMassHalfStep half;
-      if (P.halves) {  // the rotor half came from the host: only the attractor's force is left
-        if (!push) fa.force = planner::attractor_force(gains, s, P.goal);
-        half = host_half;
-      } else {
-        if (!push) fa = planner::attractor(gains, s, P.goal);
-        half = planner::rotate_point_mass(inertia, s, fa.torque, no_torque, P.dt);
-      }
+      // What needs no obstacle, while the other blocks reach the barrier.
+      const Vec3<float> fa = planner::attractor_force(ag.gains, s, P.goal);
+      planner::PointMassHalfStep half{};
+      if (k + 1 < P.steps) half = halves[k];
+      if constexpr (kCluster) cluster.wait();
+      if constexpr (kProfile) c3 = clock64();
+      double fx = 0, fy = 0, fz = 0;
+      float min_c = kInf;
       if constexpr (kCluster) {
-        if (P.exchange == kAsync) {
-          // A thread whose wait timed out reports it (over any other error) and waits no more;
-          // thread 0 re-arms the barrier for step k + 2 only after a completed phase.
-          if (!lost && !inbox_wait(inbox, k)) {
-            lost = true;
-            atomicExch(P.error, -1 - agent);
-          }
-          if (threadIdx.x == 0 && !lost && k + 2 < P.steps) inbox_arm(inbox, k & 1, n_ranks);
-        } else {
-          cluster.wait();
-        }
-      }
-      if (P.profile && leader) c3 = clock64();
-      if (push) {
-        // Every thread sums the partials itself, in rank (or warp) order from its own shared
-        // memory: broadcast loads and a short chain of adds instead of a butterfly of shuffles.
-        const float4* in = kCluster ? inbox.slot[k & 1] : part;
-        const int n_in = kCluster ? static_cast<int>(n_ranks) : kWarps;
-        for (int r = 0; r < n_in; ++r) {
-          const float4 v = in[r];
-          fx += v.x;
-          fy += v.y;
-          fz += v.z;
-          min_c = fminf(min_c, v.w);
+        if (lane < static_cast<int>(n_ranks)) {
+          const float4 v = *cluster.map(&block_part[k & 1], static_cast<unsigned>(lane));
+          fx = v.x;
+          fy = v.y;
+          fz = v.z;
+          min_c = v.w;
         }
       } else {
-        if constexpr (kCluster) {
-          if (lane < static_cast<int>(n_ranks)) {
-            const float4 v = *cluster.map(&block_part[k & 1], static_cast<unsigned>(lane));
-            fx = v.x;
-            fy = v.y;
-            fz = v.z;
-            min_c = v.w;
-          }
-        } else {
-          if (lane < kWarps) {
-            const float4 v = part[lane];
-            fx = v.x;
-            fy = v.y;
-            fz = v.z;
-            min_c = v.w;
-          }
+        if (lane < kWarps) {
+          const float4 v = part[lane];
+          fx = v.x;
+          fy = v.y;
+          fz = v.z;
+          min_c = v.w;
         }
-        // A butterfly: every lane ends with the same bits.
+      }
+      // A butterfly: every lane ends with the same bits.
 #pragma unroll
-        for (int o = 16; o > 0; o >>= 1) {
-          fx += __shfl_xor_sync(0xffffffffu, fx, o);
-          fy += __shfl_xor_sync(0xffffffffu, fy, o);
-          fz += __shfl_xor_sync(0xffffffffu, fz, o);
-          min_c = fminf(min_c, __shfl_xor_sync(0xffffffffu, min_c, o));
-        }
+      for (int o = 16; o > 0; o >>= 1) {
+        fx += __shfl_xor_sync(0xffffffffu, fx, o);
+        fy += __shfl_xor_sync(0xffffffffu, fy, o);
+        fz += __shfl_xor_sync(0xffffffffu, fz, o);
+        min_c = fminf(min_c, __shfl_xor_sync(0xffffffffu, min_c, o));
       }
       clip_force(fx, fy, fz, q.f_max);
-      if (P.profile && leader) c4 = clock64();
+      if constexpr (kProfile) c4 = clock64();
       const Vec3<float> f(static_cast<float>(fx), static_cast<float>(fy), static_cast<float>(fz));
       if (leader) {
         if (!isfinite(f.x) || !isfinite(f.y) || !isfinite(f.z)) atomicCAS(P.error, 0, agent + 1);
@@ -320,26 +205,28 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
         P.twists[at] = s.twist;
         P.clearance[at] = min_c;
       }
-      if (k + 1 < P.steps) s = planner::translate_point_mass(inertia, s, half, fa.force, f, P.dt);
-      if (P.profile && leader) {
+      if (k + 1 < P.steps) s = planner::translate_point_mass(ag.inertia, s, half, fa, f, P.dt);
+      if constexpr (kProfile) {
         const long long c5 = clock64();
         acc_p[0] += c1 - c0;  // state -> query, list or grid walk
         acc_p[1] += c2 - c1;  // warp (and block) reduction
-        acc_p[2] += c3 - c2;  // attractor and rotor, inside the step's barrier
+        acc_p[2] += c3 - c2;  // attractor and rotor half load, inside the step's barrier
         acc_p[3] += c4 - c3;  // summing the partials, clip
         acc_p[4] += c5 - c4;  // sample store, translation step
       }
     }
-    if (P.profile && leader) {
-      P.profile[8 + agent] = static_cast<unsigned long long>(clock64() - loop_c0);
-      if (agent == 0) {
-        for (int i = 0; i < 5; ++i) P.profile[i] = acc_p[i];
-        P.profile[5] = P.profile[8];
-        P.profile[6] = cuda::ptx::get_sreg_globaltimer() - loop_t0;
+    if constexpr (kProfile) {
+      if (leader) {
+        P.profile[8 + agent] = static_cast<unsigned long long>(clock64() - loop_c0);
+        if (agent == 0) {
+          for (int i = 0; i < 5; ++i) P.profile[i] = acc_p[i];
+          P.profile[5] = P.profile[8];
+          P.profile[6] = cuda::ptx::get_sreg_globaltimer() - loop_t0;
+        }
       }
     }
   });
-  // No block may exit while another can still read or write its shared memory.
+  // No block may exit while another can still read its shared memory.
   if constexpr (kCluster) cluster.sync();
   if (leader) {  // the costs from the samples this thread wrote
     planner::CostAccumulator acc;
@@ -349,18 +236,31 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
   }
 }
 
-template <int kThreads, bool kCluster>
+template <int kThreads, bool kCluster, bool kProfile>
 void prepare_kernel() {
-  GMAPP_CUDA(cudaFuncSetAttribute(rollout_kernel<kThreads, kCluster>, cudaFuncAttributeMaxDynamicSharedMemorySize,
+  GMAPP_CUDA(cudaFuncSetAttribute(rollout_kernel<kThreads, kCluster, kProfile>, cudaFuncAttributeMaxDynamicSharedMemorySize,
                                   int(kDynamicShared)));
-  if (kCluster) GMAPP_CUDA(cudaFuncSetAttribute(rollout_kernel<kThreads, kCluster>, cudaFuncAttributeNonPortableClusterSizeAllowed, 1));
+}
+template <int kThreads>
+void prepare_kernels() {
+  prepare_kernel<kThreads, false, false>();
+  prepare_kernel<kThreads, true, false>();
+  prepare_kernel<kThreads, false, true>();
+  prepare_kernel<kThreads, true, true>();
+}
+template <int kThreads>
+void launch(const cudaLaunchConfig_t& cfg, bool clustered, bool profile, const RolloutArgs& a) {
+  if (profile)
+    GMAPP_CUDA(cudaLaunchKernelEx(&cfg, clustered ? rollout_kernel<kThreads, true, true> : rollout_kernel<kThreads, false, true>, a));
+  else
+    GMAPP_CUDA(cudaLaunchKernelEx(&cfg, clustered ? rollout_kernel<kThreads, true, false> : rollout_kernel<kThreads, false, false>, a));
 }
 
 class Rollouts final : public CudaRollouts {
  public:
   Rollouts(void* stream, int blocks) : forced_(blocks) {
-    if (blocks != 0 && blocks != 1 && blocks != 2 && blocks != 4 && blocks != 8 && blocks != 16)
-      throw Error("CUDA rollouts: blocks per agent must be 0 (automatic), 1, 2, 4, 8 or 16");
+    if (blocks != 0 && blocks != 1 && blocks != 2 && blocks != 4 && blocks != 8)
+      throw Error("CUDA rollouts: blocks per agent must be 0 (automatic), 1, 2, 4 or 8");
     if (stream) {
       stream_ = static_cast<cudaStream_t>(stream);
     } else {
@@ -372,34 +272,17 @@ class Rollouts final : public CudaRollouts {
     GMAPP_CUDA(cudaDeviceGetAttribute(&cc_major_, cudaDevAttrComputeCapabilityMajor, dev));
     GMAPP_CUDA(cudaDeviceGetAttribute(&sms_, cudaDevAttrMultiProcessorCount, dev));
     if (const char* e = std::getenv("GMAPP_CUDA_PROFILE")) profile_ = std::atoi(e) != 0;
-    // For tuning: GMAPP_CUDA_EXCHANGE=pull|push|async, how the blocks of a cluster share their partials.
-    if (const char* e = std::getenv("GMAPP_CUDA_EXCHANGE")) {
-      const std::string v = e;
-      if (v != "push" && v != "pull" && v != "async") throw Error("GMAPP_CUDA_EXCHANGE must be pull, push or async");
-      exchange_ = v == "pull" ? kPull : v == "push" ? kPush : kAsync;
-    }
-    // GMAPP_CUDA_ANGULAR=host|device: the rotor half of every step computed ahead on the host (the
-    // rotation does not depend on the obstacles) or in the kernel, step by step.
-    if (const char* e = std::getenv("GMAPP_CUDA_ANGULAR")) {
-      const std::string v = e;
-      if (v != "host" && v != "device") throw Error("GMAPP_CUDA_ANGULAR must be host or device");
-      angular_host_ = v == "host";
-    }
     // For tuning: GMAPP_CUDA_SKIN=metres (0 = walk the grid every step).
     if (const char* e = std::getenv("GMAPP_CUDA_SKIN")) {
       skin_ = static_cast<float>(std::atof(e));
       if (!(skin_ >= 0.0f && skin_ <= 1.0f)) throw Error("GMAPP_CUDA_SKIN must be in [0, 1] m");
     }
-    prepare_kernel<256, false>();
-    prepare_kernel<512, false>();
-    prepare_kernel<1024, false>();
-    prepare_kernel<256, true>();
-    prepare_kernel<512, true>();
-    prepare_kernel<1024, true>();
-    // For tuning and benchmarks: GMAPP_CUDA_THREADS=256|512|1024 threads per block.
+    prepare_kernels<256>();
+    prepare_kernels<512>();
+    // For tuning and benchmarks: GMAPP_CUDA_THREADS=256|512 threads per block.
     if (const char* e = std::getenv("GMAPP_CUDA_THREADS")) {
       threads_ = std::atoi(e);
-      if (threads_ != 256 && threads_ != 512 && threads_ != 1024) throw Error("GMAPP_CUDA_THREADS must be 256, 512 or 1024");
+      if (threads_ != 256 && threads_ != 512) throw Error("GMAPP_CUDA_THREADS must be 256 or 512");
     }
   }
   ~Rollouts() override {
@@ -447,10 +330,10 @@ class Rollouts final : public CudaRollouts {
     if (cc_major_ >= 9) {
       int forced = forced_;
       if (forced == 0) {
-        // For tuning and benchmarks: GMAPP_CUDA_BLOCKS_PER_AGENT=1|2|4|8|16 overrides the choice.
+        // For tuning and benchmarks: GMAPP_CUDA_BLOCKS_PER_AGENT=1|2|4|8 overrides the choice.
         if (const char* e = std::getenv("GMAPP_CUDA_BLOCKS_PER_AGENT")) forced = std::atoi(e);
-        if (forced != 0 && forced != 1 && forced != 2 && forced != 4 && forced != 8 && forced != 16)
-          throw Error("GMAPP_CUDA_BLOCKS_PER_AGENT must be 1, 2, 4, 8 or 16");
+        if (forced != 0 && forced != 1 && forced != 2 && forced != 4 && forced != 8)
+          throw Error("GMAPP_CUDA_BLOCKS_PER_AGENT must be 1, 2, 4 or 8");
       }
       if (forced > 0) {
         blocks_ = forced;
@@ -484,17 +367,14 @@ class Rollouts final : public CudaRollouts {
     a.error = error_d_.p;
     a.profile = profile_ ? profile_d_.p : nullptr;
     a.skin = skin_;
-    a.exchange = exchange_;
-    a.halves = nullptr;
-    a.list_slots = list_slots(blocks_);
-    if (angular_host_ && spec_.steps > 1) {  // the rotor trajectories, one per class of agents
+    a.halves = halves_d_.p;
+    if (spec_.steps > 1) {  // the rotor trajectories, one per class of agents
       const std::size_t per = static_cast<std::size_t>(spec_.steps);
       for (std::size_t c = 0; c < classes_.size(); ++c)
         planner::point_mass_rotor_halves(classes_[c].gains, classes_[c].inertia, start, goal, spec_.dt, spec_.steps,
                                          halves_h_.p + c * per);
       GMAPP_CUDA(cudaMemcpyAsync(halves_d_.p, halves_h_.p, classes_.size() * per * sizeof(planner::PointMassHalfStep),
                                  cudaMemcpyHostToDevice, stream_));
-      a.halves = halves_d_.p;
     }
     GMAPP_CUDA(cudaMemsetAsync(error_d_.p, 0, sizeof(int), stream_));
     if (profile_) {
@@ -508,7 +388,7 @@ class Rollouts final : public CudaRollouts {
     cfg.gridDim = dim3(static_cast<unsigned>(n_ * blocks_));
     cfg.blockDim = dim3(static_cast<unsigned>(threads_));
     cfg.stream = stream_;
-    cfg.dynamicSmemBytes = 2 * static_cast<std::size_t>(a.list_slots) * sizeof(float4);
+    cfg.dynamicSmemBytes = kDynamicShared;
     cudaLaunchAttribute attr[1];
     attr[0].id = cudaLaunchAttributeClusterDimension;
     attr[0].val.clusterDim.x = static_cast<unsigned>(blocks_);
@@ -517,12 +397,10 @@ class Rollouts final : public CudaRollouts {
     cfg.attrs = attr;
     const bool clustered = blocks_ > 1;  // one block an agent: no cluster, block barriers only
     cfg.numAttrs = clustered ? 1 : 0;
-    if (threads_ == 1024)
-      GMAPP_CUDA(cudaLaunchKernelEx(&cfg, clustered ? rollout_kernel<1024, true> : rollout_kernel<1024, false>, a));
-    else if (threads_ == 512)
-      GMAPP_CUDA(cudaLaunchKernelEx(&cfg, clustered ? rollout_kernel<512, true> : rollout_kernel<512, false>, a));
+    if (threads_ == 512)
+      launch<512>(cfg, clustered, profile_, a);
     else
-      GMAPP_CUDA(cudaLaunchKernelEx(&cfg, clustered ? rollout_kernel<256, true> : rollout_kernel<256, false>, a));
+      launch<256>(cfg, clustered, profile_, a);
     if (profile_) GMAPP_CUDA(cudaEventRecord(ev_[1], stream_));
     const std::size_t samples = static_cast<std::size_t>(n_) * spec_.steps;
     GMAPP_CUDA(cudaMemcpyAsync(poses_h_.p, poses_d_.p, samples * sizeof(Motorf), cudaMemcpyDeviceToHost, stream_));
@@ -536,9 +414,6 @@ class Rollouts final : public CudaRollouts {
       GMAPP_CUDA(cudaEventElapsedTime(&kernel_ms, ev_[0], ev_[1]));
       print_profile(kernel_ms);
     }
-    if (*error_h_.p < 0)
-      throw Error("CUDA rollouts: agent " + std::to_string(-1 - *error_h_.p) +
-                  ": the blocks' partial sums did not arrive (async exchange); this is a bug, please report it");
     if (*error_h_.p != 0)
       throw Error("CUDA rollouts: agent " + std::to_string(*error_h_.p - 1) +
                   ": the repulsive force overflowed float (agent within eps of many spheres with a large k_f?); set f_max to clip it");
@@ -569,8 +444,6 @@ class Rollouts final : public CudaRollouts {
   int threads_ = 512;
   bool profile_ = false;
   float skin_ = 0.1f;
-  int exchange_ = kPull;
-  bool angular_host_ = false;
   std::vector<RolloutAgent> classes_;  ///< one agent of each (gains, inertia) class
   PinnedBuffer<planner::PointMassHalfStep> halves_h_;
   DeviceBuffer<planner::PointMassHalfStep> halves_d_;
@@ -594,21 +467,8 @@ class Rollouts final : public CudaRollouts {
 
 }  // namespace
 
-#if defined(GMAPP_ROLLOUT_FMA)
-std::unique_ptr<CudaRollouts> make_cuda_rollouts_fma(void* stream, int blocks_per_agent) {
-  return std::make_unique<Rollouts>(stream, blocks_per_agent);
-}
-#else
-std::unique_ptr<CudaRollouts> make_cuda_rollouts_fma(void* stream, int blocks_per_agent);
 std::unique_ptr<CudaRollouts> make_cuda_rollouts(void* stream, int blocks_per_agent) {
-  // For tuning: GMAPP_CUDA_FMA=1 runs this kernel as compiled with FMA contraction (cuda/rollout_fma.cu).
-  if (const char* e = std::getenv("GMAPP_CUDA_FMA")) {
-    const std::string v = e;
-    if (v != "0" && v != "1") throw Error("GMAPP_CUDA_FMA must be 0 or 1");
-    if (v == "1") return make_cuda_rollouts_fma(stream, blocks_per_agent);
-  }
   return std::make_unique<Rollouts>(stream, blocks_per_agent);
 }
-#endif
 
 }  // namespace gmapp::exec::detail

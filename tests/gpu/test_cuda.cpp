@@ -301,17 +301,18 @@ TEST(Gpu, RolloutKernelMatchesTheCpuPlanner) {
   EXPECT_LE(switch_steps * 200, steps_checked) << "more than 0.5% of the steps sit at a force switch";
 }
 
-// The rollout kernel's variants (scripts/gpu-check exchange): the push exchange gives the pull
-// exchange's rollout to float rounding, the async exchange push's bits; with the rotor halves from the host, every rotor and angular velocity is the
-// CPU planner's bit for bit (the rotation never sees an obstacle), and the rest is the same rollout.
-planner::Rollouts gpu_rollouts_with(const char* exchange, const char* angular, const char* scene_name) {
-  setenv("GMAPP_CUDA_EXCHANGE", exchange, 1);
-  setenv("GMAPP_CUDA_ANGULAR", angular, 1);
+// The rotor half of every step comes from the host (the rotation never sees an obstacle): every
+// rotor and angular velocity of the GPU rollouts is the CPU planner's bit for bit, and the first
+// steps' positions, before float summation order can matter, agree closely. Also with one block
+// an agent and with 256 threads a block (the kernel's other shapes).
+planner::Rollouts gpu_rollouts_with(const char* blocks, const char* threads, const char* scene_name) {
+  setenv("GMAPP_CUDA_BLOCKS_PER_AGENT", blocks, 1);
+  setenv("GMAPP_CUDA_THREADS", threads, 1);
   const eval::Scene scene = eval::builtin_scene(scene_name);
   planner::PlannerSettings ps;
   planner::Planner gpu(planner::multi_ensemble(), ps, cuda);
-  unsetenv("GMAPP_CUDA_EXCHANGE");
-  unsetenv("GMAPP_CUDA_ANGULAR");
+  unsetenv("GMAPP_CUDA_BLOCKS_PER_AGENT");
+  unsetenv("GMAPP_CUDA_THREADS");
   gpu.set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
   planner::AgentState s;
   s.pose = Motorf(Rotor<float>::from_rotation_vector({0.3f, -0.2f, 0.9f}), scene.start.translation);
@@ -319,26 +320,9 @@ planner::Rollouts gpu_rollouts_with(const char* exchange, const char* angular, c
   return gpu.plan(s, scene.goal).rollouts;
 }
 
-TEST(Gpu, RolloutVariantsAgree) {
+TEST(Gpu, RolloutRotorsAreTheCpuPlannersBitForBit) {
   GMAPP_NEED_GPU();
   for (const char* name : {"trap", "complex"}) {
-    const planner::Rollouts pull = gpu_rollouts_with("pull", "device", name), push = gpu_rollouts_with("push", "device", name),
-                            async = gpu_rollouts_with("async", "device", name);
-    // Async sends the same partials as push (st.async instead of stores, an mbarrier instead of
-    // the cluster barrier) and sums them in the same order: the same bits.
-    EXPECT_EQ(std::memcmp(push.poses.data(), async.poses.data(), push.poses.size() * sizeof(Motorf)), 0) << name;
-    EXPECT_EQ(std::memcmp(push.clearance.data(), async.clearance.data(), push.clearance.size() * sizeof(float)), 0) << name;
-    // Push sums the partials in rank order, pull in a butterfly: the same rollout to float rounding
-    // over the first steps (the whole trajectories are checked against the CPU planner by
-    // RolloutKernelMatchesTheCpuPlanner under GMAPP_CUDA_EXCHANGE=push, scripts/gpu-check exchange).
-    ASSERT_EQ(pull.poses.size(), push.poses.size());
-    for (int a = 0; a < pull.agents; ++a) {
-      EXPECT_LE(norm(push.pose(a, 10).translation - pull.pose(a, 10).translation), 1e-5f) << name << " agent " << a;
-      const float cp = push.clearance[static_cast<std::size_t>(a) * pull.steps + 10],
-                  cq = pull.clearance[static_cast<std::size_t>(a) * pull.steps + 10];
-      EXPECT_TRUE(cp == cq || std::fabs(cp - cq) <= 1e-5f) << name << " agent " << a << ": " << cp << " vs " << cq;
-    }
-    // Host rotors: against the CPU planner's, from the same start.
     const eval::Scene scene = eval::builtin_scene(name);
     planner::PlannerSettings ps;
     planner::Planner cpu(planner::multi_ensemble(), ps, cpu_grid);
@@ -347,26 +331,26 @@ TEST(Gpu, RolloutVariantsAgree) {
     s.pose = Motorf(Rotor<float>::from_rotation_vector({0.3f, -0.2f, 0.9f}), scene.start.translation);
     s.twist = Twist<float>({0.0f, 0.0f, 0.1f}, {0.1f, 0.3f, 0.0f});
     const planner::Rollouts rc = cpu.plan(s, scene.goal).rollouts;
-    for (const char* exchange : {"pull", "push", "async"}) {
-      const planner::Rollouts host = gpu_rollouts_with(exchange, "host", name);
-      ASSERT_EQ(host.poses.size(), rc.poses.size());
+    for (const auto& [blocks, threads] : {std::pair{"0", "512"}, std::pair{"1", "512"}, std::pair{"0", "256"}}) {
+      const planner::Rollouts g = gpu_rollouts_with(blocks, threads, name);
+      ASSERT_EQ(g.poses.size(), rc.poses.size());
       std::size_t rotor_diff = 0;
       for (std::size_t i = 0; i < rc.poses.size(); ++i)
-        rotor_diff += std::memcmp(&rc.poses[i].rotor, &host.poses[i].rotor, sizeof(Rotor<float>)) != 0 ||
-                      std::memcmp(&rc.twists[i].angular, &host.twists[i].angular, sizeof(Vec3<float>)) != 0;
-      EXPECT_EQ(rotor_diff, 0u) << name << " " << exchange << ": samples whose rotor differs from the CPU's";
-      // Positions: the first steps, before float summation order can matter, agree closely.
+        rotor_diff += std::memcmp(&rc.poses[i].rotor, &g.poses[i].rotor, sizeof(Rotor<float>)) != 0 ||
+                      std::memcmp(&rc.twists[i].angular, &g.twists[i].angular, sizeof(Vec3<float>)) != 0;
+      EXPECT_EQ(rotor_diff, 0u) << name << " blocks " << blocks << " threads " << threads
+                                << ": samples whose rotor differs from the CPU's";
       for (int a = 0; a < rc.agents; ++a)
-        EXPECT_LE(norm(host.pose(a, 10).translation - rc.pose(a, 10).translation), 1e-5f) << name << " agent " << a;
+        EXPECT_LE(norm(g.pose(a, 10).translation - rc.pose(a, 10).translation), 1e-5f)
+            << name << " blocks " << blocks << " threads " << threads << " agent " << a;
     }
   }
 }
 
 TEST(Gpu, RolloutTuningVariablesAreChecked) {
   GMAPP_NEED_GPU();
-  for (const auto& [var, bad] : {std::pair{"GMAPP_CUDA_EXCHANGE", "fast"}, std::pair{"GMAPP_CUDA_ANGULAR", "both"},
-                                 std::pair{"GMAPP_CUDA_SKIN", "-1"}, std::pair{"GMAPP_CUDA_THREADS", "100"},
-                                 std::pair{"GMAPP_CUDA_FMA", "2"}, std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "3"}}) {
+  for (const auto& [var, bad] : {std::pair{"GMAPP_CUDA_SKIN", "-1"}, std::pair{"GMAPP_CUDA_THREADS", "1024"},
+                                 std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16"}}) {
     setenv(var, bad, 1);
     try {
       planner::Planner gpu(planner::multi_ensemble(), planner::PlannerSettings{}, cuda);
