@@ -87,8 +87,12 @@ struct RolloutArgs {
 // thread gets the same bits. The rotor halves come from the host: the in-kernel rotor (motor log,
 // exp, atan2, sin, cos) was 2.5k cycles of the step's chain and, with the variants that measured
 // no better (docs/benchmarks.md), pushed the 512-thread kernel past its 128 registers.
-template <int kThreads, bool kCluster, bool kProfile>
-__global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
+// One agent's rollout, for heuristic H: a function of its own (not inlined into the kernel), so
+// that each heuristic's loop gets the registers it needs alone rather than the union of all
+// seven (measured with `-Xptxas -v`: 436 bytes of spill stores in the 512-thread cluster kernel
+// with all heuristics inlined, 0–60 bytes with one).
+template <class H, int kThreads, bool kCluster, bool kProfile>
+__device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
   constexpr int kWarps = kThreads / 32;
   constexpr int kCapIters = kListSlots / kThreads;
   __shared__ GridTile<kThreads> tile;
@@ -108,8 +112,7 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
   const bool leader = rank == 0 && threadIdx.x == 0;
   const planner::PointMassHalfStep* halves = P.halves + static_cast<std::size_t>(ag.angular_class) * P.steps;
   planner::AgentState s = P.start;
-  with_heuristic(ag.query.heuristic, [&](auto h) {
-    using H = decltype(h);
+  {
     PreparedQuery q = ag.query;
     q.gx = P.goal.translation.x;
     q.gy = P.goal.translation.y;
@@ -225,7 +228,7 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
         }
       }
     }
-  });
+  }
   // No block may exit while another can still read its shared memory.
   if constexpr (kCluster) cluster.sync();
   if (leader) {  // the costs from the samples this thread wrote
@@ -234,6 +237,13 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(RolloutArgs P) {
     for (int k = 0; k < P.steps; ++k) acc.add(P.poses[at + k].translation, P.clearance[at + k], P.goal.translation, P.cost);
     P.costs[agent] = acc.finish(P.cost, P.weights, P.min_clearance);
   }
+}
+
+template <int kThreads, bool kCluster, bool kProfile>
+__global__ void __launch_bounds__(kThreads, 1) rollout_kernel(const __grid_constant__ RolloutArgs P) {
+  const unsigned n_ranks = kCluster ? Cluster{}.size() : 1u;
+  with_heuristic(P.agents[blockIdx.x / n_ranks].query.heuristic,
+                 [&](auto h) { agent_rollout<decltype(h), kThreads, kCluster, kProfile>(P); });
 }
 
 template <int kThreads, bool kCluster, bool kProfile>
