@@ -146,7 +146,8 @@ foreach(t IN LISTS GMAPP_SIMD_TARGETS)
 endforeach()
 
 if(GMAPP_WITH_CUDA)
-  target_sources(gmapp PRIVATE cuda/device.cu cuda/world.cu cuda/device_snapshot.cu cuda/forces.cu cuda/rollout.cu cuda/perception.cu)
+  target_sources(gmapp PRIVATE cuda/device.cu cuda/world.cu cuda/device_snapshot.cu cuda/forces.cu cuda/rollout.cu cuda/rollout_fast.cu
+                             cuda/perception.cu)
   target_include_directories(gmapp PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/exec ${CMAKE_CURRENT_SOURCE_DIR}/cuda
                                            ${CMAKE_CURRENT_SOURCE_DIR}/src/perception)
   # The rollouts are compared with the CPU planner's over 200 steps: no contraction into FMAs, so
@@ -154,6 +155,8 @@ if(GMAPP_WITH_CUDA)
   # The perception kernels likewise, so that they find the CPU pipeline's voxels bit for bit, and the
   # device-built snapshot, whose neighbour distances must round like WorldSnapshot's.
   set_source_files_properties(cuda/rollout.cu cuda/perception.cu cuda/device_snapshot.cu PROPERTIES COMPILE_OPTIONS "--fmad=false")
+  # The tuning variant of the rollouts (GMAPP_CUDA_FAST=1): contraction and approximate division and square root.
+  set_source_files_properties(cuda/rollout_fast.cu PROPERTIES COMPILE_OPTIONS "--fmad=true;-prec-div=false;-prec-sqrt=false")
   # Line info for compute-sanitizer and profilers; no effect on the generated code.
   target_compile_options(gmapp PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:-lineinfo>)
   target_compile_definitions(gmapp PRIVATE GMAPP_WITH_CUDA)

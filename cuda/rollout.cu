@@ -477,8 +477,22 @@ class Rollouts final : public CudaRollouts {
 
 }  // namespace
 
-std::unique_ptr<CudaRollouts> make_cuda_rollouts(void* stream, int blocks_per_agent) {
+#if defined(GMAPP_ROLLOUT_FAST)
+std::unique_ptr<CudaRollouts> make_cuda_rollouts_fast(void* stream, int blocks_per_agent) {
   return std::make_unique<Rollouts>(stream, blocks_per_agent);
 }
+#else
+std::unique_ptr<CudaRollouts> make_cuda_rollouts_fast(void* stream, int blocks_per_agent);
+std::unique_ptr<CudaRollouts> make_cuda_rollouts(void* stream, int blocks_per_agent) {
+  // For tuning: GMAPP_CUDA_FAST=1 runs this kernel as compiled with FMA contraction and the
+  // approximate float division and square root (cuda/rollout_fast.cu).
+  if (const char* e = std::getenv("GMAPP_CUDA_FAST")) {
+    const std::string v = e;
+    if (v != "0" && v != "1") throw Error("GMAPP_CUDA_FAST must be 0 or 1");
+    if (v == "1") return make_cuda_rollouts_fast(stream, blocks_per_agent);
+  }
+  return std::make_unique<Rollouts>(stream, blocks_per_agent);
+}
+#endif
 
 }  // namespace gmapp::exec::detail

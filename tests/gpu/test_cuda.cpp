@@ -350,7 +350,7 @@ TEST(Gpu, RolloutRotorsAreTheCpuPlannersBitForBit) {
 TEST(Gpu, RolloutTuningVariablesAreChecked) {
   GMAPP_NEED_GPU();
   for (const auto& [var, bad] : {std::pair{"GMAPP_CUDA_SKIN", "-1"}, std::pair{"GMAPP_CUDA_THREADS", "1024"},
-                                 std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16"}}) {
+                                 std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16"}, std::pair{"GMAPP_CUDA_FAST", "yes"}}) {
     setenv(var, bad, 1);
     try {
       planner::Planner gpu(planner::multi_ensemble(), planner::PlannerSettings{}, cuda);
