@@ -24,7 +24,20 @@ namespace {
 
 namespace cg = cooperative_groups;
 constexpr int kListSlots = 4096;  // spheres a block can hold in its list (64 KB, + 64 KB of neighbour offsets)
-constexpr std::size_t kDynamicShared = 2 * kListSlots * sizeof(float4);
+
+/// A block's shared memory besides the lists, in the dynamic allocation after them: one copy for
+/// the kernel (declared __shared__ in agent_rollout, each heuristic's instantiation would have its
+/// own, seven copies of ~7 KB taken from the L1 carve-out).
+template <int kThreads>
+struct StepShared {
+  GridTile<kThreads> tile;
+  float4 warp_part[2][kThreads / 32];  // (f_x, f_y, f_z, min clearance) of each warp, by step parity
+  float4 block_part[2];                // the block's sum (clusters), by step parity
+};
+template <int kThreads>
+constexpr std::size_t dynamic_shared() {
+  return 2 * kListSlots * sizeof(float4) + sizeof(StepShared<kThreads>);
+}
 
 struct Cluster {
 #if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 900
@@ -95,15 +108,16 @@ template <class H, int kThreads, bool kCluster, bool kProfile>
 __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
   constexpr int kWarps = kThreads / 32;
   constexpr int kCapIters = kListSlots / kThreads;
-  __shared__ GridTile<kThreads> tile;
-  __shared__ float4 warp_part[2][kWarps];  // (f_x, f_y, f_z, min clearance) of each warp
-  __shared__ float4 block_part[2];         // the block's sum (clusters)
   // The agent's neighbourhood, gathered into shared memory (a Verlet list with a skin): rebuilt
   // when the agent has moved more than the skin since the last gather, so every step visits a
   // superset of the spheres within its cutoff from shared memory instead of walking the grid.
   extern __shared__ float4 dyn[];
   float4* list = dyn;
   float4* nn_list = dyn + kListSlots;
+  StepShared<kThreads>& sh = *reinterpret_cast<StepShared<kThreads>*>(dyn + 2 * kListSlots);
+  GridTile<kThreads>& tile = sh.tile;
+  auto& warp_part = sh.warp_part;
+  auto& block_part = sh.block_part;
   Cluster cluster;
   const unsigned rank = kCluster ? cluster.rank() : 0u, n_ranks = kCluster ? cluster.size() : 1u;
   const int agent = static_cast<int>(blockIdx.x / n_ranks);
@@ -249,7 +263,7 @@ __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(const __grid_const
 template <int kThreads, bool kCluster, bool kProfile>
 void prepare_kernel() {
   GMAPP_CUDA(cudaFuncSetAttribute(rollout_kernel<kThreads, kCluster, kProfile>, cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                  int(kDynamicShared)));
+                                  int(dynamic_shared<kThreads>())));
 }
 template <int kThreads>
 void prepare_kernels() {
@@ -282,6 +296,11 @@ class Rollouts final : public CudaRollouts {
     GMAPP_CUDA(cudaDeviceGetAttribute(&cc_major_, cudaDevAttrComputeCapabilityMajor, dev));
     GMAPP_CUDA(cudaDeviceGetAttribute(&sms_, cudaDevAttrMultiProcessorCount, dev));
     if (const char* e = std::getenv("GMAPP_CUDA_PROFILE")) profile_ = std::atoi(e) != 0;
+    // Variables of removed variants: refused, so that a script setting them does not label the
+    // default kernel's numbers with them.
+    for (const char* gone : {"GMAPP_CUDA_EXCHANGE", "GMAPP_CUDA_ANGULAR", "GMAPP_CUDA_FMA"})
+      if (std::getenv(gone))
+        throw Error(std::string(gone) + " is no longer read (that variant was removed; docs/benchmarks.md); unset it");
     // For tuning: GMAPP_CUDA_SKIN=metres (0 = walk the grid every step).
     if (const char* e = std::getenv("GMAPP_CUDA_SKIN")) {
       skin_ = static_cast<float>(std::atof(e));
@@ -398,7 +417,7 @@ class Rollouts final : public CudaRollouts {
     cfg.gridDim = dim3(static_cast<unsigned>(n_ * blocks_));
     cfg.blockDim = dim3(static_cast<unsigned>(threads_));
     cfg.stream = stream_;
-    cfg.dynamicSmemBytes = kDynamicShared;
+    cfg.dynamicSmemBytes = threads_ == 512 ? dynamic_shared<512>() : dynamic_shared<256>();
     cudaLaunchAttribute attr[1];
     attr[0].id = cudaLaunchAttributeClusterDimension;
     attr[0].val.clusterDim.x = static_cast<unsigned>(blocks_);

@@ -301,18 +301,27 @@ TEST(Gpu, RolloutKernelMatchesTheCpuPlanner) {
   EXPECT_LE(switch_steps * 200, steps_checked) << "more than 0.5% of the steps sit at a force switch";
 }
 
-// The rotor half of every step comes from the host (the rotation never sees an obstacle): every
-// rotor and angular velocity of the GPU rollouts is the CPU planner's bit for bit, and the first
-// steps' positions, before float summation order can matter, agree closely. Also with one block
-// an agent and with 256 threads a block (the kernel's other shapes).
-planner::Rollouts gpu_rollouts_with(const char* blocks, const char* threads, const char* scene_name) {
-  setenv("GMAPP_CUDA_BLOCKS_PER_AGENT", blocks, 1);
-  setenv("GMAPP_CUDA_THREADS", threads, 1);
+// The rotor half of every step comes from the host (the rotation never sees an obstacle), one
+// trajectory per class of agents with equal gains and inertia: every rotor and angular velocity
+// of the GPU rollouts is the CPU planner's bit for bit, and the first steps' positions, before
+// float summation order can matter, agree closely. In every shape of the kernel (blocks an agent,
+// threads a block), in the GMAPP_CUDA_FAST build, and with agents of three classes.
+struct KernelShape {
+  const char* blocks;
+  const char* threads;
+  const char* fast;
+};
+planner::Rollouts gpu_rollouts_with(const KernelShape& k, const std::vector<planner::AgentConfig>& agents,
+                                    const char* scene_name) {
+  setenv("GMAPP_CUDA_BLOCKS_PER_AGENT", k.blocks, 1);
+  setenv("GMAPP_CUDA_THREADS", k.threads, 1);
+  setenv("GMAPP_CUDA_FAST", k.fast, 1);
   const eval::Scene scene = eval::builtin_scene(scene_name);
   planner::PlannerSettings ps;
-  planner::Planner gpu(planner::multi_ensemble(), ps, cuda);
+  planner::Planner gpu(agents, ps, cuda);
   unsetenv("GMAPP_CUDA_BLOCKS_PER_AGENT");
   unsetenv("GMAPP_CUDA_THREADS");
+  unsetenv("GMAPP_CUDA_FAST");
   gpu.set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
   planner::AgentState s;
   s.pose = Motorf(Rotor<float>::from_rotation_vector({0.3f, -0.2f, 0.9f}), scene.start.translation);
@@ -322,27 +331,35 @@ planner::Rollouts gpu_rollouts_with(const char* blocks, const char* threads, con
 
 TEST(Gpu, RolloutRotorsAreTheCpuPlannersBitForBit) {
   GMAPP_NEED_GPU();
+  std::vector<planner::AgentConfig> classes = planner::multi_ensemble();  // all of one class
+  classes[3].gains.k_ang *= 1.5f;                                          // a second class
+  classes[7].inertia.rot_inertia *= 2.0f;                                  // a third
+  classes[12].inertia.rot_inertia *= 2.0f;                                 // the third again
   for (const char* name : {"trap", "complex"}) {
-    const eval::Scene scene = eval::builtin_scene(name);
-    planner::PlannerSettings ps;
-    planner::Planner cpu(planner::multi_ensemble(), ps, cpu_grid);
-    cpu.set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
-    planner::AgentState s;
-    s.pose = Motorf(Rotor<float>::from_rotation_vector({0.3f, -0.2f, 0.9f}), scene.start.translation);
-    s.twist = Twist<float>({0.0f, 0.0f, 0.1f}, {0.1f, 0.3f, 0.0f});
-    const planner::Rollouts rc = cpu.plan(s, scene.goal).rollouts;
-    for (const auto& [blocks, threads] : {std::pair{"0", "512"}, std::pair{"1", "512"}, std::pair{"0", "256"}}) {
-      const planner::Rollouts g = gpu_rollouts_with(blocks, threads, name);
-      ASSERT_EQ(g.poses.size(), rc.poses.size());
-      std::size_t rotor_diff = 0;
-      for (std::size_t i = 0; i < rc.poses.size(); ++i)
-        rotor_diff += std::memcmp(&rc.poses[i].rotor, &g.poses[i].rotor, sizeof(Rotor<float>)) != 0 ||
-                      std::memcmp(&rc.twists[i].angular, &g.twists[i].angular, sizeof(Vec3<float>)) != 0;
-      EXPECT_EQ(rotor_diff, 0u) << name << " blocks " << blocks << " threads " << threads
-                                << ": samples whose rotor differs from the CPU's";
-      for (int a = 0; a < rc.agents; ++a)
-        EXPECT_LE(norm(g.pose(a, 10).translation - rc.pose(a, 10).translation), 1e-5f)
-            << name << " blocks " << blocks << " threads " << threads << " agent " << a;
+    for (const bool three : {true, false}) {
+      const std::vector<planner::AgentConfig> ens = three ? classes : planner::multi_ensemble();
+      const eval::Scene scene = eval::builtin_scene(name);
+      planner::PlannerSettings ps;
+      planner::Planner cpu(ens, ps, cpu_grid);
+      cpu.set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
+      planner::AgentState s;
+      s.pose = Motorf(Rotor<float>::from_rotation_vector({0.3f, -0.2f, 0.9f}), scene.start.translation);
+      s.twist = Twist<float>({0.0f, 0.0f, 0.1f}, {0.1f, 0.3f, 0.0f});
+      const planner::Rollouts rc = cpu.plan(s, scene.goal).rollouts;
+      for (const KernelShape& k : {KernelShape{"0", "512", "0"}, KernelShape{"1", "512", "0"}, KernelShape{"2", "512", "0"},
+                                   KernelShape{"4", "256", "0"}, KernelShape{"0", "256", "0"}, KernelShape{"0", "512", "1"}}) {
+        const std::string what = std::string(name) + (three ? ", three classes" : "") + ", blocks " + k.blocks + ", threads " +
+                                 k.threads + ", fast " + k.fast;
+        const planner::Rollouts g = gpu_rollouts_with(k, ens, name);
+        ASSERT_EQ(g.poses.size(), rc.poses.size()) << what;
+        std::size_t rotor_diff = 0;
+        for (std::size_t i = 0; i < rc.poses.size(); ++i)
+          rotor_diff += std::memcmp(&rc.poses[i].rotor, &g.poses[i].rotor, sizeof(Rotor<float>)) != 0 ||
+                        std::memcmp(&rc.twists[i].angular, &g.twists[i].angular, sizeof(Vec3<float>)) != 0;
+        EXPECT_EQ(rotor_diff, 0u) << what << ": samples whose rotor differs from the CPU's";
+        for (int a = 0; a < rc.agents; ++a)
+          EXPECT_LE(norm(g.pose(a, 10).translation - rc.pose(a, 10).translation), 1e-5f) << what << " agent " << a;
+      }
     }
   }
 }
@@ -350,7 +367,8 @@ TEST(Gpu, RolloutRotorsAreTheCpuPlannersBitForBit) {
 TEST(Gpu, RolloutTuningVariablesAreChecked) {
   GMAPP_NEED_GPU();
   for (const auto& [var, bad] : {std::pair{"GMAPP_CUDA_SKIN", "-1"}, std::pair{"GMAPP_CUDA_THREADS", "1024"},
-                                 std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16"}, std::pair{"GMAPP_CUDA_FAST", "yes"}}) {
+                                 std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16"}, std::pair{"GMAPP_CUDA_FAST", "yes"},
+                                 std::pair{"GMAPP_CUDA_EXCHANGE", "pull"}}) {
     setenv(var, bad, 1);
     try {
       planner::Planner gpu(planner::multi_ensemble(), planner::PlannerSettings{}, cuda);

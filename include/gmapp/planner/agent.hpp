@@ -141,7 +141,7 @@ GMAPP_HD inline AgentState translate_point_mass(const Inertia& inertia, const Ag
 /// never feels the obstacles (the repulsion has no torque) and the attractor's torque reads only
 /// the rotors and the angular velocity, so the whole angular trajectory follows from the start and
 /// the goal. out[k] = rotate_point_mass at step k (k < steps − 1), exactly as a rollout computes it
-/// step by step. The GPU rollouts can take it from the host (GMAPP_CUDA_ANGULAR=host).
+/// step by step. The GPU rollouts take it from the host.
 inline void point_mass_rotor_halves(const AttractorGains& gains, const Inertia& inertia, const AgentState& start,
                                     const Motorf& goal, float dt, int steps, PointMassHalfStep* out) {
   AgentState a = start;
