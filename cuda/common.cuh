@@ -191,6 +191,45 @@ __device__ __forceinline__ void visit_sphere4(const AgentView<float>& a, float r
   t.min_c = m;
 }
 
+/// What the rollout kernel's list keeps beside a sphere: its neighbour offset, or, for a heuristic
+/// with a sphere term (has_sphere_term), that term, computed once when the list is gathered.
+template <class H>
+__device__ __forceinline__ float4 list_extra(const AgentView<float>& a, const DeviceWorldView& w, std::uint32_t i,
+                                             const float4& c) {
+  static_assert(!(H::kUsesNeighbour && has_sphere_term<H>::value), "the list has one extra slot a sphere");
+  if constexpr (has_sphere_term<H>::value) {
+    SphereView<float> s;
+    s.c = Vec3<float>(c.x, c.y, c.z);
+    s.r = c.w;
+    const Vec3<float> v = H::sphere_term(a, s);
+    return make_float4(v.x, v.y, v.z, 0.0f);
+  } else if constexpr (H::kUsesNeighbour) {
+    return __ldg(&w.nn[i]);
+  } else {
+    return make_float4(0.0f, 0.0f, 0.0f, 0.0f);
+  }
+}
+template <class H>
+constexpr bool kListExtra = H::kUsesNeighbour || has_sphere_term<H>::value;
+
+/// A sphere of the rollout kernel's list, with its list_extra.
+template <class H>
+__device__ __forceinline__ void visit_listed_sphere(const AgentView<float>& a, float reach, const float4& c, const float4& d,
+                                                    ThreadSum& t) {
+  if constexpr (has_sphere_term<H>::value) {
+    SphereView<float> s;
+    s.c = Vec3<float>(c.x, c.y, c.z);
+    s.r = c.w;
+    const Vec3<float> term(d.x, d.y, d.z);
+    float m = t.min_c;
+    accumulate_sphere_with<H>(a, reach, s, t.f, m, t.count,
+                              [&](const PairGeometry<float>& g) { return H::force_with(a, g, term); });
+    t.min_c = m;
+  } else {
+    visit_sphere4<H>(a, reach, c, d, t);
+  }
+}
+
 template <class H>
 __device__ __forceinline__ void visit_sphere(const AgentView<float>& a, float reach, const DeviceWorldView& w,
                                              std::uint32_t i, ThreadSum& t) {
@@ -306,10 +345,11 @@ constexpr float kListFar = 1.0e18f;
 /// grid_walk: element k goes to rank k / kThreads mod n_ranks) into shared memory, thread-major:
 /// thread tid's j-th sphere at list[j·kThreads + tid], padded with far spheres. Returns the number of
 /// entries a thread has (uniform in the block), or -1 when more than cap_iters would be needed.
-/// nn_list may be null (heuristics without neighbours).
-template <int kThreads>
+/// extra_list, where not null, gets extra(i, sphere) beside each sphere (list_extra).
+template <int kThreads, class Extra>
 __device__ int grid_gather(const Vec3<float>& p, float radius, const DeviceWorldView& w, GridTile<kThreads>& tile,
-                           unsigned rank, unsigned n_ranks, float4* list, float4* nn_list, int cap_iters) {
+                           unsigned rank, unsigned n_ranks, float4* list, float4* extra_list, int cap_iters,
+                           const Extra& extra) {
   const world::GridQueryBox box = world::grid_query_box(w.grid, p, radius);
   const int rows = w.n == 0 ? 0 : box.rows();
   const int tid = threadIdx.x;
@@ -329,10 +369,10 @@ __device__ int grid_gather(const Vec3<float>& p, float radius, const DeviceWorld
       if (k < total) {
         const std::uint32_t i = grid_tile_sphere<kThreads>(tile, n_rows, k);
         c = __ldg(&w.s[i]);
-        if (nn_list) d = __ldg(&w.nn[i]);
+        if (extra_list) d = extra(i, c);
       }
       list[(iters + m) * kThreads + tid] = c;
-      if (nn_list) nn_list[(iters + m) * kThreads + tid] = d;
+      if (extra_list) extra_list[(iters + m) * kThreads + tid] = d;
     }
     iters += tile_iters;
     __syncthreads();  // the tile is reused

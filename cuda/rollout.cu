@@ -111,9 +111,10 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
   // The agent's neighbourhood, gathered into shared memory (a Verlet list with a skin): rebuilt
   // when the agent has moved more than the skin since the last gather, so every step visits a
   // superset of the spheres within its cutoff from shared memory instead of walking the grid.
+  // Beside each sphere, its neighbour offset or its sphere term (list_extra).
   extern __shared__ float4 dyn[];
   float4* list = dyn;
-  float4* nn_list = dyn + kListSlots;
+  float4* extra_list = dyn + kListSlots;
   StepShared<kThreads>& sh = *reinterpret_cast<StepShared<kThreads>*>(dyn + 2 * kListSlots);
   GridTile<kThreads>& tile = sh.tile;
   auto& warp_part = sh.warp_part;
@@ -150,15 +151,15 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       const AgentView<float> a = agent_view<float>(q);
       ThreadSum t;
       if (P.skin > 0.0f && !(norm(a.p - built) <= P.skin)) {  // every thread decides alike
-        iters = grid_gather<kThreads>(a.p, radius + P.skin, P.w, tile, rank, n_ranks, list,
-                                      H::kUsesNeighbour ? nn_list : nullptr, kCapIters);
+        iters = grid_gather<kThreads>(a.p, radius + P.skin, P.w, tile, rank, n_ranks, list, kListExtra<H> ? extra_list : nullptr,
+                                      kCapIters, [&](std::uint32_t i, const float4& c) { return list_extra<H>(a, P.w, i, c); });
         built = a.p;
       }
       if (iters >= 0) {
         for (int j = 0; j < iters; ++j) {
           const float4 c = list[j * kThreads + threadIdx.x];
-          const float4 d = H::kUsesNeighbour ? nn_list[j * kThreads + threadIdx.x] : make_float4(0.0f, 0.0f, 0.0f, 0.0f);
-          visit_sphere4<H>(a, q.reach, c, d, t);
+          const float4 d = kListExtra<H> ? extra_list[j * kThreads + threadIdx.x] : make_float4(0.0f, 0.0f, 0.0f, 0.0f);
+          visit_listed_sphere<H>(a, q.reach, c, d, t);
         }
       } else {
         grid_walk<H, kThreads>(a, q.reach, radius, P.w, tile, rank, n_ranks, t);

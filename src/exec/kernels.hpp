@@ -108,22 +108,29 @@ GMAPP_HD GMAPP_INLINE HeuristicParams params_of(const AgentView<float>& a) {
 /// and its clearance where it is within the query's reach. The scalar reference and the CUDA
 /// kernels run exactly this; the SIMD loop runs its masked equivalent. In float, a sphere nearer
 /// than kDoubleBelow is evaluated in double.
-template <class H, class T>
-GMAPP_HD GMAPP_INLINE void accumulate_sphere(const AgentView<T>& a, const T& reach, const SphereView<T>& s, Vec3<T>& f,
-                                             T& min_c, std::uint32_t& count) {
+/// contribution_of(g) gives the sphere's contribution from its pair geometry (contribution<H>, or
+/// H::force_with with a sphere term computed ahead: the rollout kernel's list).
+template <class H, class T, class Contribution>
+GMAPP_HD GMAPP_INLINE void accumulate_sphere_with(const AgentView<T>& a, const T& reach, const SphereView<T>& s, Vec3<T>& f,
+                                                  T& min_c, std::uint32_t& count, const Contribution& contribution_of) {
   const PairGeometry<T> g = pair_geometry(a, s);
   if (g.active) {
     if constexpr (std::is_same_v<T, float>) {
       if (g.d_o < kDoubleBelow)
         f += contribution_in_double<H>(a.p, a.v, a.g, params_of(a), s);
       else
-        f += contribution<H>(a, s, g);
+        f += contribution_of(g);
     } else {
-      f += contribution<H>(a, s, g);
+      f += contribution_of(g);
     }
     ++count;
   }
   if (g.d_o <= reach && g.clearance < min_c) min_c = g.clearance;
+}
+template <class H, class T>
+GMAPP_HD GMAPP_INLINE void accumulate_sphere(const AgentView<T>& a, const T& reach, const SphereView<T>& s, Vec3<T>& f,
+                                             T& min_c, std::uint32_t& count) {
+  accumulate_sphere_with<H>(a, reach, s, f, min_c, count, [&](const PairGeometry<T>& g) { return contribution<H>(a, s, g); });
 }
 
 /// The summed force clipped to f_max (> 0; 0 = no clip), in double: one definition for every backend.

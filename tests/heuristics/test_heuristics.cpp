@@ -2,11 +2,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include "gmapp/core/error.hpp"
 #include "gmapp/exec/force_engine.hpp"
 #include "gmapp/heuristics/registry.hpp"
+#include "kernels.hpp"
 
 namespace gmapp {
 namespace {
@@ -204,6 +206,37 @@ TEST(RandomCurrent, SeededStableAndSeedDependent) {
     EXPECT_NEAR(rf.x, rd.x, 1e-6);
     EXPECT_NEAR(rf.y, rd.y, 1e-6);
   }
+}
+
+// The rollout kernel's list keeps the random heuristic's r_i, computed when it gathers the spheres
+// (has_sphere_term): a sphere's term from the list gives the bits of the term computed in place,
+// for spheres far, near and within kDoubleBelow (the double path).
+TEST(RandomCurrent, SphereTermComputedAheadGivesTheSameBits) {
+  using H = heuristics::RandomCurrent;
+  static_assert(has_sphere_term<H>::value && !has_sphere_term<heuristics::Apf>::value);
+  const HeuristicParams k = heuristic_info(HeuristicId::random).defaults;
+  const AgentView<float> a = make_agent_view<float>(Vec3<float>(0.01f, -0.15f, 0.02f), Vec3<float>(0.1f, 1.0f, 0.0f),
+                                                    Vec3<float>(0.0f, 2.0f, 0.0f), k.k_f, k.r_d, k.r_a, k.eps, 7u, k.k_r);
+  std::uint32_t active = 0, near = 0;
+  for (int i = 0; i < 400; ++i) {
+    SphereView<float> s;
+    s.c = a.p + Vec3<float>(std::sin(1.7f * i), std::cos(2.3f * i), std::sin(0.9f * i + 1.0f)) * (0.0005f * i);
+    s.r = 0.02f;
+    Vec3<float> f_place, f_ahead;
+    float m_place = std::numeric_limits<float>::infinity(), m_ahead = m_place;
+    std::uint32_t n_place = 0, n_ahead = 0;
+    exec::detail::accumulate_sphere<H>(a, k.r_d, s, f_place, m_place, n_place);
+    const Vec3<float> term = H::sphere_term(a, s);
+    exec::detail::accumulate_sphere_with<H>(a, k.r_d, s, f_ahead, m_ahead, n_ahead,
+                                            [&](const PairGeometry<float>& g) { return H::force_with(a, g, term); });
+    EXPECT_EQ(std::memcmp(&f_place, &f_ahead, sizeof f_place), 0) << "sphere " << i;
+    EXPECT_EQ(n_place, n_ahead);
+    EXPECT_EQ(m_place, m_ahead);
+    active += n_place;
+    near += n_place && m_place < exec::detail::kDoubleBelow;
+  }
+  EXPECT_GT(active, 100u);
+  EXPECT_GT(near, 5u);
 }
 
 // The fixed current: one vector u per agent (from its seed), so in front of a wide wall normal to

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <type_traits>
 
 #include "gmapp/core/config.hpp"
 #include "gmapp/core/scalar_ops.hpp"
@@ -111,6 +112,16 @@ GMAPP_HD GMAPP_INLINE Vec3<T> soft_unit(const Vec3<T>& v, const T& scale) {
   const T n = norm(v);
   return v * (T(1) / ops::max(n, ops::max(T(kSoftUnit) * scale, tiny<T>())));
 }
+
+/// A heuristic whose field has a part that depends on the sphere and the agent's constants only
+/// (random: r_i from the centre and the seed) declares kSphereTerm = true and splits force() into
+/// sphere_term(a, s) and force_with(a, g, term), force() being their composition. A backend that
+/// visits the same spheres at many steps (the rollout kernel's Verlet list) computes the term once
+/// when it gathers them: the same function of the same inputs, so the same bits.
+template <class H, class = void>
+struct has_sphere_term : std::false_type {};
+template <class H>
+struct has_sphere_term<H, std::void_t<decltype(H::kSphereTerm)>> : std::bool_constant<H::kSphereTerm> {};
 
 /// One sphere's repulsive contribution, k_f · CALC_HEURISTIC (Algorithm 1, lines 9-10): each
 /// heuristic's force() applies its own gains. Valid where g.active; callers mask (SIMD, CUDA) or

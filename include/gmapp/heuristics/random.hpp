@@ -41,11 +41,21 @@ struct RandomCurrent {
   static constexpr bool kUsesNeighbour = false;
   static constexpr bool kUsesSeed = true;
   static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0, 0.0f};
+  /// r_i depends on the sphere and the seed only (kSphereTerm, heuristics/common.hpp).
+  static constexpr bool kSphereTerm = true;
 
   template <class T>
-  GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g) {
-    const Vec3<T> r = cross(a.g_hat, obstacle_random_vector(s.c, a.seed));
+  GMAPP_HD GMAPP_INLINE static Vec3<T> sphere_term(const AgentView<T>& a, const SphereView<T>& s) {
+    return obstacle_random_vector(s.c, a.seed);
+  }
+  template <class T>
+  GMAPP_HD GMAPP_INLINE static Vec3<T> force_with(const AgentView<T>& a, const PairGeometry<T>& g, const Vec3<T>& r_i) {
+    const Vec3<T> r = cross(a.g_hat, r_i);
     return with_repulsion(a, g, circular_field(a, g, soft_unit(cross(g.n, r), T(1))));
+  }
+  template <class T>
+  GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g) {
+    return force_with(a, g, sphere_term(a, s));
   }
 };
 
