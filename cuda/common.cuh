@@ -178,13 +178,19 @@ struct ThreadSum {
   bool any = false;
 };
 
+/// A sphere given as float4 (x, y, z, r), without its neighbour offset.
+__device__ __forceinline__ SphereView<float> sphere_of(const float4& c) {
+  SphereView<float> s;
+  s.c = Vec3<float>(c.x, c.y, c.z);
+  s.r = c.w;
+  return s;
+}
+
 /// One sphere given as float4 (x, y, z, r) and its neighbour offset.
 template <class H>
 __device__ __forceinline__ void visit_sphere4(const AgentView<float>& a, float reach, const float4& c, const float4& d,
                                               ThreadSum& t) {
-  SphereView<float> s;
-  s.c = Vec3<float>(c.x, c.y, c.z);
-  s.r = c.w;
+  SphereView<float> s = sphere_of(c);
   if constexpr (H::kUsesNeighbour) s.nn = Vec3<float>(d.x, d.y, d.z);
   float m = t.min_c;
   accumulate_sphere<H>(a, reach, s, t.f, m, t.count);
@@ -198,10 +204,7 @@ __device__ __forceinline__ float4 list_extra(const AgentView<float>& a, const De
                                              const float4& c) {
   static_assert(!(H::kUsesNeighbour && has_sphere_term<H>::value), "the list has one extra slot a sphere");
   if constexpr (has_sphere_term<H>::value) {
-    SphereView<float> s;
-    s.c = Vec3<float>(c.x, c.y, c.z);
-    s.r = c.w;
-    const Vec3<float> v = H::sphere_term(a, s);
+    const Vec3<float> v = H::sphere_term(a, sphere_of(c));
     return make_float4(v.x, v.y, v.z, 0.0f);
   } else if constexpr (H::kUsesNeighbour) {
     return __ldg(&w.nn[i]);
@@ -217,9 +220,7 @@ template <class H>
 __device__ __forceinline__ void visit_listed_sphere(const AgentView<float>& a, float reach, const float4& c, const float4& d,
                                                     ThreadSum& t) {
   if constexpr (has_sphere_term<H>::value) {
-    SphereView<float> s;
-    s.c = Vec3<float>(c.x, c.y, c.z);
-    s.r = c.w;
+    const SphereView<float> s = sphere_of(c);
     const Vec3<float> term(d.x, d.y, d.z);
     float m = t.min_c;
     accumulate_sphere_with<H>(a, reach, s, t.f, m, t.count,
