@@ -320,17 +320,20 @@ __device__ __forceinline__ std::uint32_t grid_tile_sphere(const GridTile<kThread
   return tile.begin[lo] + (k - tile.offset[lo]);
 }
 
-/// The block's share of one query over the grid runs within `radius` (centre distance): rows are
+/// The block's share of one query over the grid runs within `radius` of `centre` (centre
+/// distance; the agent at a.p must be within radius − reach − r_a − max_radius of it): rows are
 /// taken a tile of kThreads at a time (grid_tile_scan), and threads rank·kThreads + tid, stepping by
 /// n_ranks·kThreads, visit the spheres. So a block of a cluster of n_ranks blocks (rank) takes every
-/// n_ranks-th sphere.
+/// n_ranks-th sphere. The partition is a function of (centre, radius) alone: a block walking with
+/// the centre and radius another block gathered its list with (grid_gather) takes the same spheres
+/// that block's partition gives it, so blocks of one cluster may mix the two.
 template <class H, int kThreads>
-__device__ void grid_walk(const AgentView<float>& a, float reach, float radius, const DeviceWorldView& w,
-                          GridTile<kThreads>& tile, unsigned rank, unsigned n_ranks, ThreadSum& t) {
-  const world::GridQueryBox box = world::grid_query_box(w.grid, a.p, radius);
+__device__ void grid_walk(const AgentView<float>& a, float reach, const Vec3<float>& centre, float radius,
+                          const DeviceWorldView& w, GridTile<kThreads>& tile, unsigned rank, unsigned n_ranks, ThreadSum& t) {
+  const world::GridQueryBox box = world::grid_query_box(w.grid, centre, radius);
   const int rows = w.n == 0 ? 0 : box.rows();
   for (int base = 0; base < rows; base += kThreads) {
-    const std::uint32_t total = grid_tile_scan<kThreads>(w, box, a.p, base, rows, tile);
+    const std::uint32_t total = grid_tile_scan<kThreads>(w, box, centre, base, rows, tile);
     const int n_rows = rows - base < kThreads ? rows - base : kThreads;
 #pragma unroll 2
     for (std::uint32_t k = rank * kThreads + threadIdx.x; k < total; k += n_ranks * kThreads)

@@ -96,7 +96,7 @@ __global__ void __launch_bounds__(kThreads) grid_kernel(DeviceWorldView w, const
   const PreparedQuery& q = queries[blockIdx.y];
   reduce_agent(q, out[blockIdx.y], scratch, [&](auto h, const AgentView<float>& a, ThreadSum& t) {
     using H = decltype(h);
-    grid_walk<H, kThreads>(a, q.reach, q.reach + q.r_a + w.max_radius, w, tile, blockIdx.x, gridDim.x, t);
+    grid_walk<H, kThreads>(a, q.reach, a.p, q.reach + q.r_a + w.max_radius, w, tile, blockIdx.x, gridDim.x, t);
   });
 }
 

@@ -86,6 +86,9 @@ struct RolloutArgs {
   /// The rotor half of every step, computed ahead on the host (the rotation never sees an
   /// obstacle): agent class c, step k at c·steps + k (planner::point_mass_rotor_halves).
   const planner::PointMassHalfStep* __restrict__ halves;
+  /// For tests (GMAPP_CUDA_WALK_RANKS): the cluster ranks (bit r) that walk the grid every step
+  /// even where their list holds their share, as a block whose list overflowed does.
+  unsigned walk_ranks;
 };
 
 // Every thread of every block of the agent's cluster holds the agent's state in registers and
@@ -155,14 +158,18 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
                                       kCapIters, [&](std::uint32_t i, const float4& c) { return list_extra<H>(a, P.w, i, c); });
         built = a.p;
       }
-      if (iters >= 0) {
+      if (iters >= 0 && !((P.walk_ranks >> rank) & 1u)) {
         for (int j = 0; j < iters; ++j) {
           const float4 c = list[j * kThreads + threadIdx.x];
           const float4 d = kListExtra<H> ? extra_list[j * kThreads + threadIdx.x] : make_float4(0.0f, 0.0f, 0.0f, 0.0f);
           visit_listed_sphere<H>(a, q.reach, c, d, t);
         }
+      } else if (P.skin > 0.0f) {
+        // This block's list overflowed (another's may not have): the walk over the box the lists
+        // were gathered in, so that the blocks' shares still partition it (grid_walk).
+        grid_walk<H, kThreads>(a, q.reach, built, radius + P.skin, P.w, tile, rank, n_ranks, t);
       } else {
-        grid_walk<H, kThreads>(a, q.reach, radius, P.w, tile, rank, n_ranks, t);
+        grid_walk<H, kThreads>(a, q.reach, a.p, radius, P.w, tile, rank, n_ranks, t);
       }
       if constexpr (kProfile) c1 = clock64();
       const float wx = warp_sum(t.f.x), wy = warp_sum(t.f.y), wz = warp_sum(t.f.z), wm = warp_min(t.min_c);
@@ -307,6 +314,13 @@ class Rollouts final : public CudaRollouts {
       skin_ = static_cast<float>(std::atof(e));
       if (!(skin_ >= 0.0f && skin_ <= 1.0f)) throw Error("GMAPP_CUDA_SKIN must be in [0, 1] m");
     }
+    // For tests: GMAPP_CUDA_WALK_RANKS=mask of cluster ranks that walk the grid beside the others' lists.
+    if (const char* e = std::getenv("GMAPP_CUDA_WALK_RANKS")) {
+      char* end = nullptr;
+      const unsigned long m = std::strtoul(e, &end, 0);
+      if (end == e || *end != '\0' || m > 0xffu) throw Error("GMAPP_CUDA_WALK_RANKS must be a mask of ranks 0-7 (0 to 0xff)");
+      walk_ranks_ = static_cast<unsigned>(m);
+    }
     prepare_kernels<256>();
     prepare_kernels<512>();
     // For tuning and benchmarks: GMAPP_CUDA_THREADS=256|512 threads per block.
@@ -398,6 +412,7 @@ class Rollouts final : public CudaRollouts {
     a.profile = profile_ ? profile_d_.p : nullptr;
     a.skin = skin_;
     a.halves = halves_d_.p;
+    a.walk_ranks = walk_ranks_;
     if (spec_.steps > 1) {  // the rotor trajectories, one per class of agents
       const std::size_t per = static_cast<std::size_t>(spec_.steps);
       for (std::size_t c = 0; c < classes_.size(); ++c)
@@ -474,6 +489,7 @@ class Rollouts final : public CudaRollouts {
   int threads_ = 512;
   bool profile_ = false;
   float skin_ = 0.1f;
+  unsigned walk_ranks_ = 0;
   std::vector<RolloutAgent> classes_;  ///< one agent of each (gains, inertia) class
   PinnedBuffer<planner::PointMassHalfStep> halves_h_;
   DeviceBuffer<planner::PointMassHalfStep> halves_d_;

@@ -301,6 +301,28 @@ TEST(Gpu, RolloutKernelMatchesTheCpuPlanner) {
   EXPECT_LE(switch_steps * 200, steps_checked) << "more than 0.5% of the steps sit at a force switch";
 }
 
+// A block whose Verlet list overflows walks the grid while the other blocks of its cluster read
+// their lists: the shares must still partition the spheres (each counted once). On the H100 a
+// 256-thread run of the test above failed in the complex scene (mfi_large, a 2.8 N force gap
+// where the force is continuous) when the walk took the box around the agent and the lists the
+// box, larger by the skin, around where they were gathered. GMAPP_CUDA_WALK_RANKS makes ranks 0,
+// 2, 4, 6 walk every step; every step is checked against the CPU as above.
+TEST(Gpu, RolloutBlocksMixingListsAndGridWalksCountEverySphereOnce) {
+  GMAPP_NEED_GPU();
+  for (const char* threads : {"512", "256"}) {
+    switch_steps = steps_checked = 0;
+    setenv("GMAPP_CUDA_WALK_RANKS", "0x55", 1);
+    setenv("GMAPP_CUDA_THREADS", threads, 1);
+    std::vector<int> conditioned(kHeuristicCount, 0);
+    for (const char* scene : {"complex", "trap"}) check_scene(scene, planner::multi_ensemble(), conditioned);
+    unsetenv("GMAPP_CUDA_WALK_RANKS");
+    unsetenv("GMAPP_CUDA_THREADS");
+    std::printf("[ rollout ] mixed lists and walks, %s threads: %d of %d steps at a force switch\n", threads, switch_steps,
+                steps_checked);
+    EXPECT_LE(switch_steps * 200, steps_checked) << threads << " threads: more than 0.5% of the steps sit at a force switch";
+  }
+}
+
 // The rotor half of every step comes from the host (the rotation never sees an obstacle), one
 // trajectory per class of agents with equal gains and inertia: every rotor and angular velocity
 // of the GPU rollouts is the CPU planner's bit for bit, and the first steps' positions, before
@@ -367,7 +389,7 @@ TEST(Gpu, RolloutRotorsAreTheCpuPlannersBitForBit) {
 TEST(Gpu, RolloutTuningVariablesAreChecked) {
   GMAPP_NEED_GPU();
   for (const auto& [var, bad] : {std::pair{"GMAPP_CUDA_SKIN", "-1"}, std::pair{"GMAPP_CUDA_THREADS", "1024"},
-                                 std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16"}, std::pair{"GMAPP_CUDA_FAST", "yes"},
+                                 std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16"}, std::pair{"GMAPP_CUDA_FAST", "yes"}, std::pair{"GMAPP_CUDA_WALK_RANKS", "0x100"},
                                  std::pair{"GMAPP_CUDA_EXCHANGE", "pull"}}) {
     setenv(var, bad, 1);
     try {
