@@ -84,7 +84,8 @@ int main(int argc, char** argv) {
                                                         {"cuda_alg1", exec::cuda_alg1},
                                                         {"cuda_brute", exec::cuda_brute},
                                                         {"cuda_grid", exec::cuda_grid},
-                                                        {"cuda_rollout", exec::cuda}};
+                                                        {"cuda_rollout", exec::cuda},
+                                                        {"cuda_rollout_fast", exec::cuda.with_fast_math()}};
   for (std::size_t n : sizes)
     for (int na : agent_counts)
       for (int nk : step_counts)
@@ -99,7 +100,7 @@ int main(int argc, char** argv) {
   // The same neighbourhood with N_O growing elsewhere, 11 × 200, for the CPU grid and the rollout kernel.
   for (std::size_t n : sizes)
     for (const auto& [name, policy] : paths) {
-      if (std::string(name) != "cpu_grid" && std::string(name) != "cuda_rollout") continue;
+      if (std::string(name) != "cpu_grid" && std::string(name).rfind("cuda_rollout", 0) != 0) continue;
       if (exec::is_cuda(policy.backend) && !exec::cuda_available()) continue;
       const std::string b = std::string(name) + "/far" + std::to_string(n) + "/11x200";
       g_names[b] = Key{name, kFar + n, 11, 200};
@@ -112,8 +113,9 @@ int main(int argc, char** argv) {
   benchmark::Shutdown();
 
   std::printf("\nPlanning cycle, ms (median of the run's iterations), MULTI heuristics, wall worlds; ratios in this run\n");
-  std::printf("%8s %7s %10s %10s %10s %10s %10s %10s %10s\n", "spheres", "NaxNk", "cpu_grid", "alg1", "brute", "grid",
-              "rollout", "alg1/roll", "cpu/roll");
+  std::printf("(fast: the rollout kernel with exec::Policy::fast_math; best: the faster of rollout and fast)\n");
+  std::printf("%8s %7s %10s %10s %10s %10s %10s %10s %10s %10s\n", "spheres", "NaxNk", "cpu_grid", "alg1", "brute", "grid",
+              "rollout", "fast", "alg1/best", "cpu/best");
   for (std::size_t n : sizes)
     for (int na : agent_counts)
       for (int nk : step_counts) {
@@ -122,19 +124,23 @@ int main(int argc, char** argv) {
           return it == g_ms.end() ? 0.0 : it->second;
         };
         const double c = get("cpu_grid"), a = get("cuda_alg1"), b = get("cuda_brute"), g = get("cuda_grid"),
-                     r = get("cuda_rollout");
+                     r = get("cuda_rollout"), f = get("cuda_rollout_fast");
         if (c == 0 && a == 0 && r == 0) continue;
+        const double best = (f > 0 && (r == 0 || f < r)) ? f : r;
         auto ratio = [](double x, double y) { return (x > 0 && y > 0) ? x / y : 0.0; };
-        std::printf("%8zu %3dx%-3d %10.3f %10.3f %10.3f %10.3f %10.3f %9.1fx %9.1fx\n", n, na, nk, c, a, b, g, r,
-                    ratio(a, r), ratio(c, r));
+        std::printf("%8zu %3dx%-3d %10.3f %10.3f %10.3f %10.3f %10.3f %10.3f %9.1fx %9.1fx\n", n, na, nk, c, a, b, g, r, f,
+                    ratio(a, best), ratio(c, best));
       }
   std::printf("\nSame neighbourhood (one small wall near the agents, the other spheres >= 5 m away), 11x200, ms\n");
-  std::printf("%8s %10s %10s\n", "spheres", "cpu_grid", "rollout");
+  std::printf("%8s %10s %10s %10s\n", "spheres", "cpu_grid", "rollout", "fast");
   for (std::size_t n : sizes) {
-    const auto c = g_ms.find(Key{"cpu_grid", kFar + n, 11, 200});
-    const auto r = g_ms.find(Key{"cuda_rollout", kFar + n, 11, 200});
-    if (c == g_ms.end() && r == g_ms.end()) continue;
-    std::printf("%8zu %10.3f %10.3f\n", n, c == g_ms.end() ? 0.0 : c->second, r == g_ms.end() ? 0.0 : r->second);
+    const auto get = [&](const char* p) {
+      const auto it = g_ms.find(Key{p, kFar + n, 11, 200});
+      return it == g_ms.end() ? 0.0 : it->second;
+    };
+    const double c = get("cpu_grid"), r = get("cuda_rollout"), f = get("cuda_rollout_fast");
+    if (c == 0 && r == 0) continue;
+    std::printf("%8zu %10.3f %10.3f %10.3f\n", n, c, r, f);
   }
   return 0;
 }

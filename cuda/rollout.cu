@@ -519,14 +519,15 @@ std::unique_ptr<CudaRollouts> make_cuda_rollouts_fast(void* stream, int blocks_p
 }
 #else
 std::unique_ptr<CudaRollouts> make_cuda_rollouts_fast(void* stream, int blocks_per_agent);
-std::unique_ptr<CudaRollouts> make_cuda_rollouts(void* stream, int blocks_per_agent) {
-  // For tuning: GMAPP_CUDA_FAST=1 runs this kernel as compiled with FMA contraction and the
-  // approximate float division and square root (cuda/rollout_fast.cu).
+std::unique_ptr<CudaRollouts> make_cuda_rollouts(void* stream, int blocks_per_agent, bool fast_math) {
+  // fast_math: this kernel as compiled with FMA contraction and the approximate float division
+  // and square root (cuda/rollout_fast.cu). For tuning, GMAPP_CUDA_FAST=0|1 overrides the choice.
   if (const char* e = std::getenv("GMAPP_CUDA_FAST")) {
     const std::string v = e;
     if (v != "0" && v != "1") throw Error("GMAPP_CUDA_FAST must be 0 or 1");
-    if (v == "1") return make_cuda_rollouts_fast(stream, blocks_per_agent);
+    fast_math = v == "1";
   }
+  if (fast_math) return make_cuda_rollouts_fast(stream, blocks_per_agent);
   return std::make_unique<Rollouts>(stream, blocks_per_agent);
 }
 #endif

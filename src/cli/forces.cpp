@@ -43,6 +43,29 @@ std::vector<double> parse_numbers(const std::string& option, const std::string& 
   throw Error(option + ": expected " + want + " comma-separated numbers, got " + std::to_string(v.size()) + " ('" + text + "')");
 }
 
+exec::Policy planner_policy(const std::string& device, bool fast_math, bool quiet, const exec::Policy& cpu) {
+  exec::Policy policy = cpu;
+  if (device == "cuda") {
+    if (!exec::cuda_available()) throw Error("--device cuda: " + exec::cuda_unavailable_reason());
+    policy = exec::cuda;
+  } else if (device == "auto") {
+    if (exec::cuda_available())
+      policy = exec::cuda;
+    else if (!quiet)
+      std::printf("device: auto -> cpu (%s)\n", exec::cuda_unavailable_reason().c_str());
+  } else if (device != "cpu") {
+    throw Error("--device must be cpu, cuda or auto");
+  }
+  if (fast_math) {
+    if (device == "cpu") throw Error("--fast-math applies to the CUDA rollout kernel only, not to --device cpu");
+    if (exec::is_cuda(policy.backend))
+      policy = policy.with_fast_math();
+    else if (!quiet)
+      std::printf("--fast-math ignored: the planner runs on the CPU\n");
+  }
+  return policy;
+}
+
 Motorf parse_pose(const std::string& option, const std::string& text) {
   const auto v = parse_numbers(option, text, {3, 7});
   const Vec3<float> t(static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2]));

@@ -36,13 +36,14 @@ int run_plan(int argc, char** argv) {
   int agents = 0, steps = 200, trials = 1;
   unsigned seed = 0;
   float rate = 100.0f;
-  bool json = false, realtime = false, no_stall = false;
+  bool json = false, realtime = false, no_stall = false, fast_math = false;
   app.add_option("--scene", scene_s, "built-in scene name (gmapp scenes) or scene JSON file")->required();
   app.add_option("--planner", planner_s, "apf | mfi | multi (default multi)");
   app.add_option("--robot", robot, "pointmass | panda (default pointmass)");
   app.add_option("--agents", agents, "use the first N agents of the planner's ensemble (default all)");
   app.add_option("--steps", steps, "rollout steps N_k (default 200)");
   app.add_option("--device", device, "cpu | cuda | auto (default auto)");
+  app.add_flag("--fast-math", fast_math, "CUDA rollout kernel with FMA and approximate division/sqrt (exec::Policy::fast_math)");
   app.add_option("--trials", trials, "seeded trials; trial 0 is the scene's own start and goal (default 1)");
   app.add_option("--seed", seed, "first variation seed (default 0)");
   app.add_option("--rate", rate, "control rate, Hz (default 100)");
@@ -63,18 +64,7 @@ int run_plan(int argc, char** argv) {
     if (steps < 2 || steps > 100000) throw Error("--steps must be in [2, 100000]");
     if (!(rate >= 1.0f && rate <= 100000.0f)) throw Error("--rate must be in [1, 100000] Hz");
     if (robot != "pointmass" && robot != "panda") throw Error("--robot must be pointmass or panda");
-    if (device == "cuda") {
-      if (!exec::cuda_available()) throw Error("--device cuda: " + exec::cuda_unavailable_reason());
-      policy = exec::cuda;
-    } else if (device == "auto") {
-      if (exec::cuda_available()) {
-        policy = exec::cuda;
-      } else if (!json) {
-        std::printf("device: auto -> cpu (%s)\n", exec::cuda_unavailable_reason().c_str());
-      }
-    } else if (device != "cpu") {
-      throw Error("--device must be cpu, cuda or auto");
-    }
+    policy = planner_policy(device, fast_math, json, exec::cpu_grid);
     ensemble = planner::ensemble(planner_s);
     if (agents < 0 || agents > static_cast<int>(ensemble.size()))
       throw Error("--agents must be in [1, " + std::to_string(ensemble.size()) + "] for planner " + planner_s);
@@ -162,6 +152,7 @@ int run_plan(int argc, char** argv) {
     j["agents"] = ensemble.size();
     j["steps"] = steps;
     j["device"] = exec::is_cuda(policy.backend) ? "cuda" : "cpu";
+    j["fast_math"] = policy.fast_math;
     j["robot"] = robot;
     j["trials"] = trials;
     j["success_rate"] = rate_ok;

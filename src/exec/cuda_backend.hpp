@@ -57,7 +57,9 @@ class CudaRollouts {
   /// Blocks per agent the last run used (a thread-block cluster when > 1).
   virtual int blocks_per_agent() const = 0;
 };
-/// blocks_per_agent: 0 = chosen from the device; >= 1 forces a cluster size (1, 2, 4, 8, or 16: a non-portable size, half the list a block).
-std::unique_ptr<CudaRollouts> make_cuda_rollouts(void* stream, int blocks_per_agent = 0);
+/// blocks_per_agent: 0 = chosen from the device; 1, 2, 4 or 8 forces a cluster size. fast_math:
+/// the kernel compiled with contraction and approximate division and square root
+/// (exec::Policy::fast_math); the variable GMAPP_CUDA_FAST=0|1, where set, overrides it (tuning).
+std::unique_ptr<CudaRollouts> make_cuda_rollouts(void* stream, int blocks_per_agent = 0, bool fast_math = false);
 
 }  // namespace gmapp::exec::detail

@@ -119,7 +119,7 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
     spec.weights = settings_.weights;
     spec.min_clearance = settings_.min_clearance;
     gpu_ = std::make_unique<Gpu>();
-    gpu_->rollouts = exec::detail::make_cuda_rollouts(policy.stream);
+    gpu_->rollouts = exec::detail::make_cuda_rollouts(policy.stream, 0, policy.fast_math);
     gpu_->rollouts->set_agents(ra, spec);
   }
 #endif

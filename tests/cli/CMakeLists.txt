@@ -72,3 +72,8 @@ cli_fails(perceive_bad_robot "--robot must be none or panda" perceive --cloud ${
 cli_fails(perceive_bad_joints "--joints: expected 7" perceive --cloud ${PLY} --robot panda --joints 0,0,0)
 # Without a GPU, --device auto says in one line that it plans on the CPU, and why.
 cli_test(plan_auto_falls_back "device: auto -> cpu \\(" plan --scene ${CMAKE_CURRENT_SOURCE_DIR}/near_goal.json --planner apf --device auto)
+# --fast-math is a switch of the CUDA rollout kernel: an error with --device cpu, ignored (said
+# so) where auto falls back to the CPU.
+cli_fails(plan_fast_math_cpu "--fast-math applies to the CUDA rollout kernel only" plan --scene trap --device cpu --fast-math)
+cli_fails(control_fast_math_cpu "--fast-math applies to the CUDA rollout kernel only" control --scene trap --fast-math)
+cli_test(plan_fast_math_auto "device: auto -> cpu.*\n--fast-math ignored: the planner runs on the CPU" plan --scene ${CMAKE_CURRENT_SOURCE_DIR}/near_goal.json --planner apf --device auto --fast-math)

@@ -175,11 +175,12 @@ double force_jump(ForceEngine& exact, const AgentQuery& q) {
   return jump;
 }
 
-void check_scene(const char* scene_name, const std::vector<planner::AgentConfig>& agents, std::vector<int>& conditioned) {
+void check_scene(const char* scene_name, const std::vector<planner::AgentConfig>& agents, std::vector<int>& conditioned,
+                 const exec::Policy& gpu_policy = cuda) {
   const eval::Scene scene = eval::builtin_scene(scene_name);
   const auto snap = world::make_snapshot(eval::sample_scene(scene, 0.0f));
   planner::PlannerSettings ps;
-  planner::Planner cpu(agents, ps, cpu_grid), gpu(agents, ps, cuda);
+  planner::Planner cpu(agents, ps, cpu_grid), gpu(agents, ps, gpu_policy);
   ASSERT_TRUE(gpu.gpu_rollouts());
   cpu.set_world(snap);
   gpu.set_world(snap);
@@ -290,12 +291,29 @@ void check_scene(const char* scene_name, const std::vector<planner::AgentConfig>
 
 TEST(Gpu, RolloutKernelMatchesTheCpuPlanner) {
   GMAPP_NEED_GPU();
+  switch_steps = steps_checked = 0;
   std::vector<int> conditioned(kHeuristicCount, 0);
   for (const char* scene : {"trap", "opening", "opening2", "cluttered", "complex"})
     check_scene(scene, planner::multi_ensemble(), conditioned);
   int well = 0;
   for (int h = 0; h < kHeuristicCount; ++h) well += conditioned[h];
   std::printf("[ rollout ] %d well-conditioned rollouts compared whole; %d of %d steps at a force switch\n", well,
+              switch_steps, steps_checked);
+  EXPECT_GE(well, 10) << "too few well-conditioned rollouts: the whole-trajectory check says little";
+  EXPECT_LE(switch_steps * 200, steps_checked) << "more than 0.5% of the steps sit at a force switch";
+}
+
+// exec::Policy::fast_math: the kernel with FMA contraction and approximate division and square
+// root, held to the same step-by-step and whole-trajectory bounds as the IEEE build.
+TEST(Gpu, FastMathRolloutsMatchTheCpuPlanner) {
+  GMAPP_NEED_GPU();
+  switch_steps = steps_checked = 0;
+  std::vector<int> conditioned(kHeuristicCount, 0);
+  for (const char* scene : {"trap", "opening", "opening2", "cluttered", "complex"})
+    check_scene(scene, planner::multi_ensemble(), conditioned, cuda.with_fast_math());
+  int well = 0;
+  for (int h = 0; h < kHeuristicCount; ++h) well += conditioned[h];
+  std::printf("[ rollout ] fast math: %d well-conditioned rollouts compared whole; %d of %d steps at a force switch\n", well,
               switch_steps, steps_checked);
   EXPECT_GE(well, 10) << "too few well-conditioned rollouts: the whole-trajectory check says little";
   EXPECT_LE(switch_steps * 200, steps_checked) << "more than 0.5% of the steps sit at a force switch";

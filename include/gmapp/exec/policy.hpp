@@ -34,6 +34,11 @@ struct Policy {
   SimdTarget simd = SimdTarget::best;
   int threads = 0;        ///< CPU threads for batches; 0 = all hardware threads
   void* stream = nullptr; ///< cudaStream_t for Backend::cuda (nullptr = the engine's own stream)
+  /// Backend::cuda in the planner: the whole-rollout kernel as compiled with FMA contraction and
+  /// approximate float division and square root (at most 2 ulp) instead of IEEE rounding like the
+  /// host code. Faster (docs/benchmarks.md); its rollouts agree with the CPU planner's within the
+  /// same bounds (tests/gpu), not bit for bit step by step. Force queries are not affected.
+  bool fast_math = false;
 
   /// The same policy on a given CUDA stream.
   Policy on(void* cuda_stream) const {
@@ -44,6 +49,11 @@ struct Policy {
   Policy with_threads(int n) const {
     Policy p = *this;
     p.threads = n;
+    return p;
+  }
+  Policy with_fast_math(bool on = true) const {
+    Policy p = *this;
+    p.fast_math = on;
     return p;
   }
   Policy with_simd(SimdTarget t) const {
