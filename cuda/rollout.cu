@@ -17,6 +17,7 @@
 #include "cuda_backend.hpp"
 #include "gmapp/planner/agent.hpp"
 #include "gmapp/planner/cost_terms.hpp"
+#include "gmapp/heuristics/registry.hpp"
 
 namespace gmapp::exec::detail {
 
@@ -64,10 +65,17 @@ struct Cluster {
 #endif
 };
 
+constexpr int kProfileSlots = 8;
+/// Where agent a's profile slots begin, for n agents.
+__host__ __device__ constexpr std::size_t kProfileAt(int n, int a) {
+  return 8 + static_cast<std::size_t>(n) + static_cast<std::size_t>(kProfileSlots) * a;
+}
+
 struct RolloutArgs {
   DeviceWorldView w;
   const RolloutAgent* __restrict__ agents;
   int steps;
+  int n_agents;
   float dt;
   planner::CostParams cost;
   planner::CostWeights weights;
@@ -81,7 +89,9 @@ struct RolloutArgs {
   int* error;  ///< set to agent + 1 when a force was not finite
   float skin;  ///< Verlet-list skin, m (0 = walk the grid every step)
   /// Null, or (GMAPP_CUDA_PROFILE=1) [0, 5): agent 0's per-phase cycle sums; 5, 6: agent 0's loop
-  /// in cycles and in globaltimer ns; [8, 8 + agents): every agent's loop in cycles.
+  /// in cycles and in globaltimer ns; [8, 8 + agents): every agent's loop in cycles; then
+  /// kProfileSlots a agent (kProfileAt): its five phase sums, list gathers, their cycles and the
+  /// steps its leader's block walked the grid (the five phases as the leader thread saw them).
   unsigned long long* profile;
   /// The rotor half of every step, computed ahead on the host (the rotation never sees an
   /// obstacle): agent class c, step k at c·steps + k (planner::point_mass_rotor_halves).
@@ -142,6 +152,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
     [[maybe_unused]] long long c0 = 0, c1 = 0, c2 = 0, c3 = 0, c4 = 0;
     [[maybe_unused]] unsigned long long acc_p[5] = {0, 0, 0, 0, 0}, loop_t0 = 0;
     [[maybe_unused]] long long loop_c0 = 0;
+    [[maybe_unused]] unsigned long long gathers = 0, gather_cycles = 0, walks = 0;
     if constexpr (kProfile) {
       if (leader) {
         loop_c0 = clock64();
@@ -154,10 +165,17 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       const AgentView<float> a = agent_view<float>(q);
       ThreadSum t;
       if (P.skin > 0.0f && !(norm(a.p - built) <= P.skin)) {  // every thread decides alike
+        [[maybe_unused]] long long g0 = 0;
+        if constexpr (kProfile) g0 = clock64();
         iters = grid_gather<kThreads>(a.p, radius + P.skin, P.w, tile, rank, n_ranks, list, kListExtra<H> ? extra_list : nullptr,
                                       kCapIters, [&](std::uint32_t i, const float4& c) { return list_extra<H>(a, P.w, i, c); });
         built = a.p;
+        if constexpr (kProfile) {
+          ++gathers;
+          gather_cycles += static_cast<unsigned long long>(clock64() - g0);
+        }
       }
+      if constexpr (kProfile) walks += !(iters >= 0 && !((P.walk_ranks >> rank) & 1u));
       if (iters >= 0 && !((P.walk_ranks >> rank) & 1u)) {
         for (int j = 0; j < iters; ++j) {
           const float4 c = list[j * kThreads + threadIdx.x];
@@ -243,6 +261,11 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
     if constexpr (kProfile) {
       if (leader) {
         P.profile[8 + agent] = static_cast<unsigned long long>(clock64() - loop_c0);
+        unsigned long long* mine = P.profile + kProfileAt(P.n_agents, agent);
+        for (int i = 0; i < 5; ++i) mine[i] = acc_p[i];
+        mine[5] = gathers;
+        mine[6] = gather_cycles;
+        mine[7] = walks;
         if (agent == 0) {
           for (int i = 0; i < 5; ++i) P.profile[i] = acc_p[i];
           P.profile[5] = P.profile[8];
@@ -352,6 +375,7 @@ class Rollouts final : public CudaRollouts {
       if (c == classes_.size()) classes_.push_back(a);
       a.angular_class = static_cast<int>(c);
     }
+    agents_h_ = with_class;
     const std::size_t halves = classes_.size() * static_cast<std::size_t>(spec.steps);
     halves_h_.reserve(halves);
     halves_d_.reserve(halves);
@@ -367,7 +391,7 @@ class Rollouts final : public CudaRollouts {
     clear_h_.reserve(samples);
     costs_h_.reserve(agents.size());
     error_d_.reserve(1);
-    if (profile_) profile_d_.reserve(8 + agents.size());
+    if (profile_) profile_d_.reserve(kProfileAt(n_, n_));
     error_h_.reserve(1);
     // Clusters only on sm_90 and newer; as many blocks per agent as fill the chip, at most 8.
     blocks_ = 1;
@@ -398,6 +422,7 @@ class Rollouts final : public CudaRollouts {
     a.w = world_.view();
     a.agents = agents_d_.p;
     a.steps = spec_.steps;
+    a.n_agents = n_;
     a.dt = spec_.dt;
     a.cost = spec_.cost;
     a.weights = spec_.weights;
@@ -469,9 +494,10 @@ class Rollouts final : public CudaRollouts {
   }
 
  private:
-  // GMAPP_CUDA_PROFILE=1: where agent 0's steps go, the slowest agent, the SM clock and the kernel's time.
+  // GMAPP_CUDA_PROFILE=1: where agent 0's steps go, the slowest agent, the SM clock and the
+  // kernel's time; then a line an agent: its phases, list gathers and steps walked.
   void print_profile(float kernel_ms) const {
-    std::vector<unsigned long long> h(8 + static_cast<std::size_t>(n_));
+    std::vector<unsigned long long> h(kProfileAt(n_, n_));
     GMAPP_CUDA(cudaMemcpy(h.data(), profile_d_.p, h.size() * sizeof(unsigned long long), cudaMemcpyDeviceToHost));
     const double steps = spec_.steps;
     int slowest = 0;
@@ -483,6 +509,16 @@ class Rollouts final : public CudaRollouts {
                  blocks_, threads_, double(h[0]) / steps, double(h[1]) / steps, double(h[2]) / steps, double(h[3]) / steps,
                  double(h[4]) / steps, double(h[5]) / steps, slowest, double(h[8 + slowest]) / steps,
                  h[6] ? double(h[5]) / double(h[6]) : 0.0, double(kernel_ms) * 1e3);
+    for (int a = 0; a < n_; ++a) {
+      const unsigned long long* m = h.data() + kProfileAt(n_, a);
+      std::fprintf(stderr,
+                   "rollout profile agent %2d %-13s reach %.2f m, cycles per step: walk %.0f reduce %.0f attractor+barrier %.0f "
+                   "sum %.0f step %.0f | loop %.0f | gathers %llu (%.0f cycles each) | steps walking the grid %llu\n",
+                   a, heuristic_info(agents_h_[static_cast<std::size_t>(a)].query.heuristic).name,
+                   double(agents_h_[static_cast<std::size_t>(a)].query.reach), double(m[0]) / steps, double(m[1]) / steps,
+                   double(m[2]) / steps, double(m[3]) / steps, double(m[4]) / steps, double(h[8 + a]) / steps, m[5],
+                   m[5] ? double(m[6]) / double(m[5]) : 0.0, m[7]);
+    }
   }
 
   cudaEvent_t ev_[2] = {nullptr, nullptr};
@@ -491,6 +527,7 @@ class Rollouts final : public CudaRollouts {
   float skin_ = 0.1f;
   unsigned walk_ranks_ = 0;
   std::vector<RolloutAgent> classes_;  ///< one agent of each (gains, inertia) class
+  std::vector<RolloutAgent> agents_h_;  ///< the agents as uploaded (the profile names them)
   PinnedBuffer<planner::PointMassHalfStep> halves_h_;
   DeviceBuffer<planner::PointMassHalfStep> halves_d_;
   DeviceBuffer<unsigned long long> profile_d_;
