@@ -289,34 +289,30 @@ void check_scene(const char* scene_name, const std::vector<planner::AgentConfig>
   }
 }
 
-TEST(Gpu, RolloutKernelMatchesTheCpuPlanner) {
-  GMAPP_NEED_GPU();
+// Every step of the five scenes' rollouts (check_scene) with the kernel `policy` selects.
+void check_every_scene(const exec::Policy& policy, const char* label) {
   switch_steps = steps_checked = 0;
   std::vector<int> conditioned(kHeuristicCount, 0);
   for (const char* scene : {"trap", "opening", "opening2", "cluttered", "complex"})
-    check_scene(scene, planner::multi_ensemble(), conditioned);
+    check_scene(scene, planner::multi_ensemble(), conditioned, policy);
   int well = 0;
   for (int h = 0; h < kHeuristicCount; ++h) well += conditioned[h];
-  std::printf("[ rollout ] %d well-conditioned rollouts compared whole; %d of %d steps at a force switch\n", well,
+  std::printf("[ rollout ] %s%d well-conditioned rollouts compared whole; %d of %d steps at a force switch\n", label, well,
               switch_steps, steps_checked);
-  EXPECT_GE(well, 10) << "too few well-conditioned rollouts: the whole-trajectory check says little";
-  EXPECT_LE(switch_steps * 200, steps_checked) << "more than 0.5% of the steps sit at a force switch";
+  EXPECT_GE(well, 10) << label << "too few well-conditioned rollouts: the whole-trajectory check says little";
+  EXPECT_LE(switch_steps * 200, steps_checked) << label << "more than 0.5% of the steps sit at a force switch";
+}
+
+TEST(Gpu, RolloutKernelMatchesTheCpuPlanner) {
+  GMAPP_NEED_GPU();
+  check_every_scene(cuda, "");
 }
 
 // exec::Policy::fast_math: the kernel with FMA contraction and approximate division and square
 // root, held to the same step-by-step and whole-trajectory bounds as the IEEE build.
 TEST(Gpu, FastMathRolloutsMatchTheCpuPlanner) {
   GMAPP_NEED_GPU();
-  switch_steps = steps_checked = 0;
-  std::vector<int> conditioned(kHeuristicCount, 0);
-  for (const char* scene : {"trap", "opening", "opening2", "cluttered", "complex"})
-    check_scene(scene, planner::multi_ensemble(), conditioned, cuda.with_fast_math());
-  int well = 0;
-  for (int h = 0; h < kHeuristicCount; ++h) well += conditioned[h];
-  std::printf("[ rollout ] fast math: %d well-conditioned rollouts compared whole; %d of %d steps at a force switch\n", well,
-              switch_steps, steps_checked);
-  EXPECT_GE(well, 10) << "too few well-conditioned rollouts: the whole-trajectory check says little";
-  EXPECT_LE(switch_steps * 200, steps_checked) << "more than 0.5% of the steps sit at a force switch";
+  check_every_scene(cuda.with_fast_math(), "fast math: ");
 }
 
 // A block whose Verlet list overflows walks the grid while the other blocks of its cluster read
