@@ -290,11 +290,19 @@ struct GridTile {
   std::uint32_t begin[kThreads];
 };
 
+/// The query box of the grid walks and gathers. Out of line, like grid_tile_scan, so that every
+/// caller runs one compiled copy: a cluster's blocks may mix walks and gathers over one box
+/// (grid_walk), whose partition must then agree to the bit, also in the build with contraction
+/// (cuda/rollout_fast.cu), where two inlined copies could round a product differently.
+static __device__ __noinline__ world::GridQueryBox grid_box(const DeviceWorldView& w, const Vec3<float>& centre, float radius) {
+  return world::grid_query_box(w.grid, centre, radius);
+}
+
 /// Lays out one tile of grid rows (rows base .. base + kThreads − 1 of the query box): each thread
 /// finds one row's run of spheres, a block scan puts the runs end to end. Returns the tile's total
-/// number of spheres (the same in every thread); ends with a __syncthreads.
+/// number of spheres (the same in every thread); ends with a __syncthreads. Out of line (grid_box).
 template <int kThreads>
-__device__ __forceinline__ std::uint32_t grid_tile_scan(const DeviceWorldView& w, const world::GridQueryBox& box,
+__device__ __noinline__ std::uint32_t grid_tile_scan(const DeviceWorldView& w, const world::GridQueryBox& box,
                                                        const Vec3<float>& p, int base, int rows, GridTile<kThreads>& tile) {
   const int tid = threadIdx.x;
   std::uint32_t b = 0, e = 0;
@@ -330,7 +338,7 @@ __device__ __forceinline__ std::uint32_t grid_tile_sphere(const GridTile<kThread
 template <class H, int kThreads>
 __device__ void grid_walk(const AgentView<float>& a, float reach, const Vec3<float>& centre, float radius,
                           const DeviceWorldView& w, GridTile<kThreads>& tile, unsigned rank, unsigned n_ranks, ThreadSum& t) {
-  const world::GridQueryBox box = world::grid_query_box(w.grid, centre, radius);
+  const world::GridQueryBox box = grid_box(w, centre, radius);
   const int rows = w.n == 0 ? 0 : box.rows();
   for (int base = 0; base < rows; base += kThreads) {
     const std::uint32_t total = grid_tile_scan<kThreads>(w, box, centre, base, rows, tile);
@@ -354,7 +362,7 @@ template <int kThreads, class Extra>
 __device__ int grid_gather(const Vec3<float>& p, float radius, const DeviceWorldView& w, GridTile<kThreads>& tile,
                            unsigned rank, unsigned n_ranks, float4* list, float4* extra_list, int cap_iters,
                            const Extra& extra) {
-  const world::GridQueryBox box = world::grid_query_box(w.grid, p, radius);
+  const world::GridQueryBox box = grid_box(w, p, radius);
   const int rows = w.n == 0 ? 0 : box.rows();
   const int tid = threadIdx.x;
   int iters = 0;

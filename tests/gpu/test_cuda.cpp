@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <utility>
@@ -315,26 +317,88 @@ TEST(Gpu, FastMathRolloutsMatchTheCpuPlanner) {
   check_every_scene(cuda.with_fast_math(), "fast math: ");
 }
 
+// An environment variable set for a scope, restored (or unset) at its end.
+class ScopedEnv {
+ public:
+  ScopedEnv(const char* name, const char* value) : name_(name) {
+    if (const char* old = std::getenv(name)) old_ = old;
+    setenv(name, value, 1);
+  }
+  ~ScopedEnv() {
+    if (old_)
+      setenv(name_, old_->c_str(), 1);
+    else
+      unsetenv(name_);
+  }
+  ScopedEnv(const ScopedEnv&) = delete;
+  ScopedEnv& operator=(const ScopedEnv&) = delete;
+
+ private:
+  const char* name_;
+  std::optional<std::string> old_;
+};
+
+// The tuning variables a GPU planner is built under: blocks an agent, threads a block, the fast
+// build, and the cluster ranks that walk the grid beside the others' lists.
+struct KernelShape {
+  const char* blocks;
+  const char* threads;
+  const char* fast;
+  const char* walk = "0";
+};
+planner::Rollouts gpu_rollouts_with(const KernelShape& k, const std::vector<planner::AgentConfig>& agents,
+                                    const char* scene_name) {
+  const eval::Scene scene = eval::builtin_scene(scene_name);
+  planner::PlannerSettings ps;
+  std::unique_ptr<planner::Planner> gpu;
+  {
+    ScopedEnv b("GMAPP_CUDA_BLOCKS_PER_AGENT", k.blocks), t("GMAPP_CUDA_THREADS", k.threads), f("GMAPP_CUDA_FAST", k.fast),
+        w("GMAPP_CUDA_WALK_RANKS", k.walk);
+    gpu = std::make_unique<planner::Planner>(agents, ps, cuda);
+  }
+  gpu->set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
+  planner::AgentState s;
+  s.pose = Motorf(Rotor<float>::from_rotation_vector({0.3f, -0.2f, 0.9f}), scene.start.translation);
+  s.twist = Twist<float>({0.0f, 0.0f, 0.1f}, {0.1f, 0.3f, 0.0f});
+  return gpu->plan(s, scene.goal).rollouts;
+}
+
 // A block whose Verlet list overflows walks the grid while the other blocks of its cluster read
 // their lists: the shares must still partition the spheres (each counted once). On the H100 a
 // 256-thread run of the test above failed in the complex scene (mfi_large, a 2.8 N force gap
 // where the force is continuous) when the walk took the box around the agent and the lists the
-// box, larger by the skin, around where they were gathered. GMAPP_CUDA_WALK_RANKS makes ranks 0,
-// 2, 4, 6 walk every step; every step is checked against the CPU as above.
+// box, larger by the skin, around where they were gathered. GMAPP_CUDA_WALK_RANKS makes ranks
+// walk every step. A walk over the gather's box visits a thread's spheres in its list's order,
+// so in the IEEE build the rollouts are the same bits whichever ranks walk, for clusters of 2 and
+// 8 blocks and both block sizes; the fast build (contraction may round the two paths'
+// arithmetic differently) is checked step by step against the CPU as above.
 TEST(Gpu, RolloutBlocksMixingListsAndGridWalksCountEverySphereOnce) {
   GMAPP_NEED_GPU();
-  for (const char* threads : {"512", "256"}) {
-    switch_steps = steps_checked = 0;
-    setenv("GMAPP_CUDA_WALK_RANKS", "0x55", 1);
-    setenv("GMAPP_CUDA_THREADS", threads, 1);
-    std::vector<int> conditioned(kHeuristicCount, 0);
-    for (const char* scene : {"complex", "trap"}) check_scene(scene, planner::multi_ensemble(), conditioned);
-    unsetenv("GMAPP_CUDA_WALK_RANKS");
-    unsetenv("GMAPP_CUDA_THREADS");
-    std::printf("[ rollout ] mixed lists and walks, %s threads: %d of %d steps at a force switch\n", threads, switch_steps,
-                steps_checked);
-    EXPECT_LE(switch_steps * 200, steps_checked) << threads << " threads: more than 0.5% of the steps sit at a force switch";
+  const auto agents = planner::multi_ensemble();
+  for (const char* scene : {"complex", "trap"})
+    for (const char* blocks : {"2", "8"})
+      for (const char* threads : {"512", "256"}) {
+        const planner::Rollouts lists = gpu_rollouts_with({blocks, threads, "0", "0"}, agents, scene);
+        for (const char* walk : {"0x55", "0xff"}) {
+          const planner::Rollouts mixed = gpu_rollouts_with({blocks, threads, "0", walk}, agents, scene);
+          const std::string what = std::string(scene) + ", blocks " + blocks + ", threads " + threads + ", walking ranks " + walk;
+          ASSERT_EQ(mixed.poses.size(), lists.poses.size()) << what;
+          std::size_t differ = 0;
+          for (std::size_t i = 0; i < lists.poses.size(); ++i)
+            differ += std::memcmp(&lists.poses[i], &mixed.poses[i], sizeof(Motorf)) != 0 ||
+                      std::memcmp(&lists.twists[i], &mixed.twists[i], sizeof(Twist<float>)) != 0 ||
+                      std::memcmp(&lists.clearance[i], &mixed.clearance[i], sizeof(float)) != 0;
+          EXPECT_EQ(differ, 0u) << what << ": samples that differ from the rollouts with every block reading its list";
+        }
+      }
+  switch_steps = steps_checked = 0;
+  std::vector<int> conditioned(kHeuristicCount, 0);
+  {
+    ScopedEnv w("GMAPP_CUDA_WALK_RANKS", "0x55");
+    for (const char* scene : {"complex", "trap"}) check_scene(scene, agents, conditioned, cuda.with_fast_math());
   }
+  std::printf("[ rollout ] mixed lists and walks, fast math: %d of %d steps at a force switch\n", switch_steps, steps_checked);
+  EXPECT_LE(switch_steps * 200, steps_checked) << "fast math: more than 0.5% of the steps sit at a force switch";
 }
 
 // The rotor half of every step comes from the host (the rotation never sees an obstacle), one
@@ -342,29 +406,6 @@ TEST(Gpu, RolloutBlocksMixingListsAndGridWalksCountEverySphereOnce) {
 // of the GPU rollouts is the CPU planner's bit for bit, and the first steps' positions, before
 // float summation order can matter, agree closely. In every shape of the kernel (blocks an agent,
 // threads a block), in the GMAPP_CUDA_FAST build, and with agents of three classes.
-struct KernelShape {
-  const char* blocks;
-  const char* threads;
-  const char* fast;
-};
-planner::Rollouts gpu_rollouts_with(const KernelShape& k, const std::vector<planner::AgentConfig>& agents,
-                                    const char* scene_name) {
-  setenv("GMAPP_CUDA_BLOCKS_PER_AGENT", k.blocks, 1);
-  setenv("GMAPP_CUDA_THREADS", k.threads, 1);
-  setenv("GMAPP_CUDA_FAST", k.fast, 1);
-  const eval::Scene scene = eval::builtin_scene(scene_name);
-  planner::PlannerSettings ps;
-  planner::Planner gpu(agents, ps, cuda);
-  unsetenv("GMAPP_CUDA_BLOCKS_PER_AGENT");
-  unsetenv("GMAPP_CUDA_THREADS");
-  unsetenv("GMAPP_CUDA_FAST");
-  gpu.set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
-  planner::AgentState s;
-  s.pose = Motorf(Rotor<float>::from_rotation_vector({0.3f, -0.2f, 0.9f}), scene.start.translation);
-  s.twist = Twist<float>({0.0f, 0.0f, 0.1f}, {0.1f, 0.3f, 0.0f});
-  return gpu.plan(s, scene.goal).rollouts;
-}
-
 TEST(Gpu, RolloutRotorsAreTheCpuPlannersBitForBit) {
   GMAPP_NEED_GPU();
   std::vector<planner::AgentConfig> classes = planner::multi_ensemble();  // all of one class
@@ -405,14 +446,13 @@ TEST(Gpu, RolloutTuningVariablesAreChecked) {
   for (const auto& [var, bad] : {std::pair{"GMAPP_CUDA_SKIN", "-1"}, std::pair{"GMAPP_CUDA_THREADS", "1024"},
                                  std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16"}, std::pair{"GMAPP_CUDA_FAST", "yes"}, std::pair{"GMAPP_CUDA_WALK_RANKS", "0x100"},
                                  std::pair{"GMAPP_CUDA_EXCHANGE", "pull"}}) {
-    setenv(var, bad, 1);
+    ScopedEnv env(var, bad);
     try {
       planner::Planner gpu(planner::multi_ensemble(), planner::PlannerSettings{}, cuda);
       ADD_FAILURE() << var << "=" << bad << " was accepted";
     } catch (const Error& e) {
       EXPECT_NE(std::string(e.what()).find(var), std::string::npos) << e.what();
     }
-    unsetenv(var);
   }
 }
 
