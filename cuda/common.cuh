@@ -357,9 +357,12 @@ constexpr float kListFar = 1.0e18f;
 /// grid_walk: element k goes to rank k / kThreads mod n_ranks) into shared memory, thread-major:
 /// thread tid's j-th sphere at list[j·kThreads + tid], padded with far spheres. Returns the number of
 /// entries a thread has (uniform in the block), or -1 when more than cap_iters would be needed.
-/// extra_list, where not null, gets extra(i, sphere) beside each sphere (list_extra).
+/// extra_list, where not null, gets extra(i, sphere) beside each sphere (list_extra). Out of line:
+/// it runs on the steps that rebuild the list only, and inlined it took registers from the step's
+/// loop (`-Xptxas -v`, 512-thread rollouts: spill stores of goal 68 → 40 bytes, obstacle 56 → 28,
+/// goal_obstacle 64 → 28, fixed 4 → 0). grid_walk stays inline: out of line it made them grow.
 template <int kThreads, class Extra>
-__device__ int grid_gather(const Vec3<float>& p, float radius, const DeviceWorldView& w, GridTile<kThreads>& tile,
+__device__ __noinline__ int grid_gather(const Vec3<float>& p, float radius, const DeviceWorldView& w, GridTile<kThreads>& tile,
                            unsigned rank, unsigned n_ranks, float4* list, float4* extra_list, int cap_iters,
                            const Extra& extra) {
   const world::GridQueryBox box = grid_box(w, p, radius);
