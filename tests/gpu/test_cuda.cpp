@@ -19,6 +19,7 @@
 #include "gmapp/exec/force_engine.hpp"
 #include "gmapp/heuristics/registry.hpp"
 #include "gmapp/planner/planner.hpp"
+#include "gmapp/world/primitives.hpp"
 #include "parity.hpp"
 #include "support.hpp"
 
@@ -177,11 +178,23 @@ double force_jump(ForceEngine& exact, const AgentQuery& q) {
   return jump;
 }
 
-void check_scene(const char* scene_name, const std::vector<planner::AgentConfig>& agents, std::vector<int>& conditioned,
-                 const exec::Policy& gpu_policy = cuda) {
-  const eval::Scene scene = eval::builtin_scene(scene_name);
-  const auto snap = world::make_snapshot(eval::sample_scene(scene, 0.0f));
+// A world, a start and a goal to compare the GPU rollouts with the CPU's on.
+struct RolloutCase {
+  const char* name;
+  world::SnapshotPtr snap;
+  Motorf start, goal;
+  int steps = 200;
+};
+
+// Every step of the GPU rollouts against the CPU step from the same state (within the parity
+// bound, or at a detected switch of the field), clearances and costs; and the whole trajectories
+// against the CPU planner's where they are well-conditioned (counted in `conditioned`).
+void check_rollouts(const RolloutCase& scene, const std::vector<planner::AgentConfig>& agents, std::vector<int>& conditioned,
+                    const exec::Policy& gpu_policy) {
+  const char* scene_name = scene.name;
+  const world::SnapshotPtr& snap = scene.snap;
   planner::PlannerSettings ps;
+  ps.steps = scene.steps;
   planner::Planner cpu(agents, ps, cpu_grid), gpu(agents, ps, gpu_policy);
   ASSERT_TRUE(gpu.gpu_rollouts());
   cpu.set_world(snap);
@@ -289,6 +302,37 @@ void check_scene(const char* scene_name, const std::vector<planner::AgentConfig>
                 scene_name, a, agents[a].name.c_str(), step_gap, clear_gap, gap, first, spread,
                 well ? "" : "  (ill-conditioned: path not compared)");
   }
+}
+
+void check_scene(const char* scene_name, const std::vector<planner::AgentConfig>& agents, std::vector<int>& conditioned,
+                 const exec::Policy& gpu_policy = cuda) {
+  const eval::Scene scene = eval::builtin_scene(scene_name);
+  check_rollouts({scene_name, world::make_snapshot(eval::sample_scene(scene, 0.0f)), scene.start, scene.goal}, agents,
+                 conditioned, gpu_policy);
+}
+
+// A small wall of 2 cm spheres 0.4 m in front of four agents of the heuristics whose lists carry
+// something beside the sphere (neighbour offsets, the random sphere term) and two that do not,
+// 40 steps: small enough for compute-sanitizer racecheck, which `gpu-check sanitize` runs it
+// under (the list gather, the list loop and the cluster's exchange over real spheres), also with
+// ranks walking the grid beside the lists (GMAPP_CUDA_WALK_RANKS).
+TEST(Gpu, RolloutInASmallWorldStepsLikeTheCpu) {
+  GMAPP_NEED_GPU();
+  world::Box wall;
+  wall.size = {0.4f, 0.08f, 0.4f};
+  wall.pose = Motorf::from_translation({0.0f, 0.4f, 0.0f});
+  const auto snap = world::make_snapshot(world::sample(wall, 0.02f));
+  ASSERT_GT(snap->size(), 100u);
+  std::vector<planner::AgentConfig> agents;
+  for (const planner::AgentConfig& a : planner::multi_ensemble())
+    if (a.name == "apf_large" || a.name == "mfi_large" || a.name == "obstacle_large" || a.name == "random_large")
+      agents.push_back(a);
+  ASSERT_EQ(agents.size(), 4u);
+  switch_steps = steps_checked = 0;
+  std::vector<int> conditioned(kHeuristicCount, 0);
+  check_rollouts({"small wall", snap, Motorf::from_translation({0.05f, 0.0f, 0.02f}), Motorf::from_translation({0.0f, 1.0f, 0.0f}), 40},
+                 agents, conditioned, cuda);
+  EXPECT_EQ(steps_checked, 4 * 39);
 }
 
 // Every step of the five scenes' rollouts (check_scene) with the kernel `policy` selects.
