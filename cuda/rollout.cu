@@ -121,6 +121,7 @@ template <class H, int kThreads, bool kCluster, bool kProfile>
 __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
   constexpr int kWarps = kThreads / 32;
   constexpr int kCapIters = kListSlots / kThreads;
+  constexpr int kListUnroll = kThreads == 256 ? 2 : 1;
   // The agent's neighbourhood, gathered into shared memory (a Verlet list with a skin): rebuilt
   // when the agent has moved more than the skin since the last gather, so every step visits a
   // superset of the spheres within its cutoff from shared memory instead of walking the grid.
@@ -177,6 +178,11 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       }
       if constexpr (kProfile) walks += !(iters >= 0 && !((P.walk_ranks >> rank) & 1u));
       if (iters >= 0 && !((P.walk_ranks >> rank) & 1u)) {
+        // Two spheres a trip at 256 threads (their chains overlap; the sums still run in list order,
+        // so the bits are the same): the 256-thread kernels have registers to spare (150 of 255),
+        // the 512-thread ones do not (128, and unrolled their spill stores grew, e.g. obstacle 28 →
+        // 44 bytes, `-Xptxas -v`).
+#pragma unroll(kListUnroll)
         for (int j = 0; j < iters; ++j) {
           const float4 c = list[j * kThreads + threadIdx.x];
           const float4 d = kListExtra<H> ? extra_list[j * kThreads + threadIdx.x] : make_float4(0.0f, 0.0f, 0.0f, 0.0f);
