@@ -99,7 +99,15 @@ struct RolloutArgs {
   /// For tests (GMAPP_CUDA_WALK_RANKS): the cluster ranks (bit r) that walk the grid every step
   /// even where their list holds their share, as a block whose list overflowed does.
   unsigned walk_ranks;
+  /// Profile kernels only (GMAPP_CUDA_ABLATE with GMAPP_CUDA_PROFILE=1): parts of the step left
+  /// out to time what they cost; the rollouts are then wrong by design. kAblate* bits.
+  unsigned ablate;
 };
+constexpr unsigned kAblateSpheres = 1;   ///< no sphere work (no list loop, no grid walk)
+constexpr unsigned kAblateExchange = 2;  ///< no cluster exchange: each block integrates its own partial
+constexpr unsigned kAblateStores = 4;    ///< no per-step sample stores
+constexpr unsigned kAblateRebuilds = 8;  ///< the list gathered at the first step only
+constexpr unsigned kAblateStep = 16;     ///< no integration: the state stays the start
 
 // Every thread of every block of the agent's cluster holds the agent's state in registers and
 // integrates it itself from the same summed force (the arithmetic is deterministic, so all copies
@@ -160,12 +168,13 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
         loop_t0 = cuda::ptx::get_sreg_globaltimer();  // ns
       }
     }
+    const unsigned ablate = kProfile ? P.ablate : 0u;  // 0 in every kernel but the profile's
     for (int k = 0; k < P.steps; ++k) {
       if constexpr (kProfile) c0 = clock64();
       set_motion(q, s.pose, s.twist);
       const AgentView<float> a = agent_view<float>(q);
       ThreadSum t;
-      if (P.skin > 0.0f && !(norm(a.p - built) <= P.skin)) {  // every thread decides alike
+      if (P.skin > 0.0f && !(norm(a.p - built) <= P.skin) && !((ablate & kAblateRebuilds) && k > 0)) {  // alike in every thread
         [[maybe_unused]] long long g0 = 0;
         if constexpr (kProfile) g0 = clock64();
         iters = grid_gather<kThreads>(a.p, radius + P.skin, P.w, tile, rank, n_ranks, list, kListExtra<H> ? extra_list : nullptr,
@@ -177,7 +186,8 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
         }
       }
       if constexpr (kProfile) walks += !(iters >= 0 && !((P.walk_ranks >> rank) & 1u));
-      if (iters >= 0 && !((P.walk_ranks >> rank) & 1u)) {
+      if (ablate & kAblateSpheres) {
+      } else if (iters >= 0 && !((P.walk_ranks >> rank) & 1u)) {
         // Two spheres a trip at 256 threads (their chains overlap; the sums still run in list order,
         // so the bits are the same): the 256-thread kernels have registers to spare (150 of 255),
         // the 512-thread ones do not (128, and unrolled their spill stores grew, e.g. obstacle 28 →
@@ -207,7 +217,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
           if (lane == 0) block_part[k & 1] = make_float4(bx, by, bz, bm);
         }
         if constexpr (kProfile) c2 = clock64();
-        cluster.arrive();
+        if (!(ablate & kAblateExchange)) cluster.arrive();
       } else {
         if constexpr (kProfile) c2 = clock64();
       }
@@ -215,46 +225,45 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       const Vec3<float> fa = planner::attractor_force(ag.gains, s, P.goal);
       planner::PointMassHalfStep half{};
       if (k + 1 < P.steps) half = halves[k];
-      if constexpr (kCluster) cluster.wait();
-      if constexpr (kProfile) c3 = clock64();
-      double fx = 0, fy = 0, fz = 0;
-      float min_c = kInf;
       if constexpr (kCluster) {
-        if (lane < static_cast<int>(n_ranks)) {
-          const float4 v = *cluster.map(&block_part[k & 1], static_cast<unsigned>(lane));
-          fx = v.x;
-          fy = v.y;
-          fz = v.z;
-          min_c = v.w;
-        }
-      } else {
-        if (lane < kWarps) {
-          const float4 v = part[lane];
-          fx = v.x;
-          fy = v.y;
-          fz = v.z;
-          min_c = v.w;
-        }
+        if (ablate & kAblateExchange)
+          __syncthreads();  // the block partial, from warp 0
+        else
+          cluster.wait();
       }
-      // A butterfly: every lane ends with the same bits.
-#pragma unroll
-      for (int o = 16; o > 0; o >>= 1) {
-        fx += __shfl_xor_sync(0xffffffffu, fx, o);
-        fy += __shfl_xor_sync(0xffffffffu, fy, o);
-        fz += __shfl_xor_sync(0xffffffffu, fz, o);
-        min_c = fminf(min_c, __shfl_xor_sync(0xffffffffu, min_c, o));
+      if constexpr (kProfile) c3 = clock64();
+      // The n partials (blocks of the cluster, or warps of the block), lane l holding partial
+      // l mod n, so that every group of n lanes holds all of them in the same places; then a
+      // butterfly of log2(n) levels within the groups: every lane ends with the same bits (the
+      // sum tree of a 32-lane butterfly over the n partials and zeros, without its levels that
+      // only add zeros).
+      const unsigned n_parts = kCluster ? n_ranks : static_cast<unsigned>(kWarps);
+      const unsigned mine = static_cast<unsigned>(lane) & (n_parts - 1u);  // n_parts is a power of two
+      float4 v;
+      if constexpr (kCluster)
+        v = (ablate & kAblateExchange) ? (mine == 0u ? block_part[k & 1] : make_float4(0.0f, 0.0f, 0.0f, kInf))
+                                       : *cluster.map(&block_part[k & 1], mine);
+      else
+        v = part[mine];
+      double fx = v.x, fy = v.y, fz = v.z;
+      float min_c = v.w;
+      for (unsigned o = n_parts >> 1; o > 0u; o >>= 1) {
+        fx += __shfl_xor_sync(0xffffffffu, fx, static_cast<int>(o));
+        fy += __shfl_xor_sync(0xffffffffu, fy, static_cast<int>(o));
+        fz += __shfl_xor_sync(0xffffffffu, fz, static_cast<int>(o));
+        min_c = fminf(min_c, __shfl_xor_sync(0xffffffffu, min_c, static_cast<int>(o)));
       }
       clip_force(fx, fy, fz, q.f_max);
       if constexpr (kProfile) c4 = clock64();
       const Vec3<float> f(static_cast<float>(fx), static_cast<float>(fy), static_cast<float>(fz));
-      if (leader) {
+      if (leader && !(ablate & kAblateStores)) {
         if (!isfinite(f.x) || !isfinite(f.y) || !isfinite(f.z)) atomicCAS(P.error, 0, agent + 1);
         const std::size_t at = static_cast<std::size_t>(agent) * P.steps + k;
         P.poses[at] = s.pose;
         P.twists[at] = s.twist;
         P.clearance[at] = min_c;
       }
-      if (k + 1 < P.steps) s = planner::translate_point_mass(ag.inertia, s, half, fa, f, P.dt);
+      if (k + 1 < P.steps && !(ablate & kAblateStep)) s = planner::translate_point_mass(ag.inertia, s, half, fa, f, P.dt);
       if constexpr (kProfile) {
         const long long c5 = clock64();
         acc_p[0] += c1 - c0;  // state -> query, list or grid walk
@@ -350,6 +359,15 @@ class Rollouts final : public CudaRollouts {
       if (end == e || *end != '\0' || m > 0xffu) throw Error("GMAPP_CUDA_WALK_RANKS must be a mask of ranks 0-7 (0 to 0xff)");
       walk_ranks_ = static_cast<unsigned>(m);
     }
+    // For profiling: GMAPP_CUDA_ABLATE=mask of parts of the step to leave out (kAblate*), in the
+    // profile kernels only: the rollouts are then wrong, the timings say what the parts cost.
+    if (const char* e = std::getenv("GMAPP_CUDA_ABLATE")) {
+      char* end = nullptr;
+      const unsigned long m = std::strtoul(e, &end, 0);
+      if (end == e || *end != '\0' || m > 31u) throw Error("GMAPP_CUDA_ABLATE must be a mask of 1, 2, 4, 8, 16 (0 to 31)");
+      if (m != 0 && !profile_) throw Error("GMAPP_CUDA_ABLATE needs GMAPP_CUDA_PROFILE=1 (it changes the results)");
+      ablate_ = static_cast<unsigned>(m);
+    }
     prepare_kernels<256>();
     prepare_kernels<512>();
     // For tuning and benchmarks: GMAPP_CUDA_THREADS=256|512 threads per block.
@@ -444,6 +462,7 @@ class Rollouts final : public CudaRollouts {
     a.skin = skin_;
     a.halves = halves_d_.p;
     a.walk_ranks = walk_ranks_;
+    a.ablate = ablate_;
     if (spec_.steps > 1) {  // the rotor trajectories, one per class of agents
       const std::size_t per = static_cast<std::size_t>(spec_.steps);
       for (std::size_t c = 0; c < classes_.size(); ++c)
@@ -511,10 +530,10 @@ class Rollouts final : public CudaRollouts {
       if (h[8 + a] > h[8 + slowest]) slowest = a;
     std::fprintf(stderr,
                  "rollout profile (agent 0, %d blocks x %d threads, cycles per step): walk %.0f reduce %.0f attractor+barrier %.0f "
-                 "sum %.0f step %.0f | loop %.0f; slowest agent %d: %.0f | SM clock %.2f GHz | kernel %.1f us\n",
+                 "sum %.0f step %.0f | loop %.0f; slowest agent %d: %.0f | SM clock %.2f GHz | kernel %.1f us | ablate %u\n",
                  blocks_, threads_, double(h[0]) / steps, double(h[1]) / steps, double(h[2]) / steps, double(h[3]) / steps,
                  double(h[4]) / steps, double(h[5]) / steps, slowest, double(h[8 + slowest]) / steps,
-                 h[6] ? double(h[5]) / double(h[6]) : 0.0, double(kernel_ms) * 1e3);
+                 h[6] ? double(h[5]) / double(h[6]) : 0.0, double(kernel_ms) * 1e3, ablate_);
     for (int a = 0; a < n_; ++a) {
       const unsigned long long* m = h.data() + kProfileAt(n_, a);
       std::fprintf(stderr,
@@ -532,6 +551,7 @@ class Rollouts final : public CudaRollouts {
   bool profile_ = false;
   float skin_ = 0.1f;
   unsigned walk_ranks_ = 0;
+  unsigned ablate_ = 0;
   std::vector<RolloutAgent> classes_;  ///< one agent of each (gains, inertia) class
   std::vector<RolloutAgent> agents_h_;  ///< the agents as uploaded (the profile names them)
   PinnedBuffer<planner::PointMassHalfStep> halves_h_;
