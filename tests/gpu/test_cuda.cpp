@@ -488,7 +488,7 @@ TEST(Gpu, RolloutRotorsAreTheCpuPlannersBitForBit) {
 TEST(Gpu, RolloutTuningVariablesAreChecked) {
   GMAPP_NEED_GPU();
   for (const auto& [var, bad] : {std::pair{"GMAPP_CUDA_SKIN", "-1"}, std::pair{"GMAPP_CUDA_THREADS", "1024"},
-                                 std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16"}, std::pair{"GMAPP_CUDA_FAST", "yes"}, std::pair{"GMAPP_CUDA_WALK_RANKS", "0x100"}, std::pair{"GMAPP_CUDA_ABLATE", "1"},
+                                 std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16"}, std::pair{"GMAPP_CUDA_FAST", "yes"}, std::pair{"GMAPP_CUDA_WALK_RANKS", "0x100"}, std::pair{"GMAPP_CUDA_ABLATE", "32"},
                                  std::pair{"GMAPP_CUDA_EXCHANGE", "pull"}}) {
     ScopedEnv env(var, bad);
     try {
