@@ -37,7 +37,8 @@ struct Policy {
   /// Backend::cuda in the planner: the whole-rollout kernel as compiled with FMA contraction and
   /// approximate float division and square root (at most 2 ulp) instead of IEEE rounding like the
   /// host code. Faster (docs/benchmarks.md); its rollouts agree with the CPU planner's within the
-  /// same bounds (tests/gpu), not bit for bit step by step. Force queries are not affected.
+  /// same bounds (tests/gpu), not bit for bit step by step. Force queries, the CPU backends and the
+  /// Panda planner (which queries the force engine each step) do not read it.
   bool fast_math = false;
 
   /// The same policy on a given CUDA stream.
