@@ -276,11 +276,11 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
     if constexpr (kProfile) {
       if (leader) {
         P.profile[8 + agent] = static_cast<unsigned long long>(clock64() - loop_c0);
-        unsigned long long* mine = P.profile + kProfileAt(P.n_agents, agent);
-        for (int i = 0; i < 5; ++i) mine[i] = acc_p[i];
-        mine[5] = gathers;
-        mine[6] = gather_cycles;
-        mine[7] = walks;
+        unsigned long long* slots = P.profile + kProfileAt(P.n_agents, agent);
+        for (int i = 0; i < 5; ++i) slots[i] = acc_p[i];
+        slots[5] = gathers;
+        slots[6] = gather_cycles;
+        slots[7] = walks;
         if (agent == 0) {
           for (int i = 0; i < 5; ++i) P.profile[i] = acc_p[i];
           P.profile[5] = P.profile[8];
@@ -326,6 +326,17 @@ void launch(const cudaLaunchConfig_t& cfg, bool clustered, bool profile, const R
     GMAPP_CUDA(cudaLaunchKernelEx(&cfg, clustered ? rollout_kernel<kThreads, true, false> : rollout_kernel<kThreads, false, false>, a));
 }
 
+/// The bit mask in environment variable `name` (decimal, 0x hex or 0 octal), 0 where unset; an
+/// error naming the variable and `what` it must be for anything else or above `max`.
+unsigned env_mask(const char* name, unsigned max, const char* what) {
+  const char* e = std::getenv(name);
+  if (!e) return 0;
+  char* end = nullptr;
+  const unsigned long m = std::strtoul(e, &end, 0);
+  if (end == e || *end != '\0' || m > max) throw Error(std::string(name) + " must be " + what);
+  return static_cast<unsigned>(m);
+}
+
 class Rollouts final : public CudaRollouts {
  public:
   Rollouts(void* stream, int blocks) : forced_(blocks) {
@@ -353,21 +364,11 @@ class Rollouts final : public CudaRollouts {
       if (!(skin_ >= 0.0f && skin_ <= 1.0f)) throw Error("GMAPP_CUDA_SKIN must be in [0, 1] m");
     }
     // For tests: GMAPP_CUDA_WALK_RANKS=mask of cluster ranks that walk the grid beside the others' lists.
-    if (const char* e = std::getenv("GMAPP_CUDA_WALK_RANKS")) {
-      char* end = nullptr;
-      const unsigned long m = std::strtoul(e, &end, 0);
-      if (end == e || *end != '\0' || m > 0xffu) throw Error("GMAPP_CUDA_WALK_RANKS must be a mask of ranks 0-7 (0 to 0xff)");
-      walk_ranks_ = static_cast<unsigned>(m);
-    }
+    walk_ranks_ = env_mask("GMAPP_CUDA_WALK_RANKS", 0xffu, "a mask of ranks 0-7 (0 to 0xff)");
     // For profiling: GMAPP_CUDA_ABLATE=mask of parts of the step to leave out (kAblate*), in the
     // profile kernels only: the rollouts are then wrong, the timings say what the parts cost.
-    if (const char* e = std::getenv("GMAPP_CUDA_ABLATE")) {
-      char* end = nullptr;
-      const unsigned long m = std::strtoul(e, &end, 0);
-      if (end == e || *end != '\0' || m > 31u) throw Error("GMAPP_CUDA_ABLATE must be a mask of 1, 2, 4, 8, 16 (0 to 31)");
-      if (m != 0 && !profile_) throw Error("GMAPP_CUDA_ABLATE needs GMAPP_CUDA_PROFILE=1 (it changes the results)");
-      ablate_ = static_cast<unsigned>(m);
-    }
+    ablate_ = env_mask("GMAPP_CUDA_ABLATE", 31u, "a mask of 1, 2, 4, 8, 16 (0 to 31)");
+    if (ablate_ != 0 && !profile_) throw Error("GMAPP_CUDA_ABLATE needs GMAPP_CUDA_PROFILE=1 (it changes the results)");
     prepare_kernels<256>();
     prepare_kernels<512>();
     // For tuning and benchmarks: GMAPP_CUDA_THREADS=256|512 threads per block.
