@@ -61,6 +61,12 @@ void cycle(benchmark::State& state, exec::Policy policy, std::size_t n, int agen
                                                      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
+// The median ms of a path's run, 0 where it did not run.
+double ms_of(const char* path, std::size_t n, int na, int nk) {
+  const auto it = g_ms.find(Key{path, n, na, nk});
+  return it == g_ms.end() ? 0.0 : it->second;
+}
+
 class TableReporter : public benchmark::ConsoleReporter {
  public:
   void ReportRuns(const std::vector<Run>& runs) override {
@@ -119,10 +125,7 @@ int main(int argc, char** argv) {
   for (std::size_t n : sizes)
     for (int na : agent_counts)
       for (int nk : step_counts) {
-        auto get = [&](const char* p) {
-          const auto it = g_ms.find(Key{p, n, na, nk});
-          return it == g_ms.end() ? 0.0 : it->second;
-        };
+        const auto get = [&](const char* p) { return ms_of(p, n, na, nk); };
         const double c = get("cpu_grid"), a = get("cuda_alg1"), b = get("cuda_brute"), g = get("cuda_grid"),
                      r = get("cuda_rollout"), f = get("cuda_rollout_fast");
         if (c == 0 && a == 0 && r == 0) continue;
@@ -134,10 +137,7 @@ int main(int argc, char** argv) {
   std::printf("\nSame neighbourhood (one small wall near the agents, the other spheres >= 5 m away), 11x200, ms\n");
   std::printf("%8s %10s %10s %10s\n", "spheres", "cpu_grid", "rollout", "fast");
   for (std::size_t n : sizes) {
-    const auto get = [&](const char* p) {
-      const auto it = g_ms.find(Key{p, kFar + n, 11, 200});
-      return it == g_ms.end() ? 0.0 : it->second;
-    };
+    const auto get = [&](const char* p) { return ms_of(p, kFar + n, 11, 200); };
     const double c = get("cpu_grid"), r = get("cuda_rollout"), f = get("cuda_rollout_fast");
     if (c == 0 && r == 0) continue;
     std::printf("%8zu %10.3f %10.3f %10.3f\n", n, c, r, f);
