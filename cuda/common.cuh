@@ -294,7 +294,9 @@ struct GridTile {
 /// caller runs one compiled copy: a cluster's blocks may mix walks and gathers over one box
 /// (grid_walk), whose partition must then agree to the bit, also in the build with contraction
 /// (cuda/rollout_fast.cu), where two inlined copies could round a product differently.
-static __device__ __noinline__ world::GridQueryBox grid_box(const DeviceWorldView& w, const Vec3<float>& centre, float radius) {
+/// The centre is a value (as in grid_tile_scan and grid_gather): a reference into the caller's
+/// registers would take its address and keep it in local memory (contribution_in_double).
+static __device__ __noinline__ world::GridQueryBox grid_box(const DeviceWorldView& w, Vec3<float> centre, float radius) {
   return world::grid_query_box(w.grid, centre, radius);
 }
 
@@ -302,8 +304,8 @@ static __device__ __noinline__ world::GridQueryBox grid_box(const DeviceWorldVie
 /// finds one row's run of spheres, a block scan puts the runs end to end. Returns the tile's total
 /// number of spheres (the same in every thread); ends with a __syncthreads. Out of line (grid_box).
 template <int kThreads>
-__device__ __noinline__ std::uint32_t grid_tile_scan(const DeviceWorldView& w, const world::GridQueryBox& box,
-                                                       const Vec3<float>& p, int base, int rows, GridTile<kThreads>& tile) {
+__device__ __noinline__ std::uint32_t grid_tile_scan(const DeviceWorldView& w, world::GridQueryBox box, Vec3<float> p, int base,
+                                                       int rows, GridTile<kThreads>& tile) {
   const int tid = threadIdx.x;
   std::uint32_t b = 0, e = 0;
   if (base + tid < rows) world::grid_row_run(w.grid, box, p, base + tid, &b, &e);
@@ -362,7 +364,7 @@ constexpr float kListFar = 1.0e18f;
 /// loop (`-Xptxas -v`, 512-thread rollouts: spill stores of goal 68 → 40 bytes, obstacle 56 → 28,
 /// goal_obstacle 64 → 28, fixed 4 → 0). grid_walk stays inline: out of line it made them grow.
 template <int kThreads, class Extra>
-__device__ __noinline__ int grid_gather(const Vec3<float>& p, float radius, const DeviceWorldView& w, GridTile<kThreads>& tile,
+__device__ __noinline__ int grid_gather(Vec3<float> p, float radius, const DeviceWorldView& w, GridTile<kThreads>& tile,
                            unsigned rank, unsigned n_ranks, float4* list, float4* extra_list, int cap_iters,
                            const Extra& extra) {
   const world::GridQueryBox box = grid_box(w, p, radius);

@@ -177,8 +177,10 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       if (P.skin > 0.0f && !(norm(a.p - built) <= P.skin) && !((ablate & kAblateRebuilds) && k > 0)) {  // alike in every thread
         [[maybe_unused]] long long g0 = 0;
         if constexpr (kProfile) g0 = clock64();
+        // The agent view goes by value (captured into the closure here, on rebuild steps only): by
+        // reference its address would be taken and it would live in local memory on every step.
         iters = grid_gather<kThreads>(a.p, radius + P.skin, P.w, tile, rank, n_ranks, list, kListExtra<H> ? extra_list : nullptr,
-                                      kCapIters, [&](std::uint32_t i, const float4& c) { return list_extra<H>(a, P.w, i, c); });
+                                      kCapIters, [a, &P](std::uint32_t i, const float4& c) { return list_extra<H>(a, P.w, i, c); });
         built = a.p;
         if constexpr (kProfile) {
           ++gathers;

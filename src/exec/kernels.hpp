@@ -77,10 +77,14 @@ GMAPP_HD GMAPP_INLINE AgentView<T> agent_view(const PreparedQuery& q) {
 constexpr float kDoubleBelow = 0.02f;
 
 /// One sphere's contribution evaluated in double from the float inputs (as the cpu_scalar_double
-/// oracle evaluates it), rounded once to float. Out of line: it is the rare path.
+/// oracle evaluates it), rounded once to float. Out of line: it is the rare path. Its arguments
+/// are values, not references: a reference to the caller's agent view or sphere takes their
+/// address, and the GPU kernels then kept them in local memory on every sphere of the hot loop,
+/// also where this path is never taken (the PTX of cuda/rollout.cu: 7 local stores a sphere, and
+/// local loads of the agent's position in the circular fields' pair geometry).
 template <class H>
-GMAPP_HD GMAPP_NOINLINE Vec3<float> contribution_in_double(const Vec3<float>& p, const Vec3<float>& v, const Vec3<float>& goal,
-                                                           const HeuristicParams& k, const SphereView<float>& s) {
+GMAPP_HD GMAPP_NOINLINE Vec3<float> contribution_in_double(Vec3<float> p, Vec3<float> v, Vec3<float> goal, HeuristicParams k,
+                                                           SphereView<float> s) {
   const AgentView<double> a = make_agent_view<double>(Vec3<double>::cast(p), Vec3<double>::cast(v), Vec3<double>::cast(goal),
                                                       double(k.k_f), double(k.r_d), double(k.r_a), double(k.eps), k.seed,
                                                       double(k.k_r));
