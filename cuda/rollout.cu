@@ -129,7 +129,7 @@ template <class H, int kThreads, bool kCluster, bool kProfile>
 __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
   constexpr int kWarps = kThreads / 32;
   constexpr int kCapIters = kListSlots / kThreads;
-  constexpr int kListUnroll = kThreads == 256 ? 2 : 1;
+  constexpr int kListUnroll = kThreads == 512 ? 1 : 2;
   // The agent's neighbourhood, gathered into shared memory (a Verlet list with a skin): rebuilt
   // when the agent has moved more than the skin since the last gather, so every step visits a
   // superset of the spheres within its cutoff from shared memory instead of walking the grid.
@@ -238,18 +238,22 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       // l mod n, so that every group of n lanes holds all of them in the same places; then a
       // butterfly of log2(n) levels within the groups: every lane ends with the same bits (the
       // sum tree of a 32-lane butterfly over the n partials and zeros, without its levels that
-      // only add zeros).
+      // only add zeros). The warps of a 384-thread block (12, not a power of two; clusters are of
+      // 2, 4 or 8 blocks): lanes 0-11 hold them, the others zeros, and all 5 levels.
+      constexpr bool kPow2Warps = (kWarps & (kWarps - 1)) == 0;
       const unsigned n_parts = kCluster ? n_ranks : static_cast<unsigned>(kWarps);
-      const unsigned mine = static_cast<unsigned>(lane) & (n_parts - 1u);  // n_parts is a power of two
+      const unsigned mine = static_cast<unsigned>(lane) & (n_parts - 1u);  // where n_parts is a power of two
       float4 v;
       if constexpr (kCluster)
         v = (ablate & kAblateExchange) ? (mine == 0u ? block_part[k & 1] : make_float4(0.0f, 0.0f, 0.0f, kInf))
                                        : *cluster.map(&block_part[k & 1], mine);
-      else
+      else if constexpr (kPow2Warps)
         v = part[mine];
+      else
+        v = lane < kWarps ? part[lane] : make_float4(0.0f, 0.0f, 0.0f, kInf);
       double fx = v.x, fy = v.y, fz = v.z;
       float min_c = v.w;
-      for (unsigned o = n_parts >> 1; o > 0u; o >>= 1) {
+      for (unsigned o = (kCluster || kPow2Warps) ? n_parts >> 1 : 16u; o > 0u; o >>= 1) {
         fx += __shfl_xor_sync(0xffffffffu, fx, static_cast<int>(o));
         fy += __shfl_xor_sync(0xffffffffu, fy, static_cast<int>(o));
         fz += __shfl_xor_sync(0xffffffffu, fz, static_cast<int>(o));
@@ -372,11 +376,13 @@ class Rollouts final : public CudaRollouts {
     ablate_ = env_mask("GMAPP_CUDA_ABLATE", 31u, "a mask of 1, 2, 4, 8, 16 (0 to 31)");
     if (ablate_ != 0 && !profile_) throw Error("GMAPP_CUDA_ABLATE needs GMAPP_CUDA_PROFILE=1 (it changes the results)");
     prepare_kernels<256>();
+    prepare_kernels<384>();
     prepare_kernels<512>();
-    // For tuning and benchmarks: GMAPP_CUDA_THREADS=256|512 threads per block.
+    // For tuning and benchmarks: GMAPP_CUDA_THREADS=256|384|512 threads per block (one block an
+    // SM: 255, 168 and 128 registers a thread).
     if (const char* e = std::getenv("GMAPP_CUDA_THREADS")) {
       threads_ = std::atoi(e);
-      if (threads_ != 256 && threads_ != 512) throw Error("GMAPP_CUDA_THREADS must be 256 or 512");
+      if (threads_ != 256 && threads_ != 384 && threads_ != 512) throw Error("GMAPP_CUDA_THREADS must be 256, 384 or 512");
     }
   }
   ~Rollouts() override {
@@ -486,7 +492,7 @@ class Rollouts final : public CudaRollouts {
     cfg.gridDim = dim3(static_cast<unsigned>(n_ * blocks_));
     cfg.blockDim = dim3(static_cast<unsigned>(threads_));
     cfg.stream = stream_;
-    cfg.dynamicSmemBytes = threads_ == 512 ? dynamic_shared<512>() : dynamic_shared<256>();
+    cfg.dynamicSmemBytes = threads_ == 512 ? dynamic_shared<512>() : threads_ == 384 ? dynamic_shared<384>() : dynamic_shared<256>();
     cudaLaunchAttribute attr[1];
     attr[0].id = cudaLaunchAttributeClusterDimension;
     attr[0].val.clusterDim.x = static_cast<unsigned>(blocks_);
@@ -497,6 +503,8 @@ class Rollouts final : public CudaRollouts {
     cfg.numAttrs = clustered ? 1 : 0;
     if (threads_ == 512)
       launch<512>(cfg, clustered, profile_, a);
+    else if (threads_ == 384)
+      launch<384>(cfg, clustered, profile_, a);
     else
       launch<256>(cfg, clustered, profile_, a);
     if (profile_) GMAPP_CUDA(cudaEventRecord(ev_[1], stream_));

@@ -414,14 +414,14 @@ planner::Rollouts gpu_rollouts_with(const KernelShape& k, const std::vector<plan
 // box, larger by the skin, around where they were gathered. GMAPP_CUDA_WALK_RANKS makes ranks
 // walk every step. A walk over the gather's box visits a thread's spheres in its list's order,
 // so in the IEEE build the rollouts are the same bits whichever ranks walk, for clusters of 2 and
-// 8 blocks and both block sizes; the fast build (contraction may round the two paths'
+// 8 blocks and every block size; the fast build (contraction may round the two paths'
 // arithmetic differently) is checked step by step against the CPU as above.
 TEST(Gpu, RolloutBlocksMixingListsAndGridWalksCountEverySphereOnce) {
   GMAPP_NEED_GPU();
   const auto agents = planner::multi_ensemble();
   for (const char* scene : {"complex", "trap"})
     for (const char* blocks : {"2", "8"})
-      for (const char* threads : {"512", "256"}) {
+      for (const char* threads : {"512", "384", "256"}) {
         const planner::Rollouts lists = gpu_rollouts_with({blocks, threads, "0", "0"}, agents, scene);
         for (const char* walk : {"0x55", "0xff"}) {
           const planner::Rollouts mixed = gpu_rollouts_with({blocks, threads, "0", walk}, agents, scene);
@@ -467,8 +467,11 @@ TEST(Gpu, RolloutRotorsAreTheCpuPlannersBitForBit) {
       s.pose = Motorf(Rotor<float>::from_rotation_vector({0.3f, -0.2f, 0.9f}), scene.start.translation);
       s.twist = Twist<float>({0.0f, 0.0f, 0.1f}, {0.1f, 0.3f, 0.0f});
       const planner::Rollouts rc = cpu.plan(s, scene.goal).rollouts;
+      // 384 threads: 12 warps, the one block size whose warps are not a power of two (summed over
+      // all 32 lanes where there is no cluster: "1").
       for (const KernelShape& k : {KernelShape{"0", "512", "0"}, KernelShape{"1", "512", "0"}, KernelShape{"2", "512", "0"},
-                                   KernelShape{"4", "256", "0"}, KernelShape{"0", "256", "0"}, KernelShape{"0", "512", "1"}}) {
+                                   KernelShape{"4", "256", "0"}, KernelShape{"0", "256", "0"}, KernelShape{"0", "512", "1"},
+                                   KernelShape{"0", "384", "0"}, KernelShape{"1", "384", "0"}}) {
         const std::string what = std::string(name) + (three ? ", three classes" : "") + ", blocks " + k.blocks + ", threads " +
                                  k.threads + ", fast " + k.fast;
         const planner::Rollouts g = gpu_rollouts_with(k, ens, name);
