@@ -190,10 +190,10 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       if constexpr (kProfile) walks += !(iters >= 0 && !((P.walk_ranks >> rank) & 1u));
       if (ablate & kAblateSpheres) {
       } else if (iters >= 0 && !((P.walk_ranks >> rank) & 1u)) {
-        // Two spheres a trip at 256 threads (their chains overlap; the sums still run in list order,
-        // so the bits are the same): the 256-thread kernels have registers to spare (150 of 255),
-        // the 512-thread ones do not (128, and unrolled their spill stores grew, e.g. obstacle 28 →
-        // 44 bytes, `-Xptxas -v`).
+        // Two spheres a trip at 256 and 384 threads (their chains overlap; the sums still run in
+        // list order, so the bits are the same): those kernels have the registers (up to 255 and
+        // 168 a thread; `-Xptxas -v`: no spill), the 512-thread ones do not (128, and unrolled
+        // their spill stores grew, e.g. obstacle 28 → 44 bytes).
 #pragma unroll(kListUnroll)
         for (int j = 0; j < iters; ++j) {
           const float4 c = list[j * kThreads + threadIdx.x];
