@@ -175,7 +175,6 @@ struct ThreadSum {
   Vec3<float> f;
   float min_c = kInf;
   std::uint32_t count = 0;
-  bool any = false;
 };
 
 /// A sphere given as float4 (x, y, z, r), without its neighbour offset.
