@@ -1,8 +1,8 @@
 // The whole planning cycle's rollouts in one launch: for every agent, N_k steps of the force over
 // the grid cells within its cutoff, the attractor, the point-mass integration and the four costs.
 // One agent per thread-block cluster (sm_90) or per block: the blocks of a cluster share the agent's
-// spheres and combine their partial sums through distributed shared memory, so a step needs one
-// barrier, no grid-wide synchronisation and no host round trip.
+// spheres and push their partial sums into each other's distributed shared memory, so a step needs
+// no cluster barrier, no grid-wide synchronisation and no host round trip.
 #include <cooperative_groups.h>
 #include <cuda/ptx>
 
@@ -33,7 +33,11 @@ template <int kThreads>
 struct StepShared {
   GridTile<kThreads> tile;
   float4 warp_part[2][kThreads / 32];  // (f_x, f_y, f_z, min clearance) of each warp, by step parity
-  float4 block_part[2];                // the block's sum (clusters), by step parity
+  float4 block_part[2];                // the block's sum (ablated cluster exchange only), by step parity
+  /// Clusters: the blocks' partials of a step (slot r from rank r, by step parity), written by the
+  /// other blocks with st.async, and the transaction barrier of each parity that counts their bytes.
+  float4 inbox[2][8];
+  std::uint64_t inbox_full[2];
 };
 template <int kThreads>
 constexpr std::size_t dynamic_shared() {
@@ -46,22 +50,41 @@ struct Cluster {
   __device__ unsigned rank() const { return g.block_rank(); }
   __device__ unsigned size() const { return g.num_blocks(); }
   __device__ void sync() { g.sync(); }
-  __device__ void arrive() { (void)g.barrier_arrive(); }
-  __device__ void wait() { g.barrier_wait(); }
   template <class T>
   __device__ T* map(T* p, unsigned r) {
     return g.map_shared_rank(p, r);
+  }
+  /// The exchange of partial sums without a cluster barrier: push writes v into rank r's copy of
+  /// `slot` (st.async: no round trip, no wait), completing 16 bytes on r's copy of `bar`; a block
+  /// expects n · 16 bytes on its own `bar` a step (expect), and wait returns once they have landed.
+  __device__ void push(float4* slot, std::uint64_t* bar, unsigned r, const float4& v) {
+    const float vals[4] = {v.x, v.y, v.z, v.w};
+    cuda::ptx::st_async(reinterpret_cast<float*>(map(slot, r)), vals, map(bar, r));
+  }
+  __device__ static void init(std::uint64_t* bar) {
+    cuda::ptx::mbarrier_init(bar, 1);
+  }
+  __device__ static void publish_init() { cuda::ptx::fence_mbarrier_init(cuda::ptx::sem_release, cuda::ptx::scope_cluster); }
+  __device__ static void expect(std::uint64_t* bar, unsigned bytes) {
+    (void)cuda::ptx::mbarrier_arrive_expect_tx(cuda::ptx::sem_release, cuda::ptx::scope_cta, cuda::ptx::space_shared, bar, bytes);
+  }
+  __device__ static void wait(std::uint64_t* bar, unsigned parity) {
+    while (!cuda::ptx::mbarrier_try_wait_parity(cuda::ptx::sem_acquire, cuda::ptx::scope_cluster, bar, parity)) {
+    }
   }
 #else
   __device__ unsigned rank() const { return 0; }
   __device__ unsigned size() const { return 1; }
   __device__ void sync() { __syncthreads(); }
-  __device__ void arrive() {}
-  __device__ void wait() { __syncthreads(); }
   template <class T>
   __device__ T* map(T* p, unsigned) {
     return p;
   }
+  __device__ void push(float4* slot, std::uint64_t*, unsigned, const float4& v) { *slot = v; }
+  __device__ static void init(std::uint64_t*) {}
+  __device__ static void publish_init() {}
+  __device__ static void expect(std::uint64_t*, unsigned) {}
+  __device__ static void wait(std::uint64_t*, unsigned) { __syncthreads(); }
 #endif
 };
 
@@ -113,12 +136,17 @@ constexpr unsigned kAblateStep = 16;     ///< no integration: the state stays th
 // integrates it itself from the same summed force (the arithmetic is deterministic, so all copies
 // agree): no broadcast is needed. A step's force: each warp's partial sum goes to shared memory;
 // with one block an agent, after a block barrier every warp sums them all; with a cluster, warp 0
-// first sums its block's into one block partial, and after the cluster barrier every warp sums the
-// cluster's block partials through distributed shared memory. The barrier is split (arrive, then
-// wait): the attractor's force and the load of the step's rotor half (both need no obstacle) fill
-// the wait for the other blocks. Partials are double-buffered by step parity (a block can be at
-// most one step ahead of the slowest reader), and every warp sums in the same order, so every
-// thread gets the same bits. The rotor halves come from the host: the in-kernel rotor (motor log,
+// first sums its block's into one block partial and its lane r pushes it into rank r's inbox
+// (st.async into distributed shared memory, counted by a transaction barrier there), and every
+// warp waits on its own block's barrier for the n partials, then sums them from its own shared
+// memory. No cluster barrier a step: the measured one (arrive with release semantics, whose
+// memory barrier waited for the leader's sample stores, then a remote read after the wait) was
+// ~2k cycles of a ~7k-cycle step at 100k spheres (docs/benchmarks.md). While the partials land,
+// the attractor's force and the load of the step's rotor half (both need no obstacle) are
+// computed. Inboxes and barriers are double-buffered by step parity: a block can be at most one
+// step ahead of the slowest (its next push needs every block's partial of this step), so a push
+// never lands in a phase still being waited on or in a slot still being read. Every warp sums in
+// the same order, so every thread gets the same bits. The rotor halves come from the host: the in-kernel rotor (motor log,
 // exp, atan2, sin, cos) was 2.5k cycles of the step's chain and, with the variants that measured
 // no better (docs/benchmarks.md), pushed the 512-thread kernel past its 128 registers.
 // One agent's rollout, for heuristic H: a function of its own (not inlined into the kernel), so
@@ -147,7 +175,20 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
   const RolloutAgent& ag = P.agents[agent];
   const int lane = static_cast<int>(threadIdx.x & 31u), warp = static_cast<int>(threadIdx.x >> 5);
   const bool leader = rank == 0 && threadIdx.x == 0;
+  // The thread that stores the samples and sums the costs: not in warp 0, whose lane 0 announces
+  // the step's partials to the block's transaction barrier (a release: it would wait for the
+  // stores).
+  const bool writer = rank == 0 && threadIdx.x == kThreads - 32;
   const planner::PointMassHalfStep* halves = P.halves + static_cast<std::size_t>(ag.angular_class) * P.steps;
+  std::uint64_t* const inbox_full = sh.inbox_full;
+  if constexpr (kCluster) {
+    if (threadIdx.x == 0) {
+      Cluster::init(&inbox_full[0]);
+      Cluster::init(&inbox_full[1]);
+      Cluster::publish_init();
+    }
+    cluster.sync();  // every block's barriers are set up before any block pushes to them
+  }
   planner::AgentState s = P.start;
   {
     PreparedQuery q = ag.query;
@@ -213,13 +254,17 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       if (lane == 0) part[warp] = make_float4(wx, wy, wz, wm);
       __syncthreads();
       if constexpr (kCluster) {
-        if (warp == 0) {  // the block's partial
+        if (warp == 0) {  // the block's partial, pushed by lane r to rank r's inbox (slot `rank`)
           const float4 v = lane < kWarps ? part[lane] : make_float4(0.0f, 0.0f, 0.0f, kInf);
-          const float bx = warp_sum(v.x), by = warp_sum(v.y), bz = warp_sum(v.z), bm = warp_min(v.w);
-          if (lane == 0) block_part[k & 1] = make_float4(bx, by, bz, bm);
+          const float4 b = make_float4(warp_sum(v.x), warp_sum(v.y), warp_sum(v.z), warp_min(v.w));
+          if (ablate & kAblateExchange) {
+            if (lane == 0) block_part[k & 1] = b;
+          } else {
+            if (static_cast<unsigned>(lane) < n_ranks) cluster.push(&sh.inbox[k & 1][rank], &inbox_full[k & 1], static_cast<unsigned>(lane), b);
+            if (lane == 0) Cluster::expect(&inbox_full[k & 1], n_ranks * static_cast<unsigned>(sizeof(float4)));
+          }
         }
         if constexpr (kProfile) c2 = clock64();
-        if (!(ablate & kAblateExchange)) cluster.arrive();
       } else {
         if constexpr (kProfile) c2 = clock64();
       }
@@ -231,7 +276,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
         if (ablate & kAblateExchange)
           __syncthreads();  // the block partial, from warp 0
         else
-          cluster.wait();
+          Cluster::wait(&inbox_full[k & 1], static_cast<unsigned>(k >> 1) & 1u);  // the (k/2)-th phase of this parity's barrier
       }
       if constexpr (kProfile) c3 = clock64();
       // The n partials (blocks of the cluster, or warps of the block), lane l holding partial
@@ -246,7 +291,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       float4 v;
       if constexpr (kCluster)
         v = (ablate & kAblateExchange) ? (mine == 0u ? block_part[k & 1] : make_float4(0.0f, 0.0f, 0.0f, kInf))
-                                       : *cluster.map(&block_part[k & 1], mine);
+                                       : sh.inbox[k & 1][mine];
       else if constexpr (kPow2Warps)
         v = part[mine];
       else
@@ -262,7 +307,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       clip_force(fx, fy, fz, q.f_max);
       if constexpr (kProfile) c4 = clock64();
       const Vec3<float> f(static_cast<float>(fx), static_cast<float>(fy), static_cast<float>(fz));
-      if (leader && !(ablate & kAblateStores)) {
+      if (writer && !(ablate & kAblateStores)) {
         if (!isfinite(f.x) || !isfinite(f.y) || !isfinite(f.z)) atomicCAS(P.error, 0, agent + 1);
         const std::size_t at = static_cast<std::size_t>(agent) * P.steps + k;
         P.poses[at] = s.pose;
@@ -297,7 +342,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
   }
   // No block may exit while another can still read its shared memory.
   if constexpr (kCluster) cluster.sync();
-  if (leader) {  // the costs from the samples this thread wrote
+  if (writer) {  // the costs from the samples this thread wrote
     planner::CostAccumulator acc;
     const std::size_t at = static_cast<std::size_t>(agent) * P.steps;
     for (int k = 0; k < P.steps; ++k) acc.add(P.poses[at + k].translation, P.clearance[at + k], P.goal.translation, P.cost);
@@ -558,7 +603,7 @@ class Rollouts final : public CudaRollouts {
   }
 
   cudaEvent_t ev_[2] = {nullptr, nullptr};
-  int threads_ = 512;
+  int threads_ = 384;
   bool profile_ = false;
   float skin_ = 0.1f;
   unsigned walk_ranks_ = 0;
