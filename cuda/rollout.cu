@@ -191,10 +191,25 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
   }
   planner::AgentState s = P.start;
   {
+    // What the loop reads of the parameters and of the agent, in registers: P refers to the
+    // kernel's parameters (this function is out of line) and ag to global memory, so each P.x or
+    // ag.x left in the loop is a load on the step's chain (ncu on the card, 2026-12-12: a generic
+    // load of P.skin at the top of every step, the inertia's in the translation step).
+    const float skin = P.skin, dt = P.dt;
+    const int steps = P.steps;
+    const unsigned walk_ranks = P.walk_ranks;
+    const Motorf goal = P.goal;
+    const planner::AttractorGains gains = ag.gains;
+    const planner::Inertia inertia = ag.inertia;
+    Motorf* const poses = P.poses + static_cast<std::size_t>(agent) * steps;
+    Twist<float>* const twists = P.twists + static_cast<std::size_t>(agent) * steps;
+    float* const clearance = P.clearance + static_cast<std::size_t>(agent) * steps;
+    planner::PointMassHalfStep half_next{};  // the rotor half of the step after this one
+    if (steps > 1) half_next = halves[0];
     PreparedQuery q = ag.query;
-    q.gx = P.goal.translation.x;
-    q.gy = P.goal.translation.y;
-    q.gz = P.goal.translation.z;
+    q.gx = goal.translation.x;
+    q.gy = goal.translation.y;
+    q.gz = goal.translation.z;
     const float radius = q.reach + q.r_a + P.w.max_radius;
     const float far = kListFar;  // a value: Vec3 takes references, which device code cannot bind to a host constant
     Vec3<float> built(far, far, far);
@@ -210,17 +225,17 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       }
     }
     const unsigned ablate = kProfile ? P.ablate : 0u;  // 0 in every kernel but the profile's
-    for (int k = 0; k < P.steps; ++k) {
+    for (int k = 0; k < steps; ++k) {
       if constexpr (kProfile) c0 = clock64();
       set_motion(q, s.pose, s.twist);
       const AgentView<float> a = agent_view<float>(q);
       ThreadSum t;
-      if (P.skin > 0.0f && !(norm(a.p - built) <= P.skin) && !((ablate & kAblateRebuilds) && k > 0)) {  // alike in every thread
+      if (skin > 0.0f && !(norm(a.p - built) <= skin) && !((ablate & kAblateRebuilds) && k > 0)) {  // alike in every thread
         [[maybe_unused]] long long g0 = 0;
         if constexpr (kProfile) g0 = clock64();
         // The agent view goes by value (captured into the closure here, on rebuild steps only): by
         // reference its address would be taken and it would live in local memory on every step.
-        iters = grid_gather<kThreads>(a.p, radius + P.skin, P.w, tile, rank, n_ranks, list, kListExtra<H> ? extra_list : nullptr,
+        iters = grid_gather<kThreads>(a.p, radius + skin, P.w, tile, rank, n_ranks, list, kListExtra<H> ? extra_list : nullptr,
                                       kCapIters, [a, &P](std::uint32_t i, const float4& c) { return list_extra<H>(a, P.w, i, c); });
         built = a.p;
         if constexpr (kProfile) {
@@ -228,9 +243,9 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
           gather_cycles += static_cast<unsigned long long>(clock64() - g0);
         }
       }
-      if constexpr (kProfile) walks += !(iters >= 0 && !((P.walk_ranks >> rank) & 1u));
+      if constexpr (kProfile) walks += !(iters >= 0 && !((walk_ranks >> rank) & 1u));
       if (ablate & kAblateSpheres) {
-      } else if (iters >= 0 && !((P.walk_ranks >> rank) & 1u)) {
+      } else if (iters >= 0 && !((walk_ranks >> rank) & 1u)) {
         // Two spheres a trip at 256 and 384 threads (their chains overlap; the sums still run in
         // list order, so the bits are the same): those kernels have the registers (up to 255 and
         // 168 a thread; `-Xptxas -v`: no spill), the 512-thread ones do not (128, and unrolled
@@ -241,10 +256,10 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
           const float4 d = kListExtra<H> ? extra_list[j * kThreads + threadIdx.x] : make_float4(0.0f, 0.0f, 0.0f, 0.0f);
           visit_listed_sphere<H>(a, q.reach, c, d, t);
         }
-      } else if (P.skin > 0.0f) {
+      } else if (skin > 0.0f) {
         // This block's list overflowed (another's may not have): the walk over the box the lists
         // were gathered in, so that the blocks' shares still partition it (grid_walk).
-        grid_walk<H, kThreads>(a, q.reach, built, radius + P.skin, P.w, tile, rank, n_ranks, t);
+        grid_walk<H, kThreads>(a, q.reach, built, radius + skin, P.w, tile, rank, n_ranks, t);
       } else {
         grid_walk<H, kThreads>(a, q.reach, a.p, radius, P.w, tile, rank, n_ranks, t);
       }
@@ -269,9 +284,9 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
         if constexpr (kProfile) c2 = clock64();
       }
       // What needs no obstacle, while the other blocks reach the barrier.
-      const Vec3<float> fa = planner::attractor_force(ag.gains, s, P.goal);
-      planner::PointMassHalfStep half{};
-      if (k + 1 < P.steps) half = halves[k];
+      const Vec3<float> fa = planner::attractor_force(gains, s, goal);
+      const planner::PointMassHalfStep half = half_next;  // loaded a step ahead: its latency is off the chain
+      if (k + 2 < steps) half_next = halves[k + 1];
       if constexpr (kCluster) {
         if (ablate & kAblateExchange)
           __syncthreads();  // the block partial, from warp 0
@@ -309,12 +324,11 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       const Vec3<float> f(static_cast<float>(fx), static_cast<float>(fy), static_cast<float>(fz));
       if (writer && !(ablate & kAblateStores)) {
         if (!isfinite(f.x) || !isfinite(f.y) || !isfinite(f.z)) atomicCAS(P.error, 0, agent + 1);
-        const std::size_t at = static_cast<std::size_t>(agent) * P.steps + k;
-        P.poses[at] = s.pose;
-        P.twists[at] = s.twist;
-        P.clearance[at] = min_c;
+        poses[k] = s.pose;
+        twists[k] = s.twist;
+        clearance[k] = min_c;
       }
-      if (k + 1 < P.steps && !(ablate & kAblateStep)) s = planner::translate_point_mass(ag.inertia, s, half, fa, f, P.dt);
+      if (k + 1 < steps && !(ablate & kAblateStep)) s = planner::translate_point_mass(inertia, s, half, fa, f, dt);
       if constexpr (kProfile) {
         const long long c5 = clock64();
         acc_p[0] += c1 - c0;  // state -> query, list or grid walk
