@@ -335,7 +335,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
         acc_p[1] += c2 - c1;  // warp (and block) reduction
         acc_p[2] += c3 - c2;  // attractor and rotor half load, inside the step's barrier
         acc_p[3] += c4 - c3;  // summing the partials, clip
-        acc_p[4] += c5 - c4;  // sample store, translation step
+        acc_p[4] += c5 - c4;  // translation step (and the writer's sample stores, in another warp)
       }
     }
     if constexpr (kProfile) {
