@@ -142,13 +142,14 @@ constexpr unsigned kAblateStep = 16;     ///< no integration: the state stays th
 // memory. No cluster barrier a step: the measured one (arrive with release semantics, whose
 // memory barrier waited for the leader's sample stores, then a remote read after the wait) was
 // ~2k cycles of a ~7k-cycle step at 100k spheres (docs/benchmarks.md). While the partials land,
-// the attractor's force and the load of the step's rotor half (both need no obstacle) are
-// computed. Inboxes and barriers are double-buffered by step parity: a block can be at most one
-// step ahead of the slowest (its next push needs every block's partial of this step), so a push
-// never lands in a phase still being waited on or in a slot still being read. Every warp sums in
-// the same order, so every thread gets the same bits. The rotor halves come from the host: the in-kernel rotor (motor log,
-// exp, atan2, sin, cos) was 2.5k cycles of the step's chain and, with the variants that measured
-// no better (docs/benchmarks.md), pushed the 512-thread kernel past its 128 registers.
+// the attractor's force (it needs no obstacle) is computed and the next step's rotor half loaded.
+// Inboxes and barriers are double-buffered by step parity: a block can be at most one step ahead
+// of the slowest (its next push needs every block's partial of this step), so a push never lands
+// in a phase still being waited on or in a slot still being read. Every warp sums in the same
+// order, so every thread gets the same bits. The rotor halves come from the host: the in-kernel
+// rotor (motor log, exp, atan2, sin, cos) was 2.5k cycles of the step's chain and, with the
+// variants that measured no better (docs/benchmarks.md), pushed the 512-thread kernel past its
+// 128 registers.
 // One agent's rollout, for heuristic H: a function of its own (not inlined into the kernel), so
 // that each heuristic's loop gets the registers it needs alone rather than the union of all
 // seven (measured with `-Xptxas -v`: 436 bytes of spill stores in the 512-thread cluster kernel
@@ -283,7 +284,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       } else {
         if constexpr (kProfile) c2 = clock64();
       }
-      // What needs no obstacle, while the other blocks reach the barrier.
+      // What needs no obstacle, while the other blocks' partials land.
       const Vec3<float> fa = planner::attractor_force(gains, s, goal);
       const planner::PointMassHalfStep half = half_next;  // loaded a step ahead: its latency is off the chain
       if (k + 2 < steps) half_next = halves[k + 1];
