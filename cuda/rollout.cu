@@ -88,7 +88,7 @@ struct Cluster {
 #endif
 };
 
-constexpr int kProfileSlots = 8;
+constexpr int kProfileSlots = 10;
 /// Where agent a's profile slots begin, for n agents.
 __host__ __device__ constexpr std::size_t kProfileAt(int n, int a) {
   return 8 + static_cast<std::size_t>(n) + static_cast<std::size_t>(kProfileSlots) * a;
@@ -113,8 +113,10 @@ struct RolloutArgs {
   float skin;  ///< Verlet-list skin, m (0 = walk the grid every step)
   /// Null, or (GMAPP_CUDA_PROFILE=1) [0, 5): agent 0's per-phase cycle sums; 5, 6: agent 0's loop
   /// in cycles and in globaltimer ns; [8, 8 + agents): every agent's loop in cycles; then
-  /// kProfileSlots a agent (kProfileAt): its five phase sums, list gathers, their cycles and the
-  /// steps its leader's block walked the grid (the five phases as the leader thread saw them).
+  /// kProfileSlots a agent (kProfileAt): its five phase sums, list gathers, their cycles, the
+  /// steps its leader's block walked the grid (the five phases as the leader thread saw them), the
+  /// cycles before the loop (leader: barrier set-up, parameters) and after it (writer: the final
+  /// cluster barrier and the costs).
   unsigned long long* profile;
   /// The rotor half of every step, computed ahead on the host (the rotation never sees an
   /// obstacle): agent class c, step k at c·steps + k (planner::point_mass_rotor_halves).
@@ -176,6 +178,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
   const RolloutAgent& ag = P.agents[agent];
   const int lane = static_cast<int>(threadIdx.x & 31u), warp = static_cast<int>(threadIdx.x >> 5);
   const bool leader = rank == 0 && threadIdx.x == 0;
+  [[maybe_unused]] const long long entry_c = kProfile ? clock64() : 0;
   // The thread that stores the samples and sums the costs: not in warp 0, whose lane 0 announces
   // the step's partials to the block's transaction barrier (a release: it would wait for the
   // stores).
@@ -347,6 +350,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
         slots[5] = gathers;
         slots[6] = gather_cycles;
         slots[7] = walks;
+        slots[8] = static_cast<unsigned long long>(loop_c0 - entry_c);
         if (agent == 0) {
           for (int i = 0; i < 5; ++i) P.profile[i] = acc_p[i];
           P.profile[5] = P.profile[8];
@@ -355,6 +359,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       }
     }
   }
+  [[maybe_unused]] const long long tail_c = kProfile ? clock64() : 0;
   // No block may exit while another can still read its shared memory.
   if constexpr (kCluster) cluster.sync();
   if (writer) {  // the costs from the samples this thread wrote
@@ -362,6 +367,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
     const std::size_t at = static_cast<std::size_t>(agent) * P.steps;
     for (int k = 0; k < P.steps; ++k) acc.add(P.poses[at + k].translation, P.clearance[at + k], P.goal.translation, P.cost);
     P.costs[agent] = acc.finish(P.cost, P.weights, P.min_clearance);
+    if constexpr (kProfile) P.profile[kProfileAt(P.n_agents, agent) + 9] = static_cast<unsigned long long>(clock64() - tail_c);
   }
 }
 
@@ -609,11 +615,12 @@ class Rollouts final : public CudaRollouts {
       const unsigned long long* m = h.data() + kProfileAt(n_, a);
       std::fprintf(stderr,
                    "rollout profile agent %2d %-13s reach %.2f m, cycles per step: walk %.0f reduce %.0f attractor+barrier %.0f "
-                   "sum %.0f step %.0f | loop %.0f | gathers %llu (%.0f cycles each) | steps walking the grid %llu\n",
+                   "sum %.0f step %.0f | loop %.0f | gathers %llu (%.0f cycles each) | steps walking the grid %llu | "
+                   "cycles before the loop %llu, after it %llu\n",
                    a, heuristic_info(agents_h_[static_cast<std::size_t>(a)].query.heuristic).name,
                    double(agents_h_[static_cast<std::size_t>(a)].query.reach), double(m[0]) / steps, double(m[1]) / steps,
                    double(m[2]) / steps, double(m[3]) / steps, double(m[4]) / steps, double(h[8 + a]) / steps, m[5],
-                   m[5] ? double(m[6]) / double(m[5]) : 0.0, m[7]);
+                   m[5] ? double(m[6]) / double(m[5]) : 0.0, m[7], m[8], m[9]);
     }
   }
 
