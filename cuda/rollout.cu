@@ -88,7 +88,7 @@ struct Cluster {
 #endif
 };
 
-constexpr int kProfileSlots = 10;
+constexpr int kProfileSlots = 11;
 /// Where agent a's profile slots begin, for n agents.
 __host__ __device__ constexpr std::size_t kProfileAt(int n, int a) {
   return 8 + static_cast<std::size_t>(n) + static_cast<std::size_t>(kProfileSlots) * a;
@@ -116,7 +116,8 @@ struct RolloutArgs {
   /// kProfileSlots a agent (kProfileAt): its five phase sums, list gathers, their cycles, the
   /// steps its leader's block walked the grid (the five phases as the leader thread saw them), the
   /// cycles before the loop (leader: barrier set-up, parameters) and after it (writer: the final
-  /// cluster barrier and the costs).
+  /// cluster barrier and the costs), and the sum over the steps of the list entries a thread visited
+  /// (uniform in a block; the leader's).
   unsigned long long* profile;
   /// The rotor half of every step, computed ahead on the host (the rotation never sees an
   /// obstacle): agent class c, step k at c·steps + k (planner::point_mass_rotor_halves).
@@ -221,7 +222,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
     [[maybe_unused]] long long c0 = 0, c1 = 0, c2 = 0, c3 = 0, c4 = 0;
     [[maybe_unused]] unsigned long long acc_p[5] = {0, 0, 0, 0, 0}, loop_t0 = 0;
     [[maybe_unused]] long long loop_c0 = 0;
-    [[maybe_unused]] unsigned long long gathers = 0, gather_cycles = 0, walks = 0;
+    [[maybe_unused]] unsigned long long gathers = 0, gather_cycles = 0, walks = 0, trips = 0;
     if constexpr (kProfile) {
       if (leader) {
         loop_c0 = clock64();
@@ -247,7 +248,10 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
           gather_cycles += static_cast<unsigned long long>(clock64() - g0);
         }
       }
-      if constexpr (kProfile) walks += !(iters >= 0 && !((walk_ranks >> rank) & 1u));
+      if constexpr (kProfile) {
+        walks += !(iters >= 0 && !((walk_ranks >> rank) & 1u));
+        trips += iters > 0 ? static_cast<unsigned long long>(iters) : 0ull;
+      }
       if (ablate & kAblateSpheres) {
       } else if (iters >= 0 && !((walk_ranks >> rank) & 1u)) {
         // Two spheres a trip at 256 and 384 threads (their chains overlap; the sums still run in
@@ -351,6 +355,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
         slots[6] = gather_cycles;
         slots[7] = walks;
         slots[8] = static_cast<unsigned long long>(loop_c0 - entry_c);
+        slots[10] = trips;
         if (agent == 0) {
           for (int i = 0; i < 5; ++i) P.profile[i] = acc_p[i];
           P.profile[5] = P.profile[8];
@@ -616,11 +621,11 @@ class Rollouts final : public CudaRollouts {
       std::fprintf(stderr,
                    "rollout profile agent %2d %-13s reach %.2f m, cycles per step: walk %.0f reduce %.0f attractor+barrier %.0f "
                    "sum %.0f step %.0f | loop %.0f | gathers %llu (%.0f cycles each) | steps walking the grid %llu | "
-                   "cycles before the loop %llu, after it %llu\n",
+                   "list entries a thread a step %.2f | cycles before the loop %llu, after it %llu\n",
                    a, heuristic_info(agents_h_[static_cast<std::size_t>(a)].query.heuristic).name,
                    double(agents_h_[static_cast<std::size_t>(a)].query.reach), double(m[0]) / steps, double(m[1]) / steps,
                    double(m[2]) / steps, double(m[3]) / steps, double(m[4]) / steps, double(h[8 + a]) / steps, m[5],
-                   m[5] ? double(m[6]) / double(m[5]) : 0.0, m[7], m[8], m[9]);
+                   m[5] ? double(m[6]) / double(m[5]) : 0.0, m[7], double(m[10]) / steps, m[8], m[9]);
     }
   }
 
