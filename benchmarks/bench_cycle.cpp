@@ -6,9 +6,12 @@
 //
 //   ./build/benchmarks/bench_cycle                       # everything (CUDA paths need a GPU)
 //   ./build/benchmarks/bench_cycle --benchmark_filter=/11x200
+// After the tables, the physical floor of an 11 x 200 cycle (GMAPP_BENCH_NO_FLOOR=1 leaves it out).
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <iterator>
 #include <cstdlib>
 #include <map>
 #include <memory>
@@ -79,6 +82,47 @@ class TableReporter : public benchmark::ConsoleReporter {
   }
 };
 
+// The physical floor of one cycle of 11 agents x 200 steps in each wall world, from the CPU
+// planner's own rollouts (the same start, goal and agents as the benchmark): the sphere-agent pairs
+// every exact path must evaluate (spheres whose surface is within the agent's reach,
+// max(r_d, r_obs), of its surface at each sample), the bytes that come back, and the dependent steps.
+void print_floor(const std::size_t* sizes, std::size_t count) {
+  constexpr int kAgents = 11, kSteps = 200;
+  auto ens = planner::multi_ensemble();
+  ens.resize(kAgents);
+  planner::PlannerSettings ps;
+  ps.steps = kSteps;
+  std::printf("\nPhysical floor of one 11x200 cycle (pairs counted along the CPU planner's rollouts)\n");
+  std::printf("%8s %12s %14s %14s %16s %12s\n", "spheres", "pairs", "pairs/sample", "max/sample", "list bytes (MB)", "back (KB)");
+  for (std::size_t i = 0; i < count; ++i) {
+    const std::size_t n = sizes[i];
+    planner::Planner p(ens, ps, exec::cpu_grid);
+    p.set_world(world_of(n));
+    planner::AgentState s;
+    s.pose = Motorf::from_translation({0.0f, -0.5f, 0.0f});
+    s.twist = Twist<float>({}, {0.0f, 0.3f, 0.0f});
+    const planner::Rollouts r = p.plan(s, Motorf::from_translation({0.0f, 2.5f, 0.0f})).rollouts;
+    const world::GridIndex& grid = world_of(n)->grid();
+    double pairs = 0, most = 0;
+    for (int a = 0; a < r.agents; ++a) {
+      const HeuristicParams& h = ens[static_cast<std::size_t>(a)].params;
+      const float reach = std::max(h.r_d, ps.cost.r_obs);
+      for (int k = 0; k < r.steps; ++k) {
+        const double c = static_cast<double>(grid.query(r.pose(a, k).translation, reach + h.r_a).size());
+        pairs += c;
+        most = std::max(most, c);
+      }
+    }
+    const double samples = static_cast<double>(r.agents) * r.steps;
+    const double back = samples * (sizeof(Motorf) + sizeof(Twist<float>) + sizeof(float)) / 1024.0;
+    std::printf("%8zu %12.0f %14.1f %14.0f %16.1f %12.1f\n", n, pairs, pairs / samples, most, pairs * 2 * sizeof(float) * 4 / 1e6, back);
+  }
+  std::printf("(list bytes: a float4 sphere and a float4 term a pair, read from shared memory; back: the poses,\n"
+              " twists and clearances copied to the host once a cycle; %d steps depend on each other, so the\n"
+              " latency of one step, times %d, bounds the cycle from below as well: docs/benchmarks.md)\n",
+              kSteps, kSteps);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -142,5 +186,6 @@ int main(int argc, char** argv) {
     if (c == 0 && r == 0) continue;
     std::printf("%8zu %10.3f %10.3f %10.3f\n", n, c, r, f);
   }
+  if (std::getenv("GMAPP_BENCH_NO_FLOOR") == nullptr) print_floor(sizes, std::size(sizes));
   return 0;
 }
