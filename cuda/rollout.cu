@@ -25,6 +25,7 @@ namespace {
 
 namespace cg = cooperative_groups;
 constexpr int kListSlots = 4096;  // spheres a block can hold in its list (64 KB, + 64 KB of neighbour offsets)
+constexpr int kMaxRanks = 16;     // blocks an agent at most (a cluster of 16: non-portable, sm_90)
 
 /// A block's shared memory besides the lists, in the dynamic allocation after them: one copy for
 /// the kernel (declared __shared__ in agent_rollout, each heuristic's instantiation would have its
@@ -36,7 +37,7 @@ struct StepShared {
   float4 block_part[2];                // the block's sum (ablated cluster exchange only), by step parity
   /// Clusters: the blocks' partials of a step (slot r from rank r, by step parity), written by the
   /// other blocks with st.async, and the transaction barrier of each parity that counts their bytes.
-  float4 inbox[2][8];
+  float4 inbox[2][kMaxRanks];
   std::uint64_t inbox_full[2];
 };
 template <int kThreads>
@@ -97,6 +98,9 @@ __host__ __device__ constexpr std::size_t kProfileAt(int n, int a) {
 struct RolloutArgs {
   DeviceWorldView w;
   const RolloutAgent* __restrict__ agents;
+  /// The agents of this launch (one launch per cluster size): cluster c runs agent order[first + c].
+  const int* __restrict__ order;
+  int first;
   int steps;
   int n_agents;
   float dt;
@@ -225,7 +229,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
   auto& block_part = sh.block_part;
   Cluster cluster;
   const unsigned rank = kCluster ? cluster.rank() : 0u, n_ranks = kCluster ? cluster.size() : 1u;
-  const int agent = static_cast<int>(blockIdx.x / n_ranks);
+  const int agent = P.order[P.first + static_cast<int>(blockIdx.x / n_ranks)];
   const RolloutAgent& ag = P.agents[agent];
   const int lane = static_cast<int>(threadIdx.x & 31u), warp = static_cast<int>(threadIdx.x >> 5);
   const bool leader = rank == 0 && threadIdx.x == 0;
@@ -357,7 +361,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       // butterfly of log2(n) levels within the groups: every lane ends with the same bits (the
       // sum tree of a 32-lane butterfly over the n partials and zeros, without its levels that
       // only add zeros). The warps of a 384-thread block (12, not a power of two; clusters are of
-      // 2, 4 or 8 blocks): lanes 0-11 hold them, the others zeros, and all 5 levels.
+      // 2, 4, 8 or 16 blocks): lanes 0-11 hold them, the others zeros, and all 5 levels.
       constexpr bool kPow2Warps = (kWarps & (kWarps - 1)) == 0;
       const unsigned n_parts = kCluster ? n_ranks : static_cast<unsigned>(kWarps);
       const unsigned mine = static_cast<unsigned>(lane) & (n_parts - 1u);  // where n_parts is a power of two
@@ -427,21 +431,45 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
 template <int kThreads, bool kCluster, bool kProfile>
 __global__ void __launch_bounds__(kThreads, 1) rollout_kernel(const __grid_constant__ RolloutArgs P) {
   const unsigned n_ranks = kCluster ? Cluster{}.size() : 1u;
-  with_heuristic(P.agents[blockIdx.x / n_ranks].query.heuristic,
+  with_heuristic(P.agents[P.order[P.first + static_cast<int>(blockIdx.x / n_ranks)]].query.heuristic,
                  [&](auto h) { agent_rollout<decltype(h), kThreads, kCluster, kProfile>(P); });
 }
 
 template <int kThreads, bool kCluster, bool kProfile>
-void prepare_kernel() {
+void prepare_kernel(bool clusters) {
   GMAPP_CUDA(cudaFuncSetAttribute(rollout_kernel<kThreads, kCluster, kProfile>, cudaFuncAttributeMaxDynamicSharedMemorySize,
                                   int(dynamic_shared<kThreads>())));
+  // Clusters of 16 blocks (more than the portable 8) for the agents with the most spheres.
+  if (kCluster && clusters)
+    GMAPP_CUDA(cudaFuncSetAttribute(rollout_kernel<kThreads, kCluster, kProfile>, cudaFuncAttributeNonPortableClusterSizeAllowed, 1));
 }
 template <int kThreads>
-void prepare_kernels() {
-  prepare_kernel<kThreads, false, false>();
-  prepare_kernel<kThreads, true, false>();
-  prepare_kernel<kThreads, false, true>();
-  prepare_kernel<kThreads, true, true>();
+void prepare_kernels(bool clusters) {
+  prepare_kernel<kThreads, false, false>(clusters);
+  prepare_kernel<kThreads, true, false>(clusters);
+  prepare_kernel<kThreads, false, true>(clusters);
+  prepare_kernel<kThreads, true, true>(clusters);
+}
+/// How many clusters of `blocks` blocks of the default (non-profile) kernel can run at once.
+template <int kThreads>
+int max_active_clusters(int blocks) {
+  cudaLaunchConfig_t cfg = {};
+  cfg.gridDim = dim3(static_cast<unsigned>(blocks));
+  cfg.blockDim = dim3(kThreads);
+  cfg.dynamicSmemBytes = dynamic_shared<kThreads>();
+  cudaLaunchAttribute attr[1];
+  attr[0].id = cudaLaunchAttributeClusterDimension;
+  attr[0].val.clusterDim.x = static_cast<unsigned>(blocks);
+  attr[0].val.clusterDim.y = 1;
+  attr[0].val.clusterDim.z = 1;
+  cfg.attrs = attr;
+  cfg.numAttrs = 1;
+  int n = 0;
+  if (cudaOccupancyMaxActiveClusters(&n, rollout_kernel<kThreads, true, false>, &cfg) != cudaSuccess) {
+    (void)cudaGetLastError();
+    return 0;
+  }
+  return n;
 }
 template <int kThreads>
 void launch(const cudaLaunchConfig_t& cfg, bool clustered, bool profile, const RolloutArgs& a) {
@@ -465,8 +493,7 @@ unsigned env_mask(const char* name, unsigned max, const char* what) {
 class Rollouts final : public CudaRollouts {
  public:
   Rollouts(void* stream, int blocks) : forced_(blocks) {
-    if (blocks != 0 && blocks != 1 && blocks != 2 && blocks != 4 && blocks != 8)
-      throw Error("CUDA rollouts: blocks per agent must be 0 (automatic), 1, 2, 4 or 8");
+    if (!valid_blocks(blocks) && blocks != 0) throw Error("CUDA rollouts: blocks per agent must be 0 (automatic), 1, 2, 4, 8 or 16");
     if (stream) {
       stream_ = static_cast<cudaStream_t>(stream);
     } else {
@@ -489,14 +516,14 @@ class Rollouts final : public CudaRollouts {
       if (!(skin_ >= 0.0f && skin_ <= 1.0f)) throw Error("GMAPP_CUDA_SKIN must be in [0, 1] m");
     }
     // For tests: GMAPP_CUDA_WALK_RANKS=mask of cluster ranks that walk the grid beside the others' lists.
-    walk_ranks_ = env_mask("GMAPP_CUDA_WALK_RANKS", 0xffu, "a mask of ranks 0-7 (0 to 0xff)");
+    walk_ranks_ = env_mask("GMAPP_CUDA_WALK_RANKS", 0xffffu, "a mask of ranks 0-15 (0 to 0xffff)");
     // For profiling: GMAPP_CUDA_ABLATE=mask of parts of the step to leave out (kAblate*), in the
     // profile kernels only: the rollouts are then wrong, the timings say what the parts cost.
     ablate_ = env_mask("GMAPP_CUDA_ABLATE", 31u, "a mask of 1, 2, 4, 8, 16 (0 to 31)");
     if (ablate_ != 0 && !profile_) throw Error("GMAPP_CUDA_ABLATE needs GMAPP_CUDA_PROFILE=1 (it changes the results)");
-    prepare_kernels<256>();
-    prepare_kernels<384>();
-    prepare_kernels<512>();
+    prepare_kernels<256>(cc_major_ >= 9);
+    prepare_kernels<384>(cc_major_ >= 9);
+    prepare_kernels<512>(cc_major_ >= 9);
     // For tuning and benchmarks: GMAPP_CUDA_THREADS=256|384|512 threads per block (one block an
     // SM: 255, 168 and 128 registers a thread).
     if (const char* e = std::getenv("GMAPP_CUDA_THREADS")) {
@@ -508,6 +535,10 @@ class Rollouts final : public CudaRollouts {
     cudaStreamSynchronize(stream_);
     for (cudaEvent_t e : ev_)
       if (e) cudaEventDestroy(e);
+    for (cudaStream_t st : side_) cudaStreamSynchronize(st);
+    for (cudaStream_t st : side_) cudaStreamDestroy(st);
+    for (cudaEvent_t e : join_) cudaEventDestroy(e);
+    if (fork_) cudaEventDestroy(fork_);
     if (own_) cudaStreamDestroy(own_);
   }
   void set_world(const world::SnapshotPtr& snapshot) override { world_.set(snapshot, stream_); }
@@ -545,26 +576,9 @@ class Rollouts final : public CudaRollouts {
     error_d_.reserve(1);
     if (profile_) profile_d_.reserve(kProfileAt(n_, n_));
     error_h_.reserve(1);
-    // Clusters only on sm_90 and newer; as many blocks per agent as fill the chip, at most 8.
-    blocks_ = 1;
-    if (cc_major_ >= 9) {
-      int forced = forced_;
-      if (forced == 0) {
-        // For tuning and benchmarks: GMAPP_CUDA_BLOCKS_PER_AGENT=1|2|4|8 overrides the choice.
-        if (const char* e = std::getenv("GMAPP_CUDA_BLOCKS_PER_AGENT")) forced = std::atoi(e);
-        if (forced != 0 && forced != 1 && forced != 2 && forced != 4 && forced != 8)
-          throw Error("GMAPP_CUDA_BLOCKS_PER_AGENT must be 1, 2, 4 or 8");
-      }
-      if (forced > 0) {
-        blocks_ = forced;
-      } else {
-        while (blocks_ < 8 && n_ * blocks_ * 2 <= sms_) blocks_ *= 2;
-      }
-    } else if (forced_ > 1) {
-      throw Error("CUDA rollouts: thread-block clusters need compute capability 9.0 or newer");
-    }
+    plan_blocks(with_class);
   }
-  int blocks_per_agent() const override { return blocks_; }
+  const std::vector<int>& blocks_per_agent() const override { return plan_; }
 
   void run(const planner::AgentState& start, const Motorf& goal, Motorf* poses, Twist<float>* twists, float* clearance,
            planner::Costs* costs) override {
@@ -573,6 +587,8 @@ class Rollouts final : public CudaRollouts {
     RolloutArgs a;
     a.w = world_.view();
     a.agents = agents_d_.p;
+    a.order = order_d_.p;
+    a.first = 0;
     a.steps = spec_.steps;
     a.n_agents = n_;
     a.dt = spec_.dt;
@@ -607,25 +623,38 @@ class Rollouts final : public CudaRollouts {
       }
       GMAPP_CUDA(cudaEventRecord(ev_[0], stream_));
     }
-    cudaLaunchConfig_t cfg = {};
-    cfg.gridDim = dim3(static_cast<unsigned>(n_ * blocks_));
-    cfg.blockDim = dim3(static_cast<unsigned>(threads_));
-    cfg.stream = stream_;
-    cfg.dynamicSmemBytes = threads_ == 512 ? dynamic_shared<512>() : threads_ == 384 ? dynamic_shared<384>() : dynamic_shared<256>();
-    cudaLaunchAttribute attr[1];
-    attr[0].id = cudaLaunchAttributeClusterDimension;
-    attr[0].val.clusterDim.x = static_cast<unsigned>(blocks_);
-    attr[0].val.clusterDim.y = 1;
-    attr[0].val.clusterDim.z = 1;
-    cfg.attrs = attr;
-    const bool clustered = blocks_ > 1;  // one block an agent: no cluster, block barriers only
-    cfg.numAttrs = clustered ? 1 : 0;
-    if (threads_ == 512)
-      launch<512>(cfg, clustered, profile_, a);
-    else if (threads_ == 384)
-      launch<384>(cfg, clustered, profile_, a);
-    else
-      launch<256>(cfg, clustered, profile_, a);
+    // One launch per cluster size, each on its own stream (forked from and joined back to the
+    // rollouts' stream): a launch's clusters are all of one size.
+    if (groups_.size() > 1) GMAPP_CUDA(cudaEventRecord(fork_, stream_));
+    for (std::size_t g = 0; g < groups_.size(); ++g) {
+      const Group& grp = groups_[g];
+      cudaStream_t st = g == 0 ? stream_ : side_[g - 1];
+      if (g > 0) GMAPP_CUDA(cudaStreamWaitEvent(st, fork_, 0));
+      a.first = grp.first;
+      cudaLaunchConfig_t cfg = {};
+      cfg.gridDim = dim3(static_cast<unsigned>(grp.agents * grp.blocks));
+      cfg.blockDim = dim3(static_cast<unsigned>(threads_));
+      cfg.stream = st;
+      cfg.dynamicSmemBytes = threads_ == 512 ? dynamic_shared<512>() : threads_ == 384 ? dynamic_shared<384>() : dynamic_shared<256>();
+      cudaLaunchAttribute attr[1];
+      attr[0].id = cudaLaunchAttributeClusterDimension;
+      attr[0].val.clusterDim.x = static_cast<unsigned>(grp.blocks);
+      attr[0].val.clusterDim.y = 1;
+      attr[0].val.clusterDim.z = 1;
+      cfg.attrs = attr;
+      const bool clustered = grp.blocks > 1;  // one block an agent: no cluster, block barriers only
+      cfg.numAttrs = clustered ? 1 : 0;
+      if (threads_ == 512)
+        launch<512>(cfg, clustered, profile_, a);
+      else if (threads_ == 384)
+        launch<384>(cfg, clustered, profile_, a);
+      else
+        launch<256>(cfg, clustered, profile_, a);
+      if (g > 0) {
+        GMAPP_CUDA(cudaEventRecord(join_[g - 1], st));
+        GMAPP_CUDA(cudaStreamWaitEvent(stream_, join_[g - 1], 0));
+      }
+    }
     if (profile_) GMAPP_CUDA(cudaEventRecord(ev_[1], stream_));
     const std::size_t samples = static_cast<std::size_t>(n_) * spec_.steps;
     GMAPP_CUDA(cudaMemcpyAsync(poses_h_.p, poses_d_.p, samples * sizeof(Motorf), cudaMemcpyDeviceToHost, stream_));
@@ -649,6 +678,147 @@ class Rollouts final : public CudaRollouts {
   }
 
  private:
+  struct Group {
+    int blocks, first, agents;  ///< cluster size, where its agents begin in order_, how many
+  };
+  static bool valid_blocks(int b) { return b == 1 || b == 2 || b == 4 || b == 8 || b == 16; }
+  int max_clusters(int blocks) const {
+    return threads_ == 512 ? max_active_clusters<512>(blocks) : threads_ == 384 ? max_active_clusters<384>(blocks)
+                                                                                : max_active_clusters<256>(blocks);
+  }
+
+  /// The automatic plan. An agent's step costs a skeleton (reductions, exchange, integration) plus
+  /// its spheres shared among its blocks; the spheres are modelled by the volume its list is
+  /// gathered in, w = (reach + r_a + skin)³ (the trajectories, which decide the true counts, are not
+  /// known before the launch). First the least τ such that every agent's w / blocks ≤ τ with
+  /// blocks ≤ 16 (clusters of 16 only as many as can run at once, cudaOccupancyMaxActiveClusters),
+  /// blocks a power of two and at most one block an SM in all; then the SMs left go to the agents
+  /// of the most w / blocks, a tier of equal work at a time, doubling (the skeleton does not shrink
+  /// with the blocks, so a light agent given just enough blocks by τ would become the slowest). A
+  /// tier is doubled whole or not at all: promoting part of it would not shorten the cycle, which
+  /// waits for the slowest agent. Measured on the H100 (docs/benchmarks.md, 2026-12-13): the
+  /// benchmark's 11 agents, 6 of reach 1 m and 5 of 0.3 m, get 16 and 4 blocks (116 SMs) and their
+  /// cycle at 100k spheres went from 759 to 667 µs (8 blocks each, 88 SMs); 16 and 8 blocks
+  /// (136 blocks, more than the 132 SMs) were slower than either.
+  std::vector<int> balanced_plan(const std::vector<RolloutAgent>& agents) const {
+    const std::size_t n = agents.size();
+    std::vector<double> w(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double r = double(agents[i].query.reach) + agents[i].query.r_a + skin_;
+      w[i] = r * r * r;
+    }
+    const int max16 = max_clusters(16), cap = max16 > 0 ? 16 : 8;
+    std::vector<int> plan(n, 1), p(n);
+    if (static_cast<int>(n) > sms_) return plan;  // more agents than SMs: one block each
+    // The blocks each agent needs for τ, or false where that plan does not fit.
+    auto fits = [&](double tau, std::vector<int>& out) {
+      int total = 0, n16 = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        int b = 1;
+        while (b < cap && w[i] / b > tau * (1.0 + 1e-12)) b *= 2;
+        if (w[i] / b > tau * (1.0 + 1e-12)) return false;
+        out[i] = b;
+        total += b;
+        n16 += b == 16;
+      }
+      return total <= sms_ && n16 <= max16;
+    };
+    std::vector<double> taus;
+    for (std::size_t i = 0; i < n; ++i)
+      for (int b = 1; b <= cap; b *= 2) taus.push_back(w[i] / b);
+    std::sort(taus.begin(), taus.end());
+    for (double tau : taus)
+      if (fits(tau, p)) {
+        plan = p;
+        break;
+      }
+    int total = 0, n16 = 0;
+    for (int b : plan) {
+      total += b;
+      n16 += b == 16;
+    }
+    for (;;) {  // the SMs left, a whole tier at a time
+      double top = 0.0;
+      for (std::size_t i = 0; i < n; ++i)
+        if (plan[i] < cap) top = std::max(top, w[i] / plan[i]);
+      if (top <= 0.0) break;
+      int add = 0, add16 = 0;
+      for (std::size_t i = 0; i < n; ++i)
+        if (plan[i] < cap && w[i] / plan[i] >= 0.9 * top) {
+          add += plan[i];
+          add16 += plan[i] == 8;
+        }
+      if (total + add > sms_ || n16 + add16 > max16) break;
+      for (std::size_t i = 0; i < n; ++i)
+        if (plan[i] < cap && w[i] / plan[i] >= 0.9 * top) plan[i] *= 2;
+      total += add;
+      n16 += add16;
+    }
+    return plan;
+  }
+
+  /// Blocks an agent (plan_), and the launches (groups_: one a cluster size, largest first). Without
+  /// clusters (before sm_90) one block an agent; else, unless forced (the constructor's argument,
+  /// GMAPP_CUDA_BLOCKS_PER_AGENT, or GMAPP_CUDA_BLOCKS_PLAN=b0,b1,... one an agent), balanced_plan.
+  void plan_blocks(const std::vector<RolloutAgent>& agents) {
+    plan_.assign(static_cast<std::size_t>(n_), 1);
+    if (cc_major_ >= 9) {
+      int forced = forced_;
+      if (forced == 0) {
+        if (const char* e = std::getenv("GMAPP_CUDA_BLOCKS_PER_AGENT")) {
+          forced = std::atoi(e);
+          if (forced != 0 && !valid_blocks(forced))
+            throw Error("GMAPP_CUDA_BLOCKS_PER_AGENT must be 0 (automatic), 1, 2, 4, 8 or 16");
+        }
+      }
+      if (const char* e = std::getenv("GMAPP_CUDA_BLOCKS_PLAN"); e && forced == 0) {
+        std::vector<int> v;
+        const std::string list = e;
+        bool ok = !list.empty() && list.back() != ',';
+        for (std::size_t at = 0; ok && at < list.size();) {
+          std::size_t comma = list.find(',', at);
+          if (comma == std::string::npos) comma = list.size();
+          const std::string item = list.substr(at, comma - at);
+          ok = item == "1" || item == "2" || item == "4" || item == "8" || item == "16";
+          if (ok) v.push_back(std::stoi(item));
+          at = comma + 1;
+        }
+        if (!ok || v.size() != plan_.size())
+          throw Error("GMAPP_CUDA_BLOCKS_PLAN must list " + std::to_string(n_) + " block counts (1, 2, 4, 8 or 16), one an agent, comma-separated");
+        plan_ = v;
+      } else if (forced > 0) {
+        plan_.assign(plan_.size(), forced);
+      } else {
+        plan_ = balanced_plan(agents);
+      }
+    } else if (forced_ > 1) {
+      throw Error("CUDA rollouts: thread-block clusters need compute capability 9.0 or newer");
+    }
+    // The launches: agents grouped by cluster size, the largest first (placed while the chip is free).
+    std::vector<int> order;
+    groups_.clear();
+    for (int b = 16; b >= 1; b /= 2) {
+      Group g{b, static_cast<int>(order.size()), 0};
+      for (int i = 0; i < n_; ++i)
+        if (plan_[static_cast<std::size_t>(i)] == b) {
+          order.push_back(i);
+          ++g.agents;
+        }
+      if (g.agents > 0) groups_.push_back(g);
+    }
+    order_d_.reserve(order.size());
+    GMAPP_CUDA(cudaMemcpy(order_d_.p, order.data(), order.size() * sizeof(int), cudaMemcpyHostToDevice));
+    if (!fork_) GMAPP_CUDA(cudaEventCreateWithFlags(&fork_, cudaEventDisableTiming));
+    while (side_.size() + 1 < groups_.size()) {
+      cudaStream_t st = nullptr;
+      GMAPP_CUDA(cudaStreamCreateWithFlags(&st, cudaStreamNonBlocking));
+      side_.push_back(st);
+      cudaEvent_t e = nullptr;
+      GMAPP_CUDA(cudaEventCreateWithFlags(&e, cudaEventDisableTiming));
+      join_.push_back(e);
+    }
+  }
+
   // GMAPP_CUDA_PROFILE=1: where agent 0's steps go, the slowest agent, the SM clock and the
   // kernel's time; then a line an agent: its phases, list gathers and steps walked.
   void print_profile(float kernel_ms) const {
@@ -658,10 +828,12 @@ class Rollouts final : public CudaRollouts {
     int slowest = 0;
     for (int a = 1; a < n_; ++a)
       if (h[8 + a] > h[8 + slowest]) slowest = a;
+    std::string plan;
+    for (int b : plan_) plan += (plan.empty() ? "" : ",") + std::to_string(b);
     std::fprintf(stderr,
-                 "rollout profile (agent 0, %d blocks x %d threads, cycles per step): walk %.0f reduce %.0f attractor+barrier %.0f "
+                 "rollout profile (agent 0, blocks %s x %d threads, clusters of 16/8/4 at once %d/%d/%d, cycles per step): walk %.0f reduce %.0f attractor+barrier %.0f "
                  "sum %.0f step %.0f | loop %.0f; slowest agent %d: %.0f | SM clock %.2f GHz | kernel %.1f us | ablate %u\n",
-                 blocks_, threads_, double(h[0]) / steps, double(h[1]) / steps, double(h[2]) / steps, double(h[3]) / steps,
+                 plan.c_str(), threads_, max_clusters(16), max_clusters(8), max_clusters(4), double(h[0]) / steps, double(h[1]) / steps, double(h[2]) / steps, double(h[3]) / steps,
                  double(h[4]) / steps, double(h[5]) / steps, slowest, double(h[8 + slowest]) / steps,
                  h[6] ? double(h[5]) / double(h[6]) : 0.0, double(kernel_ms) * 1e3, ablate_);
     for (int a = 0; a < n_; ++a) {
@@ -688,7 +860,13 @@ class Rollouts final : public CudaRollouts {
   PinnedBuffer<planner::PointMassHalfStep> halves_h_;
   DeviceBuffer<planner::PointMassHalfStep> halves_d_;
   DeviceBuffer<unsigned long long> profile_d_;
-  int forced_ = 0, blocks_ = 1, cc_major_ = 0, sms_ = 1, n_ = 0;
+  int forced_ = 0, cc_major_ = 0, sms_ = 1, n_ = 0;
+  std::vector<int> plan_;      ///< blocks an agent
+  std::vector<Group> groups_;  ///< one launch each
+  DeviceBuffer<int> order_d_;  ///< the agents, grouped as groups_
+  std::vector<cudaStream_t> side_;  ///< the streams of groups 1, 2, ...
+  std::vector<cudaEvent_t> join_;   ///< their completion
+  cudaEvent_t fork_ = nullptr;
   RolloutSpec spec_;
   cudaStream_t stream_ = nullptr, own_ = nullptr;
   DeviceWorld world_;

@@ -54,10 +54,10 @@ class CudaRollouts {
   /// Throws gmapp::Error if a force became non-finite (overflow without f_max).
   virtual void run(const planner::AgentState& start, const Motorf& goal, Motorf* poses, Twist<float>* twists,
                    float* clearance, planner::Costs* costs) = 0;
-  /// Blocks per agent the last run used (a thread-block cluster when > 1).
-  virtual int blocks_per_agent() const = 0;
+  /// Blocks of each agent (a thread-block cluster where > 1), as set_agents planned them.
+  virtual const std::vector<int>& blocks_per_agent() const = 0;
 };
-/// blocks_per_agent: 0 = chosen from the device; 1, 2, 4 or 8 forces a cluster size. fast_math:
+/// blocks_per_agent: 0 = chosen from the device; 1, 2, 4, 8 or 16 forces a cluster size. fast_math:
 /// the kernel compiled with contraction and approximate division and square root
 /// (exec::Policy::fast_math); the variable GMAPP_CUDA_FAST=0|1, where set, overrides it (tuning).
 std::unique_ptr<CudaRollouts> make_cuda_rollouts(void* stream, int blocks_per_agent = 0, bool fast_math = false);

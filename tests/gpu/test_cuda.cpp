@@ -420,10 +420,10 @@ TEST(Gpu, RolloutBlocksMixingListsAndGridWalksCountEverySphereOnce) {
   GMAPP_NEED_GPU();
   const auto agents = planner::multi_ensemble();
   for (const char* scene : {"complex", "trap"})
-    for (const char* blocks : {"2", "8"})
+    for (const char* blocks : {"2", "8", "16"})
       for (const char* threads : {"512", "384", "256"}) {
         const planner::Rollouts lists = gpu_rollouts_with({blocks, threads, "0", "0"}, agents, scene);
-        for (const char* walk : {"0x55", "0xff"}) {
+        for (const char* walk : {"0x5555", "0xffff"}) {
           const planner::Rollouts mixed = gpu_rollouts_with({blocks, threads, "0", walk}, agents, scene);
           const std::string what = std::string(scene) + ", blocks " + blocks + ", threads " + threads + ", walking ranks " + walk;
           ASSERT_EQ(mixed.poses.size(), lists.poses.size()) << what;
@@ -471,7 +471,7 @@ TEST(Gpu, RolloutRotorsAreTheCpuPlannersBitForBit) {
       // all 32 lanes where there is no cluster: "1").
       for (const KernelShape& k : {KernelShape{"0", "512", "0"}, KernelShape{"1", "512", "0"}, KernelShape{"2", "512", "0"},
                                    KernelShape{"4", "256", "0"}, KernelShape{"0", "256", "0"}, KernelShape{"0", "512", "1"},
-                                   KernelShape{"0", "384", "0"}, KernelShape{"1", "384", "0"}}) {
+                                   KernelShape{"0", "384", "0"}, KernelShape{"1", "384", "0"}, KernelShape{"16", "384", "0"}}) {
         const std::string what = std::string(name) + (three ? ", three classes" : "") + ", blocks " + k.blocks + ", threads " +
                                  k.threads + ", fast " + k.fast;
         const planner::Rollouts g = gpu_rollouts_with(k, ens, name);
@@ -488,10 +488,56 @@ TEST(Gpu, RolloutRotorsAreTheCpuPlannersBitForBit) {
   }
 }
 
+// Agents of different cluster sizes run in one launch a size, each on its own stream. An agent's
+// rollout depends on its own cluster size only: those of the agents whose size did not change are
+// the same bits as with one size for all (which catches a launch running the wrong agents or
+// writing another's samples), and the others still step like the CPU planner. Also the automatic
+// plan for the benchmark's 11 agents (on an H100: clusters of 16 for agents of the largest reach,
+// where SMs are left after 8 blocks an agent; the 16 agents above get 8 each) in every scene.
+TEST(Gpu, RolloutAgentsOfMixedClusterSizesStepLikeTheCpu) {
+  GMAPP_NEED_GPU();
+  const auto agents = planner::multi_ensemble();
+  ASSERT_EQ(agents.size(), 16u);
+  const char* mixed = "8,16,8,4,8,2,8,1,8,16,8,4,8,2,8,1";
+  for (const char* scene : {"complex", "trap"}) {
+    const planner::Rollouts uniform = gpu_rollouts_with({"8", "384", "0"}, agents, scene);
+    planner::Rollouts m;
+    {
+      ScopedEnv p("GMAPP_CUDA_BLOCKS_PLAN", mixed);
+      m = gpu_rollouts_with({"0", "384", "0"}, agents, scene);
+    }
+    ASSERT_EQ(m.poses.size(), uniform.poses.size());
+    const std::size_t steps = uniform.poses.size() / agents.size();
+    std::size_t differ = 0, moved = 0;
+    for (std::size_t a = 0; a < agents.size(); a += 2)
+      for (std::size_t k = 0; k < steps; ++k) {
+        const std::size_t i = a * steps + k;
+        differ += std::memcmp(&uniform.poses[i], &m.poses[i], sizeof(Motorf)) != 0 ||
+                  std::memcmp(&uniform.clearance[i], &m.clearance[i], sizeof(float)) != 0;
+      }
+    for (std::size_t a = 0; a < agents.size(); ++a)
+      moved += norm(m.pose(static_cast<int>(a), static_cast<int>(steps) - 1).translation - m.pose(static_cast<int>(a), 0).translation) > 1e-3f;
+    EXPECT_EQ(differ, 0u) << scene << ": samples of the 8-block agents that differ from the uniform plan's";
+    EXPECT_EQ(moved, agents.size()) << scene << ": agents that did not move";
+  }
+  switch_steps = steps_checked = 0;
+  std::vector<int> conditioned(kHeuristicCount, 0);
+  {
+    ScopedEnv p("GMAPP_CUDA_BLOCKS_PLAN", mixed);
+    for (const char* scene : {"complex", "trap", "cluttered"}) check_scene(scene, agents, conditioned);
+  }
+  const std::vector<planner::AgentConfig> eleven(agents.begin(), agents.begin() + 11);
+  for (const char* scene : {"trap", "opening", "opening2", "cluttered", "complex"}) check_scene(scene, eleven, conditioned);
+  std::printf("[ rollout ] mixed cluster sizes: %d of %d steps at a force switch\n", switch_steps, steps_checked);
+  EXPECT_LE(switch_steps * 200, steps_checked) << "mixed cluster sizes: more than 0.5% of the steps sit at a force switch";
+}
+
 TEST(Gpu, RolloutTuningVariablesAreChecked) {
   GMAPP_NEED_GPU();
   for (const auto& [var, bad] : {std::pair{"GMAPP_CUDA_SKIN", "-1"}, std::pair{"GMAPP_CUDA_THREADS", "1024"},
-                                 std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16"}, std::pair{"GMAPP_CUDA_FAST", "yes"}, std::pair{"GMAPP_CUDA_WALK_RANKS", "0x100"}, std::pair{"GMAPP_CUDA_ABLATE", "32"},
+                                 std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "32"}, std::pair{"GMAPP_CUDA_FAST", "yes"}, std::pair{"GMAPP_CUDA_WALK_RANKS", "0x10000"},
+                                 std::pair{"GMAPP_CUDA_BLOCKS_PLAN", "8,8"}, std::pair{"GMAPP_CUDA_BLOCKS_PLAN", "8,8,8,8,8,8,8,8,8,8,8,8,8,8,8,3"},
+                                 std::pair{"GMAPP_CUDA_BLOCKS_PLAN", "8,8,8,8,8,8,8,8,8,8,8,8,8,8,8,8,"}, std::pair{"GMAPP_CUDA_ABLATE", "32"},
                                  std::pair{"GMAPP_CUDA_EXCHANGE", "pull"}}) {
     ScopedEnv env(var, bad);
     try {
