@@ -214,10 +214,27 @@ __device__ __forceinline__ float4 list_extra(const AgentView<float>& a, const De
 template <class H>
 constexpr bool kListExtra = H::kUsesNeighbour || has_sphere_term<H>::value;
 
-/// A sphere of the rollout kernel's list, with its list_extra.
+/// True where sphere c is certainly farther than `reach` (>= r_d) from the agent's surface, so that
+/// its exact evaluation (accumulate_sphere) adds nothing and leaves the clearance alone: a
+/// conservative test on the squared centre distance in float, with the slack of the SIMD loop's
+/// pre-filter (1e-4 of the square: far above float's rounding of either side, also with
+/// contraction). It spares such a sphere the double-precision clearance, the division and the
+/// heuristic. Where the test is false the sphere takes the exact path, so the sums are the same
+/// bits as without it.
+__device__ __forceinline__ bool beyond_reach(const AgentView<float>& a, float reach, const float4& c) {
+  const float dx = a.p.x - c.x, dy = a.p.y - c.y, dz = a.p.z - c.z;
+  const float lim = reach + a.r_a + c.w;
+  return dx * dx + dy * dy + dz * dz > lim * lim * (1.0f + 1e-4f);
+}
+
+/// A sphere of the rollout kernel's list, with its list_extra. A Verlet list holds every sphere
+/// of whole grid rows within the reach, the skin and the largest radius of where it was gathered:
+/// many are beyond the reach at any one step (beyond_reach; at 100k spheres, counted along the CPU
+/// rollouts with a 0.1 m skin, 2.8–6.4k of the reach-1 m agents' 5.5–9.7k, docs/benchmarks.md).
 template <class H>
 __device__ __forceinline__ void visit_listed_sphere(const AgentView<float>& a, float reach, const float4& c, const float4& d,
                                                     ThreadSum& t) {
+  if (beyond_reach(a, reach, c)) return;
   if constexpr (has_sphere_term<H>::value) {
     const SphereView<float> s = sphere_of(c);
     const Vec3<float> term(d.x, d.y, d.z);

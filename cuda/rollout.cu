@@ -691,15 +691,17 @@ class Rollouts final : public CudaRollouts {
   /// its spheres shared among its blocks; the spheres are modelled by the volume its list is
   /// gathered in, w = (reach + r_a + skin)³ (the trajectories, which decide the true counts, are not
   /// known before the launch). First the least τ such that every agent's w / blocks ≤ τ with
-  /// blocks ≤ 16 (clusters of 16 only as many as can run at once, cudaOccupancyMaxActiveClusters),
-  /// blocks a power of two and at most one block an SM in all; then the SMs left go to the agents
-  /// of the most w / blocks, a tier of equal work at a time, doubling (the skeleton does not shrink
-  /// with the blocks, so a light agent given just enough blocks by τ would become the slowest). A
-  /// tier is doubled whole or not at all: promoting part of it would not shorten the cycle, which
-  /// waits for the slowest agent. Measured on the H100 (docs/benchmarks.md, 2026-12-13): the
+  /// blocks ≤ 16, a power of two, and the whole plan able to run at once (one_wave, from
+  /// cudaOccupancyMaxActiveClusters); then the SMs left go to the agents
+  /// of the most w / blocks, a tier of equal work (within 10 %) at a time, doubling (the skeleton
+  /// does not shrink with the blocks, so a light agent given just enough blocks by τ would become
+  /// the slowest). A tier is doubled whole or not at all: promoting part of it would not shorten
+  /// the cycle, which waits for the slowest agent. Measured on the H100 (docs/benchmarks.md, 2026-12-13): the
   /// benchmark's 11 agents, 6 of reach 1 m and 5 of 0.3 m, get 16 and 4 blocks (116 SMs) and their
   /// cycle at 100k spheres went from 759 to 667 µs (8 blocks each, 88 SMs); 16 and 8 blocks
-  /// (136 blocks, more than the 132 SMs) were slower than either.
+  /// (136 blocks, more than the 132 SMs) were slower than either, and so were plans of 124 and 128
+  /// blocks (H200), which one_wave refuses (the H100 and the H200 both run 7, 15 and 30 clusters
+  /// of 16, 8 and 4 at once: after six of 16, room for 24 blocks in clusters of 4 or 8).
   std::vector<int> balanced_plan(const std::vector<RolloutAgent>& agents) const {
     const std::size_t n = agents.size();
     std::vector<double> w(n);
@@ -707,21 +709,30 @@ class Rollouts final : public CudaRollouts {
       const double r = double(agents[i].query.reach) + agents[i].query.r_a + skin_;
       w[i] = r * r * r;
     }
-    const int max16 = max_clusters(16), cap = max16 > 0 ? 16 : 8;
+    // Clusters of s blocks that can run at once, s = 16, 8, 4, 2, 1: a plan can run in one wave
+    // only if, for every s, its clusters of s blocks or more, counted in units of s, fit in them (a
+    // cluster is placed within one GPC: those of 16 fragment what is left for the smaller ones).
+    const int slots[5] = {max_clusters(16), max_clusters(8), max_clusters(4), max_clusters(2), sms_};
+    const int cap = slots[0] > 0 ? 16 : 8;
+    auto one_wave = [&](const std::vector<int>& pl) {
+      for (int e = 0, s = 16; e < 5; ++e, s /= 2) {
+        int used = 0;
+        for (int b : pl) used += b >= s ? b / s : 0;
+        if (used > slots[e]) return false;
+      }
+      return true;
+    };
     std::vector<int> plan(n, 1), p(n);
     if (static_cast<int>(n) > sms_) return plan;  // more agents than SMs: one block each
     // The blocks each agent needs for τ, or false where that plan does not fit.
     auto fits = [&](double tau, std::vector<int>& out) {
-      int total = 0, n16 = 0;
       for (std::size_t i = 0; i < n; ++i) {
         int b = 1;
         while (b < cap && w[i] / b > tau * (1.0 + 1e-12)) b *= 2;
         if (w[i] / b > tau * (1.0 + 1e-12)) return false;
         out[i] = b;
-        total += b;
-        n16 += b == 16;
       }
-      return total <= sms_ && n16 <= max16;
+      return one_wave(out);
     };
     std::vector<double> taus;
     for (std::size_t i = 0; i < n; ++i)
@@ -732,27 +743,28 @@ class Rollouts final : public CudaRollouts {
         plan = p;
         break;
       }
-    int total = 0, n16 = 0;
-    for (int b : plan) {
-      total += b;
-      n16 += b == 16;
-    }
-    for (;;) {  // the SMs left, a whole tier at a time
+    // The SMs left, a whole tier at a time; a tier that cannot double keeps its blocks for good
+    // (what is left only shrinks) and the next tier is tried.
+    // Only while the tier's w / blocks is at least a quarter of the slowest agent's: beyond that
+    // its blocks would not shorten the cycle (measured on the H100, 2026-12-13: light agents at a
+    // third of the slowest's w / blocks ran up to 6080 cycles a step against its 5836).
+    double slowest = 0.0;
+    for (std::size_t i = 0; i < n; ++i) slowest = std::max(slowest, w[i] / plan[i]);
+    std::vector<char> frozen(n, 0);
+    for (;;) {
       double top = 0.0;
       for (std::size_t i = 0; i < n; ++i)
-        if (plan[i] < cap) top = std::max(top, w[i] / plan[i]);
-      if (top <= 0.0) break;
-      int add = 0, add16 = 0;
+        if (plan[i] < cap && !frozen[i]) top = std::max(top, w[i] / plan[i]);
+      if (top <= 0.0 || top < 0.25 * slowest) break;
+      p = plan;
       for (std::size_t i = 0; i < n; ++i)
-        if (plan[i] < cap && w[i] / plan[i] >= 0.9 * top) {
-          add += plan[i];
-          add16 += plan[i] == 8;
-        }
-      if (total + add > sms_ || n16 + add16 > max16) break;
-      for (std::size_t i = 0; i < n; ++i)
-        if (plan[i] < cap && w[i] / plan[i] >= 0.9 * top) plan[i] *= 2;
-      total += add;
-      n16 += add16;
+        if (plan[i] < cap && !frozen[i] && w[i] / plan[i] >= 0.9 * top) p[i] *= 2;
+      if (one_wave(p)) {
+        plan = p;
+      } else {
+        for (std::size_t i = 0; i < n; ++i)
+          if (p[i] != plan[i]) frozen[i] = 1;
+      }
     }
     return plan;
   }

@@ -492,8 +492,8 @@ TEST(Gpu, RolloutRotorsAreTheCpuPlannersBitForBit) {
 // rollout depends on its own cluster size only: those of the agents whose size did not change are
 // the same bits as with one size for all (which catches a launch running the wrong agents or
 // writing another's samples), and the others still step like the CPU planner. Also the automatic
-// plan for the benchmark's 11 agents (on an H100: clusters of 16 for agents of the largest reach,
-// where SMs are left after 8 blocks an agent; the 16 agents above get 8 each) in every scene.
+// plan for the benchmark's 11 agents (on an H100: clusters of 16 for the six of reach 1 m, 4 and 8
+// for the others) in every scene.
 TEST(Gpu, RolloutAgentsOfMixedClusterSizesStepLikeTheCpu) {
   GMAPP_NEED_GPU();
   const auto agents = planner::multi_ensemble();
