@@ -34,7 +34,9 @@ template <int kThreads>
 struct StepShared {
   GridTile<kThreads> tile;
   float4 warp_part[2][kThreads / 32];  // (f_x, f_y, f_z, min clearance) of each warp, by step parity
-  float4 block_part[2];                // the block's sum (ablated cluster exchange only), by step parity
+  planner::AgentState next;            // the state after this step, from warp 0
+  float next_min_c;                    // this step's summed minimum clearance
+  int next_bad;                        // this step's summed force was not finite
   /// Clusters: the blocks' partials of a step (slot r from rank r, by step parity), written by the
   /// other blocks with st.async, and the transaction barrier of each parity that counts their bytes.
   float4 inbox[2][kMaxRanks];
@@ -139,24 +141,24 @@ constexpr unsigned kAblateStores = 4;    ///< no per-step sample stores
 constexpr unsigned kAblateRebuilds = 8;  ///< the list gathered at the first step only
 constexpr unsigned kAblateStep = 16;     ///< no integration: the state stays the start
 
-// Every thread of every block of the agent's cluster holds the agent's state in registers and
-// integrates it itself from the same summed force (the arithmetic is deterministic, so all copies
-// agree): no broadcast is needed. A step's force: each warp's partial sum goes to shared memory;
-// with one block an agent, after a block barrier every warp sums them all; with a cluster, warp 0
-// first sums its block's into one block partial and its lane r pushes it into rank r's inbox
-// (st.async into distributed shared memory, counted by a transaction barrier there), and every
-// warp waits on its own block's barrier for the n partials, then sums them from its own shared
-// memory. No cluster barrier a step: the measured one (arrive with release semantics, whose
-// memory barrier waited for the leader's sample stores, then a remote read after the wait) was
-// ~2k cycles of a ~7k-cycle step at 100k spheres (docs/benchmarks.md). While the partials land,
-// the attractor's force (it needs no obstacle) is computed and the next step's rotor half loaded.
-// Inboxes and barriers are double-buffered by step parity: a block can be at most one step ahead
-// of the slowest (its next push needs every block's partial of this step), so a push never lands
-// in a phase still being waited on or in a slot still being read. Every warp sums in the same
-// order, so every thread gets the same bits. The rotor halves come from the host: the in-kernel
-// rotor (motor log, exp, atan2, sin, cos) was 2.5k cycles of the step's chain and, with the
-// variants that measured no better (docs/benchmarks.md), pushed the 512-thread kernel past its
-// 128 registers.
+// Every block of the agent's cluster integrates the agent's state itself from the same summed force
+// (the arithmetic is deterministic, so all copies agree): no broadcast between blocks. A step's
+// force: each warp's partial sum goes to shared memory; after a block barrier warp 0 alone goes
+// on: with one block an agent it sums the warps' partials; with a cluster it first sums them into
+// one block partial, its lane r pushes that into rank r's inbox (st.async into distributed shared
+// memory, counted by a transaction barrier there), and it waits on its own block's barrier for the
+// n partials, then sums them from its own shared memory. It integrates, and hands the new state to
+// its block's other warps through shared memory behind a second block barrier. No cluster barrier
+// a step: the measured one (arrive with release semantics, whose memory barrier waited for the
+// leader's sample stores, then a remote read after the wait) was ~2k cycles of a ~7k-cycle step
+// at 100k spheres (docs/benchmarks.md). While the partials land, warp 0 computes the attractor's
+// force (it needs no obstacle) and loads the next step's rotor half. Inboxes and barriers are
+// double-buffered by step parity: a block can be at most one step ahead of the slowest (its next
+// push needs every block's partial of this step), so a push never lands in a phase still being
+// waited on or in a slot still being read. Every block's warp 0 sums in the same order, so every
+// block gets the same bits. The rotor halves come from the host: the in-kernel rotor (motor log,
+// exp, atan2, sin, cos) was 2.5k cycles of the step's chain and, with the variants that measured
+// no better (docs/benchmarks.md), pushed the 512-thread kernel past its 128 registers.
 // One agent's rollout, for heuristic H: a function of its own (not inlined into the kernel), so
 // that each heuristic's loop gets the registers it needs alone rather than the union of all
 // seven (measured with `-Xptxas -v`: 436 bytes of spill stores in the 512-thread cluster kernel
@@ -226,7 +228,6 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
   StepShared<kThreads>& sh = *reinterpret_cast<StepShared<kThreads>*>(dyn + 2 * kListSlots);
   GridTile<kThreads>& tile = sh.tile;
   auto& warp_part = sh.warp_part;
-  auto& block_part = sh.block_part;
   Cluster cluster;
   const unsigned rank = kCluster ? cluster.rank() : 0u, n_ranks = kCluster ? cluster.size() : 1u;
   const int agent = P.order[P.first + static_cast<int>(blockIdx.x / n_ranks)];
@@ -330,74 +331,81 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       float4* part = warp_part[k & 1];
       if (lane == 0) part[warp] = make_float4(wx, wy, wz, wm);
       __syncthreads();
-      if constexpr (kCluster) {
-        if (warp == 0) {  // the block's partial, pushed by lane r to rank r's inbox (slot `rank`)
+      // Warp 0 alone from here to the next state, which it hands to the other warps through shared
+      // memory after a second block barrier: had every warp summed the partials and integrated (the
+      // same bits in each), the twelve copies of the butterfly's double shuffles and of the
+      // translation step would have shared the SM's issue slots and shuffle unit with the one copy
+      // the step waits for (profile, 2026-12-13: sum ~800 and step ~520 cycles a step at 16 blocks).
+      if (warp == 0) {
+        [[maybe_unused]] float4 b{};
+        if constexpr (kCluster) {  // the block's partial, pushed by lane r to rank r's inbox (slot `rank`)
           const float4 v = lane < kWarps ? part[lane] : make_float4(0.0f, 0.0f, 0.0f, kInf);
-          const float4 b = make_float4(warp_sum(v.x), warp_sum(v.y), warp_sum(v.z), warp_min(v.w));
-          if (ablate & kAblateExchange) {
-            if (lane == 0) block_part[k & 1] = b;
-          } else {
+          b = make_float4(warp_sum(v.x), warp_sum(v.y), warp_sum(v.z), warp_min(v.w));
+          if (!(ablate & kAblateExchange)) {
             if (static_cast<unsigned>(lane) < n_ranks) cluster.push(&sh.inbox[k & 1][rank], &inbox_full[k & 1], static_cast<unsigned>(lane), b);
             if (lane == 0) Cluster::expect(&inbox_full[k & 1], n_ranks * static_cast<unsigned>(sizeof(float4)));
           }
         }
         if constexpr (kProfile) c2 = clock64();
-      } else {
-        if constexpr (kProfile) c2 = clock64();
-      }
-      // What needs no obstacle, while the other blocks' partials land.
-      const Vec3<float> fa = planner::attractor_force(gains, s, goal);
-      const planner::PointMassHalfStep half = half_next;  // loaded a step ahead: its latency is off the chain
-      if (k + 2 < steps) half_next = halves[k + 1];
-      if constexpr (kCluster) {
-        if (ablate & kAblateExchange)
-          __syncthreads();  // the block partial, from warp 0
+        // What needs no obstacle, while the other blocks' partials land.
+        const Vec3<float> fa = planner::attractor_force(gains, s, goal);
+        const planner::PointMassHalfStep half = half_next;  // loaded a step ahead: its latency is off the chain
+        if (k + 2 < steps) half_next = halves[k + 1];
+        if constexpr (kCluster) {
+          if (!(ablate & kAblateExchange))
+            Cluster::wait(&inbox_full[k & 1], static_cast<unsigned>(k >> 1) & 1u);  // the (k/2)-th phase of this parity's barrier
+        }
+        if constexpr (kProfile) c3 = clock64();
+        // The n partials (blocks of the cluster, or warps of the block), lane l holding partial
+        // l mod n, so that every group of n lanes holds all of them in the same places; then a
+        // butterfly of log2(n) levels within the groups: every lane ends with the same bits (the
+        // sum tree of a 32-lane butterfly over the n partials and zeros, without its levels that
+        // only add zeros). The warps of a 384-thread block (12, not a power of two; clusters are of
+        // 2, 4, 8 or 16 blocks): lanes 0-11 hold them, the others zeros, and all 5 levels.
+        constexpr bool kPow2Warps = (kWarps & (kWarps - 1)) == 0;
+        const unsigned n_parts = kCluster ? n_ranks : static_cast<unsigned>(kWarps);
+        const unsigned mine = static_cast<unsigned>(lane) & (n_parts - 1u);  // where n_parts is a power of two
+        float4 v;
+        if constexpr (kCluster)
+          v = (ablate & kAblateExchange) ? (mine == 0u ? b : make_float4(0.0f, 0.0f, 0.0f, kInf)) : sh.inbox[k & 1][mine];
+        else if constexpr (kPow2Warps)
+          v = part[mine];
         else
-          Cluster::wait(&inbox_full[k & 1], static_cast<unsigned>(k >> 1) & 1u);  // the (k/2)-th phase of this parity's barrier
+          v = lane < kWarps ? part[lane] : make_float4(0.0f, 0.0f, 0.0f, kInf);
+        double fx = v.x, fy = v.y, fz = v.z;
+        float min_c = v.w;
+        for (unsigned o = (kCluster || kPow2Warps) ? n_parts >> 1 : 16u; o > 0u; o >>= 1) {
+          fx += __shfl_xor_sync(0xffffffffu, fx, static_cast<int>(o));
+          fy += __shfl_xor_sync(0xffffffffu, fy, static_cast<int>(o));
+          fz += __shfl_xor_sync(0xffffffffu, fz, static_cast<int>(o));
+          min_c = fminf(min_c, __shfl_xor_sync(0xffffffffu, min_c, static_cast<int>(o)));
+        }
+        clip_force(fx, fy, fz, q.f_max);
+        if constexpr (kProfile) c4 = clock64();
+        const Vec3<float> f(static_cast<float>(fx), static_cast<float>(fy), static_cast<float>(fz));
+        if (k + 1 < steps && !(ablate & kAblateStep)) s = planner::translate_point_mass(inertia, s, half, fa, f, dt);
+        if (lane == 0) {
+          sh.next = s;
+          sh.next_min_c = min_c;
+          sh.next_bad = !isfinite(f.x) || !isfinite(f.y) || !isfinite(f.z);
+        }
       }
-      if constexpr (kProfile) c3 = clock64();
-      // The n partials (blocks of the cluster, or warps of the block), lane l holding partial
-      // l mod n, so that every group of n lanes holds all of them in the same places; then a
-      // butterfly of log2(n) levels within the groups: every lane ends with the same bits (the
-      // sum tree of a 32-lane butterfly over the n partials and zeros, without its levels that
-      // only add zeros). The warps of a 384-thread block (12, not a power of two; clusters are of
-      // 2, 4, 8 or 16 blocks): lanes 0-11 hold them, the others zeros, and all 5 levels.
-      constexpr bool kPow2Warps = (kWarps & (kWarps - 1)) == 0;
-      const unsigned n_parts = kCluster ? n_ranks : static_cast<unsigned>(kWarps);
-      const unsigned mine = static_cast<unsigned>(lane) & (n_parts - 1u);  // where n_parts is a power of two
-      float4 v;
-      if constexpr (kCluster)
-        v = (ablate & kAblateExchange) ? (mine == 0u ? block_part[k & 1] : make_float4(0.0f, 0.0f, 0.0f, kInf))
-                                       : sh.inbox[k & 1][mine];
-      else if constexpr (kPow2Warps)
-        v = part[mine];
-      else
-        v = lane < kWarps ? part[lane] : make_float4(0.0f, 0.0f, 0.0f, kInf);
-      double fx = v.x, fy = v.y, fz = v.z;
-      float min_c = v.w;
-      for (unsigned o = (kCluster || kPow2Warps) ? n_parts >> 1 : 16u; o > 0u; o >>= 1) {
-        fx += __shfl_xor_sync(0xffffffffu, fx, static_cast<int>(o));
-        fy += __shfl_xor_sync(0xffffffffu, fy, static_cast<int>(o));
-        fz += __shfl_xor_sync(0xffffffffu, fz, static_cast<int>(o));
-        min_c = fminf(min_c, __shfl_xor_sync(0xffffffffu, min_c, static_cast<int>(o)));
-      }
-      clip_force(fx, fy, fz, q.f_max);
-      if constexpr (kProfile) c4 = clock64();
-      const Vec3<float> f(static_cast<float>(fx), static_cast<float>(fy), static_cast<float>(fz));
+      __syncthreads();  // the next state, from warp 0
+      // The writer (not in warp 0) still holds this step's state.
       if (writer && !(ablate & kAblateStores)) {
-        if (!isfinite(f.x) || !isfinite(f.y) || !isfinite(f.z)) atomicCAS(P.error, 0, agent + 1);
+        if (sh.next_bad) atomicCAS(P.error, 0, agent + 1);
         poses[k] = s.pose;
         twists[k] = s.twist;
-        clearance[k] = min_c;
+        clearance[k] = sh.next_min_c;
       }
-      if (k + 1 < steps && !(ablate & kAblateStep)) s = planner::translate_point_mass(inertia, s, half, fa, f, dt);
+      if (warp != 0) s = sh.next;
       if constexpr (kProfile) {
         const long long c5 = clock64();
         acc_p[0] += c1 - c0;  // state -> query, list or grid walk
         acc_p[1] += c2 - c1;  // warp (and block) reduction
         acc_p[2] += c3 - c2;  // attractor and rotor half load, inside the step's barrier
         acc_p[3] += c4 - c3;  // summing the partials, clip
-        acc_p[4] += c5 - c4;  // translation step (and the writer's sample stores, in another warp)
+        acc_p[4] += c5 - c4;  // translation step, the hand-over barrier (and the writer's sample stores, in another warp)
       }
     }
     if constexpr (kProfile) {
