@@ -33,7 +33,7 @@ constexpr int kMaxRanks = 16;     // blocks an agent at most (a cluster of 16: n
 template <int kThreads>
 struct StepShared {
   GridTile<kThreads> tile;
-  float4 warp_part[2][kThreads / 32];  // (f_x, f_y, f_z, min clearance) of each warp, by step parity
+  float4 thread_part[kThreads];        // (f_x, f_y, f_z, min clearance) of each thread's spheres this step
   planner::AgentState next;            // the state after this step, from warp 0
   float next_min_c;                    // this step's summed minimum clearance
   int next_bad;                        // this step's summed force was not finite
@@ -143,9 +143,8 @@ constexpr unsigned kAblateStep = 16;     ///< no integration: the state stays th
 
 // Every block of the agent's cluster integrates the agent's state itself from the same summed force
 // (the arithmetic is deterministic, so all copies agree): no broadcast between blocks. A step's
-// force: each warp's partial sum goes to shared memory; after a block barrier warp 0 alone goes
-// on: with one block an agent it sums the warps' partials; with a cluster it first sums them into
-// one block partial, its lane r pushes that into rank r's inbox (st.async into distributed shared
+// force: each thread's partial sum goes to shared memory; after a block barrier warp 0 alone goes
+// on: it sums them into the block's partial; with a cluster its lane r pushes that into rank r's inbox (st.async into distributed shared
 // memory, counted by a transaction barrier there), and it waits on its own block's barrier for the
 // n partials, then sums them from its own shared memory. It integrates, and hands the new state to
 // its block's other warps through shared memory behind a second block barrier. No cluster barrier
@@ -227,7 +226,6 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
   float4* extra_list = dyn + kListSlots;
   StepShared<kThreads>& sh = *reinterpret_cast<StepShared<kThreads>*>(dyn + 2 * kListSlots);
   GridTile<kThreads>& tile = sh.tile;
-  auto& warp_part = sh.warp_part;
   Cluster cluster;
   const unsigned rank = kCluster ? cluster.rank() : 0u, n_ranks = kCluster ? cluster.size() : 1u;
   const int agent = P.order[P.first + static_cast<int>(blockIdx.x / n_ranks)];
@@ -327,9 +325,10 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
         grid_walk<H, kThreads>(a, q.reach, a.p, radius, P.w, tile, rank, n_ranks, t);
       }
       if constexpr (kProfile) c1 = clock64();
-      const float wx = warp_sum(t.f.x), wy = warp_sum(t.f.y), wz = warp_sum(t.f.z), wm = warp_min(t.min_c);
-      float4* part = warp_part[k & 1];
-      if (lane == 0) part[warp] = make_float4(wx, wy, wz, wm);
+      // The block's sum: every thread's share to shared memory, then warp 0 alone (lane l the
+      // threads l, l + 32, ...: conflict-free, in a fixed order) and its shuffles; the other warps
+      // run no shuffle. Read before the second barrier, written after it: one buffer.
+      sh.thread_part[threadIdx.x] = make_float4(t.f.x, t.f.y, t.f.z, t.min_c);
       __syncthreads();
       // Warp 0 alone from here to the next state, which it hands to the other warps through shared
       // memory after a second block barrier: had every warp summed the partials and integrated (the
@@ -337,10 +336,17 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       // translation step would have shared the SM's issue slots and shuffle unit with the one copy
       // the step waits for (profile, 2026-12-13: sum ~800 and step ~520 cycles a step at 16 blocks).
       if (warp == 0) {
-        [[maybe_unused]] float4 b{};
+        float4 b = sh.thread_part[lane];
+#pragma unroll
+        for (int w = 1; w < kWarps; ++w) {
+          const float4 u = sh.thread_part[w * 32 + lane];
+          b.x += u.x;
+          b.y += u.y;
+          b.z += u.z;
+          b.w = fminf(b.w, u.w);
+        }
+        b = make_float4(warp_sum(b.x), warp_sum(b.y), warp_sum(b.z), warp_min(b.w));
         if constexpr (kCluster) {  // the block's partial, pushed by lane r to rank r's inbox (slot `rank`)
-          const float4 v = lane < kWarps ? part[lane] : make_float4(0.0f, 0.0f, 0.0f, kInf);
-          b = make_float4(warp_sum(v.x), warp_sum(v.y), warp_sum(v.z), warp_min(v.w));
           if (!(ablate & kAblateExchange)) {
             if (static_cast<unsigned>(lane) < n_ranks) cluster.push(&sh.inbox[k & 1][rank], &inbox_full[k & 1], static_cast<unsigned>(lane), b);
             if (lane == 0) Cluster::expect(&inbox_full[k & 1], n_ranks * static_cast<unsigned>(sizeof(float4)));
@@ -356,29 +362,26 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
             Cluster::wait(&inbox_full[k & 1], static_cast<unsigned>(k >> 1) & 1u);  // the (k/2)-th phase of this parity's barrier
         }
         if constexpr (kProfile) c3 = clock64();
-        // The n partials (blocks of the cluster, or warps of the block), lane l holding partial
-        // l mod n, so that every group of n lanes holds all of them in the same places; then a
-        // butterfly of log2(n) levels within the groups: every lane ends with the same bits (the
-        // sum tree of a 32-lane butterfly over the n partials and zeros, without its levels that
-        // only add zeros). The warps of a 384-thread block (12, not a power of two; clusters are of
-        // 2, 4, 8 or 16 blocks): lanes 0-11 hold them, the others zeros, and all 5 levels.
-        constexpr bool kPow2Warps = (kWarps & (kWarps - 1)) == 0;
-        const unsigned n_parts = kCluster ? n_ranks : static_cast<unsigned>(kWarps);
-        const unsigned mine = static_cast<unsigned>(lane) & (n_parts - 1u);  // where n_parts is a power of two
-        float4 v;
-        if constexpr (kCluster)
-          v = (ablate & kAblateExchange) ? (mine == 0u ? b : make_float4(0.0f, 0.0f, 0.0f, kInf)) : sh.inbox[k & 1][mine];
-        else if constexpr (kPow2Warps)
-          v = part[mine];
-        else
-          v = lane < kWarps ? part[lane] : make_float4(0.0f, 0.0f, 0.0f, kInf);
-        double fx = v.x, fy = v.y, fz = v.z;
-        float min_c = v.w;
-        for (unsigned o = (kCluster || kPow2Warps) ? n_parts >> 1 : 16u; o > 0u; o >>= 1) {
-          fx += __shfl_xor_sync(0xffffffffu, fx, static_cast<int>(o));
-          fy += __shfl_xor_sync(0xffffffffu, fy, static_cast<int>(o));
-          fz += __shfl_xor_sync(0xffffffffu, fz, static_cast<int>(o));
-          min_c = fminf(min_c, __shfl_xor_sync(0xffffffffu, min_c, static_cast<int>(o)));
+        // With a cluster, the n block partials, lane l holding partial l mod n, so that every
+        // group of n lanes holds all of them in the same places; then a butterfly of log2(n)
+        // levels within the groups: every lane ends with the same bits (the sum tree of a 32-lane
+        // butterfly over the n partials, without its levels that only add zeros). With one block
+        // an agent, its partial.
+        double fx = b.x, fy = b.y, fz = b.z;
+        float min_c = b.w;
+        if constexpr (kCluster) {
+          const unsigned mine = static_cast<unsigned>(lane) & (n_ranks - 1u);  // clusters are of 2, 4, 8 or 16 blocks
+          const float4 v = (ablate & kAblateExchange) ? (mine == 0u ? b : make_float4(0.0f, 0.0f, 0.0f, kInf)) : sh.inbox[k & 1][mine];
+          fx = v.x;
+          fy = v.y;
+          fz = v.z;
+          min_c = v.w;
+          for (unsigned o = n_ranks >> 1; o > 0u; o >>= 1) {
+            fx += __shfl_xor_sync(0xffffffffu, fx, static_cast<int>(o));
+            fy += __shfl_xor_sync(0xffffffffu, fy, static_cast<int>(o));
+            fz += __shfl_xor_sync(0xffffffffu, fz, static_cast<int>(o));
+            min_c = fminf(min_c, __shfl_xor_sync(0xffffffffu, min_c, static_cast<int>(o)));
+          }
         }
         clip_force(fx, fy, fz, q.f_max);
         if constexpr (kProfile) c4 = clock64();
