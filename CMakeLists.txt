@@ -64,6 +64,7 @@ add_library(gmapp
   src/exec/cpu_scalar.cpp
   src/exec/force_engine.cpp
   src/exec/worker_pool.cpp
+  src/exec/cluster_plan.cpp
   src/io/world_json.cpp
   src/planner/costs.cpp
   src/planner/planner.cpp

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "common.cuh"
+#include "cluster_plan.hpp"
 #include "cuda_backend.hpp"
 #include "gmapp/planner/agent.hpp"
 #include "gmapp/planner/cost_terms.hpp"
@@ -698,91 +699,30 @@ class Rollouts final : public CudaRollouts {
                                                                                 : max_active_clusters<256>(blocks);
   }
 
-  /// The automatic plan. An agent's step costs a skeleton (reductions, exchange, integration) plus
-  /// its spheres shared among its blocks; the spheres are modelled by the volume its list is
-  /// gathered in, w = (reach + r_a + skin)³ (the trajectories, which decide the true counts, are not
-  /// known before the launch). First the least τ such that every agent's w / blocks ≤ τ with
-  /// blocks ≤ 16, a power of two, and the whole plan able to run at once (one_wave, from
-  /// cudaOccupancyMaxActiveClusters); then the SMs left go to the agents
-  /// of the most w / blocks, a tier of equal work (within 10 %) at a time, doubling (the skeleton
-  /// does not shrink with the blocks, so a light agent given just enough blocks by τ would become
-  /// the slowest). A tier is doubled whole or not at all: promoting part of it would not shorten
-  /// the cycle, which waits for the slowest agent. Measured on the H100 (docs/benchmarks.md, 2026-12-13): the
-  /// benchmark's 11 agents, 6 of reach 1 m and 5 of 0.3 m, get 16 and 4 blocks (116 SMs) and their
-  /// cycle at 100k spheres went from 759 to 667 µs (8 blocks each, 88 SMs); 16 and 8 blocks
-  /// (136 blocks, more than the 132 SMs) were slower than either, and so were plans of 124 and 128
-  /// blocks (H200), which one_wave refuses (the H100 and the H200 both run 7, 15 and 30 clusters
-  /// of 16, 8 and 4 at once: after six of 16, room for 24 blocks in clusters of 4 or 8).
-  std::vector<int> balanced_plan(const std::vector<RolloutAgent>& agents) const {
-    const std::size_t n = agents.size();
-    std::vector<double> w(n);
-    for (std::size_t i = 0; i < n; ++i) {
+  /// The automatic plan (balanced_plan, src/exec/cluster_plan.hpp). An agent's sphere work a step
+  /// is modelled by the volume its list is gathered in, (reach + r_a + skin)³: the trajectories,
+  /// which decide the true counts, are not known before the launch. Measured on the H100
+  /// (docs/benchmarks.md, 2026-12-13): the benchmark's 11 agents, 6 of reach 1 m and 5 of 0.3 m,
+  /// get 16 and 4 or 8 blocks (120 SMs), and their cycle at 100k spheres went from 759 to 667 µs
+  /// (8 blocks each, 88 SMs); 16 and 8 blocks (136 blocks, more than the 132 SMs) were slower than
+  /// either, and so were plans of 124 and 128 blocks (H200), which one_wave refuses (the H100 and
+  /// the H200 both run 7, 15 and 30 clusters of 16, 8 and 4 at once: after six of 16, room for 24
+  /// blocks in clusters of 4 or 8).
+  std::vector<int> automatic_plan(const std::vector<RolloutAgent>& agents) const {
+    std::vector<double> w(agents.size());
+    for (std::size_t i = 0; i < w.size(); ++i) {
       const double r = double(agents[i].query.reach) + agents[i].query.r_a + skin_;
       w[i] = r * r * r;
     }
-    // Clusters of s blocks that can run at once, s = 16, 8, 4, 2, 1: a plan can run in one wave
-    // only if, for every s, its clusters of s blocks or more, counted in units of s, fit in them (a
-    // cluster is placed within one GPC: those of 16 fragment what is left for the smaller ones).
-    const int slots[5] = {max_clusters(16), max_clusters(8), max_clusters(4), max_clusters(2), sms_};
-    const int cap = slots[0] > 0 ? 16 : 8;
-    auto one_wave = [&](const std::vector<int>& pl) {
-      for (int e = 0, s = 16; e < 5; ++e, s /= 2) {
-        int used = 0;
-        for (int b : pl) used += b >= s ? b / s : 0;
-        if (used > slots[e]) return false;
-      }
-      return true;
-    };
-    std::vector<int> plan(n, 1), p(n);
-    if (static_cast<int>(n) > sms_) return plan;  // more agents than SMs: one block each
-    // The blocks each agent needs for τ, or false where that plan does not fit.
-    auto fits = [&](double tau, std::vector<int>& out) {
-      for (std::size_t i = 0; i < n; ++i) {
-        int b = 1;
-        while (b < cap && w[i] / b > tau * (1.0 + 1e-12)) b *= 2;
-        if (w[i] / b > tau * (1.0 + 1e-12)) return false;
-        out[i] = b;
-      }
-      return one_wave(out);
-    };
-    std::vector<double> taus;
-    for (std::size_t i = 0; i < n; ++i)
-      for (int b = 1; b <= cap; b *= 2) taus.push_back(w[i] / b);
-    std::sort(taus.begin(), taus.end());
-    for (double tau : taus)
-      if (fits(tau, p)) {
-        plan = p;
-        break;
-      }
-    // The SMs left, a whole tier at a time; a tier that cannot double keeps its blocks for good
-    // (what is left only shrinks) and the next tier is tried.
-    // Only while the tier's w / blocks is at least a quarter of the slowest agent's: beyond that
-    // its blocks would not shorten the cycle (measured on the H100, 2026-12-13: light agents at a
-    // third of the slowest's w / blocks ran up to 6080 cycles a step against its 5836).
-    double slowest = 0.0;
-    for (std::size_t i = 0; i < n; ++i) slowest = std::max(slowest, w[i] / plan[i]);
-    std::vector<char> frozen(n, 0);
-    for (;;) {
-      double top = 0.0;
-      for (std::size_t i = 0; i < n; ++i)
-        if (plan[i] < cap && !frozen[i]) top = std::max(top, w[i] / plan[i]);
-      if (top <= 0.0 || top < 0.25 * slowest) break;
-      p = plan;
-      for (std::size_t i = 0; i < n; ++i)
-        if (plan[i] < cap && !frozen[i] && w[i] / plan[i] >= 0.9 * top) p[i] *= 2;
-      if (one_wave(p)) {
-        plan = p;
-      } else {
-        for (std::size_t i = 0; i < n; ++i)
-          if (p[i] != plan[i]) frozen[i] = 1;
-      }
-    }
-    return plan;
+    ClusterSlots slots;
+    for (int e = 0, s = 16; e < 4; ++e, s /= 2) slots.of[e] = max_clusters(s);
+    slots.of[4] = sms_;  // one block an SM (the kernels' launch bounds and shared memory)
+    return balanced_plan(w, slots);
   }
 
   /// Blocks an agent (plan_), and the launches (groups_: one a cluster size, largest first). Without
   /// clusters (before sm_90) one block an agent; else, unless forced (the constructor's argument,
-  /// GMAPP_CUDA_BLOCKS_PER_AGENT, or GMAPP_CUDA_BLOCKS_PLAN=b0,b1,... one an agent), balanced_plan.
+  /// GMAPP_CUDA_BLOCKS_PER_AGENT, or GMAPP_CUDA_BLOCKS_PLAN=b0,b1,... one an agent), automatic_plan.
   void plan_blocks(const std::vector<RolloutAgent>& agents) {
     plan_.assign(static_cast<std::size_t>(n_), 1);
     if (cc_major_ >= 9) {
@@ -812,7 +752,7 @@ class Rollouts final : public CudaRollouts {
       } else if (forced > 0) {
         plan_.assign(plan_.size(), forced);
       } else {
-        plan_ = balanced_plan(agents);
+        plan_ = automatic_plan(agents);
       }
     } else if (forced_ > 1) {
       throw Error("CUDA rollouts: thread-block clusters need compute capability 9.0 or newer");

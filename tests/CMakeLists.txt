@@ -8,6 +8,7 @@ add_executable(gmapp_tests
   heuristics/test_heuristics.cpp
   exec/test_force_engine.cpp
   exec/test_worker_pool.cpp
+  exec/test_cluster_plan.cpp
   planner/test_planner.cpp
   planner/test_realtime.cpp
   eval/test_eval.cpp
