@@ -1,4 +1,4 @@
-// The whole planning cycle's rollouts in one launch: for every agent, N_k steps of the force over
+// The whole planning cycle's rollouts in one launch per cluster size: for every agent, N_k steps of the force over
 // the grid cells within its cutoff, the attractor, the point-mass integration and the four costs.
 // One agent per thread-block cluster (sm_90) or per block: the blocks of a cluster share the agent's
 // spheres and push their partial sums into each other's distributed shared memory, so a step needs
@@ -30,7 +30,7 @@ constexpr int kMaxRanks = 16;     // blocks an agent at most (a cluster of 16: n
 
 /// A block's shared memory besides the lists, in the dynamic allocation after them: one copy for
 /// the kernel (declared __shared__ in agent_rollout, each heuristic's instantiation would have its
-/// own, seven copies of ~7 KB taken from the L1 carve-out).
+/// own, seven copies of ~7-13 KB taken from the L1 carve-out).
 template <int kThreads>
 struct StepShared {
   GridTile<kThreads> tile;
@@ -88,7 +88,7 @@ struct Cluster {
   __device__ static void init(std::uint64_t*) {}
   __device__ static void publish_init() {}
   __device__ static void expect(std::uint64_t*, unsigned) {}
-  __device__ static void wait(std::uint64_t*, unsigned) { __syncthreads(); }
+  __device__ static void wait(std::uint64_t*, unsigned) { __syncwarp(); }  // warp 0 alone waits; one block: its own push
 #endif
 };
 
@@ -557,6 +557,7 @@ class Rollouts final : public CudaRollouts {
   void set_world(const world::DeviceSnapshotPtr& snapshot) override { world_.set(snapshot, stream_); }
   void set_agents(const std::vector<RolloutAgent>& agents, const RolloutSpec& spec) override {
     if (agents.empty() || spec.steps < 1) throw Error("CUDA rollouts: no agents or no steps");
+    std::vector<int> plan = plan_blocks(agents);  // before any state changes: it may throw
     n_ = static_cast<int>(agents.size());
     spec_ = spec;
     // Classes of agents with bitwise equal gains and inertia: one rotor trajectory each.
@@ -575,7 +576,9 @@ class Rollouts final : public CudaRollouts {
     halves_h_.reserve(halves);
     halves_d_.reserve(halves);
     agents_d_.reserve(agents.size());
-    GMAPP_CUDA(cudaMemcpy(agents_d_.p, with_class.data(), agents.size() * sizeof(RolloutAgent), cudaMemcpyHostToDevice));
+    // On the rollouts' stream, which the launches follow (a plain cudaMemcpy goes on the legacy
+    // stream, which a non-blocking stream does not wait for; a pageable source is staged at once).
+    GMAPP_CUDA(cudaMemcpyAsync(agents_d_.p, with_class.data(), agents.size() * sizeof(RolloutAgent), cudaMemcpyHostToDevice, stream_));
     const std::size_t samples = agents.size() * static_cast<std::size_t>(spec.steps);
     poses_d_.reserve(samples);
     twists_d_.reserve(samples);
@@ -588,7 +591,7 @@ class Rollouts final : public CudaRollouts {
     error_d_.reserve(1);
     if (profile_) profile_d_.reserve(kProfileAt(n_, n_));
     error_h_.reserve(1);
-    plan_blocks(with_class);
+    commit_plan(std::move(plan));
   }
   const std::vector<int>& blocks_per_agent() const override { return plan_; }
 
@@ -723,56 +726,63 @@ class Rollouts final : public CudaRollouts {
   /// Blocks an agent (plan_), and the launches (groups_: one a cluster size, largest first). Without
   /// clusters (before sm_90) one block an agent; else, unless forced (the constructor's argument,
   /// GMAPP_CUDA_BLOCKS_PER_AGENT, or GMAPP_CUDA_BLOCKS_PLAN=b0,b1,... one an agent), automatic_plan.
-  void plan_blocks(const std::vector<RolloutAgent>& agents) {
-    plan_.assign(static_cast<std::size_t>(n_), 1);
-    if (cc_major_ >= 9) {
-      int forced = forced_;
-      if (forced == 0) {
-        if (const char* e = std::getenv("GMAPP_CUDA_BLOCKS_PER_AGENT")) {
-          forced = std::atoi(e);
-          if (forced != 0 && !valid_blocks(forced))
-            throw Error("GMAPP_CUDA_BLOCKS_PER_AGENT must be 0 (automatic), 1, 2, 4, 8 or 16");
-        }
-      }
-      if (const char* e = std::getenv("GMAPP_CUDA_BLOCKS_PLAN"); e && forced == 0) {
-        std::vector<int> v;
-        const std::string list = e;
-        bool ok = !list.empty() && list.back() != ',';
-        for (std::size_t at = 0; ok && at < list.size();) {
-          std::size_t comma = list.find(',', at);
-          if (comma == std::string::npos) comma = list.size();
-          const std::string item = list.substr(at, comma - at);
-          ok = item == "1" || item == "2" || item == "4" || item == "8" || item == "16";
-          if (ok) v.push_back(std::stoi(item));
-          at = comma + 1;
-        }
-        if (!ok || v.size() != plan_.size())
-          throw Error("GMAPP_CUDA_BLOCKS_PLAN must list " + std::to_string(n_) + " block counts (1, 2, 4, 8 or 16), one an agent, comma-separated");
-        plan_ = v;
-      } else if (forced > 0) {
-        plan_.assign(plan_.size(), forced);
-      } else {
-        plan_ = automatic_plan(agents);
-      }
-    } else if (forced_ > 1) {
-      throw Error("CUDA rollouts: thread-block clusters need compute capability 9.0 or newer");
+  /// "1", "2", "4", "8" or "16" as a number, else 0.
+  static int blocks_of(const std::string& s) {
+    return s == "1" ? 1 : s == "2" ? 2 : s == "4" ? 4 : s == "8" ? 8 : s == "16" ? 16 : 0;
+  }
+  std::vector<int> plan_blocks(const std::vector<RolloutAgent>& agents) const {
+    const std::size_t n = agents.size();
+    // The variables are checked on every card (a bad value is an error, not the automatic plan),
+    // and may not both be set (one would be dropped and the numbers labelled with it).
+    int forced = forced_;
+    const char* per_agent = std::getenv("GMAPP_CUDA_BLOCKS_PER_AGENT");
+    if (per_agent && std::string(per_agent) != "0") {
+      forced = blocks_of(per_agent);
+      if (forced == 0) throw Error("GMAPP_CUDA_BLOCKS_PER_AGENT must be 0 (automatic), 1, 2, 4, 8 or 16");
     }
+    std::vector<int> listed;
+    if (const char* e = std::getenv("GMAPP_CUDA_BLOCKS_PLAN")) {
+      const std::string list = e;
+      bool ok = !list.empty() && list.back() != ',';
+      for (std::size_t at = 0; ok && at < list.size();) {
+        std::size_t comma = list.find(',', at);
+        if (comma == std::string::npos) comma = list.size();
+        const int b = blocks_of(list.substr(at, comma - at));
+        ok = b > 0;
+        listed.push_back(b);
+        at = comma + 1;
+      }
+      if (!ok || listed.size() != n)
+        throw Error("GMAPP_CUDA_BLOCKS_PLAN must list " + std::to_string(n) + " block counts (1, 2, 4, 8 or 16), one an agent, comma-separated");
+      if (forced > 0) throw Error("GMAPP_CUDA_BLOCKS_PLAN and GMAPP_CUDA_BLOCKS_PER_AGENT (or a forced count) exclude each other");
+    }
+    std::vector<int> plan(n, 1);
+    if (!listed.empty())
+      plan = listed;
+    else if (forced > 0)
+      plan.assign(n, forced);
+    else if (cc_major_ >= 9)
+      plan = automatic_plan(agents);
+    if (cc_major_ < 9 && *std::max_element(plan.begin(), plan.end()) > 1)
+      throw Error("CUDA rollouts: thread-block clusters need compute capability 9.0 or newer");
+    return plan;
+  }
+  /// Makes `plan` the launches' (plan_, groups_, the agent order on the device, the side streams).
+  void commit_plan(std::vector<int> plan) {
     // The launches: agents grouped by cluster size, the largest first (placed while the chip is free).
     std::vector<int> order;
-    groups_.clear();
+    std::vector<Group> groups;
     for (int b = 16; b >= 1; b /= 2) {
       Group g{b, static_cast<int>(order.size()), 0};
-      for (int i = 0; i < n_; ++i)
-        if (plan_[static_cast<std::size_t>(i)] == b) {
-          order.push_back(i);
+      for (std::size_t i = 0; i < plan.size(); ++i)
+        if (plan[i] == b) {
+          order.push_back(static_cast<int>(i));
           ++g.agents;
         }
-      if (g.agents > 0) groups_.push_back(g);
+      if (g.agents > 0) groups.push_back(g);
     }
-    order_d_.reserve(order.size());
-    GMAPP_CUDA(cudaMemcpy(order_d_.p, order.data(), order.size() * sizeof(int), cudaMemcpyHostToDevice));
     if (!fork_) GMAPP_CUDA(cudaEventCreateWithFlags(&fork_, cudaEventDisableTiming));
-    while (side_.size() + 1 < groups_.size()) {
+    while (side_.size() + 1 < groups.size()) {
       cudaStream_t st = nullptr;
       GMAPP_CUDA(cudaStreamCreateWithFlags(&st, cudaStreamNonBlocking));
       side_.push_back(st);
@@ -780,6 +790,12 @@ class Rollouts final : public CudaRollouts {
       GMAPP_CUDA(cudaEventCreateWithFlags(&e, cudaEventDisableTiming));
       join_.push_back(e);
     }
+    order_d_.reserve(order.size());
+    // On the rollouts' stream, which every launch follows (a pageable source is staged before the
+    // call returns, so the vector may go).
+    GMAPP_CUDA(cudaMemcpyAsync(order_d_.p, order.data(), order.size() * sizeof(int), cudaMemcpyHostToDevice, stream_));
+    plan_ = std::move(plan);
+    groups_ = std::move(groups);
   }
 
   // GMAPP_CUDA_PROFILE=1: where agent 0's steps go, the slowest agent, the SM clock and the

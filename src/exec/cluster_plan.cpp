@@ -1,5 +1,7 @@
 #include "cluster_plan.hpp"
 
+#include "gmapp/core/error.hpp"
+
 #include <algorithm>
 #include <cstddef>
 
@@ -16,6 +18,8 @@ bool one_wave(const std::vector<int>& plan, const ClusterSlots& slots) {
 
 std::vector<int> balanced_plan(const std::vector<double>& work, const ClusterSlots& slots) {
   const std::size_t n = work.size();
+  for (double w : work)
+    if (!(w > 0.0 && w < 1e300)) throw Error("CUDA rollouts: an agent's sphere work must be finite and positive (its reach?)");
   std::vector<int> plan(n, 1), p(n);
   if (static_cast<int>(n) > slots.of[4]) return plan;
   const int cap = slots.of[0] > 0 ? 16 : 8;

@@ -18,7 +18,8 @@ struct ClusterSlots {
 /// smaller ones, which a count of SMs alone would miss).
 bool one_wave(const std::vector<int>& plan, const ClusterSlots& slots);
 
-/// The blocks of each agent, from work[i] > 0 (the agent's sphere work a step, in any unit).
+/// The blocks of each agent, from work[i] > 0 (the agent's sphere work a step, in any unit; an
+/// Error for a work that is not finite and positive).
 /// First the least τ such that every work[i] / blocks[i] ≤ τ, blocks a power of two up to 16 (8
 /// where slots.of[0] is 0), and the plan runs in one wave; then what is left goes to the agents of
 /// the most work a block, a tier of equal work (within 10 %) at a time, doubling, while a tier's

@@ -43,7 +43,7 @@ struct RolloutSpec {
 };
 
 /// Whole rollouts on the GPU: N_k steps of force, attractor, integration and costs for all agents
-/// in one launch. Outputs are laid out agent-major (agent a, sample k at a·steps + k).
+/// in one launch per cluster size (blocks an agent). Outputs are laid out agent-major (agent a, sample k at a·steps + k).
 class CudaRollouts {
  public:
   virtual ~CudaRollouts() = default;

@@ -3,10 +3,13 @@
 // for the 384-thread kernel, 2026-12-13: 7, 15 and 30 clusters of 16, 8 and 4 blocks).
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
 #include <numeric>
 #include <vector>
 
 #include "cluster_plan.hpp"
+#include "gmapp/core/error.hpp"
 
 namespace {
 using gmapp::exec::detail::balanced_plan;
@@ -69,6 +72,11 @@ TEST(ClusterPlan, EqualAgentsGetEqualBlocks) {
   // More agents than SMs: one block each (a second wave cannot be avoided).
   EXPECT_EQ(balanced_plan(std::vector<double>(200, 1.0), h100()), std::vector<int>(200, 1));
   EXPECT_TRUE(balanced_plan({}, h100()).empty());
+}
+
+TEST(ClusterPlan, BadWorkIsAnError) {
+  for (const double bad : {0.0, -1.0, std::nan(""), std::numeric_limits<double>::infinity()})
+    EXPECT_THROW(balanced_plan({1.0, bad}, h100()), gmapp::Error) << bad;
 }
 
 // Without non-portable clusters (no slots of 16) no agent gets more than 8 blocks; and a light

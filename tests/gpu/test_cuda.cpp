@@ -413,8 +413,8 @@ planner::Rollouts gpu_rollouts_with(const KernelShape& k, const std::vector<plan
 // where the force is continuous) when the walk took the box around the agent and the lists the
 // box, larger by the skin, around where they were gathered. GMAPP_CUDA_WALK_RANKS makes ranks
 // walk every step. A walk over the gather's box visits a thread's spheres in its list's order,
-// so in the IEEE build the rollouts are the same bits whichever ranks walk, for clusters of 2 and
-// 8 blocks and every block size; the fast build (contraction may round the two paths'
+// so in the IEEE build the rollouts are the same bits whichever ranks walk, for clusters of 2, 8
+// and 16 blocks and every block size; the fast build (contraction may round the two paths'
 // arithmetic differently) is checked step by step against the CPU as above.
 TEST(Gpu, RolloutBlocksMixingListsAndGridWalksCountEverySphereOnce) {
   GMAPP_NEED_GPU();
@@ -467,8 +467,8 @@ TEST(Gpu, RolloutRotorsAreTheCpuPlannersBitForBit) {
       s.pose = Motorf(Rotor<float>::from_rotation_vector({0.3f, -0.2f, 0.9f}), scene.start.translation);
       s.twist = Twist<float>({0.0f, 0.0f, 0.1f}, {0.1f, 0.3f, 0.0f});
       const planner::Rollouts rc = cpu.plan(s, scene.goal).rollouts;
-      // 384 threads: 12 warps, the one block size whose warps are not a power of two (summed over
-      // all 32 lanes where there is no cluster: "1").
+      // 384 threads: 12 warps, the one block size whose warps are not a power of two (also with one
+      // block an agent: "1"); 16 blocks: a non-portable cluster.
       for (const KernelShape& k : {KernelShape{"0", "512", "0"}, KernelShape{"1", "512", "0"}, KernelShape{"2", "512", "0"},
                                    KernelShape{"4", "256", "0"}, KernelShape{"0", "256", "0"}, KernelShape{"0", "512", "1"},
                                    KernelShape{"0", "384", "0"}, KernelShape{"1", "384", "0"}, KernelShape{"16", "384", "0"}}) {
@@ -508,13 +508,17 @@ TEST(Gpu, RolloutAgentsOfMixedClusterSizesStepLikeTheCpu) {
     }
     ASSERT_EQ(m.poses.size(), uniform.poses.size());
     const std::size_t steps = uniform.poses.size() / agents.size();
-    std::size_t differ = 0, moved = 0;
-    for (std::size_t a = 0; a < agents.size(); a += 2)
+    std::size_t differ = 0, moved = 0, odd_differ = 0;
+    for (std::size_t a = 0; a < agents.size(); ++a)
       for (std::size_t k = 0; k < steps; ++k) {
         const std::size_t i = a * steps + k;
-        differ += std::memcmp(&uniform.poses[i], &m.poses[i], sizeof(Motorf)) != 0 ||
-                  std::memcmp(&uniform.clearance[i], &m.clearance[i], sizeof(float)) != 0;
+        const bool d = std::memcmp(&uniform.poses[i], &m.poses[i], sizeof(Motorf)) != 0 ||
+                       std::memcmp(&uniform.clearance[i], &m.clearance[i], sizeof(float)) != 0;
+        (a % 2 == 0 ? differ : odd_differ) += d;
       }
+    // Another cluster size partitions an agent's spheres differently, so its float sums round
+    // differently somewhere: were the plan not applied, nothing would differ.
+    EXPECT_GT(odd_differ, 0u) << scene << ": the agents given other cluster sizes are the uniform plan's bits (plan not applied?)";
     for (std::size_t a = 0; a < agents.size(); ++a)
       moved += norm(m.pose(static_cast<int>(a), static_cast<int>(steps) - 1).translation - m.pose(static_cast<int>(a), 0).translation) > 1e-3f;
     EXPECT_EQ(differ, 0u) << scene << ": samples of the 8-block agents that differ from the uniform plan's";
@@ -535,7 +539,8 @@ TEST(Gpu, RolloutAgentsOfMixedClusterSizesStepLikeTheCpu) {
 TEST(Gpu, RolloutTuningVariablesAreChecked) {
   GMAPP_NEED_GPU();
   for (const auto& [var, bad] : {std::pair{"GMAPP_CUDA_SKIN", "-1"}, std::pair{"GMAPP_CUDA_THREADS", "1024"},
-                                 std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "32"}, std::pair{"GMAPP_CUDA_FAST", "yes"}, std::pair{"GMAPP_CUDA_WALK_RANKS", "0x10000"},
+                                 std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "32"}, std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16x"},
+                                 std::pair{"GMAPP_CUDA_FAST", "yes"}, std::pair{"GMAPP_CUDA_WALK_RANKS", "0x10000"},
                                  std::pair{"GMAPP_CUDA_BLOCKS_PLAN", "8,8"}, std::pair{"GMAPP_CUDA_BLOCKS_PLAN", "8,8,8,8,8,8,8,8,8,8,8,8,8,8,8,3"},
                                  std::pair{"GMAPP_CUDA_BLOCKS_PLAN", "8,8,8,8,8,8,8,8,8,8,8,8,8,8,8,8,"}, std::pair{"GMAPP_CUDA_ABLATE", "32"},
                                  std::pair{"GMAPP_CUDA_EXCHANGE", "pull"}}) {
@@ -546,6 +551,14 @@ TEST(Gpu, RolloutTuningVariablesAreChecked) {
     } catch (const Error& e) {
       EXPECT_NE(std::string(e.what()).find(var), std::string::npos) << e.what();
     }
+  }
+  // A plan and a count for every agent exclude each other: one would be dropped silently.
+  ScopedEnv plan("GMAPP_CUDA_BLOCKS_PLAN", "8,8,8,8,8,8,8,8,8,8,8,8,8,8,8,8"), blocks("GMAPP_CUDA_BLOCKS_PER_AGENT", "4");
+  try {
+    planner::Planner gpu(planner::multi_ensemble(), planner::PlannerSettings{}, cuda);
+    ADD_FAILURE() << "GMAPP_CUDA_BLOCKS_PLAN with GMAPP_CUDA_BLOCKS_PER_AGENT was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("exclude"), std::string::npos) << e.what();
   }
 }
 
