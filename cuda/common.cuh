@@ -336,21 +336,40 @@ __device__ __noinline__ std::uint32_t grid_tile_scan(const DeviceWorldView& w, w
 
 /// The sphere index of element k (< the tile's total) of a scanned tile of n_rows rows: the row
 /// holding it is the last whose offset is <= k.
+/// A fixed number of steps (binary lifting, no data-dependent loop), so that two searches of one
+/// thread can overlap (grid_gather): the largest lo < n_rows with offset[lo] <= k (offset[0] = 0).
 template <int kThreads>
 __device__ __forceinline__ std::uint32_t grid_tile_sphere(const GridTile<kThreads>& tile, int n_rows, std::uint32_t k) {
-  int lo = 0, hi = n_rows;  // offset[lo] <= k < offset[hi]
-  while (hi - lo > 1) {
-    const int mid = (lo + hi) >> 1;
-    if (tile.offset[mid] <= k) lo = mid; else hi = mid;
+  constexpr int kTop = kThreads > 256 ? 256 : kThreads > 128 ? 128 : 64;  // steps kTop..1 reach 2·kTop − 1 >= kThreads − 1
+  static_assert(2 * kTop - 1 >= kThreads - 1, "the search must reach every row of a tile");
+  int lo = 0;
+#pragma unroll
+  for (int step = kTop; step > 0; step >>= 1) {
+    const int mid = lo + step;
+    if (mid < n_rows && tile.offset[mid] <= k) lo = mid;
   }
   return tile.begin[lo] + (k - tile.offset[lo]);
 }
 
+/// How a tile's spheres are dealt to the blocks of a cluster: in chunks of 32 consecutive ones
+/// (a warp's worth, which the sorted order keeps close together in space, so a warp's lanes tend to
+/// agree on whether their spheres are within reach), the chunks round-robin over the ranks and,
+/// within a block, over its warps. Element k of a tile goes to rank (k / 32) mod n_ranks. Thread
+/// tid of block `rank` takes elements tile_first + m · n_ranks · kThreads, m = 0, 1, ...
+/// Dealt in chunks of kThreads (rank k / kThreads mod n_ranks), as before 2026-12-13, a block got
+/// rows next to each other: the blocks whose rows crossed the agent's reach did the work while the
+/// others waited (profile, 100k: up to ~1k cycles a step of the slowest agents' waiting).
+constexpr unsigned kChunk = 32;
+template <int kThreads>
+__device__ __forceinline__ std::uint32_t tile_first(unsigned rank, unsigned n_ranks) {
+  const unsigned warp = threadIdx.x / kChunk, lane = threadIdx.x % kChunk;
+  return (warp * n_ranks + rank) * kChunk + lane;
+}
+
 /// The block's share of one query over the grid runs within `radius` of `centre` (centre
 /// distance; the agent at a.p must be within radius − reach − r_a − max_radius of it): rows are
-/// taken a tile of kThreads at a time (grid_tile_scan), and threads rank·kThreads + tid, stepping by
-/// n_ranks·kThreads, visit the spheres. So a block of a cluster of n_ranks blocks (rank) takes every
-/// n_ranks-th sphere. The partition is a function of (centre, radius) alone: a block walking with
+/// taken a tile of kThreads at a time (grid_tile_scan), and the spheres are dealt to the ranks'
+/// threads as tile_first says. The partition is a function of (centre, radius) alone: a block walking with
 /// the centre and radius another block gathered its list with (grid_gather) takes the same spheres
 /// that block's partition gives it, so blocks of one cluster may mix the two.
 template <class H, int kThreads>
@@ -362,7 +381,7 @@ __device__ void grid_walk(const AgentView<float>& a, float reach, const Vec3<flo
     const std::uint32_t total = grid_tile_scan<kThreads>(w, box, centre, base, rows, tile);
     const int n_rows = rows - base < kThreads ? rows - base : kThreads;
 #pragma unroll 2
-    for (std::uint32_t k = rank * kThreads + threadIdx.x; k < total; k += n_ranks * kThreads)
+    for (std::uint32_t k = tile_first<kThreads>(rank, n_ranks); k < total; k += n_ranks * kThreads)
       visit_sphere<H>(a, reach, w, grid_tile_sphere<kThreads>(tile, n_rows, k), t);
     __syncthreads();  // the tile is reused
   }
@@ -372,7 +391,7 @@ __device__ void grid_walk(const AgentView<float>& a, float reach, const Vec3<flo
 constexpr float kListFar = 1.0e18f;
 
 /// Gathers the block's share of the spheres within `radius` of p (the same partition of the runs as
-/// grid_walk: element k goes to rank k / kThreads mod n_ranks) into shared memory, thread-major:
+/// grid_walk: element k goes to rank (k / kChunk) mod n_ranks, tile_first) into shared memory, thread-major:
 /// thread tid's j-th sphere at list[j·kThreads + tid], padded with far spheres. Returns the number of
 /// entries a thread has (uniform in the block), or -1 when more than cap_iters would be needed.
 /// extra_list, where not null, gets extra(i, sphere) beside each sphere (list_extra). Out of line:
@@ -387,7 +406,9 @@ __device__ __noinline__ int grid_gather(Vec3<float> p, float radius, const Devic
   const int rows = w.n == 0 ? 0 : box.rows();
   const int tid = threadIdx.x;
   int iters = 0;
-  const std::uint32_t stride = n_ranks * kThreads, first = rank * kThreads;
+  // The rank's first element is rank · kChunk (warp 0, lane 0): the block takes tile_iters
+  // entries a thread where that one is below the total (tile_first).
+  const std::uint32_t stride = n_ranks * kThreads, first = rank * kChunk, mine = tile_first<kThreads>(rank, n_ranks);
   for (int base = 0; base < rows; base += kThreads) {
     const std::uint32_t total = grid_tile_scan<kThreads>(w, box, p, base, rows, tile);
     const int n_rows = rows - base < kThreads ? rows - base : kThreads;
@@ -396,16 +417,28 @@ __device__ __noinline__ int grid_gather(Vec3<float> p, float radius, const Devic
       __syncthreads();
       return -1;
     }
-    for (int m = 0; m < tile_iters; ++m) {
-      const std::uint32_t k = first + tid + static_cast<std::uint32_t>(m) * stride;
-      float4 c = make_float4(kListFar, kListFar, kListFar, 0.0f), d = make_float4(0.0f, 0.0f, 0.0f, 0.0f);
-      if (k < total) {
-        const std::uint32_t i = grid_tile_sphere<kThreads>(tile, n_rows, k);
-        c = __ldg(&w.s[i]);
-        if (extra_list) d = extra(i, c);
+    // Two entries a trip, each stage of both before the next (row search, sphere load, extra,
+    // stores): their latencies overlap. The list stores come last: the compiler cannot move the
+    // next entry's tile reads above them (both are shared memory).
+    for (int m = 0; m < tile_iters; m += 2) {
+      const bool two = m + 1 < tile_iters;
+      const std::uint32_t k0 = mine + static_cast<std::uint32_t>(m) * stride, k1 = k0 + stride;
+      const bool in0 = k0 < total, in1 = two && k1 < total;
+      const std::uint32_t i0 = in0 ? grid_tile_sphere<kThreads>(tile, n_rows, k0) : 0u;
+      const std::uint32_t i1 = in1 ? grid_tile_sphere<kThreads>(tile, n_rows, k1) : 0u;
+      const float4 far = make_float4(kListFar, kListFar, kListFar, 0.0f), zero = make_float4(0.0f, 0.0f, 0.0f, 0.0f);
+      const float4 c0 = in0 ? __ldg(&w.s[i0]) : far, c1 = in1 ? __ldg(&w.s[i1]) : far;
+      float4 d0 = zero, d1 = zero;
+      if (extra_list) {
+        if (in0) d0 = extra(i0, c0);
+        if (in1) d1 = extra(i1, c1);
       }
-      list[(iters + m) * kThreads + tid] = c;
-      if (extra_list) extra_list[(iters + m) * kThreads + tid] = d;
+      list[(iters + m) * kThreads + tid] = c0;
+      if (extra_list) extra_list[(iters + m) * kThreads + tid] = d0;
+      if (two) {
+        list[(iters + m + 1) * kThreads + tid] = c1;
+        if (extra_list) extra_list[(iters + m + 1) * kThreads + tid] = d1;
+      }
     }
     iters += tile_iters;
     __syncthreads();  // the tile is reused

@@ -363,26 +363,36 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
             Cluster::wait(&inbox_full[k & 1], static_cast<unsigned>(k >> 1) & 1u);  // the (k/2)-th phase of this parity's barrier
         }
         if constexpr (kProfile) c3 = clock64();
-        // With a cluster, the n block partials, lane l holding partial l mod n, so that every
-        // group of n lanes holds all of them in the same places; then a butterfly of log2(n)
-        // levels within the groups: every lane ends with the same bits (the sum tree of a 32-lane
-        // butterfly over the n partials, without its levels that only add zeros). With one block
-        // an agent, its partial.
+        // With a cluster, the n block partials from this block's inbox, every lane of warp 0 all of
+        // them (broadcast reads), summed by a fixed pairwise tree in registers: every block gets the
+        // same bits. Levels at or above n add zeros (slots r >= n are zero). A butterfly of shuffles
+        // over lanes holding one partial each had put log2(n) shuffle round trips on the step's chain.
+        // With one block an agent, its partial.
         double fx = b.x, fy = b.y, fz = b.z;
         float min_c = b.w;
         if constexpr (kCluster) {
-          const unsigned mine = static_cast<unsigned>(lane) & (n_ranks - 1u);  // clusters are of 2, 4, 8 or 16 blocks
-          const float4 v = (ablate & kAblateExchange) ? (mine == 0u ? b : make_float4(0.0f, 0.0f, 0.0f, kInf)) : sh.inbox[k & 1][mine];
-          fx = v.x;
-          fy = v.y;
-          fz = v.z;
-          min_c = v.w;
-          for (unsigned o = n_ranks >> 1; o > 0u; o >>= 1) {
-            fx += __shfl_xor_sync(0xffffffffu, fx, static_cast<int>(o));
-            fy += __shfl_xor_sync(0xffffffffu, fy, static_cast<int>(o));
-            fz += __shfl_xor_sync(0xffffffffu, fz, static_cast<int>(o));
-            min_c = fminf(min_c, __shfl_xor_sync(0xffffffffu, min_c, static_cast<int>(o)));
+          float4 v[kMaxRanks];
+#pragma unroll
+          for (int r = 0; r < kMaxRanks; ++r) {
+            const bool in = static_cast<unsigned>(r) < n_ranks && !((ablate & kAblateExchange) && r > 0);
+            v[r] = in ? ((ablate & kAblateExchange) ? b : sh.inbox[k & 1][r]) : make_float4(0.0f, 0.0f, 0.0f, kInf);
           }
+#pragma unroll
+          for (int o = 1; o < kMaxRanks; o <<= 1) {
+            if (static_cast<unsigned>(o) < n_ranks) {
+#pragma unroll
+              for (int r = 0; r + o < kMaxRanks; r += 2 * o) {
+                v[r].x += v[r + o].x;
+                v[r].y += v[r + o].y;
+                v[r].z += v[r + o].z;
+                v[r].w = fminf(v[r].w, v[r + o].w);
+              }
+            }
+          }
+          fx = v[0].x;
+          fy = v[0].y;
+          fz = v[0].z;
+          min_c = v[0].w;
         }
         clip_force(fx, fy, fz, q.f_max);
         if constexpr (kProfile) c4 = clock64();

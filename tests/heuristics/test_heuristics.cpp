@@ -172,6 +172,32 @@ TEST(CircularFields, RepulsionGainAddsTheApfTerm) {
   }
 }
 
+// With k_r = 0 with_repulsion returns k_f·cf without evaluating the APF term. Added into a sum
+// that starts at +0 (as every backend's does), that gives the bits of k_f·cf + k_r·apf, also where
+// a component of cf is a zero of either sign and for spheres in contact (d_O clamped to ε).
+TEST(CircularFields, NoRepulsionGainSkipsTheApfTermWithTheSameBits) {
+  const HeuristicParams k = heuristic_info(HeuristicId::random).defaults;
+  const AgentView<float> a = make_agent_view<float>(Vec3<float>(0.01f, -0.15f, 0.02f), Vec3<float>(0.1f, 1.0f, 0.0f),
+                                                    Vec3<float>(0.0f, 2.0f, 0.0f), k.k_f, k.r_d, k.r_a, k.eps, 7u, 0.0f);
+  ASSERT_EQ(a.k_r, 0.0f);
+  Vec3<float> skipped, full;
+  int contact = 0;
+  for (int i = 0; i < 500; ++i) {
+    SphereView<float> s;
+    s.c = a.p + Vec3<float>(std::sin(1.7f * i), std::cos(2.3f * i), std::sin(0.9f * i + 1.0f)) * (0.0006f * i);
+    s.r = 0.02f;
+    const PairGeometry<float> g = pair_geometry(a, s);
+    contact += g.d_o == a.eps;
+    const float zeros[3] = {0.0f, -0.0f, 1.0f};
+    const Vec3<float> cf = i % 4 == 0 ? Vec3<float>(zeros[i % 3], zeros[(i + 1) % 3], -0.0f)
+                                      : Vec3<float>(std::cos(0.3f * i), -std::sin(0.7f * i), 1e-30f * i);
+    skipped += with_repulsion(a, g, cf);
+    full += cf * a.k_f + apf_term(a, g) * a.k_r;
+    ASSERT_EQ(std::memcmp(&skipped, &full, sizeof skipped), 0) << "sphere " << i;
+  }
+  EXPECT_GT(contact, 0);
+}
+
 TEST(CircularFields, ObstacleCurrentPointsAwayFromTheNeighbour) {
   world::SphereWorld w;
   w.add(0, 0, 0, 0.02f);

@@ -150,9 +150,15 @@ GMAPP_HD GMAPP_INLINE Vec3<T> apf_term(const AgentView<T>& a, const PairGeometry
   return g.n * (-mag);
 }
 
-/// A circular-field force with the framework's repulsion: k_f·cf + k_r·apf.
+/// A circular-field force with the framework's repulsion: k_f·cf + k_r·apf. With scalars and
+/// k_r = 0 (every agent of the MULTI ensemble) the APF term is not evaluated: it is finite (d_O >= ε),
+/// so k_r·apf is a zero and adding it changes no bit of a sum (a zero of either sign added to a
+/// non-zero leaves it; a sum of forces starting at +0 is never −0, so −0 and +0 add the same).
 template <class T>
 GMAPP_HD GMAPP_INLINE Vec3<T> with_repulsion(const AgentView<T>& a, const PairGeometry<T>& g, const Vec3<T>& cf) {
+  if constexpr (std::is_floating_point_v<T>) {
+    if (a.k_r == T(0)) return cf * a.k_f;
+  }
   return cf * a.k_f + apf_term(a, g) * a.k_r;
 }
 
