@@ -104,6 +104,46 @@ TEST(Grid, ContributorsAreExactlyTheBruteForceOnes) {
   }
 }
 
+// The clearance is one function for every float backend (float, and double within 1 mm of
+// contact): the scalar loop and the SSE2 loop give the same minimum distance, to the bit, for
+// agents far from, near and inside the spheres. The AVX2 and AVX-512 loops are compiled with FMA,
+// which GCC contracts into ‖d‖'s sum of squares (C++ has no ISO default of -ffp-contract=off):
+// they agree within a few ulp of ‖d‖.
+TEST(MinDistance, ScalarAndSimdLoopsAgree) {
+  const world::SphereWorld w = test::random_world(3000, 17);
+  const auto snap = world::make_snapshot(w);
+  std::vector<AgentQuery> qs = test::random_queries(HeuristicId::apf, 40, 9);
+  std::mt19937 rng(12);
+  std::uniform_int_distribution<std::uint32_t> pick(0, static_cast<std::uint32_t>(w.size() - 1));
+  int k = 0;
+  for (float gap : {-4e-4f, -2e-5f, 3e-6f, 5e-4f, 9e-4f, 1.1e-3f, 4e-3f, 0.05f}) {
+    for (int j = 0; j < 5; ++j, ++k) {
+      const std::uint32_t i = pick(rng);
+      const Vec3<float> c(w.x()[i], w.y()[i], w.z()[i]);
+      const Vec3<float> dir = normalize_or_zero(Vec3<float>(std::sin(1.3f * k), std::cos(0.7f * k), 0.4f), 1e-6f);
+      AgentQuery q = qs[static_cast<std::size_t>(k) % qs.size()];
+      q.pose = Motorf::from_translation(c + dir * (w.r()[i] + q.params.r_a + gap));
+      qs.push_back(q);
+    }
+  }
+  ForceEngine scalar(cpu_scalar);
+  scalar.set_world(snap);
+  int near = 0;
+  for (const AgentQuery& q : qs) near += std::fabs(scalar.reduce_one(q).min_distance) < 1e-3f;
+  EXPECT_GT(near, 10);
+  for (SimdTarget t : simd_targets_available()) {
+    ForceEngine simd(cpu_simd.with_simd(t));
+    simd.set_world(snap);
+    for (std::size_t n = 0; n < qs.size(); ++n) {
+      const float a = simd.reduce_one(qs[n]).min_distance, b = scalar.reduce_one(qs[n]).min_distance;
+      if (t == SimdTarget::sse2)
+        EXPECT_EQ(a, b) << to_string(t) << " query " << n;
+      else
+        EXPECT_NEAR(a, b, 1e-6f) << to_string(t) << " query " << n;
+    }
+  }
+}
+
 TEST(Determinism, ThreadCountDoesNotChangeTheBits) {
   const auto snap = world::make_snapshot(test::random_world(70000, 21));
   const std::vector<AgentQuery> qs = test::random_queries(HeuristicId::mfi, 11, 3);

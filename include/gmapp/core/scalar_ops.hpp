@@ -53,10 +53,16 @@ struct ScalarOps<float> : detail::ScalarOpsBase<float> {
 #else
   GMAPP_INLINE static float sqrt(float x) { return std::sqrt(x); }
 #endif
-  /// ‖d‖ − (r_a + r), the signed surface distance. Near contact it is a small difference of large
-  /// numbers, and float loses it (1 ulp of ‖d‖ is a 1e-4 relative error at 20 µm clearance, and the
-  /// 1/d_O² fields amplify it), so it is evaluated in double and rounded once.
-  GMAPP_HD GMAPP_INLINE static float clearance(float dx, float dy, float dz, float /*dist*/, float r_a, float r) {
+  /// ‖d‖ − (r_a + r), the signed surface distance, from dist = ‖d‖ in float. Near contact it is a
+  /// small difference of large numbers, and float loses it (1 ulp of ‖d‖ is a 1e-4 relative error
+  /// at 20 µm clearance, and the 1/d_O² fields amplify it), so where the float value is within 1 mm
+  /// of contact it is evaluated again in double and rounded once. The SIMD loop's clearance
+  /// (gmapp/exec/detail/simd_ops.hpp) is the same function, lane by lane: every float backend
+  /// gives the same bits. (Until 2026-12-13 every pair took the double path here: on the GPU its
+  /// double square root and conversions were about a tenth of a listed sphere's instructions.)
+  GMAPP_HD GMAPP_INLINE static float clearance(float dx, float dy, float dz, float dist, float r_a, float r) {
+    const float c = dist - (r_a + r);
+    if (!(c < 1e-3f && c > -1e-3f)) return c;
     const double d2 = double(dx) * dx + double(dy) * dy + double(dz) * dz;
 #if defined(GMAPP_ON_DEVICE)
     return static_cast<float>(::sqrt(d2) - (double(r_a) + double(r)));

@@ -28,7 +28,7 @@ struct ScalarOps<std::experimental::simd<F, Abi>> {
   }
   GMAPP_INLINE static bool any(const mask_type& m) { return std::experimental::any_of(m); }
   /// ‖d‖ − (r_a + r) in F, with the lanes near contact (|clearance| < 1 mm, where F's rounding
-  /// of ‖d‖ dominates) re-evaluated in double, as ScalarOps<float>::clearance does for every pair.
+  /// of ‖d‖ dominates) re-evaluated in double: ScalarOps<float>::clearance, lane by lane.
   GMAPP_INLINE static value_type clearance(const value_type& dx, const value_type& dy, const value_type& dz, const value_type& dist,
                               const value_type& r_a, const value_type& r) {
     namespace stdx = std::experimental;
