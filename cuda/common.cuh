@@ -357,8 +357,9 @@ __device__ __forceinline__ std::uint32_t grid_tile_sphere(const GridTile<kThread
 /// within a block, over its warps. Element k of a tile goes to rank (k / 32) mod n_ranks. Thread
 /// tid of block `rank` takes elements tile_first + m · n_ranks · kThreads, m = 0, 1, ...
 /// Dealt in chunks of kThreads (rank k / kThreads mod n_ranks), as before 2026-12-13, a block got
-/// rows next to each other: the blocks whose rows crossed the agent's reach did the work while the
-/// others waited (profile, 100k: up to ~1k cycles a step of the slowest agents' waiting).
+/// rows next to each other, so the blocks whose rows crossed the agent's reach had the work and
+/// the others waited; dealt in warp-sized chunks every block samples the whole box (measured with
+/// three other changes, docs/benchmarks.md, 2026-12-13: 613 → 592 µs a cycle at 100k).
 constexpr unsigned kChunk = 32;
 template <int kThreads>
 __device__ __forceinline__ std::uint32_t tile_first(unsigned rank, unsigned n_ranks) {

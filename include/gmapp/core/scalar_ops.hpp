@@ -57,9 +57,11 @@ struct ScalarOps<float> : detail::ScalarOpsBase<float> {
   /// small difference of large numbers, and float loses it (1 ulp of ‖d‖ is a 1e-4 relative error
   /// at 20 µm clearance, and the 1/d_O² fields amplify it), so where the float value is within 1 mm
   /// of contact it is evaluated again in double and rounded once. The SIMD loop's clearance
-  /// (gmapp/exec/detail/simd_ops.hpp) is the same function, lane by lane: every float backend
-  /// gives the same bits. (Until 2026-12-13 every pair took the double path here: on the GPU its
-  /// double square root and conversions were about a tenth of a listed sphere's instructions.)
+  /// (gmapp/exec/detail/simd_ops.hpp) is the same function, lane by lane (the same bits where ‖d‖
+  /// is; the AVX2 and AVX-512 loops, built with FMA, may round ‖d‖ differently: test
+  /// MinDistance.ScalarAndSimdLoopsAgree). Until 2026-12-13 every pair took the double path here:
+  /// on the GPU its double square root and conversions were about a tenth of a listed sphere's
+  /// instructions (docs/benchmarks.md: 590 → 522 µs a cycle at 100k on the H100).
   GMAPP_HD GMAPP_INLINE static float clearance(float dx, float dy, float dz, float dist, float r_a, float r) {
     const float c = dist - (r_a + r);
     if (!(c < 1e-3f && c > -1e-3f)) return c;
