@@ -46,6 +46,10 @@ struct ScalarOpsBase {
 };
 }  // namespace detail
 
+/// Below this |‖d‖ − (r_a + r)| (m) the float clearance is evaluated again in double: the one
+/// threshold of ScalarOps<float>::clearance and of the SIMD loop's (gmapp/exec/detail/simd_ops.hpp).
+constexpr float kClearanceInDoubleBelow = 1e-3f;
+
 template <>
 struct ScalarOps<float> : detail::ScalarOpsBase<float> {
 #if defined(GMAPP_ON_DEVICE)
@@ -64,7 +68,7 @@ struct ScalarOps<float> : detail::ScalarOpsBase<float> {
   /// instructions (docs/benchmarks.md: 590 → 522 µs a cycle at 100k on the H100).
   GMAPP_HD GMAPP_INLINE static float clearance(float dx, float dy, float dz, float dist, float r_a, float r) {
     const float c = dist - (r_a + r);
-    if (!(c < 1e-3f && c > -1e-3f)) return c;
+    if (!(c < kClearanceInDoubleBelow && c > -kClearanceInDoubleBelow)) return c;
     const double d2 = double(dx) * dx + double(dy) * dy + double(dz) * dz;
 #if defined(GMAPP_ON_DEVICE)
     return static_cast<float>(::sqrt(d2) - (double(r_a) + double(r)));

@@ -34,7 +34,7 @@ struct ScalarOps<std::experimental::simd<F, Abi>> {
     namespace stdx = std::experimental;
     value_type c = dist - (r_a + r);
     if constexpr (std::is_same_v<F, float>) {
-      const mask_type near = stdx::abs(c) < value_type(F(1e-3));
+      const mask_type near = stdx::abs(c) < value_type(kClearanceInDoubleBelow);
       if (stdx::any_of(near)) c = refine_clearance(dx, dy, dz, r_a, r, near, c);
     }
     return c;
