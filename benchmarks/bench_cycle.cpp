@@ -27,6 +27,7 @@ using namespace gmapp;
 using Key = std::tuple<std::string, std::size_t, int, int>;  // path, N_O, N_a, N_k
 std::map<Key, double> g_ms;
 std::map<std::string, Key> g_names;
+std::map<Key, std::string> g_tuning;  // what exec::Policy::tune chose, a line a benchmark
 
 // n: wall worlds; kFar + n: the same neighbourhood for every n (bench::far_world).
 constexpr std::size_t kFar = std::size_t{1} << 40;
@@ -37,7 +38,7 @@ const world::SnapshotPtr& world_of(std::size_t n) {
   return s;
 }
 
-void cycle(benchmark::State& state, exec::Policy policy, std::size_t n, int agents, int steps) {
+void cycle(benchmark::State& state, const std::string& path, exec::Policy policy, std::size_t n, int agents, int steps) {
   auto ens = planner::multi_ensemble();
   ens.resize(static_cast<std::size_t>(agents));
   planner::PlannerSettings ps;
@@ -54,7 +55,8 @@ void cycle(benchmark::State& state, exec::Policy policy, std::size_t n, int agen
   s.pose = Motorf::from_translation({0.0f, -0.5f, 0.0f});
   s.twist = Twist<float>({}, {0.0f, 0.3f, 0.0f});
   const Motorf goal = Motorf::from_translation({0.0f, 2.5f, 0.0f});
-  p->plan(s, goal);  // warm-up: uploads, first launch
+  p->plan(s, goal);  // warm-up: uploads, first launch (and, with Policy::tune, the tuning)
+  if (!p->tuning().empty()) g_tuning[Key{path, n, agents, steps}] = p->tuning();
   for (auto _ : state) {
     p->reset();
     benchmark::DoNotOptimize(p->plan(s, goal).best);
@@ -135,7 +137,9 @@ int main(int argc, char** argv) {
                                                         {"cuda_brute", exec::cuda_brute},
                                                         {"cuda_grid", exec::cuda_grid},
                                                         {"cuda_rollout", exec::cuda},
-                                                        {"cuda_rollout_fast", exec::cuda.with_fast_math()}};
+                                                        {"cuda_rollout_fast", exec::cuda.with_fast_math()},
+                                                        {"cuda_rollout_tuned", exec::cuda.with_tuning()},
+                                                        {"cuda_rollout_fast_tuned", exec::cuda.with_fast_math().with_tuning()}};
   for (std::size_t n : sizes)
     for (int na : agent_counts)
       for (int nk : step_counts)
@@ -143,7 +147,7 @@ int main(int argc, char** argv) {
           if (exec::is_cuda(policy.backend) && !exec::cuda_available()) continue;
           const std::string b = std::string(name) + "/" + std::to_string(n) + "/" + std::to_string(na) + "x" + std::to_string(nk);
           g_names[b] = Key{name, n, na, nk};
-          benchmark::RegisterBenchmark(b.c_str(), [policy = policy, n, na, nk](benchmark::State& s) { cycle(s, policy, n, na, nk); })
+          benchmark::RegisterBenchmark(b.c_str(), [name = std::string(name), policy = policy, n, na, nk](benchmark::State& s) { cycle(s, name, policy, n, na, nk); })
               ->Unit(benchmark::kMicrosecond)
               ->UseRealTime();
         }
@@ -154,7 +158,7 @@ int main(int argc, char** argv) {
       if (exec::is_cuda(policy.backend) && !exec::cuda_available()) continue;
       const std::string b = std::string(name) + "/far" + std::to_string(n) + "/11x200";
       g_names[b] = Key{name, kFar + n, 11, 200};
-      benchmark::RegisterBenchmark(b.c_str(), [policy = policy, n](benchmark::State& s) { cycle(s, policy, kFar + n, 11, 200); })
+      benchmark::RegisterBenchmark(b.c_str(), [name = std::string(name), policy = policy, n](benchmark::State& s) { cycle(s, name, policy, kFar + n, 11, 200); })
           ->Unit(benchmark::kMicrosecond)
           ->UseRealTime();
     }
@@ -163,28 +167,38 @@ int main(int argc, char** argv) {
   benchmark::Shutdown();
 
   std::printf("\nPlanning cycle, ms (median of the run's iterations), MULTI heuristics, wall worlds; ratios in this run\n");
-  std::printf("(fast: the rollout kernel with exec::Policy::fast_math; best: the faster of rollout and fast)\n");
-  std::printf("%8s %7s %10s %10s %10s %10s %10s %10s %10s %10s\n", "spheres", "NaxNk", "cpu_grid", "alg1", "brute", "grid",
-              "rollout", "fast", "alg1/best", "cpu/best");
+  std::printf("(fast: the rollout kernel with exec::Policy::fast_math; tuned, tuned_f: the same with exec::Policy::tune,\n"
+              " the plan chosen at the warm-up cycle, printed below; best: the fastest of the four)\n");
+  std::printf("%8s %7s %10s %10s %10s %10s %10s %10s %10s %10s %10s %10s\n", "spheres", "NaxNk", "cpu_grid", "alg1", "brute", "grid",
+              "rollout", "fast", "tuned", "tuned_f", "alg1/best", "cpu/best");
   for (std::size_t n : sizes)
     for (int na : agent_counts)
       for (int nk : step_counts) {
         const auto get = [&](const char* p) { return ms_of(p, n, na, nk); };
         const double c = get("cpu_grid"), a = get("cuda_alg1"), b = get("cuda_brute"), g = get("cuda_grid"),
-                     r = get("cuda_rollout"), f = get("cuda_rollout_fast");
+                     r = get("cuda_rollout"), f = get("cuda_rollout_fast"), t = get("cuda_rollout_tuned"),
+                     tf = get("cuda_rollout_fast_tuned");
         if (c == 0 && a == 0 && r == 0) continue;
-        const double best = (f > 0 && (r == 0 || f < r)) ? f : r;
+        double best = 0;
+        for (double x : {r, f, t, tf})
+          if (x > 0 && (best == 0 || x < best)) best = x;
         auto ratio = [](double x, double y) { return (x > 0 && y > 0) ? x / y : 0.0; };
-        std::printf("%8zu %3dx%-3d %10.3f %10.3f %10.3f %10.3f %10.3f %10.3f %9.1fx %9.1fx\n", n, na, nk, c, a, b, g, r, f,
-                    ratio(a, best), ratio(c, best));
+        std::printf("%8zu %3dx%-3d %10.3f %10.3f %10.3f %10.3f %10.3f %10.3f %10.3f %10.3f %9.1fx %9.1fx\n", n, na, nk, c, a, b, g, r,
+                    f, t, tf, ratio(a, best), ratio(c, best));
       }
   std::printf("\nSame neighbourhood (one small wall near the agents, the other spheres >= 5 m away), 11x200, ms\n");
-  std::printf("%8s %10s %10s %10s\n", "spheres", "cpu_grid", "rollout", "fast");
+  std::printf("%8s %10s %10s %10s %10s %10s\n", "spheres", "cpu_grid", "rollout", "fast", "tuned", "tuned_f");
   for (std::size_t n : sizes) {
     const auto get = [&](const char* p) { return ms_of(p, kFar + n, 11, 200); };
-    const double c = get("cpu_grid"), r = get("cuda_rollout"), f = get("cuda_rollout_fast");
+    const double c = get("cpu_grid"), r = get("cuda_rollout"), f = get("cuda_rollout_fast"), t = get("cuda_rollout_tuned"),
+                 tf = get("cuda_rollout_fast_tuned");
     if (c == 0 && r == 0) continue;
-    std::printf("%8zu %10.3f %10.3f %10.3f\n", n, c, r, f);
+    std::printf("%8zu %10.3f %10.3f %10.3f %10.3f %10.3f\n", n, c, r, f, t, tf);
+  }
+  if (!g_tuning.empty()) std::printf("\nWhat the tuned paths chose (exec::Policy::tune, at each benchmark's warm-up cycle)\n");
+  for (const auto& [key, line] : g_tuning) {
+    const auto& [path, n, na, nk] = key;
+    std::printf("%-24s %8zu%s %3dx%-3d %s\n", path.c_str(), n >= kFar ? n - kFar : n, n >= kFar ? " far" : "    ", na, nk, line.c_str());
   }
   if (std::getenv("GMAPP_BENCH_NO_FLOOR") == nullptr) print_floor(sizes, std::size(sizes));
   return 0;

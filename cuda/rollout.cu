@@ -7,6 +7,7 @@
 #include <cuda/ptx>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -117,7 +118,6 @@ struct RolloutArgs {
   float* clearance;
   planner::Costs* costs;
   int* error;  ///< set to agent + 1 when a force was not finite
-  float skin;  ///< Verlet-list skin, m (0 = walk the grid every step)
   /// Null, or (GMAPP_CUDA_PROFILE=1) [0, 5): agent 0's per-phase cycle sums; 5, 6: agent 0's loop
   /// in cycles and in globaltimer ns; [8, 8 + agents): every agent's loop in cycles; then
   /// kProfileSlots a agent (kProfileAt): its five phase sums, list gathers, their cycles, the
@@ -254,7 +254,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
     // kernel's parameters (this function is out of line) and ag to global memory, so each P.x or
     // ag.x left in the loop is a load on the step's chain (ncu on the card, 2026-12-12: a generic
     // load of P.skin at the top of every step, the inertia's in the translation step).
-    const float skin = P.skin, dt = P.dt;
+    const float skin = ag.skin, dt = P.dt;  // the agent's Verlet-list skin, m (0 = walk the grid every step)
     const int steps = P.steps;
     const unsigned walk_ranks = P.walk_ranks;
     const Motorf goal = P.goal;
@@ -536,6 +536,7 @@ class Rollouts final : public CudaRollouts {
     if (const char* e = std::getenv("GMAPP_CUDA_SKIN")) {
       skin_ = static_cast<float>(std::atof(e));
       if (!(skin_ >= 0.0f && skin_ <= 1.0f)) throw Error("GMAPP_CUDA_SKIN must be in [0, 1] m");
+      skin_fixed_ = true;
     }
     // For tests: GMAPP_CUDA_WALK_RANKS=mask of cluster ranks that walk the grid beside the others' lists.
     walk_ranks_ = env_mask("GMAPP_CUDA_WALK_RANKS", 0xffffu, "a mask of ranks 0-15 (0 to 0xffff)");
@@ -567,7 +568,9 @@ class Rollouts final : public CudaRollouts {
   void set_world(const world::DeviceSnapshotPtr& snapshot) override { world_.set(snapshot, stream_); }
   void set_agents(const std::vector<RolloutAgent>& agents, const RolloutSpec& spec) override {
     if (agents.empty() || spec.steps < 1) throw Error("CUDA rollouts: no agents or no steps");
-    std::vector<int> plan = plan_blocks(agents);  // before any state changes: it may throw
+    bool fixed = false;
+    std::vector<int> plan = plan_blocks(agents, fixed);  // before any state changes: it may throw
+    blocks_fixed_ = fixed;
     n_ = static_cast<int>(agents.size());
     spec_ = spec;
     // Classes of agents with bitwise equal gains and inertia: one rotor trajectory each.
@@ -580,6 +583,7 @@ class Rollouts final : public CudaRollouts {
         ++c;
       if (c == classes_.size()) classes_.push_back(a);
       a.angular_class = static_cast<int>(c);
+      a.skin = skin_;
     }
     agents_h_ = with_class;
     const std::size_t halves = classes_.size() * static_cast<std::size_t>(spec.steps);
@@ -607,40 +611,8 @@ class Rollouts final : public CudaRollouts {
 
   void run(const planner::AgentState& start, const Motorf& goal, Motorf* poses, Twist<float>* twists, float* clearance,
            planner::Costs* costs) override {
-    if (!world_.has_world()) throw Error("CUDA rollouts: no world set");
-    if (n_ == 0) throw Error("CUDA rollouts: no agents set");
-    RolloutArgs a;
-    a.w = world_.view();
-    a.agents = agents_d_.p;
-    a.order = order_d_.p;
-    a.first = 0;
-    a.steps = spec_.steps;
-    a.n_agents = n_;
-    a.dt = spec_.dt;
-    a.cost = spec_.cost;
-    a.weights = spec_.weights;
-    a.min_clearance = spec_.min_clearance;
-    a.start = start;
-    a.goal = goal;
-    a.poses = poses_d_.p;
-    a.twists = twists_d_.p;
-    a.clearance = clear_d_.p;
-    a.costs = costs_d_.p;
-    a.error = error_d_.p;
+    RolloutArgs a = prepare(start, goal);
     a.profile = profile_ ? profile_d_.p : nullptr;
-    a.skin = skin_;
-    a.halves = halves_d_.p;
-    a.walk_ranks = walk_ranks_;
-    a.ablate = ablate_;
-    if (spec_.steps > 1) {  // the rotor trajectories, one per class of agents
-      const std::size_t per = static_cast<std::size_t>(spec_.steps);
-      for (std::size_t c = 0; c < classes_.size(); ++c)
-        planner::point_mass_rotor_halves(classes_[c].gains, classes_[c].inertia, start, goal, spec_.dt, spec_.steps,
-                                         halves_h_.p + c * per);
-      GMAPP_CUDA(cudaMemcpyAsync(halves_d_.p, halves_h_.p, classes_.size() * per * sizeof(planner::PointMassHalfStep),
-                                 cudaMemcpyHostToDevice, stream_));
-    }
-    GMAPP_CUDA(cudaMemsetAsync(error_d_.p, 0, sizeof(int), stream_));
     if (profile_) {
       if (!ev_[0]) {
         GMAPP_CUDA(cudaEventCreate(&ev_[0]));
@@ -648,38 +620,7 @@ class Rollouts final : public CudaRollouts {
       }
       GMAPP_CUDA(cudaEventRecord(ev_[0], stream_));
     }
-    // One launch per cluster size, each on its own stream (forked from and joined back to the
-    // rollouts' stream): a launch's clusters are all of one size.
-    if (groups_.size() > 1) GMAPP_CUDA(cudaEventRecord(fork_, stream_));
-    for (std::size_t g = 0; g < groups_.size(); ++g) {
-      const Group& grp = groups_[g];
-      cudaStream_t st = g == 0 ? stream_ : side_[g - 1];
-      if (g > 0) GMAPP_CUDA(cudaStreamWaitEvent(st, fork_, 0));
-      a.first = grp.first;
-      cudaLaunchConfig_t cfg = {};
-      cfg.gridDim = dim3(static_cast<unsigned>(grp.agents * grp.blocks));
-      cfg.blockDim = dim3(static_cast<unsigned>(threads_));
-      cfg.stream = st;
-      cfg.dynamicSmemBytes = threads_ == 512 ? dynamic_shared<512>() : threads_ == 384 ? dynamic_shared<384>() : dynamic_shared<256>();
-      cudaLaunchAttribute attr[1];
-      attr[0].id = cudaLaunchAttributeClusterDimension;
-      attr[0].val.clusterDim.x = static_cast<unsigned>(grp.blocks);
-      attr[0].val.clusterDim.y = 1;
-      attr[0].val.clusterDim.z = 1;
-      cfg.attrs = attr;
-      const bool clustered = grp.blocks > 1;  // one block an agent: no cluster, block barriers only
-      cfg.numAttrs = clustered ? 1 : 0;
-      if (threads_ == 512)
-        launch<512>(cfg, clustered, profile_, a);
-      else if (threads_ == 384)
-        launch<384>(cfg, clustered, profile_, a);
-      else
-        launch<256>(cfg, clustered, profile_, a);
-      if (g > 0) {
-        GMAPP_CUDA(cudaEventRecord(join_[g - 1], st));
-        GMAPP_CUDA(cudaStreamWaitEvent(stream_, join_[g - 1], 0));
-      }
-    }
+    launch_all(a);
     if (profile_) GMAPP_CUDA(cudaEventRecord(ev_[1], stream_));
     const std::size_t samples = static_cast<std::size_t>(n_) * spec_.steps;
     GMAPP_CUDA(cudaMemcpyAsync(poses_h_.p, poses_d_.p, samples * sizeof(Motorf), cudaMemcpyDeviceToHost, stream_));
@@ -702,7 +643,141 @@ class Rollouts final : public CudaRollouts {
     std::copy(costs_h_.p, costs_h_.p + n_, costs);
   }
 
+  std::string tune(const planner::AgentState& start, const Motorf& goal) override {
+    TuneOptions opt;
+    opt.blocks = !blocks_fixed_ && cc_major_ >= 9;
+    opt.skin = !skin_fixed_;
+    RolloutConfig first;
+    first.blocks = plan_;
+    for (const RolloutAgent& ag : agents_h_) first.skin.push_back(ag.skin);
+    if (!opt.blocks && !opt.skin) return "tuning: nothing to tune (blocks and skin fixed by the variables or the constructor)";
+    const auto t0 = std::chrono::steady_clock::now();
+    RolloutArgs a = prepare(start, goal);
+    profile_d_.reserve(kProfileAt(n_, n_));
+    std::vector<unsigned long long> prof(8 + static_cast<std::size_t>(n_));
+    if (!ev_[0]) {
+      GMAPP_CUDA(cudaEventCreate(&ev_[0]));
+      GMAPP_CUDA(cudaEventCreate(&ev_[1]));
+    }
+    // A configuration's time: the fastest of three launches (events on the rollouts' stream, the
+    // side streams joined back); its agents' loops: one launch of the profile kernel.
+    auto measure = [&](const RolloutConfig& c) {
+      apply(c);
+      RolloutTiming t;
+      t.time = 1e30;
+      for (int rep = 0; rep < 3; ++rep) {
+        a.profile = profile_ ? profile_d_.p : nullptr;  // GMAPP_CUDA_PROFILE=1: every launch is the profile kernel
+        GMAPP_CUDA(cudaEventRecord(ev_[0], stream_));
+        launch_all(a);
+        GMAPP_CUDA(cudaEventRecord(ev_[1], stream_));
+        GMAPP_CUDA(cudaEventSynchronize(ev_[1]));
+        float ms = 0.0f;
+        GMAPP_CUDA(cudaEventElapsedTime(&ms, ev_[0], ev_[1]));
+        t.time = std::min(t.time, double(ms));
+      }
+      a.profile = profile_d_.p;
+      launch_all(a, true);
+      GMAPP_CUDA(cudaMemcpyAsync(prof.data(), profile_d_.p, prof.size() * sizeof(unsigned long long), cudaMemcpyDeviceToHost, stream_));
+      GMAPP_CUDA(cudaStreamSynchronize(stream_));
+      for (int i = 0; i < n_; ++i) t.agent.push_back(double(prof[8 + static_cast<std::size_t>(i)]));
+      return t;
+    };
+    const TuneResult r = tune_rollouts(first, cluster_slots(), opt, measure);
+    apply(r.config);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    char line[160];
+    std::snprintf(line, sizeof line, ": kernel %.1f -> %.1f us (fastest of 3), %d configurations measured, %d moves kept, %.0f ms",
+                  r.start.time * 1e3, r.best.time * 1e3, r.trials, r.accepted, ms);
+    return "tuning: blocks " + describe(r.config) + line;
+  }
+
  private:
+  /// The launch arguments of a cycle from (start, goal), with the rotor trajectories uploaded and
+  /// the error flag cleared on the rollouts' stream.
+  RolloutArgs prepare(const planner::AgentState& start, const Motorf& goal) {
+    if (!world_.has_world()) throw Error("CUDA rollouts: no world set");
+    if (n_ == 0) throw Error("CUDA rollouts: no agents set");
+    RolloutArgs a;
+    a.w = world_.view();
+    a.agents = agents_d_.p;
+    a.order = order_d_.p;
+    a.first = 0;
+    a.steps = spec_.steps;
+    a.n_agents = n_;
+    a.dt = spec_.dt;
+    a.cost = spec_.cost;
+    a.weights = spec_.weights;
+    a.min_clearance = spec_.min_clearance;
+    a.start = start;
+    a.goal = goal;
+    a.poses = poses_d_.p;
+    a.twists = twists_d_.p;
+    a.clearance = clear_d_.p;
+    a.costs = costs_d_.p;
+    a.error = error_d_.p;
+    a.profile = nullptr;
+    a.halves = halves_d_.p;
+    a.walk_ranks = walk_ranks_;
+    a.ablate = ablate_;
+    if (spec_.steps > 1) {  // the rotor trajectories, one per class of agents
+      const std::size_t per = static_cast<std::size_t>(spec_.steps);
+      for (std::size_t c = 0; c < classes_.size(); ++c)
+        planner::point_mass_rotor_halves(classes_[c].gains, classes_[c].inertia, start, goal, spec_.dt, spec_.steps,
+                                         halves_h_.p + c * per);
+      GMAPP_CUDA(cudaMemcpyAsync(halves_d_.p, halves_h_.p, classes_.size() * per * sizeof(planner::PointMassHalfStep),
+                                 cudaMemcpyHostToDevice, stream_));
+    }
+    GMAPP_CUDA(cudaMemsetAsync(error_d_.p, 0, sizeof(int), stream_));
+    return a;
+  }
+  /// The launches of a cycle (profile: the profile kernels, which need a.profile).
+  void launch_all(RolloutArgs a, bool profile = false) {
+    profile = profile || profile_;
+    // One launch per cluster size, each on its own stream (forked from and joined back to the
+    // rollouts' stream): a launch's clusters are all of one size.
+    if (groups_.size() > 1) GMAPP_CUDA(cudaEventRecord(fork_, stream_));
+    for (std::size_t g = 0; g < groups_.size(); ++g) {
+      const Group& grp = groups_[g];
+      cudaStream_t st = g == 0 ? stream_ : side_[g - 1];
+      if (g > 0) GMAPP_CUDA(cudaStreamWaitEvent(st, fork_, 0));
+      a.first = grp.first;
+      cudaLaunchConfig_t cfg = {};
+      cfg.gridDim = dim3(static_cast<unsigned>(grp.agents * grp.blocks));
+      cfg.blockDim = dim3(static_cast<unsigned>(threads_));
+      cfg.stream = st;
+      cfg.dynamicSmemBytes = threads_ == 512 ? dynamic_shared<512>() : threads_ == 384 ? dynamic_shared<384>() : dynamic_shared<256>();
+      cudaLaunchAttribute attr[1];
+      attr[0].id = cudaLaunchAttributeClusterDimension;
+      attr[0].val.clusterDim.x = static_cast<unsigned>(grp.blocks);
+      attr[0].val.clusterDim.y = 1;
+      attr[0].val.clusterDim.z = 1;
+      cfg.attrs = attr;
+      const bool clustered = grp.blocks > 1;  // one block an agent: no cluster, block barriers only
+      cfg.numAttrs = clustered ? 1 : 0;
+      if (threads_ == 512)
+        launch<512>(cfg, clustered, profile, a);
+      else if (threads_ == 384)
+        launch<384>(cfg, clustered, profile, a);
+      else
+        launch<256>(cfg, clustered, profile, a);
+      if (g > 0) {
+        GMAPP_CUDA(cudaEventRecord(join_[g - 1], st));
+        GMAPP_CUDA(cudaStreamWaitEvent(stream_, join_[g - 1], 0));
+      }
+    }
+  }
+  /// Makes c the launches' configuration: its plan (commit_plan) and the agents' skins.
+  void apply(const RolloutConfig& c) {
+    if (c.blocks != plan_) commit_plan(c.blocks);
+    bool changed = false;
+    for (std::size_t i = 0; i < agents_h_.size(); ++i) {
+      changed = changed || agents_h_[i].skin != c.skin[i];
+      agents_h_[i].skin = c.skin[i];
+    }
+    if (changed)
+      GMAPP_CUDA(cudaMemcpyAsync(agents_d_.p, agents_h_.data(), agents_h_.size() * sizeof(RolloutAgent), cudaMemcpyHostToDevice, stream_));
+  }
+
   struct Group {
     int blocks, first, agents;  ///< cluster size, where its agents begin in order_, how many
   };
@@ -727,10 +802,13 @@ class Rollouts final : public CudaRollouts {
       const double r = double(agents[i].query.reach) + agents[i].query.r_a + skin_;
       w[i] = r * r * r;
     }
+    return balanced_plan(w, cluster_slots());
+  }
+  ClusterSlots cluster_slots() const {
     ClusterSlots slots;
     for (int e = 0, s = 16; e < 4; ++e, s /= 2) slots.of[e] = max_clusters(s);
     slots.of[4] = sms_;  // one block an SM (the kernels' launch bounds and shared memory)
-    return balanced_plan(w, slots);
+    return slots;
   }
 
   /// Blocks an agent (plan_), and the launches (groups_: one a cluster size, largest first). Without
@@ -740,7 +818,7 @@ class Rollouts final : public CudaRollouts {
   static int blocks_of(const std::string& s) {
     return s == "1" ? 1 : s == "2" ? 2 : s == "4" ? 4 : s == "8" ? 8 : s == "16" ? 16 : 0;
   }
-  std::vector<int> plan_blocks(const std::vector<RolloutAgent>& agents) const {
+  std::vector<int> plan_blocks(const std::vector<RolloutAgent>& agents, bool& fixed) const {
     const std::size_t n = agents.size();
     // The variables are checked on every card (a bad value is an error, not the automatic plan),
     // and may not both be set (one would be dropped and the numbers labelled with it).
@@ -767,6 +845,7 @@ class Rollouts final : public CudaRollouts {
       if (forced > 0) throw Error("GMAPP_CUDA_BLOCKS_PLAN and GMAPP_CUDA_BLOCKS_PER_AGENT (or a forced count) exclude each other");
     }
     std::vector<int> plan(n, 1);
+    fixed = !listed.empty() || forced > 0;
     if (!listed.empty())
       plan = listed;
     else if (forced > 0)
@@ -841,6 +920,8 @@ class Rollouts final : public CudaRollouts {
   cudaEvent_t ev_[2] = {nullptr, nullptr};
   int threads_ = 384;
   bool profile_ = false;
+  bool blocks_fixed_ = false;  ///< the plan was forced (the constructor, GMAPP_CUDA_BLOCKS_*): tune leaves it
+  bool skin_fixed_ = false;    ///< GMAPP_CUDA_SKIN is set: tune leaves the skins
   float skin_ = 0.2f;  // Verlet skin, m: 0.2 beat 0.1 from 1k to 100k, by 1.7 % lost at 1M exact (docs/benchmarks.md, 2026-12-12)
   unsigned walk_ranks_ = 0;
   unsigned ablate_ = 0;

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <cstdio>
+#include <numeric>
 
 namespace gmapp::exec::detail {
 
@@ -62,6 +64,113 @@ std::vector<int> balanced_plan(const std::vector<double>& work, const ClusterSlo
     }
   }
   return plan;
+}
+
+namespace {
+/// Agents by loop, shortest first (ties by index).
+std::vector<std::size_t> by_loop(const RolloutTiming& t) {
+  std::vector<std::size_t> o(t.agent.size());
+  std::iota(o.begin(), o.end(), std::size_t{0});
+  std::stable_sort(o.begin(), o.end(), [&](std::size_t a, std::size_t b) { return t.agent[a] < t.agent[b]; });
+  return o;
+}
+bool same(const RolloutConfig& a, const RolloutConfig& b) { return a.blocks == b.blocks && a.skin == b.skin; }
+}  // namespace
+
+std::vector<RolloutConfig> tune_moves(const RolloutConfig& c, const RolloutTiming& t, std::size_t i, const ClusterSlots& slots,
+                                      const TuneOptions& options) {
+  std::vector<RolloutConfig> out;
+  const int cap = slots.of[0] > 0 ? 16 : 8;
+  if (options.blocks && c.blocks[i] < cap) {
+    RolloutConfig up = c;
+    up.blocks[i] *= 2;
+    if (one_wave(up.blocks, slots)) {
+      out.push_back(up);
+    } else {
+      // Donors: the other agents with blocks to give, shortest loop first. Each donor in turn
+      // starts a candidate; the next ones in that order are halved until the plan fits.
+      std::vector<std::size_t> donors;
+      for (std::size_t j : by_loop(t))
+        if (j != i && c.blocks[j] > 1) donors.push_back(j);
+      for (std::size_t d = 0; d < donors.size() && out.size() < 2; ++d) {
+        RolloutConfig q = up;
+        q.blocks[donors[d]] /= 2;
+        for (std::size_t e = 0, extra = 0; !one_wave(q.blocks, slots) && e < donors.size() && extra < 2; ++e) {
+          if (e == d || q.blocks[donors[e]] <= 1) continue;
+          q.blocks[donors[e]] /= 2;
+          ++extra;
+        }
+        if (!one_wave(q.blocks, slots)) continue;
+        bool dup = false;
+        for (const RolloutConfig& o : out) dup = dup || same(o, q);
+        if (!dup) out.push_back(q);
+      }
+    }
+  }
+  if (options.skin && !options.skins.empty()) {
+    const std::vector<float>& s = options.skins;
+    const auto at = std::find(s.begin(), s.end(), c.skin[i]);
+    const std::ptrdiff_t k = at == s.end() ? -1 : at - s.begin();
+    auto with = [&](float v) {
+      RolloutConfig q = c;
+      q.skin[i] = v;
+      out.push_back(q);
+    };
+    if (k < 0) {  // a skin not in the list (the variable's): the nearest listed ones around it
+      const auto above = std::upper_bound(s.begin(), s.end(), c.skin[i]);
+      if (above != s.end()) with(*above);
+      if (above != s.begin()) with(*(above - 1));
+    } else {
+      if (k + 1 < static_cast<std::ptrdiff_t>(s.size())) with(s[static_cast<std::size_t>(k + 1)]);
+      if (k > 0) with(s[static_cast<std::size_t>(k - 1)]);
+    }
+  }
+  return out;
+}
+
+TuneResult tune_rollouts(const RolloutConfig& start, const ClusterSlots& slots, const TuneOptions& options,
+                         const std::function<RolloutTiming(const RolloutConfig&)>& measure) {
+  const std::size_t n = start.blocks.size();
+  if (n == 0 || start.skin.size() != n) throw Error("rollout tuner: the start needs a block count and a skin for every agent");
+  if (!one_wave(start.blocks, slots)) throw Error("rollout tuner: the start's plan does not run in one wave");
+  TuneResult r;
+  r.config = start;
+  r.start = r.best = measure(start);
+  r.trials = 1;
+  if (r.best.agent.size() != n) throw Error("rollout tuner: a measurement must time every agent");
+  for (bool moved = true; moved && r.trials < options.max_trials;) {
+    moved = false;
+    const std::vector<std::size_t> order = by_loop(r.best);
+    for (std::size_t k = 0; k < n && static_cast<int>(k) < options.agents_a_round && !moved; ++k) {
+      const std::size_t i = order[n - 1 - k];
+      for (const RolloutConfig& c : tune_moves(r.config, r.best, i, slots, options)) {
+        if (r.trials >= options.max_trials) break;
+        const RolloutTiming t = measure(c);
+        ++r.trials;
+        if (t.agent.size() != n) throw Error("rollout tuner: a measurement must time every agent");
+        if (t.time < r.best.time * (1.0 - options.min_gain)) {
+          r.config = c;
+          r.best = t;
+          ++r.accepted;
+          moved = true;
+          break;
+        }
+      }
+    }
+  }
+  return r;
+}
+
+std::string describe(const RolloutConfig& c) {
+  std::string s;
+  for (std::size_t i = 0; i < c.blocks.size(); ++i) s += (i ? "," : "") + std::to_string(c.blocks[i]);
+  s += " skins ";
+  for (std::size_t i = 0; i < c.skin.size(); ++i) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%s%g", i ? "," : "", static_cast<double>(c.skin[i]));
+    s += b;
+  }
+  return s;
 }
 
 }  // namespace gmapp::exec::detail

@@ -2,6 +2,8 @@
 // Host code only, so that the rule is unit-tested where there is no GPU.
 #pragma once
 
+#include <functional>
+#include <string>
 #include <vector>
 
 namespace gmapp::exec::detail {
@@ -29,5 +31,53 @@ bool one_wave(const std::vector<int>& plan, const ClusterSlots& slots);
 /// (promoting part of one would not shorten the cycle, which waits for its slowest agent), and a
 /// tier that cannot double keeps its blocks. More agents than one-block slots: one block each.
 std::vector<int> balanced_plan(const std::vector<double>& work, const ClusterSlots& slots);
+
+/// What the rollout tuner chooses for each agent: its blocks (1, 2, 4, 8 or 16) and its Verlet
+/// skin (m).
+struct RolloutConfig {
+  std::vector<int> blocks;
+  std::vector<float> skin;
+};
+/// One measurement of a configuration: the rollouts' time (any unit, lower is better; the tuner
+/// compares only) and each agent's step loop (cycles, or any unit: it orders the agents).
+struct RolloutTiming {
+  double time = 0.0;
+  std::vector<double> agent;
+};
+struct TuneOptions {
+  bool blocks = true;                      ///< move blocks between agents
+  bool skin = true;                        ///< change the agents' skins
+  std::vector<float> skins{0.1f, 0.2f, 0.3f};  ///< the skins tried, ascending
+  int max_trials = 40;                     ///< configurations measured at most, the start included
+  double min_gain = 0.005;                 ///< a move is kept where it is faster by this fraction
+  int agents_a_round = 3;                  ///< the slowest agents whose moves are tried, slowest first
+};
+struct TuneResult {
+  RolloutConfig config;
+  RolloutTiming start, best;
+  int trials = 0;     ///< configurations measured
+  int accepted = 0;   ///< moves kept
+};
+
+/// The moves of agent i from `c` (measured as `t`), the most promising first: its blocks doubled,
+/// with, where the doubled plan does not run in one wave, the agents of the shortest loops halved
+/// one at a time (at most three) until it does; then its skin one step up and one step down
+/// (options.skins). Every plan returned runs in one wave.
+std::vector<RolloutConfig> tune_moves(const RolloutConfig& c, const RolloutTiming& t, std::size_t i, const ClusterSlots& slots,
+                                      const TuneOptions& options);
+
+/// A greedy search from `start`: measure it, then try the moves of the slowest agents (tune_moves,
+/// slowest first) and keep the first that is faster by options.min_gain; again from there, until
+/// no move of the options.agents_a_round slowest agents is, or options.max_trials configurations
+/// were measured. The rollouts wait for their slowest agent, so only its moves (and the blocks
+/// others give it) can shorten them; measuring, rather than modelling, what a move does is the
+/// point: a model of sphere counts could not see that an APF sphere costs far less than an obstacle
+/// sphere with its neighbour, nor which lists overflow (docs/benchmarks.md, 2026-12-13).
+/// An Error for a start whose vectors do not match in size or whose plan is not one wave.
+TuneResult tune_rollouts(const RolloutConfig& start, const ClusterSlots& slots, const TuneOptions& options,
+                         const std::function<RolloutTiming(const RolloutConfig&)>& measure);
+
+/// "b0,b1,... skins s0,s1,..." (blocks, then skins in m as printed with %g).
+std::string describe(const RolloutConfig& c);
 
 }  // namespace gmapp::exec::detail

@@ -4,6 +4,7 @@
 
 #include <cstddef>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "gmapp/exec/policy.hpp"
@@ -33,6 +34,7 @@ struct RolloutAgent {
   planner::AttractorGains gains;
   planner::Inertia inertia;
   int angular_class = 0;  ///< agents of equal gains and inertia share one rotor trajectory (set by the backend)
+  float skin = 0.2f;      ///< the agent's Verlet-list skin, m (set by the backend: its default, or the tuner's)
 };
 struct RolloutSpec {
   int steps = 0;
@@ -54,8 +56,13 @@ class CudaRollouts {
   /// Throws gmapp::Error if a force became non-finite (overflow without f_max).
   virtual void run(const planner::AgentState& start, const Motorf& goal, Motorf* poses, Twist<float>* twists,
                    float* clearance, planner::Costs* costs) = 0;
-  /// Blocks of each agent (a thread-block cluster where > 1), as set_agents planned them.
+  /// Blocks of each agent (a thread-block cluster where > 1), as set_agents planned them (or tune).
   virtual const std::vector<int>& blocks_per_agent() const = 0;
+  /// Times the rollouts from (start, goal) in the current world under other blocks an agent and
+  /// skins (tune_rollouts, src/exec/cluster_plan.hpp) and keeps the fastest; returns one line
+  /// saying what it chose and measured. Blocks fixed by the constructor or the variables, and a
+  /// skin fixed by GMAPP_CUDA_SKIN, are left alone.
+  virtual std::string tune(const planner::AgentState& start, const Motorf& goal) = 0;
 };
 /// blocks_per_agent: 0 = chosen from the device; 1, 2, 4, 8 or 16 forces a cluster size. fast_math:
 /// the kernel compiled with contraction and approximate division and square root

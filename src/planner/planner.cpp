@@ -121,6 +121,7 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
     gpu_ = std::make_unique<Gpu>();
     gpu_->rollouts = exec::detail::make_cuda_rollouts(policy.stream, 0, policy.fast_math);
     gpu_->rollouts->set_agents(ra, spec);
+    tune_ = policy.tune;
   }
 #endif
 }
@@ -146,6 +147,10 @@ const PlanResult& Planner::plan(const RobotState& rs, const Motorf& goal) {
     if (std::fabs(s.pose.rotor.squared_norm() - 1.0f) > 1e-3f ||
         std::fabs(goal.rotor.squared_norm() - 1.0f) > 1e-3f)
       throw Error("planner: the robot pose or the goal rotor is not a unit quaternion");
+    if (tune_) {
+      tuning_ = gpu_->rollouts->tune(s, goal);
+      tune_ = false;
+    }
     gpu_->rollouts->run(s, goal, r.poses.data(), r.twists.data(), r.clearance.data(), r.costs.data());
     for (int a = 0; a < n; ++a) totals_[a] = r.costs[a].total;
   }

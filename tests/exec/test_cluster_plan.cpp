@@ -3,6 +3,7 @@
 // for the 384-thread kernel, 2026-12-13: 7, 15 and 30 clusters of 16, 8 and 4 blocks).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -15,6 +16,11 @@ namespace {
 using gmapp::exec::detail::balanced_plan;
 using gmapp::exec::detail::ClusterSlots;
 using gmapp::exec::detail::one_wave;
+using gmapp::exec::detail::RolloutConfig;
+using gmapp::exec::detail::RolloutTiming;
+using gmapp::exec::detail::tune_moves;
+using gmapp::exec::detail::tune_rollouts;
+using gmapp::exec::detail::TuneOptions;
 
 ClusterSlots h100() {
   ClusterSlots s;
@@ -95,6 +101,133 @@ TEST(ClusterPlan, CapsAndTheQuarterRule) {
   const std::vector<int> multi = balanced_plan(w, h100());
   for (std::size_t i = 0; i < w.size(); ++i) EXPECT_EQ(multi[i], w[i] > 1.0 ? 8 : 4) << "agent " << i;
   EXPECT_TRUE(one_wave(multi, h100()));
+}
+
+// ---- the rollout tuner (tune_moves, tune_rollouts) ------------------------------------------------
+
+RolloutConfig config(std::vector<int> blocks, float skin = 0.2f) {
+  RolloutConfig c;
+  c.skin.assign(blocks.size(), skin);
+  c.blocks = std::move(blocks);
+  return c;
+}
+
+// The benchmark's automatic plan, with the loops the H100 measured for the fast build at 100k
+// (2026-12-13; cycles a step): obstacle_small (agent 7, 4 blocks) was the slowest. Doubling it alone
+// needs 31 slots of 4 (30 exist); the shortest loop that has blocks to give, apf_small (agent 1, 8
+// blocks), gives half of them.
+TEST(TuneMoves, TheSlowestDoublesWithTheShortestLoopsGiving) {
+  const RolloutConfig c = config({16, 8, 16, 4, 16, 4, 16, 4, 16, 4, 16});
+  RolloutTiming t;
+  t.agent = {3145, 2812, 3966, 3209, 3555, 3153, 3734, 4818, 4021, 3445, 4461};
+  TuneOptions opt;
+  const std::vector<RolloutConfig> moves = tune_moves(c, t, 7, h100(), opt);
+  ASSERT_EQ(moves.size(), 4u);  // two ways to make room, then the skin up and down
+  EXPECT_EQ(moves[0].blocks, (std::vector<int>{16, 4, 16, 4, 16, 4, 16, 8, 16, 4, 16}));
+  EXPECT_EQ(moves[1].blocks, (std::vector<int>{8, 8, 16, 4, 16, 4, 16, 8, 16, 4, 16}));  // apf_large, the next shortest
+  for (std::size_t m = 0; m < 2; ++m) {
+    EXPECT_TRUE(one_wave(moves[m].blocks, h100())) << m;
+    EXPECT_EQ(moves[m].skin, c.skin) << m;
+  }
+  EXPECT_EQ(moves[2].blocks, c.blocks);
+  EXPECT_FLOAT_EQ(moves[2].skin[7], 0.3f);
+  EXPECT_FLOAT_EQ(moves[3].skin[7], 0.1f);
+  for (std::size_t i = 0; i < 11; ++i) {
+    if (i != 7) {
+      EXPECT_FLOAT_EQ(moves[2].skin[i], 0.2f) << i;
+    }
+  }
+  // An agent at 16 blocks (the cap) has only its skins to try; without skins, nothing.
+  EXPECT_EQ(tune_moves(c, t, 10, h100(), opt).size(), 2u);
+  opt.skin = false;
+  EXPECT_TRUE(tune_moves(c, t, 10, h100(), opt).empty());
+  // Without block moves, only skins; the top skin only goes down.
+  opt.skin = true;
+  opt.blocks = false;
+  RolloutConfig top = c;
+  top.skin[7] = 0.3f;
+  const std::vector<RolloutConfig> down = tune_moves(top, t, 7, h100(), opt);
+  ASSERT_EQ(down.size(), 1u);
+  EXPECT_FLOAT_EQ(down[0].skin[7], 0.2f);
+}
+
+// A model where an agent's loop is 1 + work / blocks and the rollouts take their slowest loop, on
+// a chip of 24 SMs: the search moves blocks from the light agents to the heavy one until the
+// loops are even, which is the best plan of this chip (B needs all of one 16-cluster slot).
+ClusterSlots small_chip() {
+  ClusterSlots s;
+  s.of[0] = 1;
+  s.of[1] = 3;
+  s.of[2] = 6;
+  s.of[3] = 12;
+  s.of[4] = 24;
+  return s;
+}
+TEST(TuneRollouts, MovesBlocksToTheSlowestAgentUntilTheLoopsAreEven) {
+  const std::vector<double> work = {16.0, 64.0, 8.0};
+  int calls = 0;
+  auto measure = [&](const RolloutConfig& c) {
+    ++calls;
+    EXPECT_TRUE(one_wave(c.blocks, small_chip()));
+    RolloutTiming t;
+    for (std::size_t i = 0; i < work.size(); ++i) t.agent.push_back(1.0 + work[i] / c.blocks[i]);
+    t.time = *std::max_element(t.agent.begin(), t.agent.end());
+    return t;
+  };
+  const auto r = tune_rollouts(config({16, 4, 4}), small_chip(), TuneOptions{}, measure);
+  EXPECT_EQ(r.config.blocks, (std::vector<int>{4, 16, 4}));
+  EXPECT_DOUBLE_EQ(r.start.time, 17.0);
+  EXPECT_DOUBLE_EQ(r.best.time, 5.0);
+  EXPECT_EQ(r.accepted, 2);
+  EXPECT_EQ(r.trials, calls);
+  EXPECT_LE(r.trials, TuneOptions{}.max_trials);
+}
+
+// Skins alone (blocks fixed): the loop is shortest at the largest skin; a gain below min_gain is
+// not taken; max_trials bounds the measurements.
+TEST(TuneRollouts, SkinsAloneAndTheLimits) {
+  auto measure_with = [](double at_01, double at_03) {
+    return [=](const RolloutConfig& c) {
+      RolloutTiming t;
+      t.time = c.skin[0] < 0.15f ? at_01 : c.skin[0] > 0.25f ? at_03 : 10.0;
+      t.agent = {t.time};
+      return t;
+    };
+  };
+  TuneOptions opt;
+  opt.blocks = false;
+  auto r = tune_rollouts(config({16}), small_chip(), opt, measure_with(12.0, 7.0));
+  EXPECT_FLOAT_EQ(r.config.skin[0], 0.3f);
+  EXPECT_EQ(r.trials, 3);  // the start, 0.3 (kept), then 0.2 from there (slower)
+  EXPECT_EQ(r.accepted, 1);
+  r = tune_rollouts(config({16}), small_chip(), opt, measure_with(12.0, 9.96));  // 0.4 % faster: noise
+  EXPECT_FLOAT_EQ(r.config.skin[0], 0.2f);
+  EXPECT_EQ(r.accepted, 0);
+  opt.max_trials = 1;
+  r = tune_rollouts(config({16}), small_chip(), opt, measure_with(12.0, 7.0));
+  EXPECT_FLOAT_EQ(r.config.skin[0], 0.2f);
+  EXPECT_EQ(r.trials, 1);
+}
+
+TEST(TuneRollouts, BadStartsAndMeasurementsAreErrors) {
+  auto measure = [](const RolloutConfig& c) {
+    RolloutTiming t;
+    t.time = 1.0;
+    t.agent.assign(c.blocks.size(), 1.0);
+    return t;
+  };
+  RolloutConfig c = config({4, 4});
+  c.skin.pop_back();
+  EXPECT_THROW(tune_rollouts(c, small_chip(), TuneOptions{}, measure), gmapp::Error);
+  EXPECT_THROW(tune_rollouts(config({}), small_chip(), TuneOptions{}, measure), gmapp::Error);
+  EXPECT_THROW(tune_rollouts(config({16, 16}), small_chip(), TuneOptions{}, measure), gmapp::Error);  // two waves
+  auto short_measure = [](const RolloutConfig&) {
+    RolloutTiming t;
+    t.time = 1.0;
+    t.agent = {1.0};
+    return t;
+  };
+  EXPECT_THROW(tune_rollouts(config({4, 4}), small_chip(), TuneOptions{}, short_measure), gmapp::Error);
 }
 
 }  // namespace

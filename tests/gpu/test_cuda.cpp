@@ -382,6 +382,43 @@ class ScopedEnv {
   std::optional<std::string> old_;
 };
 
+// exec::Policy::tune: the first plan() times other plans of blocks an agent and other skins and
+// keeps the fastest (tune_rollouts). The rollouts under what it chose are held to the bounds of
+// the automatic plan's; a later plan() does not tune again and repeats the same bits.
+TEST(Gpu, TunedRolloutsMatchTheCpuPlanner) {
+  GMAPP_NEED_GPU();
+  switch_steps = steps_checked = 0;
+  std::vector<int> conditioned(kHeuristicCount, 0);
+  for (const char* scene : {"cluttered", "complex"})
+    for (const exec::Policy& p : {cuda.with_tuning(), cuda.with_fast_math().with_tuning()})
+      check_scene(scene, planner::multi_ensemble(), conditioned, p);
+  EXPECT_LE(switch_steps * 200, steps_checked) << "more than 0.5% of the steps sit at a force switch";
+
+  const eval::Scene scene = eval::builtin_scene("complex");
+  planner::Planner gpu(planner::multi_ensemble(), planner::PlannerSettings{}, cuda.with_tuning());
+  gpu.set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
+  planner::AgentState s;
+  s.pose = scene.start;
+  EXPECT_TRUE(gpu.tuning().empty());
+  const planner::Rollouts first = gpu.plan(s, scene.goal).rollouts;
+  const std::string line = gpu.tuning();
+  EXPECT_EQ(line.rfind("tuning: blocks ", 0), 0u) << line;
+  EXPECT_NE(line.find(" skins "), std::string::npos) << line;
+  std::printf("[ rollout ] %s\n", line.c_str());
+  const planner::Rollouts again = gpu.plan(s, scene.goal).rollouts;
+  EXPECT_EQ(gpu.tuning(), line);
+  ASSERT_EQ(first.poses.size(), again.poses.size());
+  EXPECT_EQ(std::memcmp(first.poses.data(), again.poses.data(), first.poses.size() * sizeof(Motorf)), 0);
+  EXPECT_EQ(std::memcmp(first.clearance.data(), again.clearance.data(), first.clearance.size() * sizeof(float)), 0);
+
+  // What the variables fix, the tuning leaves: with both fixed, nothing is tuned.
+  ScopedEnv blocks("GMAPP_CUDA_BLOCKS_PER_AGENT", "4"), skin("GMAPP_CUDA_SKIN", "0.2");
+  planner::Planner fixed(planner::multi_ensemble(), planner::PlannerSettings{}, cuda.with_tuning());
+  fixed.set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
+  fixed.plan(s, scene.goal);
+  EXPECT_NE(fixed.tuning().find("nothing to tune"), std::string::npos) << fixed.tuning();
+}
+
 // The tuning variables a GPU planner is built under: blocks an agent, threads a block, the fast
 // build, and the cluster ranks that walk the grid beside the others' lists.
 struct KernelShape {

@@ -40,6 +40,14 @@ struct Policy {
   /// same bounds (tests/gpu), not bit for bit step by step. Force queries, the CPU backends and the
   /// Panda planner (which queries the force engine each step) do not read it.
   bool fast_math = false;
+  /// Backend::cuda in the planner: at the first planning cycle, time the rollouts under other
+  /// plans of blocks an agent and other Verlet skins (a greedy search from the automatic plan,
+  /// tens of milliseconds) and keep the fastest for the planner's life (Planner::tuning() says
+  /// what was chosen). The results are those of the chosen plan, deterministic from then on; which
+  /// plan wins depends on the timings, so two processes may choose differently and their sums may
+  /// differ in the last bits. Off by default. GMAPP_CUDA_BLOCKS_PLAN, GMAPP_CUDA_BLOCKS_PER_AGENT
+  /// and GMAPP_CUDA_SKIN, where set, fix what they set.
+  bool tune = false;
 
   /// The same policy on a given CUDA stream.
   Policy on(void* cuda_stream) const {
@@ -55,6 +63,11 @@ struct Policy {
   Policy with_fast_math(bool on = true) const {
     Policy p = *this;
     p.fast_math = on;
+    return p;
+  }
+  Policy with_tuning(bool on = true) const {
+    Policy p = *this;
+    p.tune = on;
     return p;
   }
   Policy with_simd(SimdTarget t) const {

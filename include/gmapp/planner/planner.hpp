@@ -5,6 +5,7 @@
 #pragma once
 
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "gmapp/exec/force_engine.hpp"
@@ -97,6 +98,10 @@ class Planner {
   exec::ForceEngine& engine() { return engine_; }
   /// True when plan() runs the rollouts on the GPU (exec::cuda).
   bool gpu_rollouts() const { return gpu_ != nullptr; }
+  /// With exec::Policy::tune, after the first plan(): one line saying what the GPU rollouts' tuning
+  /// chose and measured (blocks and skins an agent, the kernel's time before and after, trials);
+  /// empty before, and without tuning.
+  const std::string& tuning() const { return tuning_; }
 
  private:
   std::vector<AgentConfig> agents_;
@@ -111,6 +116,8 @@ class Planner {
   struct Gpu;
   std::unique_ptr<Gpu> gpu_;
   world::DeviceSnapshotPtr device_world_;  ///< the current world when it lives on the device
+  bool tune_ = false;    ///< exec::Policy::tune, not yet done
+  std::string tuning_;   ///< what the tuning chose
 };
 
 /// The paper's MULTI ensemble: each heuristic (apf, mfi, goal, obstacle, goal_obstacle, random)
