@@ -25,8 +25,9 @@ Motorf parse_pose(const std::string& option, const std::string& text);
 /// The planner's policy for --device cpu|cuda|auto and --fast-math: `cpu` for cpu (and for auto
 /// without a GPU, saying so on stdout unless quiet), exec::cuda for cuda (an error without a GPU)
 /// and for auto with one. --fast-math (exec::Policy::fast_math) is an error with --device cpu and
-/// ignored, saying so unless quiet, where auto falls back to the CPU.
-exec::Policy planner_policy(const std::string& device, bool fast_math, bool quiet, const exec::Policy& cpu);
+/// ignored, saying so unless quiet, where auto falls back to the CPU; --tune (exec::Policy::tune)
+/// likewise.
+exec::Policy planner_policy(const std::string& device, bool fast_math, bool tune, bool quiet, const exec::Policy& cpu);
 
 /// Parses argv into app. On --help prints the help; on a bad argument prints the error. Sets done
 /// and returns the exit code when the command should stop there (0 for help, 2 for an error).

@@ -21,7 +21,7 @@ int run_control(int argc, char** argv) {
   long ticks = 100000;
   int steps = 200, cpu = -1;
   double spin_us = 100.0;
-  bool json = false, no_fifo = false, fast_math = false;
+  bool json = false, no_fifo = false, fast_math = false, tune = false;
   app.add_option("--scene", scene_s, "built-in scene name or scene JSON file")->required();
   app.add_option("--planner", planner_s, "apf | mfi | multi (default multi)");
   app.add_option("--rate", rate, "control rate, Hz (default 1000)");
@@ -29,6 +29,7 @@ int run_control(int argc, char** argv) {
   app.add_option("--steps", steps, "rollout steps N_k (default 200)");
   app.add_option("--device", device, "planner device: cpu | cuda | auto (default cpu)");
   app.add_flag("--fast-math", fast_math, "CUDA rollout kernel with FMA and approximate division/sqrt (exec::Policy::fast_math)");
+  app.add_flag("--tune", tune, "CUDA rollouts: time other blocks an agent and skins at the first cycle, keep the fastest (exec::Policy::tune)");
   app.add_option("--cpu", cpu, "pin the control thread to this CPU (default: none)");
   app.add_option("--spin-us", spin_us, "spin this long before each deadline instead of sleeping, us (default 100; one period = never sleep)");
   app.add_flag("--no-fifo", no_fifo, "do not ask for SCHED_FIFO");
@@ -45,7 +46,7 @@ int run_control(int argc, char** argv) {
     if (ticks < 1 || ticks > 100000000) throw Error("--ticks must be in [1, 1e8]");
     if (steps < 2 || steps > 100000) throw Error("--steps must be in [2, 100000]");
     if (!(spin_us >= 0.0) || spin_us * 1e-6 > 1.0 / rate) throw Error("--spin-us must be in [0, one control period]");
-    policy = planner_policy(device, fast_math, json, policy);
+    policy = planner_policy(device, fast_math, tune, json, policy);
     ens = planner::ensemble(planner_s);
     scene = eval::load_scene(scene_s);
   } catch (const Error& e) {
@@ -97,6 +98,7 @@ int run_control(int argc, char** argv) {
       j["planner"] = planner_s;
       j["device"] = exec::is_cuda(policy.backend) ? "cuda" : "cpu";
       j["fast_math"] = policy.fast_math;
+    j["tune"] = policy.tune;
       j["rate_hz"] = rate;
       j["ticks"] = st.ticks;
       j["missed"] = st.missed;

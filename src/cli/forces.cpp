@@ -43,7 +43,7 @@ std::vector<double> parse_numbers(const std::string& option, const std::string& 
   throw Error(option + ": expected " + want + " comma-separated numbers, got " + std::to_string(v.size()) + " ('" + text + "')");
 }
 
-exec::Policy planner_policy(const std::string& device, bool fast_math, bool quiet, const exec::Policy& cpu) {
+exec::Policy planner_policy(const std::string& device, bool fast_math, bool tune, bool quiet, const exec::Policy& cpu) {
   exec::Policy policy = cpu;
   if (device == "cuda") {
     if (!exec::cuda_available()) throw Error("--device cuda: " + exec::cuda_unavailable_reason());
@@ -62,6 +62,13 @@ exec::Policy planner_policy(const std::string& device, bool fast_math, bool quie
       policy = policy.with_fast_math();
     else if (!quiet)
       std::printf("--fast-math ignored: the planner runs on the CPU\n");
+  }
+  if (tune) {
+    if (device == "cpu") throw Error("--tune applies to the CUDA rollout kernel only, not to --device cpu");
+    if (exec::is_cuda(policy.backend))
+      policy = policy.with_tuning();
+    else if (!quiet)
+      std::printf("--tune ignored: the planner runs on the CPU\n");
   }
   return policy;
 }

@@ -36,7 +36,7 @@ int run_plan(int argc, char** argv) {
   int agents = 0, steps = 200, trials = 1;
   unsigned seed = 0;
   float rate = 100.0f;
-  bool json = false, realtime = false, no_stall = false, fast_math = false;
+  bool json = false, realtime = false, no_stall = false, fast_math = false, tune = false;
   app.add_option("--scene", scene_s, "built-in scene name (gmapp scenes) or scene JSON file")->required();
   app.add_option("--planner", planner_s, "apf | mfi | multi (default multi)");
   app.add_option("--robot", robot, "pointmass | panda (default pointmass)");
@@ -44,6 +44,7 @@ int run_plan(int argc, char** argv) {
   app.add_option("--steps", steps, "rollout steps N_k (default 200)");
   app.add_option("--device", device, "cpu | cuda | auto (default auto)");
   app.add_flag("--fast-math", fast_math, "CUDA rollout kernel with FMA and approximate division/sqrt (exec::Policy::fast_math)");
+  app.add_flag("--tune", tune, "CUDA rollouts: time other blocks an agent and skins at the first cycle, keep the fastest (exec::Policy::tune)");
   app.add_option("--trials", trials, "seeded trials; trial 0 is the scene's own start and goal (default 1)");
   app.add_option("--seed", seed, "first variation seed (default 0)");
   app.add_option("--rate", rate, "control rate, Hz (default 100)");
@@ -64,7 +65,7 @@ int run_plan(int argc, char** argv) {
     if (steps < 2 || steps > 100000) throw Error("--steps must be in [2, 100000]");
     if (!(rate >= 1.0f && rate <= 100000.0f)) throw Error("--rate must be in [1, 100000] Hz");
     if (robot != "pointmass" && robot != "panda") throw Error("--robot must be pointmass or panda");
-    policy = planner_policy(device, fast_math, json, exec::cpu_grid);
+    policy = planner_policy(device, fast_math, tune, json, exec::cpu_grid);
     ensemble = planner::ensemble(planner_s);
     if (agents < 0 || agents > static_cast<int>(ensemble.size()))
       throw Error("--agents must be in [1, " + std::to_string(ensemble.size()) + "] for planner " + planner_s);
@@ -125,6 +126,8 @@ int run_plan(int argc, char** argv) {
     t_c.insert(t_c.end(), r.t_c_ms.begin(), r.t_c_ms.end());
     if (r.success) t_m.push_back(r.t_m);
     switches.push_back(r.switches);
+    if (!json && k == 0 && !pl.tuning().empty())
+      std::printf("%s (in trial 0's first cycle)\n", pl.tuning().c_str());
     if (!json) {
       std::printf("trial %3d: %-9s t_m %6.2f s  L_min %7.4f m  switches %3d  cycles %5d  T_C mean %.2f ms", k,
                   r.success ? "success" : (r.collided ? "collision" : "timeout"), r.t_m, r.l_min, r.switches, r.cycles,
@@ -153,6 +156,8 @@ int run_plan(int argc, char** argv) {
     j["steps"] = steps;
     j["device"] = exec::is_cuda(policy.backend) ? "cuda" : "cpu";
     j["fast_math"] = policy.fast_math;
+    j["tune"] = policy.tune;
+    if (!pl.tuning().empty()) j["tuning"] = pl.tuning();
     j["robot"] = robot;
     j["trials"] = trials;
     j["success_rate"] = rate_ok;

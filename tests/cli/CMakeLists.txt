@@ -77,6 +77,10 @@ cli_test(plan_auto_falls_back "device: auto -> cpu \\(" plan --scene ${CMAKE_CUR
 cli_fails(plan_fast_math_cpu "--fast-math applies to the CUDA rollout kernel only" plan --scene trap --device cpu --fast-math)
 cli_fails(control_fast_math_cpu "--fast-math applies to the CUDA rollout kernel only" control --scene trap --fast-math)
 cli_test(plan_fast_math_auto "device: auto -> cpu.*\n--fast-math ignored: the planner runs on the CPU" plan --scene ${CMAKE_CURRENT_SOURCE_DIR}/near_goal.json --planner apf --device auto --fast-math)
+# --tune (exec::Policy::tune) likewise.
+cli_fails(plan_tune_cpu "--tune applies to the CUDA rollout kernel only" plan --scene trap --device cpu --tune)
+cli_fails(control_tune_cpu "--tune applies to the CUDA rollout kernel only" control --scene trap --tune)
+cli_test(plan_tune_auto "device: auto -> cpu.*\n--tune ignored: the planner runs on the CPU" plan --scene ${CMAKE_CURRENT_SOURCE_DIR}/near_goal.json --planner apf --device auto --tune)
 # The tests above that expect no usable GPU (auto falls back, cuda fails) hide the GPU where there
 # is one, so that they say the same on the GPU machine.
 set_tests_properties(cli.plan_cuda cli.perceive_cuda cli.perceive_text cli.plan_auto_falls_back cli.plan_fast_math_auto
