@@ -113,11 +113,16 @@ struct RolloutArgs {
   float min_clearance;
   planner::AgentState start;
   Motorf goal;
-  Motorf* poses;
-  Twist<float>* twists;
-  float* clearance;
-  planner::Costs* costs;
-  int* error;  ///< set to agent + 1 when a force was not finite
+  Motorf* poses;     ///< device memory: the samples the cost pass reads back
+  float* clearance;  ///< device memory, likewise
+  /// What run() returns, in pinned host memory the kernel writes over the bus (mapped): the
+  /// samples and the costs need no copy back after the launch, which had cost one copy each (five
+  /// with the error flag) between the kernel's end and the host's wake-up.
+  Motorf* out_poses;
+  Twist<float>* out_twists;
+  float* out_clearance;
+  planner::Costs* out_costs;
+  int* out_bad;  ///< out_bad[a] = 1 where agent a's force was not finite (plain stores: no atomics over the bus)
   /// Null, or (GMAPP_CUDA_PROFILE=1) [0, 5): agent 0's per-phase cycle sums; 5, 6: agent 0's loop
   /// in cycles and in globaltimer ns; [8, 8 + agents): every agent's loop in cycles; then
   /// kProfileSlots a agent (kProfileAt): its five phase sums, list gathers, their cycles, the
@@ -208,7 +213,7 @@ __device__ __noinline__ void rollout_costs(const RolloutArgs& P, int agent, Cost
     if (lane == 0) {
       b.n = static_cast<std::size_t>(steps);
       if (steps > 0) b.p1 = Vec3<double>::cast(poses[0].translation - g);
-      P.costs[agent] = b.finish(P.cost, P.weights, P.min_clearance);
+      P.out_costs[agent] = b.finish(P.cost, P.weights, P.min_clearance);
     }
   }
 }
@@ -260,9 +265,12 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
     const Motorf goal = P.goal;
     const planner::AttractorGains gains = ag.gains;
     const planner::Inertia inertia = ag.inertia;
-    Motorf* const poses = P.poses + static_cast<std::size_t>(agent) * steps;
-    Twist<float>* const twists = P.twists + static_cast<std::size_t>(agent) * steps;
-    float* const clearance = P.clearance + static_cast<std::size_t>(agent) * steps;
+    const std::size_t at = static_cast<std::size_t>(agent) * steps;
+    Motorf* const poses = P.poses + at;
+    float* const clearance = P.clearance + at;
+    Motorf* const out_poses = P.out_poses + at;
+    Twist<float>* const out_twists = P.out_twists + at;
+    float* const out_clearance = P.out_clearance + at;
     planner::PointMassHalfStep half_next{};  // the rotor half of the step after this one
     if (steps > 1) half_next = halves[0];
     PreparedQuery q = ag.query;
@@ -407,10 +415,13 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       __syncthreads();  // the next state, from warp 0
       // The writer (not in warp 0) still holds this step's state.
       if (writer && !(ablate & kAblateStores)) {
-        if (sh.next_bad) atomicCAS(P.error, 0, agent + 1);
+        if (sh.next_bad) P.out_bad[agent] = 1;
+        const float c = sh.next_min_c;
         poses[k] = s.pose;
-        twists[k] = s.twist;
-        clearance[k] = sh.next_min_c;
+        clearance[k] = c;
+        out_poses[k] = s.pose;
+        out_twists[k] = s.twist;
+        out_clearance[k] = c;
       }
       if (warp != 0) s = sh.next;
       if constexpr (kProfile) {
@@ -595,16 +606,13 @@ class Rollouts final : public CudaRollouts {
     GMAPP_CUDA(cudaMemcpyAsync(agents_d_.p, with_class.data(), agents.size() * sizeof(RolloutAgent), cudaMemcpyHostToDevice, stream_));
     const std::size_t samples = agents.size() * static_cast<std::size_t>(spec.steps);
     poses_d_.reserve(samples);
-    twists_d_.reserve(samples);
     clear_d_.reserve(samples);
-    costs_d_.reserve(agents.size());
     poses_h_.reserve(samples);
     twists_h_.reserve(samples);
     clear_h_.reserve(samples);
     costs_h_.reserve(agents.size());
-    error_d_.reserve(1);
+    bad_h_.reserve(agents.size());
     if (profile_) profile_d_.reserve(kProfileAt(n_, n_));
-    error_h_.reserve(1);
     commit_plan(std::move(plan));
   }
   const std::vector<int>& blocks_per_agent() const override { return plan_; }
@@ -623,19 +631,15 @@ class Rollouts final : public CudaRollouts {
     launch_all(a);
     if (profile_) GMAPP_CUDA(cudaEventRecord(ev_[1], stream_));
     const std::size_t samples = static_cast<std::size_t>(n_) * spec_.steps;
-    GMAPP_CUDA(cudaMemcpyAsync(poses_h_.p, poses_d_.p, samples * sizeof(Motorf), cudaMemcpyDeviceToHost, stream_));
-    GMAPP_CUDA(cudaMemcpyAsync(twists_h_.p, twists_d_.p, samples * sizeof(Twist<float>), cudaMemcpyDeviceToHost, stream_));
-    GMAPP_CUDA(cudaMemcpyAsync(clear_h_.p, clear_d_.p, samples * sizeof(float), cudaMemcpyDeviceToHost, stream_));
-    GMAPP_CUDA(cudaMemcpyAsync(costs_h_.p, costs_d_.p, n_ * sizeof(planner::Costs), cudaMemcpyDeviceToHost, stream_));
-    GMAPP_CUDA(cudaMemcpyAsync(error_h_.p, error_d_.p, sizeof(int), cudaMemcpyDeviceToHost, stream_));
-    GMAPP_CUDA(cudaStreamSynchronize(stream_));
+    GMAPP_CUDA(cudaStreamSynchronize(stream_));  // the kernels' writes to the pinned outputs are visible from here
     float kernel_ms = 0.0f;
     if (profile_) {
       GMAPP_CUDA(cudaEventElapsedTime(&kernel_ms, ev_[0], ev_[1]));
       print_profile(kernel_ms);
     }
-    if (*error_h_.p != 0)
-      throw Error("CUDA rollouts: agent " + std::to_string(*error_h_.p - 1) +
+    const int bad = static_cast<int>(std::find(bad_h_.p, bad_h_.p + n_, 1) - bad_h_.p);
+    if (bad < n_)
+      throw Error("CUDA rollouts: agent " + std::to_string(bad) +
                   ": the repulsive force overflowed float (agent within eps of many spheres with a large k_f?); set f_max to clip it");
     std::copy(poses_h_.p, poses_h_.p + samples, poses);
     std::copy(twists_h_.p, twists_h_.p + samples, twists);
@@ -692,8 +696,8 @@ class Rollouts final : public CudaRollouts {
   }
 
  private:
-  /// The launch arguments of a cycle from (start, goal), with the rotor trajectories uploaded and
-  /// the error flag cleared on the rollouts' stream.
+  /// The launch arguments of a cycle from (start, goal), with the rotor trajectories uploaded on
+  /// the rollouts' stream and the agents' error flags cleared.
   RolloutArgs prepare(const planner::AgentState& start, const Motorf& goal) {
     if (!world_.has_world()) throw Error("CUDA rollouts: no world set");
     if (n_ == 0) throw Error("CUDA rollouts: no agents set");
@@ -711,10 +715,12 @@ class Rollouts final : public CudaRollouts {
     a.start = start;
     a.goal = goal;
     a.poses = poses_d_.p;
-    a.twists = twists_d_.p;
     a.clearance = clear_d_.p;
-    a.costs = costs_d_.p;
-    a.error = error_d_.p;
+    a.out_poses = mapped(poses_h_.p);
+    a.out_twists = mapped(twists_h_.p);
+    a.out_clearance = mapped(clear_h_.p);
+    a.out_costs = mapped(costs_h_.p);
+    a.out_bad = mapped(bad_h_.p);
     a.profile = nullptr;
     a.halves = halves_d_.p;
     a.walk_ranks = walk_ranks_;
@@ -727,8 +733,17 @@ class Rollouts final : public CudaRollouts {
       GMAPP_CUDA(cudaMemcpyAsync(halves_d_.p, halves_h_.p, classes_.size() * per * sizeof(planner::PointMassHalfStep),
                                  cudaMemcpyHostToDevice, stream_));
     }
-    GMAPP_CUDA(cudaMemsetAsync(error_d_.p, 0, sizeof(int), stream_));
+    // No launch of this object's is in flight (run and tune wait for theirs), so the host may
+    // clear the flags the next launch sets.
+    std::fill(bad_h_.p, bad_h_.p + n_, 0);
     return a;
+  }
+  /// The device's address of pinned host memory.
+  template <class T>
+  static T* mapped(T* host) {
+    void* d = nullptr;
+    GMAPP_CUDA(cudaHostGetDevicePointer(&d, host, 0));
+    return static_cast<T*>(d);
   }
   /// The launches of a cycle (profile: the profile kernels, which need a.profile).
   void launch_all(RolloutArgs a, bool profile = false) {
@@ -941,16 +956,13 @@ class Rollouts final : public CudaRollouts {
   cudaStream_t stream_ = nullptr, own_ = nullptr;
   DeviceWorld world_;
   DeviceBuffer<RolloutAgent> agents_d_;
-  DeviceBuffer<Motorf> poses_d_;
-  DeviceBuffer<Twist<float>> twists_d_;
+  DeviceBuffer<Motorf> poses_d_;  ///< the samples the cost pass reads (poses, clearances)
   DeviceBuffer<float> clear_d_;
-  DeviceBuffer<planner::Costs> costs_d_;
-  DeviceBuffer<int> error_d_;
-  PinnedBuffer<Motorf> poses_h_;
+  PinnedBuffer<Motorf> poses_h_;  ///< what the kernels write for run() to return (mapped: RolloutArgs::out_*)
   PinnedBuffer<Twist<float>> twists_h_;
   PinnedBuffer<float> clear_h_;
   PinnedBuffer<planner::Costs> costs_h_;
-  PinnedBuffer<int> error_h_;
+  PinnedBuffer<int> bad_h_;
 };
 
 }  // namespace
