@@ -622,10 +622,7 @@ class Rollouts final : public CudaRollouts {
     RolloutArgs a = prepare(start, goal);
     a.profile = profile_ ? profile_d_.p : nullptr;
     if (profile_) {
-      if (!ev_[0]) {
-        GMAPP_CUDA(cudaEventCreate(&ev_[0]));
-        GMAPP_CUDA(cudaEventCreate(&ev_[1]));
-      }
+      make_events();
       GMAPP_CUDA(cudaEventRecord(ev_[0], stream_));
     }
     launch_all(a);
@@ -659,10 +656,7 @@ class Rollouts final : public CudaRollouts {
     RolloutArgs a = prepare(start, goal);
     profile_d_.reserve(kProfileAt(n_, n_));
     std::vector<unsigned long long> prof(8 + static_cast<std::size_t>(n_));
-    if (!ev_[0]) {
-      GMAPP_CUDA(cudaEventCreate(&ev_[0]));
-      GMAPP_CUDA(cudaEventCreate(&ev_[1]));
-    }
+    make_events();
     // A configuration's time: the fastest of three launches (events on the rollouts' stream, the
     // side streams joined back); its agents' loops: one launch of the profile kernel.
     auto measure = [&](const RolloutConfig& c) {
@@ -686,7 +680,13 @@ class Rollouts final : public CudaRollouts {
       for (int i = 0; i < n_; ++i) t.agent.push_back(double(prof[8 + static_cast<std::size_t>(i)]));
       return t;
     };
-    const TuneResult r = tune_rollouts(first, cluster_slots(), opt, measure);
+    TuneResult r;
+    try {
+      r = tune_rollouts(first, cluster_slots(), opt, measure);
+    } catch (...) {
+      apply(first);  // a failed measurement leaves the configuration the search started from
+      throw;
+    }
     apply(r.config);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     char line[160];
@@ -737,6 +737,11 @@ class Rollouts final : public CudaRollouts {
     // clear the flags the next launch sets.
     std::fill(bad_h_.p, bad_h_.p + n_, 0);
     return a;
+  }
+  void make_events() {
+    if (ev_[0]) return;
+    GMAPP_CUDA(cudaEventCreate(&ev_[0]));
+    GMAPP_CUDA(cudaEventCreate(&ev_[1]));
   }
   /// The device's address of pinned host memory.
   template <class T>
