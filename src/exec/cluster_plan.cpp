@@ -132,7 +132,6 @@ TuneResult tune_rollouts(const RolloutConfig& start, const ClusterSlots& slots, 
                          const std::function<RolloutTiming(const RolloutConfig&)>& measure) {
   const std::size_t n = start.blocks.size();
   if (n == 0 || start.skin.size() != n) throw Error("rollout tuner: the start needs a block count and a skin for every agent");
-  if (!one_wave(start.blocks, slots)) throw Error("rollout tuner: the start's plan does not run in one wave");
   TuneResult r;
   r.config = start;
   r.start = r.best = measure(start);

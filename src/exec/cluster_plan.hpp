@@ -62,7 +62,7 @@ struct TuneResult {
 /// The moves of agent i from `c` (measured as `t`), the most promising first: its blocks doubled,
 /// with, where the doubled plan does not run in one wave, the agents of the shortest loops halved
 /// one at a time (at most three) until it does; then its skin one step up and one step down
-/// (options.skins). Every plan returned runs in one wave.
+/// (options.skins). Every plan whose blocks it changed runs in one wave.
 std::vector<RolloutConfig> tune_moves(const RolloutConfig& c, const RolloutTiming& t, std::size_t i, const ClusterSlots& slots,
                                       const TuneOptions& options);
 
@@ -73,7 +73,8 @@ std::vector<RolloutConfig> tune_moves(const RolloutConfig& c, const RolloutTimin
 /// others give it) can shorten them; measuring, rather than modelling, what a move does is the
 /// point: a model of sphere counts could not see that an APF sphere costs far less than an obstacle
 /// sphere with its neighbour, nor which lists overflow (docs/benchmarks.md, 2026-12-13).
-/// An Error for a start whose vectors do not match in size or whose plan is not one wave.
+/// An Error for a start whose vectors do not match in size. A start that needs two waves (more
+/// agents than SMs, or a plan forced so) is measured like any other; the moves' plans fit one.
 TuneResult tune_rollouts(const RolloutConfig& start, const ClusterSlots& slots, const TuneOptions& options,
                          const std::function<RolloutTiming(const RolloutConfig&)>& measure);
 

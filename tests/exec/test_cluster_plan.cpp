@@ -220,7 +220,6 @@ TEST(TuneRollouts, BadStartsAndMeasurementsAreErrors) {
   c.skin.pop_back();
   EXPECT_THROW(tune_rollouts(c, small_chip(), TuneOptions{}, measure), gmapp::Error);
   EXPECT_THROW(tune_rollouts(config({}), small_chip(), TuneOptions{}, measure), gmapp::Error);
-  EXPECT_THROW(tune_rollouts(config({16, 16}), small_chip(), TuneOptions{}, measure), gmapp::Error);  // two waves
   auto short_measure = [](const RolloutConfig&) {
     RolloutTiming t;
     t.time = 1.0;
@@ -228,6 +227,23 @@ TEST(TuneRollouts, BadStartsAndMeasurementsAreErrors) {
     return t;
   };
   EXPECT_THROW(tune_rollouts(config({4, 4}), small_chip(), TuneOptions{}, short_measure), gmapp::Error);
+}
+
+// A start that needs two waves (more agents than SMs, or a plan forced so: here two clusters of 16
+// on a chip with one slot of 16, blocks fixed) is measured and its skins tuned, not refused.
+TEST(TuneRollouts, AStartOfTwoWavesIsTunedNotRefused) {
+  auto measure = [](const RolloutConfig& c) {
+    RolloutTiming t;
+    t.agent = {c.skin[0] > 0.25f ? 5.0 : 10.0, 8.0};
+    t.time = 100.0 + std::max(t.agent[0], t.agent[1]);
+    return t;
+  };
+  TuneOptions opt;
+  opt.blocks = false;
+  const auto r = tune_rollouts(config({16, 16}), small_chip(), opt, measure);
+  EXPECT_EQ(r.config.blocks, (std::vector<int>{16, 16}));
+  EXPECT_FLOAT_EQ(r.config.skin[0], 0.3f);
+  EXPECT_DOUBLE_EQ(r.best.time, 108.0);
 }
 
 }  // namespace
