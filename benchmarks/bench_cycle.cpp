@@ -120,7 +120,7 @@ void print_floor(const std::size_t* sizes, std::size_t count) {
     std::printf("%8zu %12.0f %14.1f %14.0f %16.1f %12.1f\n", n, pairs, pairs / samples, most, pairs * 2 * sizeof(float) * 4 / 1e6, back);
   }
   std::printf("(list bytes: a float4 sphere and a float4 term a pair, read from shared memory; back: the poses,\n"
-              " twists and clearances copied to the host once a cycle; %d steps depend on each other, so the\n"
+              " twists and clearances the host gets once a cycle; %d steps depend on each other, so the\n"
               " latency of one step, times %d, bounds the cycle from below as well: docs/benchmarks.md)\n",
               kSteps, kSteps);
 }
@@ -178,7 +178,7 @@ int main(int argc, char** argv) {
         const double c = get("cpu_grid"), a = get("cuda_alg1"), b = get("cuda_brute"), g = get("cuda_grid"),
                      r = get("cuda_rollout"), f = get("cuda_rollout_fast"), t = get("cuda_rollout_tuned"),
                      tf = get("cuda_rollout_fast_tuned");
-        if (c == 0 && a == 0 && r == 0) continue;
+        if (c == 0 && a == 0 && r == 0 && f == 0 && t == 0 && tf == 0) continue;
         double best = 0;
         for (double x : {r, f, t, tf})
           if (x > 0 && (best == 0 || x < best)) best = x;
@@ -192,7 +192,7 @@ int main(int argc, char** argv) {
     const auto get = [&](const char* p) { return ms_of(p, kFar + n, 11, 200); };
     const double c = get("cpu_grid"), r = get("cuda_rollout"), f = get("cuda_rollout_fast"), t = get("cuda_rollout_tuned"),
                  tf = get("cuda_rollout_fast_tuned");
-    if (c == 0 && r == 0) continue;
+    if (c == 0 && r == 0 && f == 0 && t == 0 && tf == 0) continue;
     std::printf("%8zu %10.3f %10.3f %10.3f %10.3f %10.3f\n", n, c, r, f, t, tf);
   }
   if (!g_tuning.empty()) std::printf("\nWhat the tuned paths chose (exec::Policy::tune, at each benchmark's warm-up cycle)\n");

@@ -651,7 +651,10 @@ class Rollouts final : public CudaRollouts {
     RolloutConfig first;
     first.blocks = plan_;
     for (const RolloutAgent& ag : agents_h_) first.skin.push_back(ag.skin);
-    if (!opt.blocks && !opt.skin) return "tuning: nothing to tune (blocks and skin fixed by the variables or the constructor)";
+    if (!opt.blocks && !opt.skin)
+      return std::string("tuning: nothing to tune (") +
+             (cc_major_ >= 9 ? "blocks fixed by the variables or the constructor" : "one block an agent before sm_90") +
+             ", skin fixed by GMAPP_CUDA_SKIN)";
     const auto t0 = std::chrono::steady_clock::now();
     RolloutArgs a = prepare(start, goal);
     profile_d_.reserve(kProfileAt(n_, n_));
@@ -684,7 +687,15 @@ class Rollouts final : public CudaRollouts {
     try {
       r = tune_rollouts(first, cluster_slots(), opt, measure);
     } catch (...) {
-      apply(first);  // a failed measurement leaves the configuration the search started from
+      // A failed measurement: nothing of this object's may still run when the next prepare()
+      // writes the pinned inputs, and the search's start is restored (quietly: the first error
+      // is the one to report).
+      (void)cudaStreamSynchronize(stream_);
+      try {
+        apply(first);
+        GMAPP_CUDA(cudaStreamSynchronize(stream_));
+      } catch (...) {
+      }
       throw;
     }
     apply(r.config);

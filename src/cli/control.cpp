@@ -63,10 +63,16 @@ int run_control(int argc, char** argv) {
     rs.control_cpu = cpu;
     rs.spin = spin_us * 1e-6;
     rs.max_recorded_ticks = static_cast<std::size_t>(ticks);
-    planner::RealtimeLoop loop(pl, rs);
-    loop.set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
+    const world::SnapshotPtr first = world::make_snapshot(eval::sample_scene(scene, 0.0f));
     planner::AgentState s;
     s.pose = scene.start;
+    if (pl.tune_pending()) {  // --tune: before the loop, so that its cycle statistics do not carry it
+      pl.set_world(first);
+      pl.tune(s, scene.goal);
+      if (!json) std::printf("%s\n", pl.tuning().c_str());
+    }
+    planner::RealtimeLoop loop(pl, rs);
+    loop.set_world(first);
     if (!json)
       std::printf("scene %s, planner %s (%zu agents x %d steps, %s), control %.0f Hz for %ld ticks...\n", scene.name.c_str(),
                   planner_s.c_str(), ens.size(), steps, exec::is_cuda(policy.backend) ? "cuda" : "cpu", rate, ticks);
@@ -98,7 +104,8 @@ int run_control(int argc, char** argv) {
       j["planner"] = planner_s;
       j["device"] = exec::is_cuda(policy.backend) ? "cuda" : "cpu";
       j["fast_math"] = policy.fast_math;
-    j["tune"] = policy.tune;
+      j["tune"] = policy.tune;
+      if (!pl.tuning().empty()) j["tuning"] = pl.tuning();
       j["rate_hz"] = rate;
       j["ticks"] = st.ticks;
       j["missed"] = st.missed;

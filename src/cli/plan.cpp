@@ -127,7 +127,7 @@ int run_plan(int argc, char** argv) {
     if (r.success) t_m.push_back(r.t_m);
     switches.push_back(r.switches);
     if (!json && k == 0 && !pl.tuning().empty())
-      std::printf("%s (in trial 0's first cycle)\n", pl.tuning().c_str());
+      std::printf("%s (before trial 0's first cycle, not timed)\n", pl.tuning().c_str());
     if (!json) {
       std::printf("trial %3d: %-9s t_m %6.2f s  L_min %7.4f m  switches %3d  cycles %5d  T_C mean %.2f ms", k,
                   r.success ? "success" : (r.collided ? "collision" : "timeout"), r.t_m, r.l_min, r.switches, r.cycles,

@@ -63,6 +63,8 @@ TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSet
     }
   };
   if (panda) check_arm(0.0f);
+  // exec::Policy::tune: before the first timed cycle, so that T_C does not carry it.
+  if (planner.tune_pending()) planner.tune(robot, scene.goal);
 
   // Advances the controller from t to t_end with agent `a` (-1: hold still).
   auto control_until = [&](float t_end) {

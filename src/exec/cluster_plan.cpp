@@ -137,6 +137,14 @@ TuneResult tune_rollouts(const RolloutConfig& start, const ClusterSlots& slots, 
   r.start = r.best = measure(start);
   r.trials = 1;
   if (r.best.agent.size() != n) throw Error("rollout tuner: a measurement must time every agent");
+  // What was measured is not measured again (a kept move's reverse comes up next round; a noisy
+  // second timing could take back what the first rejected).
+  std::vector<RolloutConfig> seen{start};
+  auto was_seen = [&](const RolloutConfig& c) {
+    for (const RolloutConfig& o : seen)
+      if (same(o, c)) return true;
+    return false;
+  };
   for (bool moved = true; moved && r.trials < options.max_trials;) {
     moved = false;
     const std::vector<std::size_t> order = by_loop(r.best);
@@ -144,6 +152,8 @@ TuneResult tune_rollouts(const RolloutConfig& start, const ClusterSlots& slots, 
       const std::size_t i = order[n - 1 - k];
       for (const RolloutConfig& c : tune_moves(r.config, r.best, i, slots, options)) {
         if (r.trials >= options.max_trials) break;
+        if (was_seen(c)) continue;
+        seen.push_back(c);
         const RolloutTiming t = measure(c);
         ++r.trials;
         if (t.agent.size() != n) throw Error("rollout tuner: a measurement must time every agent");

@@ -69,7 +69,7 @@ std::vector<RolloutConfig> tune_moves(const RolloutConfig& c, const RolloutTimin
 /// A greedy search from `start`: measure it, then try the moves of the slowest agents (tune_moves,
 /// slowest first) and keep the first that is faster by options.min_gain; again from there, until
 /// no move of the options.agents_a_round slowest agents is, or options.max_trials configurations
-/// were measured. The rollouts wait for their slowest agent, so only its moves (and the blocks
+/// were measured. A configuration is measured once. The rollouts wait for their slowest agent, so only its moves (and the blocks
 /// others give it) can shorten them; measuring, rather than modelling, what a move does is the
 /// point: a model of sphere counts could not see that an APF sphere costs far less than an obstacle
 /// sphere with its neighbour, nor which lists overflow (docs/benchmarks.md, 2026-12-13).

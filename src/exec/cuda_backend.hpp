@@ -52,6 +52,7 @@ class CudaRollouts {
   virtual void set_world(const world::SnapshotPtr& snapshot) = 0;
   /// A world built on the device (no upload).
   virtual void set_world(const world::DeviceSnapshotPtr& snapshot) = 0;
+  /// Plans the blocks again and gives every agent the default skin: a tuning (tune) is undone.
   virtual void set_agents(const std::vector<RolloutAgent>& agents, const RolloutSpec& spec) = 0;
   /// Throws gmapp::Error if a force became non-finite (overflow without f_max).
   virtual void run(const planner::AgentState& start, const Motorf& goal, Motorf* poses, Twist<float>* twists,

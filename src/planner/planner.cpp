@@ -134,6 +134,23 @@ const PlanResult& Planner::plan(const AgentState& s, const Motorf& goal) {
   return plan(rs, goal);
 }
 
+const std::string& Planner::tune(const AgentState& s, const Motorf& goal) {
+  RobotState rs;
+  rs.agent = s;
+  return tune(rs, goal);
+}
+
+const std::string& Planner::tune(const RobotState& rs, const Motorf& goal) {
+  if (!tune_) return tuning_;
+  if (!engine_.world() && !device_world_) throw Error("planner: no world set");
+  if (!finite_state(rs.agent)) throw Error("planner: the robot state is not finite");
+  tune_ = false;  // once, also where it throws
+#if defined(GMAPP_WITH_CUDA)
+  if (gpu_) tuning_ = gpu_->rollouts->tune(rs.agent, goal);
+#endif
+  return tuning_;
+}
+
 const PlanResult& Planner::plan(const RobotState& rs, const Motorf& goal) {
   if (!engine_.world() && !device_world_) throw Error("planner: no world set");
   const AgentState& s = rs.agent;
@@ -147,10 +164,7 @@ const PlanResult& Planner::plan(const RobotState& rs, const Motorf& goal) {
     if (std::fabs(s.pose.rotor.squared_norm() - 1.0f) > 1e-3f ||
         std::fabs(goal.rotor.squared_norm() - 1.0f) > 1e-3f)
       throw Error("planner: the robot pose or the goal rotor is not a unit quaternion");
-    if (tune_) {
-      tuning_ = gpu_->rollouts->tune(s, goal);
-      tune_ = false;
-    }
+    if (tune_) tune(rs, goal);
     gpu_->rollouts->run(s, goal, r.poses.data(), r.twists.data(), r.clearance.data(), r.costs.data());
     for (int a = 0; a < n; ++a) totals_[a] = r.costs[a].total;
   }

@@ -84,4 +84,5 @@ cli_test(plan_tune_auto "device: auto -> cpu.*\n--tune ignored: the planner runs
 # The tests above that expect no usable GPU (auto falls back, cuda fails) hide the GPU where there
 # is one, so that they say the same on the GPU machine.
 set_tests_properties(cli.plan_cuda cli.perceive_cuda cli.perceive_text cli.plan_auto_falls_back cli.plan_fast_math_auto
+                     cli.plan_tune_auto
                      PROPERTIES ENVIRONMENT "CUDA_VISIBLE_DEVICES=-1")

@@ -166,8 +166,12 @@ ClusterSlots small_chip() {
 TEST(TuneRollouts, MovesBlocksToTheSlowestAgentUntilTheLoopsAreEven) {
   const std::vector<double> work = {16.0, 64.0, 8.0};
   int calls = 0;
+  std::vector<RolloutConfig> measured;
   auto measure = [&](const RolloutConfig& c) {
     ++calls;
+    for (const RolloutConfig& m : measured)
+      EXPECT_FALSE(m.blocks == c.blocks && m.skin == c.skin) << "measured twice";
+    measured.push_back(c);
     EXPECT_TRUE(one_wave(c.blocks, small_chip()));
     RolloutTiming t;
     for (std::size_t i = 0; i < work.size(); ++i) t.agent.push_back(1.0 + work[i] / c.blocks[i]);
@@ -198,7 +202,7 @@ TEST(TuneRollouts, SkinsAloneAndTheLimits) {
   opt.blocks = false;
   auto r = tune_rollouts(config({16}), small_chip(), opt, measure_with(12.0, 7.0));
   EXPECT_FLOAT_EQ(r.config.skin[0], 0.3f);
-  EXPECT_EQ(r.trials, 3);  // the start, 0.3 (kept), then 0.2 from there (slower)
+  EXPECT_EQ(r.trials, 2);  // the start and 0.3 (kept); the way back to 0.2 is the start, not measured again
   EXPECT_EQ(r.accepted, 1);
   r = tune_rollouts(config({16}), small_chip(), opt, measure_with(12.0, 9.96));  // 0.4 % faster: noise
   EXPECT_FLOAT_EQ(r.config.skin[0], 0.2f);

@@ -411,6 +411,16 @@ TEST(Gpu, TunedRolloutsMatchTheCpuPlanner) {
   EXPECT_EQ(std::memcmp(first.poses.data(), again.poses.data(), first.poses.size() * sizeof(Motorf)), 0);
   EXPECT_EQ(std::memcmp(first.clearance.data(), again.clearance.data(), first.clearance.size() * sizeof(float)), 0);
 
+  // Planner::tune runs it ahead of the first plan(), once.
+  planner::Planner early(planner::multi_ensemble(), planner::PlannerSettings{}, cuda.with_tuning());
+  early.set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
+  EXPECT_TRUE(early.tune_pending());
+  const std::string ahead = early.tune(s, scene.goal);
+  EXPECT_FALSE(early.tune_pending());
+  EXPECT_EQ(ahead.rfind("tuning: blocks ", 0), 0u) << ahead;
+  early.plan(s, scene.goal);
+  EXPECT_EQ(early.tuning(), ahead);
+
   // What the variables fix, the tuning leaves: with both fixed, nothing is tuned.
   ScopedEnv blocks("GMAPP_CUDA_BLOCKS_PER_AGENT", "4"), skin("GMAPP_CUDA_SKIN", "0.2");
   planner::Planner fixed(planner::multi_ensemble(), planner::PlannerSettings{}, cuda.with_tuning());

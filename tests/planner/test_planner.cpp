@@ -348,3 +348,28 @@ TEST(Planner, SettingsAndInputsAreValidated) {
 
 }  // namespace
 }  // namespace gmapp::planner
+
+namespace gmapp::planner {
+namespace {
+// exec::Policy::tune is a switch of the GPU rollouts: a CPU planner has nothing to tune, says
+// nothing, and plans as without it.
+TEST(Planner, TuningIsForTheGpuRolloutsOnly) {
+  PlannerSettings ps;
+  ps.steps = 20;
+  Planner tuned(apf_pair(), ps, exec::cpu_grid.with_tuning()), plain(apf_pair(), ps, exec::cpu_grid);
+  EXPECT_FALSE(tuned.tune_pending());
+  world::SphereWorld w;
+  w.add(0.0f, 0.6f, 0.0f, 0.1f);
+  const auto snap = world::make_snapshot(w);
+  tuned.set_world(snap);
+  plain.set_world(snap);
+  AgentState s;
+  const Motorf goal = Motorf::from_translation({0.0f, 1.5f, 0.0f});
+  EXPECT_TRUE(tuned.tune(s, goal).empty());
+  const Rollouts a = tuned.plan(s, goal).rollouts, b = plain.plan(s, goal).rollouts;
+  EXPECT_TRUE(tuned.tuning().empty());
+  ASSERT_EQ(a.poses.size(), b.poses.size());
+  for (std::size_t i = 0; i < a.poses.size(); ++i) EXPECT_EQ(a.poses[i].translation.y, b.poses[i].translation.y) << i;
+}
+}  // namespace
+}  // namespace gmapp::planner

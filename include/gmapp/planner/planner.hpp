@@ -102,6 +102,14 @@ class Planner {
   /// chose and measured (blocks and skins an agent, the kernel's time before and after, trials);
   /// empty before, and without tuning.
   const std::string& tuning() const { return tuning_; }
+  /// With exec::Policy::tune: tunes now, from (s, goal) in the current world, rather than inside the
+  /// first plan() (which would then take the tuning's tens of milliseconds); returns tuning().
+  /// Nothing happens where the tuning is done or was not asked for. A tuning that throws is not
+  /// tried again. Throws gmapp::Error if no world is set.
+  const std::string& tune(const RobotState& s, const Motorf& goal);
+  const std::string& tune(const AgentState& s, const Motorf& goal);
+  /// True while exec::Policy::tune's tuning has not run (the next tune() or plan() runs it).
+  bool tune_pending() const { return tune_; }
 
  private:
   std::vector<AgentConfig> agents_;
