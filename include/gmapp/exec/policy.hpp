@@ -40,7 +40,7 @@ struct Policy {
   /// same bounds (tests/gpu), not bit for bit step by step. Force queries, the CPU backends and the
   /// Panda planner (which queries the force engine each step) do not read it.
   bool fast_math = false;
-  /// Backend::cuda in the planner: at the first planning cycle, time the rollouts under other
+  /// Backend::cuda in the planner: at the first planning cycle (or Planner::tune, ahead of it), time the rollouts under other
   /// plans of blocks an agent and other Verlet skins (a greedy search from the automatic plan,
   /// tens of milliseconds) and keep the fastest for the planner's life (Planner::tuning() says
   /// what was chosen). The results are those of the chosen plan, deterministic from then on; which
