@@ -56,20 +56,17 @@ exec::Policy planner_policy(const std::string& device, bool fast_math, bool tune
   } else if (device != "cpu") {
     throw Error("--device must be cpu, cuda or auto");
   }
-  if (fast_math) {
-    if (device == "cpu") throw Error("--fast-math applies to the CUDA rollout kernel only, not to --device cpu");
+  // A switch of the CUDA rollout kernel: an error with --device cpu, ignored (said so) on the fallback.
+  auto cuda_switch = [&](bool on, const char* flag, exec::Policy (exec::Policy::*with)(bool) const) {
+    if (!on) return;
+    if (device == "cpu") throw Error(std::string(flag) + " applies to the CUDA rollout kernel only, not to --device cpu");
     if (exec::is_cuda(policy.backend))
-      policy = policy.with_fast_math();
+      policy = (policy.*with)(true);
     else if (!quiet)
-      std::printf("--fast-math ignored: the planner runs on the CPU\n");
-  }
-  if (tune) {
-    if (device == "cpu") throw Error("--tune applies to the CUDA rollout kernel only, not to --device cpu");
-    if (exec::is_cuda(policy.backend))
-      policy = policy.with_tuning();
-    else if (!quiet)
-      std::printf("--tune ignored: the planner runs on the CPU\n");
-  }
+      std::printf("%s ignored: the planner runs on the CPU\n", flag);
+  };
+  cuda_switch(fast_math, "--fast-math", &exec::Policy::with_fast_math);
+  cuda_switch(tune, "--tune", &exec::Policy::with_tuning);
   return policy;
 }
 

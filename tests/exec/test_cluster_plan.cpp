@@ -22,15 +22,17 @@ using gmapp::exec::detail::tune_moves;
 using gmapp::exec::detail::tune_rollouts;
 using gmapp::exec::detail::TuneOptions;
 
-ClusterSlots h100() {
+/// Clusters of 16, 8, 4, 2 and 1 blocks resident at once.
+ClusterSlots slots(int of16, int of8, int of4, int of2, int of1) {
   ClusterSlots s;
-  s.of[0] = 7;
-  s.of[1] = 15;
-  s.of[2] = 30;
-  s.of[3] = 66;
-  s.of[4] = 132;
+  s.of[0] = of16;
+  s.of[1] = of8;
+  s.of[2] = of4;
+  s.of[3] = of2;
+  s.of[4] = of1;
   return s;
 }
+ClusterSlots h100() { return slots(7, 15, 30, 66, 132); }
 double volume(double reach) {  // the rollout kernel's work model: (reach + r_a + skin)³
   const double r = reach + 0.02 + 0.2;
   return r * r * r;
@@ -154,15 +156,7 @@ TEST(TuneMoves, TheSlowestDoublesWithTheShortestLoopsGiving) {
 // A model where an agent's loop is 1 + work / blocks and the rollouts take their slowest loop, on
 // a chip of 24 SMs: the search moves blocks from the light agents to the heavy one until the
 // loops are even, which is the best plan of this chip (B needs all of one 16-cluster slot).
-ClusterSlots small_chip() {
-  ClusterSlots s;
-  s.of[0] = 1;
-  s.of[1] = 3;
-  s.of[2] = 6;
-  s.of[3] = 12;
-  s.of[4] = 24;
-  return s;
-}
+ClusterSlots small_chip() { return slots(1, 3, 6, 12, 24); }
 TEST(TuneRollouts, MovesBlocksToTheSlowestAgentUntilTheLoopsAreEven) {
   const std::vector<double> work = {16.0, 64.0, 8.0};
   int calls = 0;
