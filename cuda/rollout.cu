@@ -73,8 +73,12 @@ struct Cluster {
   __device__ static void expect(std::uint64_t* bar, unsigned bytes) {
     (void)cuda::ptx::mbarrier_arrive_expect_tx(cuda::ptx::sem_release, cuda::ptx::scope_cta, cuda::ptx::space_shared, bar, bytes);
   }
+  /// Acquire at CTA scope: the partials land in this block's own shared memory, which no L1
+  /// caches, so the cluster-scope acquire's L1 invalidation (`CCTL.IVALL` after every step's wait,
+  /// in the SASS of ad8d561) bought nothing; the transaction barriers of TMA multicast are waited
+  /// on the same way.
   __device__ static void wait(std::uint64_t* bar, unsigned parity) {
-    while (!cuda::ptx::mbarrier_try_wait_parity(cuda::ptx::sem_acquire, cuda::ptx::scope_cluster, bar, parity)) {
+    while (!cuda::ptx::mbarrier_try_wait_parity(cuda::ptx::sem_acquire, cuda::ptx::scope_cta, bar, parity)) {
     }
   }
 #else
@@ -280,6 +284,9 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
     const float radius = q.reach + q.r_a + P.w.max_radius;
     const float far = kListFar;  // a value: Vec3 takes references, which device code cannot bind to a host constant
     Vec3<float> built(far, far, far);
+    // The rebuild test squared (no square root on the step's chain), with a margin that keeps it
+    // conservative: a rounded square at most skin2 means a distance below the skin.
+    const float skin2 = skin * skin * (1.0f - 1e-5f);
     int iters = -1;  // entries a thread has in the list; -1: walk the grid this step
     [[maybe_unused]] long long c0 = 0, c1 = 0, c2 = 0, c3 = 0, c4 = 0;
     [[maybe_unused]] unsigned long long acc_p[5] = {0, 0, 0, 0, 0}, loop_t0 = 0;
@@ -297,7 +304,8 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       set_motion(q, s.pose, s.twist);
       const AgentView<float> a = agent_view<float>(q);
       ThreadSum t;
-      if (skin > 0.0f && !(norm(a.p - built) <= skin) && !((ablate & kAblateRebuilds) && k > 0)) {  // alike in every thread
+      const Vec3<float> moved = a.p - built;
+      if (skin > 0.0f && !(dot(moved, moved) <= skin2) && !((ablate & kAblateRebuilds) && k > 0)) {  // alike in every thread
         [[maybe_unused]] long long g0 = 0;
         if constexpr (kProfile) g0 = clock64();
         // The agent view goes by value (captured into the closure here, on rebuild steps only): by
@@ -345,15 +353,22 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
       // translation step would have shared the SM's issue slots and shuffle unit with the one copy
       // the step waits for (profile, 2026-12-13: sum ~800 and step ~520 cycles a step at 16 blocks).
       if (warp == 0) {
-        float4 b = sh.thread_part[lane];
+        // Lane l's threads l, l + 32, ... summed by a pairwise tree (4 levels at 12 warps, not 11
+        // dependent adds), in a fixed order.
+        float4 u[kWarps];
 #pragma unroll
-        for (int w = 1; w < kWarps; ++w) {
-          const float4 u = sh.thread_part[w * 32 + lane];
-          b.x += u.x;
-          b.y += u.y;
-          b.z += u.z;
-          b.w = fminf(b.w, u.w);
+        for (int w = 0; w < kWarps; ++w) u[w] = sh.thread_part[w * 32 + lane];
+#pragma unroll
+        for (int o = 1; o < kWarps; o <<= 1) {
+#pragma unroll
+          for (int w = 0; w + o < kWarps; w += 2 * o) {
+            u[w].x += u[w + o].x;
+            u[w].y += u[w + o].y;
+            u[w].z += u[w + o].z;
+            u[w].w = fminf(u[w].w, u[w + o].w);
+          }
         }
+        float4 b = u[0];
         b = make_float4(warp_sum(b.x), warp_sum(b.y), warp_sum(b.z), warp_min(b.w));
         if constexpr (kCluster) {  // the block's partial, pushed by lane r to rank r's inbox (slot `rank`)
           if (!(ablate & kAblateExchange)) {
@@ -363,7 +378,10 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
         }
         if constexpr (kProfile) c2 = clock64();
         // What needs no obstacle, while the other blocks' partials land.
-        const Vec3<float> fa = planner::attractor_force(gains, s, goal);
+        Vec3<float> fa = planner::attractor_force(gains, s, goal);
+        // Computed here, before the wait: unpinned, the compiler sank it past the wait loop, onto
+        // the chain (the SASS of ad8d561, 2026-12-13).
+        asm volatile("" : "+f"(fa.x), "+f"(fa.y), "+f"(fa.z));
         const planner::PointMassHalfStep half = half_next;  // loaded a step ahead: its latency is off the chain
         if (k + 2 < steps) half_next = halves[k + 1];
         if constexpr (kCluster) {
@@ -376,8 +394,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
         // same bits. Levels at or above n add zeros (slots r >= n are zero). A butterfly of shuffles
         // over lanes holding one partial each had put log2(n) shuffle round trips on the step's chain.
         // With one block an agent, its partial.
-        double fx = b.x, fy = b.y, fz = b.z;
-        float min_c = b.w;
+        float4 sum = b;
         if constexpr (kCluster) {
           float4 v[kMaxRanks];
 #pragma unroll
@@ -397,14 +414,16 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
               }
             }
           }
-          fx = v[0].x;
-          fy = v[0].y;
-          fz = v[0].z;
-          min_c = v[0].w;
+          sum = v[0];
         }
-        clip_force(fx, fy, fz, q.f_max);
+        const float min_c = sum.w;
+        Vec3<float> f(sum.x, sum.y, sum.z);
+        if (!clip_cannot_scale(f.x, f.y, f.z, q.f_max)) {  // near or past f_max: the double clip, as every backend does
+          double fx = sum.x, fy = sum.y, fz = sum.z;
+          clip_force(fx, fy, fz, q.f_max);
+          f = Vec3<float>(static_cast<float>(fx), static_cast<float>(fy), static_cast<float>(fz));
+        }
         if constexpr (kProfile) c4 = clock64();
-        const Vec3<float> f(static_cast<float>(fx), static_cast<float>(fy), static_cast<float>(fz));
         if (k + 1 < steps && !(ablate & kAblateStep)) s = planner::translate_point_mass(inertia, s, half, fa, f, dt);
         if (lane == 0) {
           sh.next = s;

@@ -338,5 +338,39 @@ TEST(ForceClip, LimitsTheSummedMagnitude) {
   EXPECT_GT(f.x, 0);
 }
 
+// The GPU rollout skips clip_force where clip_cannot_scale says so: there clip_force must leave
+// the float sum's bits alone, from far below f_max up to the margin, at both ends of float's range.
+TEST(ForceClip, CannotScaleOnlyWhereTheDoubleClipLeavesTheBits) {
+  using exec::detail::clip_cannot_scale;
+  using exec::detail::clip_force;
+  std::uint32_t state = 12345u;
+  auto uniform = [&state] {
+    state = state * 1664525u + 1013904223u;
+    return static_cast<float>(state >> 8) / 16777216.0f;
+  };
+  int skipped = 0, clipped = 0;
+  for (int i = 0; i < 200000; ++i) {
+    const float scale = std::ldexp(1.0f, static_cast<int>(uniform() * 120.0f) - 60);
+    const float x = (uniform() - 0.5f) * scale, y = (uniform() - 0.5f) * scale, z = (uniform() - 0.5f) * scale;
+    // f_max from 0.9 to 1.1 of the magnitude: both sides of the 2 % margin and of the clip itself.
+    const float f_max = std::sqrt(x * x + y * y + z * z) * (0.9f + 0.2f * uniform());
+    double dx = x, dy = y, dz = z;
+    clip_force(dx, dy, dz, f_max);
+    const bool same = static_cast<float>(dx) == x && static_cast<float>(dy) == y && static_cast<float>(dz) == z;
+    if (clip_cannot_scale(x, y, z, f_max)) {
+      ++skipped;
+      EXPECT_TRUE(same) << x << " " << y << " " << z << " f_max " << f_max;
+    }
+    clipped += same ? 0 : 1;
+  }
+  EXPECT_GT(skipped, 10000);  // the shortcut is taken
+  EXPECT_GT(clipped, 10000);  // and the clip happens where it must
+  EXPECT_TRUE(clip_cannot_scale(1.0f, 2.0f, 3.0f, 0.0f));  // no clip
+  const float inf = std::numeric_limits<float>::infinity(), nan = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_FALSE(clip_cannot_scale(inf, 0.0f, 0.0f, 1.0f));  // overflowed: the double path decides
+  EXPECT_FALSE(clip_cannot_scale(nan, 0.0f, 0.0f, 1.0f));
+  EXPECT_FALSE(clip_cannot_scale(3e19f, 0.0f, 0.0f, 1e30f));  // the float square overflows: not "certainly below"
+}
+
 }  // namespace
 }  // namespace gmapp
