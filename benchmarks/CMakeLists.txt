@@ -37,3 +37,9 @@ if(PCL_FOUND OR Open3D_FOUND)
     target_link_libraries(bench_voxel_compare PRIVATE Open3D::Open3D)
   endif()
 endif()
+
+# The synchronisation floor of one GPU rollout step (clusters, st.async: sm_90 and later).
+if(GMAPP_WITH_CUDA AND CMAKE_CUDA_ARCHITECTURES MATCHES "(^|;)(9[0-9]|1[0-9][0-9])")
+  add_executable(bench_step_sync bench_step_sync.cu)
+  target_compile_options(bench_step_sync PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:-lineinfo>)
+endif()
