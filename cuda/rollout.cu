@@ -611,6 +611,9 @@ class Rollouts final : public CudaRollouts {
     // For benchmarks: GMAPP_CUDA_HOST_TIMES=1 prints, when the object goes, the mean host time of
     // run()'s phases.
     if (const char* e = std::getenv("GMAPP_CUDA_HOST_TIMES")) host_times_.on = std::atoi(e) != 0;
+    // For tests: GMAPP_CUDA_NO_REGISTER=1 never registers the caller's arrays, so the kernels write
+    // this object's pinned outputs and run() copies them: the path taken where the driver refuses.
+    if (const char* e = std::getenv("GMAPP_CUDA_NO_REGISTER")) no_register_ = std::atoi(e) != 0;
     // Variables of removed variants: refused, so that a script setting them does not label the
     // default kernel's numbers with them.
     for (const char* gone : {"GMAPP_CUDA_EXCHANGE", "GMAPP_CUDA_ANGULAR", "GMAPP_CUDA_FMA"})
@@ -715,9 +718,10 @@ class Rollouts final : public CudaRollouts {
     const std::size_t samples = static_cast<std::size_t>(n_) * spec_.steps;
     // The caller's arrays, where they can be registered: the kernels write the samples into them
     // and nothing is copied after the launch (else into this object's pinned outputs).
-    Motorf* const direct_poses = static_cast<Motorf*>(targets_[0].bind(poses, samples * sizeof(Motorf)));
-    Twist<float>* const direct_twists = static_cast<Twist<float>*>(targets_[1].bind(twists, samples * sizeof(Twist<float>)));
-    float* const direct_clearance = static_cast<float*>(targets_[2].bind(clearance, samples * sizeof(float)));
+    Motorf* const direct_poses = no_register_ ? nullptr : static_cast<Motorf*>(targets_[0].bind(poses, samples * sizeof(Motorf)));
+    Twist<float>* const direct_twists =
+        no_register_ ? nullptr : static_cast<Twist<float>*>(targets_[1].bind(twists, samples * sizeof(Twist<float>)));
+    float* const direct_clearance = no_register_ ? nullptr : static_cast<float*>(targets_[2].bind(clearance, samples * sizeof(float)));
     if (direct_poses) a.out_poses = direct_poses;
     if (direct_twists) a.out_twists = direct_twists;
     if (direct_clearance) a.out_clearance = direct_clearance;
@@ -1121,6 +1125,7 @@ class Rollouts final : public CudaRollouts {
   PinnedBuffer<planner::Costs> costs_h_;
   PinnedBuffer<int> bad_h_;
   HostTarget targets_[3];  ///< the caller's poses, twists and clearances, where registered
+  bool no_register_ = false;  ///< GMAPP_CUDA_NO_REGISTER: targets_ unused, the pinned outputs copied
   struct {  ///< their device addresses (set_agents)
     Motorf* poses = nullptr;
     Twist<float>* twists = nullptr;

@@ -12,6 +12,7 @@
 #include <optional>
 #include <random>
 #include <string>
+#include <vector>
 #include <utility>
 
 #include "gmapp/core/error.hpp"
@@ -580,6 +581,54 @@ TEST(Gpu, RolloutRotorHalvesFollowEveryCyclesStartAndGoal) {
     EXPECT_EQ(rotor_diff, 0u) << c.what << ": samples whose rotor differs from the CPU's";
     for (int a = 0; a < rc.agents; ++a)
       EXPECT_LE(norm(g.pose(a, 10).translation - rc.pose(a, 10).translation), 1e-5f) << c.what << " agent " << a;
+  }
+}
+
+// The kernels write the samples into the caller's arrays (registered with the driver), or, where
+// the driver refuses to register them (forced by GMAPP_CUDA_NO_REGISTER=1), into the rollouts'
+// pinned outputs, which run() copies: both give the same bits, cycle after cycle. And the rotor
+// halves are computed once for cycles that start from the same rotors and angular velocity
+// towards the same goal rotor (GMAPP_CUDA_HOST_TIMES counts the cycles that computed them).
+TEST(Gpu, RolloutOutputsCopiedOrWrittenInPlaceAreTheSameBitsAndHalvesAreReused) {
+  GMAPP_NEED_GPU();
+  const eval::Scene scene = eval::builtin_scene("complex");
+  const world::SnapshotPtr w = world::make_snapshot(eval::sample_scene(scene, 0.0f));
+  planner::PlannerSettings ps;
+  constexpr int kCycles = 3;
+  auto cycles = [&](const char* no_register, std::string& log) {
+    std::vector<planner::Rollouts> out;
+    ScopedEnv r("GMAPP_CUDA_NO_REGISTER", no_register), h("GMAPP_CUDA_HOST_TIMES", "1");
+    testing::internal::CaptureStderr();
+    {
+      planner::Planner gpu(planner::multi_ensemble(), ps, cuda);
+      gpu.set_world(w);
+      for (int i = 0; i < kCycles; ++i) {
+        planner::AgentState s;
+        s.pose = Motorf(Rotor<float>::from_rotation_vector({0.3f, -0.2f, 0.9f}), scene.start.translation + Vec3<float>(0.01f * i, 0.0f, 0.0f));
+        s.twist = Twist<float>({0.0f, 0.0f, 0.1f}, {0.1f + 0.05f * i, 0.3f, 0.0f});
+        out.push_back(gpu.plan(s, scene.goal).rollouts);
+      }
+    }  // the rollouts print their host phases when they go
+    log = testing::internal::GetCapturedStderr();
+    return out;
+  };
+  std::string in_place_log, copied_log;
+  const std::vector<planner::Rollouts> in_place = cycles("0", in_place_log), copied = cycles("1", copied_log);
+  for (int i = 0; i < kCycles; ++i) {
+    const planner::Rollouts &a = in_place[static_cast<std::size_t>(i)], &b = copied[static_cast<std::size_t>(i)];
+    ASSERT_EQ(a.poses.size(), b.poses.size());
+    ASSERT_FALSE(a.poses.empty());
+    EXPECT_EQ(std::memcmp(a.poses.data(), b.poses.data(), a.poses.size() * sizeof(Motorf)), 0) << "cycle " << i << ": poses";
+    EXPECT_EQ(std::memcmp(a.twists.data(), b.twists.data(), a.twists.size() * sizeof(Twist<float>)), 0) << "cycle " << i << ": twists";
+    EXPECT_EQ(std::memcmp(a.clearance.data(), b.clearance.data(), a.clearance.size() * sizeof(float)), 0) << "cycle " << i << ": clearances";
+    ASSERT_EQ(a.costs.size(), b.costs.size());
+    for (std::size_t j = 0; j < a.costs.size(); ++j) EXPECT_EQ(a.costs[j].total, b.costs[j].total) << "cycle " << i << ", agent " << j;
+  }
+  // The cycles differ (another start translation and linear velocity), the rollouts with them.
+  EXPECT_NE(std::memcmp(in_place[0].poses.data(), in_place[1].poses.data(), in_place[0].poses.size() * sizeof(Motorf)), 0);
+  for (const std::string* log : {&in_place_log, &copied_log}) {
+    EXPECT_NE(log->find("mean of 3 cycles"), std::string::npos) << *log;
+    EXPECT_NE(log->find("computed in 1 cycles"), std::string::npos) << *log;
   }
 }
 
