@@ -38,8 +38,14 @@ if(PCL_FOUND OR Open3D_FOUND)
   endif()
 endif()
 
-# The synchronisation floor of one GPU rollout step (clusters, st.async: sm_90 and later).
-if(GMAPP_WITH_CUDA AND CMAKE_CUDA_ARCHITECTURES MATCHES "(^|;)(9[0-9]|1[0-9][0-9])")
-  add_executable(bench_step_sync bench_step_sync.cu)
-  target_compile_options(bench_step_sync PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:-lineinfo>)
+# The synchronisation floor of one GPU rollout step (clusters, st.async: sm_90 and later), built
+# for the sm_90-and-later entries of CMAKE_CUDA_ARCHITECTURES only.
+if(GMAPP_WITH_CUDA)
+  set(_sync_archs ${CMAKE_CUDA_ARCHITECTURES})
+  list(FILTER _sync_archs INCLUDE REGEX "^(9[0-9]|1[0-9][0-9])[a-z]?(-real|-virtual)?$")
+  if(_sync_archs)
+    add_executable(bench_step_sync bench_step_sync.cu)
+    set_property(TARGET bench_step_sync PROPERTY CUDA_ARCHITECTURES ${_sync_archs})
+    target_compile_options(bench_step_sync PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:-lineinfo>)
+  endif()
 endif()

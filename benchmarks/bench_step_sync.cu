@@ -6,19 +6,25 @@
 //   ./build-gpu/benchmarks/bench_step_sync
 //
 // Levels (each adds to the one before): V0 two block barriers; V1 each thread's float4 to shared
-// memory, warp 0 sums the block's twelve, the next state handed over behind the second barrier;
+// memory, warp 0 sums the block's twelve (by the kernel's pairwise tree), the next state handed
+// over behind the second barrier;
 // V2 warp 0's four warp reductions; V3 a clip-and-translate-like chain (a double square, three
 // rotations, a square root); V4 an agent view in every thread (a rsqrt, a sqrt, a division).
 // With clusters, the exchange between the blocks of an agent after V2: every block's warp 0 pushes
-// its partial to every block (st.async completing on a transaction barrier, as the kernel does),
-// waits, and sums them; or an LL exchange (each float tagged with its step in one 8-byte word,
-// remote plain stores, polled). The numbers of 2026-12-13 are in docs/benchmarks.md.
+// its partial to every block (st.async completing on a transaction barrier, as the kernel does;
+// the expectation's arrival here is relaxed and comes first), waits (three ways), and sums them;
+// or an LL exchange (each float tagged with its step in one 8-byte word, remote plain stores,
+// polled). As many clusters as fit at once, up to 11 (the benchmark's agents). The numbers of
+// 2026-12-13 (from this file's first form, whose V1 summed the twelve serially) are in
+// docs/benchmarks.md.
 #include <cooperative_groups.h>
 #include <cuda/ptx>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <vector>
 
 namespace {
 
@@ -84,15 +90,20 @@ __global__ void __launch_bounds__(kThreads, 1) step_loop(unsigned long long* cyc
     sh.part[threadIdx.x] = t;
     __syncthreads();
     if (warp == 0) {
-      float4 b = sh.part[lane];
+      float4 u[kWarps];
 #pragma unroll
-      for (int w = 1; w < kWarps; ++w) {
-        const float4 u = sh.part[w * 32 + lane];
-        b.x += u.x;
-        b.y += u.y;
-        b.z += u.z;
-        b.w = fminf(b.w, u.w);
+      for (int w = 0; w < kWarps; ++w) u[w] = sh.part[w * 32 + lane];
+#pragma unroll
+      for (int o = 1; o < kWarps; o <<= 1) {
+#pragma unroll
+        for (int w = 0; w + o < kWarps; w += 2 * o) {
+          u[w].x += u[w + o].x;
+          u[w].y += u[w + o].y;
+          u[w].z += u[w + o].z;
+          u[w].w = fminf(u[w].w, u[w + o].w);
+        }
       }
+      float4 b = u[0];
       if constexpr (V >= 2) b = make_float4(warp_sum(b.x), warp_sum(b.y), warp_sum(b.z), warp_min(b.w));
       if constexpr (X == kTagged) {
         const unsigned long long tag = static_cast<unsigned long long>(k + 1) << 32;
@@ -189,12 +200,10 @@ __global__ void __launch_bounds__(kThreads, 1) step_loop(unsigned long long* cyc
 }
 
 template <int V, Exchange X>
-void run(const char* what, int clusters, int size) {
-  const int blocks = clusters * size;
-  unsigned long long* d = nullptr;
-  SYNC_CHECK(cudaMalloc(&d, sizeof(unsigned long long) * blocks));
+void run(const char* what, int size, int sms) {
+  // As many clusters (or single blocks) as can run at once, up to the benchmark's 11 agents.
+  int clusters = std::min(11, sms / size);
   cudaLaunchConfig_t cfg = {};
-  cfg.gridDim = dim3(static_cast<unsigned>(blocks));
   cfg.blockDim = dim3(kThreads);
   cudaLaunchAttribute attr[1];
   attr[0].id = cudaLaunchAttributeClusterDimension;
@@ -204,6 +213,21 @@ void run(const char* what, int clusters, int size) {
   cfg.attrs = attr;
   cfg.numAttrs = X == kNone ? 0 : 1;
   if (X != kNone && size > 8) SYNC_CHECK(cudaFuncSetAttribute(step_loop<V, X>, cudaFuncAttributeNonPortableClusterSizeAllowed, 1));
+  if (X != kNone) {
+    int fit = 0;
+    cfg.gridDim = dim3(static_cast<unsigned>(size));
+    SYNC_CHECK(cudaOccupancyMaxActiveClusters(&fit, step_loop<V, X>, &cfg));
+    clusters = std::min(clusters, fit);
+  }
+  if (clusters < 1) {
+    std::printf("%-58s clusters of %2d blocks do not fit\n", what, size);
+    return;
+  }
+  const int blocks = clusters * size;
+  cfg.gridDim = dim3(static_cast<unsigned>(blocks));
+  unsigned long long* d = nullptr;
+  SYNC_CHECK(cudaMalloc(&d, sizeof(unsigned long long) * blocks));
+  std::vector<unsigned long long> h(static_cast<std::size_t>(blocks));
   cudaEvent_t e0, e1;
   SYNC_CHECK(cudaEventCreate(&e0));
   SYNC_CHECK(cudaEventCreate(&e1));
@@ -216,8 +240,7 @@ void run(const char* what, int clusters, int size) {
     SYNC_CHECK(cudaEventSynchronize(e1));
     float ms = 0.0f;
     SYNC_CHECK(cudaEventElapsedTime(&ms, e0, e1));
-    unsigned long long h[kMaxRanks * 11] = {};
-    SYNC_CHECK(cudaMemcpy(h, d, sizeof(unsigned long long) * blocks, cudaMemcpyDeviceToHost));
+    SYNC_CHECK(cudaMemcpy(h.data(), d, sizeof(unsigned long long) * blocks, cudaMemcpyDeviceToHost));
     unsigned long long slowest = 0;
     for (int i = 0; i < blocks; ++i) slowest = h[i] > slowest ? h[i] : slowest;
     best = slowest < best ? slowest : best;
@@ -245,19 +268,19 @@ int main() {
     return 1;
   }
   std::printf("%s, %d SMs; %d threads a block, %d steps\n", prop.name, prop.multiProcessorCount, kThreads, kSteps);
-  run<0, kNone>("V0 two block barriers", 11, 1);
-  run<1, kNone>("V1 + shares to shared memory, warp 0 sums 12, hand-over", 11, 1);
-  run<2, kNone>("V2 + warp 0's four warp reductions", 11, 1);
-  run<3, kNone>("V3 + a clip-and-translate-like chain", 11, 1);
-  run<4, kNone>("V4 + an agent view in every thread", 11, 1);
+  const int sms = prop.multiProcessorCount;
+  run<0, kNone>("V0 two block barriers", 1, sms);
+  run<1, kNone>("V1 + shares to shared memory, warp 0 sums 12, hand-over", 1, sms);
+  run<2, kNone>("V2 + warp 0's four warp reductions", 1, sms);
+  run<3, kNone>("V3 + a clip-and-translate-like chain", 1, sms);
+  run<4, kNone>("V4 + an agent view in every thread", 1, sms);
   for (int c : {2, 4, 8, 16}) {
-    const int clusters = 132 / c < 11 ? 132 / c : 11;
-    run<2, kTryWaitCluster>("V2 + exchange, try_wait acquire.cluster", clusters, c);
-    run<2, kTryWaitCta>("V2 + exchange, try_wait acquire.cta", clusters, c);
-    run<2, kTestWaitCta>("V2 + exchange, test_wait spin acquire.cta", clusters, c);
-    run<2, kTagged>("V2 + LL exchange (tagged words, polled)", clusters, c);
-    run<4, kTryWaitCluster>("V4 + exchange, try_wait acquire.cluster", clusters, c);
-    run<4, kTryWaitCta>("V4 + exchange, try_wait acquire.cta", clusters, c);
+    run<2, kTryWaitCluster>("V2 + exchange, try_wait acquire.cluster", c, sms);
+    run<2, kTryWaitCta>("V2 + exchange, try_wait acquire.cta (the kernel's)", c, sms);
+    run<2, kTestWaitCta>("V2 + exchange, test_wait spin acquire.cta", c, sms);
+    run<2, kTagged>("V2 + LL exchange (tagged words, polled)", c, sms);
+    run<4, kTryWaitCluster>("V4 + exchange, try_wait acquire.cluster", c, sms);
+    run<4, kTryWaitCta>("V4 + exchange, try_wait acquire.cta (the kernel's)", c, sms);
   }
   return 0;
 }

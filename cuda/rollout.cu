@@ -174,6 +174,26 @@ constexpr unsigned kAblateStep = 16;     ///< no integration: the state stays th
 // with all heuristics inlined, 0–60 bytes with one).
 using planner::CostAccumulator;
 
+/// v[0] += v[1] + ... + v[N - 1] (forces summed, clearances min'd) by a fixed pairwise tree in
+/// registers: level o adds v[r + o] into v[r]; the levels at or above `live` are left out (their
+/// slots hold zeros). The order is fixed, so every block that sums the same values gets the same bits.
+template <int N>
+__device__ __forceinline__ float4 tree_sum(float4 (&v)[N], unsigned live = N) {
+#pragma unroll
+  for (int o = 1; o < N; o <<= 1) {
+    if (static_cast<unsigned>(o) < live) {
+#pragma unroll
+      for (int r = 0; r + o < N; r += 2 * o) {
+        v[r].x += v[r + o].x;
+        v[r].y += v[r + o].y;
+        v[r].z += v[r + o].z;
+        v[r].w = fminf(v[r].w, v[r + o].w);
+      }
+    }
+  }
+  return v[0];
+}
+
 /// One lane's sums merged with those of lane ^ o (every lane ends with the same bits).
 __device__ __forceinline__ void merge_lanes(CostAccumulator& a, int o) {
   CostAccumulator b;
@@ -358,17 +378,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
         float4 u[kWarps];
 #pragma unroll
         for (int w = 0; w < kWarps; ++w) u[w] = sh.thread_part[w * 32 + lane];
-#pragma unroll
-        for (int o = 1; o < kWarps; o <<= 1) {
-#pragma unroll
-          for (int w = 0; w + o < kWarps; w += 2 * o) {
-            u[w].x += u[w + o].x;
-            u[w].y += u[w + o].y;
-            u[w].z += u[w + o].z;
-            u[w].w = fminf(u[w].w, u[w + o].w);
-          }
-        }
-        float4 b = u[0];
+        float4 b = tree_sum(u);
         b = make_float4(warp_sum(b.x), warp_sum(b.y), warp_sum(b.z), warp_min(b.w));
         if constexpr (kCluster) {  // the block's partial, pushed by lane r to rank r's inbox (slot `rank`)
           if (!(ablate & kAblateExchange)) {
@@ -402,19 +412,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
             const bool in = static_cast<unsigned>(r) < n_ranks && !((ablate & kAblateExchange) && r > 0);
             v[r] = in ? ((ablate & kAblateExchange) ? b : sh.inbox[k & 1][r]) : make_float4(0.0f, 0.0f, 0.0f, kInf);
           }
-#pragma unroll
-          for (int o = 1; o < kMaxRanks; o <<= 1) {
-            if (static_cast<unsigned>(o) < n_ranks) {
-#pragma unroll
-              for (int r = 0; r + o < kMaxRanks; r += 2 * o) {
-                v[r].x += v[r + o].x;
-                v[r].y += v[r + o].y;
-                v[r].z += v[r + o].z;
-                v[r].w = fminf(v[r].w, v[r + o].w);
-              }
-            }
-          }
-          sum = v[0];
+          sum = tree_sum(v, n_ranks);
         }
         const float min_c = sum.w;
         Vec3<float> f(sum.x, sum.y, sum.z);
@@ -646,10 +644,10 @@ class Rollouts final : public CudaRollouts {
       const double n = double(host_times_.cycles);
       std::fprintf(stderr,
                    "rollout host phases (GMAPP_CUDA_HOST_TIMES, mean of %llu cycles, us): prepare %.2f (rotor halves %.2f, "
-                   "computed in %llu cycles), launches %.2f, wait %.2f, copies %.2f\n",
+                   "computed in %llu cycles), launches %.2f, wait %.2f, copies %.2f; in place %d of 3 arrays\n",
                    static_cast<unsigned long long>(host_times_.cycles), host_times_.prepare / n, host_times_.halves / n,
                    static_cast<unsigned long long>(host_times_.halves_computed), host_times_.launch / n, host_times_.wait / n,
-                   host_times_.copy / n);
+                   host_times_.copy / n, host_times_.in_place);
     }
     cudaStreamSynchronize(stream_);
     for (cudaStream_t st : side_) cudaStreamSynchronize(st);
@@ -718,10 +716,11 @@ class Rollouts final : public CudaRollouts {
     const std::size_t samples = static_cast<std::size_t>(n_) * spec_.steps;
     // The caller's arrays, where they can be registered: the kernels write the samples into them
     // and nothing is copied after the launch (else into this object's pinned outputs).
-    Motorf* const direct_poses = no_register_ ? nullptr : static_cast<Motorf*>(targets_[0].bind(poses, samples * sizeof(Motorf)));
-    Twist<float>* const direct_twists =
-        no_register_ ? nullptr : static_cast<Twist<float>*>(targets_[1].bind(twists, samples * sizeof(Twist<float>)));
-    float* const direct_clearance = no_register_ ? nullptr : static_cast<float*>(targets_[2].bind(clearance, samples * sizeof(float)));
+    auto direct = [&](int i, auto* p) { return no_register_ ? nullptr : static_cast<decltype(p)>(targets_[i].bind(p, samples * sizeof *p)); };
+    Motorf* const direct_poses = direct(0, poses);
+    Twist<float>* const direct_twists = direct(1, twists);
+    float* const direct_clearance = direct(2, clearance);
+    host_times_.in_place = (direct_poses != nullptr) + (direct_twists != nullptr) + (direct_clearance != nullptr);
     if (direct_poses) a.out_poses = direct_poses;
     if (direct_twists) a.out_twists = direct_twists;
     if (direct_clearance) a.out_clearance = direct_clearance;
@@ -1103,6 +1102,7 @@ class Rollouts final : public CudaRollouts {
   struct HostTimes {  ///< GMAPP_CUDA_HOST_TIMES: run()'s phases, summed (us)
     bool on = false;
     std::uint64_t cycles = 0, halves_computed = 0;
+    int in_place = 0;  ///< of the three sample arrays, those the last cycle's kernels wrote in place
     double prepare = 0, halves = 0, launch = 0, wait = 0, copy = 0;
   } host_times_;
   DeviceBuffer<unsigned long long> profile_d_;

@@ -153,10 +153,11 @@ GMAPP_HD GMAPP_INLINE void clip_force(double& fx, double& fy, double& fz, double
 /// (~1e-6 relative) plus, where squares underflow or are flushed to zero, ~1e-38 absolute: far
 /// inside the 2 % margin of f_max² ≥ 1e-30, so skipping clip_force there leaves the same bits
 /// (float -> double -> float is exact). An overflowed or NaN square is never "certainly below",
-/// nor is anything against f_max < 1e-15: the double path decides those. For the GPU rollout's
-/// step chain, where the double conversions and products cost ~100 cycles.
+/// nor is anything against f_max outside [1e-15, 1e18] (beyond, f_max² or the sum's square in
+/// double may leave float's range): the double path decides those. For the GPU rollout's step
+/// chain, where the double conversions and products cost ~100 cycles.
 GMAPP_HD GMAPP_INLINE bool clip_cannot_scale(float fx, float fy, float fz, float f_max) {
-  return !(f_max > 0.0f) || (f_max >= 1e-15f && fx * fx + fy * fy + fz * fz < 0.98f * (f_max * f_max));
+  return !(f_max > 0.0f) || (f_max >= 1e-15f && f_max <= 1e18f && fx * fx + fy * fy + fz * fz < 0.98f * (f_max * f_max));
 }
 
 /// contribution_in_double for a sphere of the sorted arrays, for the SIMD loops (compiled once, in

@@ -12,8 +12,8 @@
 #include <optional>
 #include <random>
 #include <string>
-#include <vector>
 #include <utility>
+#include <vector>
 
 #include "gmapp/core/error.hpp"
 #include "gmapp/eval/scene.hpp"
@@ -586,7 +586,8 @@ TEST(Gpu, RolloutRotorHalvesFollowEveryCyclesStartAndGoal) {
 
 // The kernels write the samples into the caller's arrays (registered with the driver), or, where
 // the driver refuses to register them (forced by GMAPP_CUDA_NO_REGISTER=1), into the rollouts'
-// pinned outputs, which run() copies: both give the same bits, cycle after cycle. And the rotor
+// pinned outputs, which run() copies: both give the same bits, cycle after cycle (the log says
+// which path each took). And the rotor
 // halves are computed once for cycles that start from the same rotors and angular velocity
 // towards the same goal rotor (GMAPP_CUDA_HOST_TIMES counts the cycles that computed them).
 TEST(Gpu, RolloutOutputsCopiedOrWrittenInPlaceAreTheSameBitsAndHalvesAreReused) {
@@ -599,7 +600,7 @@ TEST(Gpu, RolloutOutputsCopiedOrWrittenInPlaceAreTheSameBitsAndHalvesAreReused) 
     std::vector<planner::Rollouts> out;
     ScopedEnv r("GMAPP_CUDA_NO_REGISTER", no_register), h("GMAPP_CUDA_HOST_TIMES", "1");
     testing::internal::CaptureStderr();
-    {
+    try {
       planner::Planner gpu(planner::multi_ensemble(), ps, cuda);
       gpu.set_world(w);
       for (int i = 0; i < kCycles; ++i) {
@@ -608,6 +609,9 @@ TEST(Gpu, RolloutOutputsCopiedOrWrittenInPlaceAreTheSameBitsAndHalvesAreReused) 
         s.twist = Twist<float>({0.0f, 0.0f, 0.1f}, {0.1f + 0.05f * i, 0.3f, 0.0f});
         out.push_back(gpu.plan(s, scene.goal).rollouts);
       }
+    } catch (...) {  // stderr back before the failure is reported
+      log = testing::internal::GetCapturedStderr();
+      throw;
     }  // the rollouts print their host phases when they go
     log = testing::internal::GetCapturedStderr();
     return out;
@@ -630,6 +634,9 @@ TEST(Gpu, RolloutOutputsCopiedOrWrittenInPlaceAreTheSameBitsAndHalvesAreReused) 
     EXPECT_NE(log->find("mean of 3 cycles"), std::string::npos) << *log;
     EXPECT_NE(log->find("computed in 1 cycles"), std::string::npos) << *log;
   }
+  // Both paths were taken: the planner's arrays registered and written in place, or all copied.
+  EXPECT_NE(in_place_log.find("in place 3 of 3 arrays"), std::string::npos) << in_place_log;
+  EXPECT_NE(copied_log.find("in place 0 of 3 arrays"), std::string::npos) << copied_log;
 }
 
 // Agents of different cluster sizes run in one launch a size, each on its own stream. An agent's

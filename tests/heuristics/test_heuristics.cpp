@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 
@@ -339,7 +340,10 @@ TEST(ForceClip, LimitsTheSummedMagnitude) {
 }
 
 // The GPU rollout skips clip_force where clip_cannot_scale says so: there clip_force must leave
-// the float sum's bits alone, from far below f_max up to the margin, at both ends of float's range.
+// the float sum's bits alone. Sums over float's whole exponent range (subnormal components
+// included), against an f_max drawn independently (log-uniform over 2^-60..2^70) and against one
+// within ±10 % of the magnitude, where the 2 % margin is what keeps the shortcut exact; then the
+// cases at the edges of the margin, of f_max's range, of overflow and of NaN.
 TEST(ForceClip, CannotScaleOnlyWhereTheDoubleClipLeavesTheBits) {
   using exec::detail::clip_cannot_scale;
   using exec::detail::clip_force;
@@ -348,28 +352,43 @@ TEST(ForceClip, CannotScaleOnlyWhereTheDoubleClipLeavesTheBits) {
     state = state * 1664525u + 1013904223u;
     return static_cast<float>(state >> 8) / 16777216.0f;
   };
-  int skipped = 0, clipped = 0;
-  for (int i = 0; i < 200000; ++i) {
-    const float scale = std::ldexp(1.0f, static_cast<int>(uniform() * 120.0f) - 60);
-    const float x = (uniform() - 0.5f) * scale, y = (uniform() - 0.5f) * scale, z = (uniform() - 0.5f) * scale;
-    // f_max from 0.9 to 1.1 of the magnitude: both sides of the 2 % margin and of the clip itself.
-    const float f_max = std::sqrt(x * x + y * y + z * z) * (0.9f + 0.2f * uniform());
+  auto leaves_bits = [&](float x, float y, float z, float f_max) {
     double dx = x, dy = y, dz = z;
     clip_force(dx, dy, dz, f_max);
-    const bool same = static_cast<float>(dx) == x && static_cast<float>(dy) == y && static_cast<float>(dz) == z;
+    return static_cast<float>(dx) == x && static_cast<float>(dy) == y && static_cast<float>(dz) == z;
+  };
+  int skipped = 0, clipped = 0, near_margin = 0;
+  for (int i = 0; i < 400000; ++i) {
+    const float scale = std::ldexp(1.0f, static_cast<int>(uniform() * 276.0f) - 149);  // 2^-149 .. 2^126
+    const float x = (uniform() - 0.5f) * scale, y = (uniform() - 0.5f) * scale, z = (uniform() - 0.5f) * scale;
+    const float mag = std::sqrt(static_cast<float>(double(x) * x + double(y) * y + double(z) * z));
+    const float f_max = i % 2 == 0 ? std::ldexp(1.0f + uniform(), static_cast<int>(uniform() * 130.0f) - 60) : mag * (0.9f + 0.2f * uniform());
+    const bool same = leaves_bits(x, y, z, f_max);
     if (clip_cannot_scale(x, y, z, f_max)) {
       ++skipped;
+      near_margin += f_max > 0.0f && mag > 0.985f * f_max;
       EXPECT_TRUE(same) << x << " " << y << " " << z << " f_max " << f_max;
     }
     clipped += same ? 0 : 1;
   }
-  EXPECT_GT(skipped, 10000);  // the shortcut is taken
-  EXPECT_GT(clipped, 10000);  // and the clip happens where it must
-  EXPECT_TRUE(clip_cannot_scale(1.0f, 2.0f, 3.0f, 0.0f));  // no clip
+  EXPECT_GT(skipped, 100000);  // the shortcut is taken
+  EXPECT_GT(clipped, 50000);   // and the clip happens where it must
+  EXPECT_GT(near_margin, 100);  // close to the margin's edge, too
+  // At the edge of the margin: |f| = 5·2^e against f_max a little above, skipped only below 0.98 f_max².
+  for (int e : {-40, -3, 0, 7, 50}) {
+    const float x = std::ldexp(3.0f, e), y = std::ldexp(4.0f, e), mag = std::ldexp(5.0f, e);
+    EXPECT_FALSE(clip_cannot_scale(x, y, 0.0f, mag)) << e;                // |f| = f_max: the double path
+    EXPECT_FALSE(clip_cannot_scale(x, y, 0.0f, mag * 1.005f)) << e;       // within 1 % of f_max²
+    EXPECT_TRUE(clip_cannot_scale(x, y, 0.0f, mag * 1.02f)) << e;         // 4 % below f_max²
+    EXPECT_TRUE(leaves_bits(x, y, 0.0f, mag * 1.02f)) << e;
+  }
+  EXPECT_TRUE(clip_cannot_scale(1.0f, 2.0f, 3.0f, 0.0f));   // no clip
+  EXPECT_FALSE(clip_cannot_scale(0.0f, 0.0f, 0.0f, 1e-16f));  // f_max below the range: the double path decides
+  EXPECT_FALSE(clip_cannot_scale(1.0f, 0.0f, 0.0f, 1e19f));   // above it, likewise
   const float inf = std::numeric_limits<float>::infinity(), nan = std::numeric_limits<float>::quiet_NaN();
-  EXPECT_FALSE(clip_cannot_scale(inf, 0.0f, 0.0f, 1.0f));  // overflowed: the double path decides
+  EXPECT_FALSE(clip_cannot_scale(inf, 0.0f, 0.0f, 1.0f));     // overflowed: the double path decides
   EXPECT_FALSE(clip_cannot_scale(nan, 0.0f, 0.0f, 1.0f));
-  EXPECT_FALSE(clip_cannot_scale(3e19f, 0.0f, 0.0f, 1e30f));  // the float square overflows: not "certainly below"
+  EXPECT_FALSE(clip_cannot_scale(3e19f, 0.0f, 0.0f, 1e18f));  // the float square overflows: not "certainly below"
 }
 
 }  // namespace
