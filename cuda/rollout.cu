@@ -284,6 +284,9 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
     // ag.x left in the loop is a load on the step's chain (ncu on the card, 2026-12-12: a generic
     // load of P.skin at the top of every step, the inertia's in the translation step).
     const float skin = ag.skin, dt = P.dt;  // the agent's Verlet-list skin, m (0 = walk the grid every step)
+    // How far ahead of the agent its list is gathered, m (read at the rebuilds instead, through
+    // `ag`, it cost 8 more bytes of spill at 384 threads: `-Xptxas -v`, 2026-12-13).
+    const float ahead = ag.lead * skin;
     const int steps = P.steps;
     const unsigned walk_ranks = P.walk_ranks;
     const Motorf goal = P.goal;
@@ -330,9 +333,13 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P) {
         if constexpr (kProfile) g0 = clock64();
         // The agent view goes by value (captured into the closure here, on rebuild steps only): by
         // reference its address would be taken and it would live in local memory on every step.
-        iters = grid_gather<kThreads>(a.p, radius + skin, P.w, tile, rank, n_ranks, list, kListExtra<H> ? extra_list : nullptr,
+        // Around a centre ahead of the agent along its velocity (RolloutAgent::lead; with no lead
+        // a.p + 0 = a.p, the same bits); a non-finite velocity falls back to the agent itself.
+        Vec3<float> centre = a.p + a.v_hat * ahead;
+        if (!(isfinite(centre.x) && isfinite(centre.y) && isfinite(centre.z))) centre = a.p;
+        iters = grid_gather<kThreads>(centre, radius + skin, P.w, tile, rank, n_ranks, list, kListExtra<H> ? extra_list : nullptr,
                                       kCapIters, [a, &P](std::uint32_t i, const float4& c) { return list_extra<H>(a, P.w, i, c); });
-        built = a.p;
+        built = centre;
         if constexpr (kProfile) {
           ++gathers;
           gather_cycles += static_cast<unsigned long long>(clock64() - g0);
@@ -623,6 +630,12 @@ class Rollouts final : public CudaRollouts {
       if (!(skin_ >= 0.0f && skin_ <= 1.0f)) throw Error("GMAPP_CUDA_SKIN must be in [0, 1] m");
       skin_fixed_ = true;
     }
+    // For tuning and tests: GMAPP_CUDA_LEAD=skins (every agent's list gathered that far ahead; fixes it for tune).
+    if (const char* e = std::getenv("GMAPP_CUDA_LEAD")) {
+      lead_ = static_cast<float>(std::atof(e));
+      if (!(lead_ >= 0.0f && lead_ <= 1.0f)) throw Error("GMAPP_CUDA_LEAD must be in [0, 1] skins");
+      lead_fixed_ = true;
+    }
     // For tests: GMAPP_CUDA_WALK_RANKS=mask of cluster ranks that walk the grid beside the others' lists.
     walk_ranks_ = env_mask("GMAPP_CUDA_WALK_RANKS", 0xffffu, "a mask of ranks 0-15 (0 to 0xffff)");
     // For profiling: GMAPP_CUDA_ABLATE=mask of parts of the step to leave out (kAblate*), in the
@@ -681,6 +694,7 @@ class Rollouts final : public CudaRollouts {
       if (c == classes_.size()) classes_.push_back(a);
       a.angular_class = static_cast<int>(c);
       a.skin = skin_;
+      a.lead = lead_;
     }
     agents_h_ = with_class;
     const std::size_t halves = classes_.size() * static_cast<std::size_t>(spec.steps);
@@ -761,10 +775,14 @@ class Rollouts final : public CudaRollouts {
     TuneOptions opt;
     opt.blocks = !blocks_fixed_ && cc_major_ >= 9;
     opt.skin = !skin_fixed_;
+    opt.lead = !lead_fixed_ && !skin_fixed_;  // a lead is a fraction of the skin: both tuned, or neither
     RolloutConfig first;
     first.blocks = plan_;
-    for (const RolloutAgent& ag : agents_h_) first.skin.push_back(ag.skin);
-    if (!opt.blocks && !opt.skin)
+    for (const RolloutAgent& ag : agents_h_) {
+      first.skin.push_back(ag.skin);
+      first.lead.push_back(ag.lead);
+    }
+    if (!opt.blocks && !opt.skin && !opt.lead)
       return std::string("tuning: nothing to tune (") +
              (cc_major_ >= 9 ? "blocks fixed by the variables or the constructor" : "one block an agent before sm_90") +
              ", skin fixed by GMAPP_CUDA_SKIN)";
@@ -933,8 +951,10 @@ class Rollouts final : public CudaRollouts {
     if (c.blocks != plan_) commit_plan(c.blocks);
     bool changed = false;
     for (std::size_t i = 0; i < agents_h_.size(); ++i) {
-      changed = changed || agents_h_[i].skin != c.skin[i];
+      const float lead = c.lead.empty() ? 0.0f : c.lead[i];
+      changed = changed || agents_h_[i].skin != c.skin[i] || agents_h_[i].lead != lead;
       agents_h_[i].skin = c.skin[i];
+      agents_h_[i].lead = lead;
     }
     if (changed)
       GMAPP_CUDA(cudaMemcpyAsync(agents_d_.p, agents_h_.data(), agents_h_.size() * sizeof(RolloutAgent), cudaMemcpyHostToDevice, stream_));
@@ -1084,6 +1104,8 @@ class Rollouts final : public CudaRollouts {
   bool profile_ = false;
   bool blocks_fixed_ = false;  ///< the plan was forced (the constructor, GMAPP_CUDA_BLOCKS_*): tune leaves it
   bool skin_fixed_ = false;    ///< GMAPP_CUDA_SKIN is set: tune leaves the skins
+  float lead_ = 0.0f;  // RolloutAgent::lead before tuning (GMAPP_CUDA_LEAD)
+  bool lead_fixed_ = false;  ///< GMAPP_CUDA_LEAD is set: tune leaves the leads
   float skin_ = 0.2f;  // Verlet skin, m: 0.2 beat 0.1 from 1k to 100k, by 1.7 % lost at 1M exact (docs/benchmarks.md, 2026-12-12)
   unsigned walk_ranks_ = 0;
   unsigned ablate_ = 0;

@@ -74,7 +74,7 @@ std::vector<std::size_t> by_loop(const RolloutTiming& t) {
   std::stable_sort(o.begin(), o.end(), [&](std::size_t a, std::size_t b) { return t.agent[a] < t.agent[b]; });
   return o;
 }
-bool same(const RolloutConfig& a, const RolloutConfig& b) { return a.blocks == b.blocks && a.skin == b.skin; }
+bool same(const RolloutConfig& a, const RolloutConfig& b) { return a.blocks == b.blocks && a.skin == b.skin && a.lead == b.lead; }
 }  // namespace
 
 std::vector<RolloutConfig> tune_moves(const RolloutConfig& c, const RolloutTiming& t, std::size_t i, const ClusterSlots& slots,
@@ -125,6 +125,12 @@ std::vector<RolloutConfig> tune_moves(const RolloutConfig& c, const RolloutTimin
       if (k > 0) with(s[static_cast<std::size_t>(k - 1)]);
     }
   }
+  if (options.lead) {
+    RolloutConfig q = c;
+    if (q.lead.empty()) q.lead.assign(c.blocks.size(), 0.0f);
+    q.lead[i] = q.lead[i] != 0.0f ? 0.0f : options.lead_ahead;
+    out.push_back(q);
+  }
   return out;
 }
 
@@ -132,14 +138,17 @@ TuneResult tune_rollouts(const RolloutConfig& start, const ClusterSlots& slots, 
                          const std::function<RolloutTiming(const RolloutConfig&)>& measure) {
   const std::size_t n = start.blocks.size();
   if (n == 0 || start.skin.size() != n) throw Error("rollout tuner: the start needs a block count and a skin for every agent");
+  if (!start.lead.empty() && start.lead.size() != n) throw Error("rollout tuner: the start needs no lead or a lead for every agent");
+  RolloutConfig first = start;
+  if (first.lead.empty()) first.lead.assign(n, 0.0f);
   TuneResult r;
-  r.config = start;
-  r.start = r.best = measure(start);
+  r.config = first;
+  r.start = r.best = measure(first);
   r.trials = 1;
   if (r.best.agent.size() != n) throw Error("rollout tuner: a measurement must time every agent");
   // What was measured is not measured again (a kept move's reverse comes up next round; a noisy
   // second timing could take back what the first rejected).
-  std::vector<RolloutConfig> seen{start};
+  std::vector<RolloutConfig> seen{first};
   auto was_seen = [&](const RolloutConfig& c) {
     for (const RolloutConfig& o : seen)
       if (same(o, c)) return true;
@@ -174,10 +183,17 @@ std::string describe(const RolloutConfig& c) {
   std::string s;
   for (std::size_t i = 0; i < c.blocks.size(); ++i) s += (i ? "," : "") + std::to_string(c.blocks[i]);
   s += " skins ";
-  for (std::size_t i = 0; i < c.skin.size(); ++i) {
-    char b[32];
-    std::snprintf(b, sizeof b, "%s%g", i ? "," : "", static_cast<double>(c.skin[i]));
-    s += b;
+  auto floats = [&s](const std::vector<float>& v) {
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      char b[32];
+      std::snprintf(b, sizeof b, "%s%g", i ? "," : "", static_cast<double>(v[i]));
+      s += b;
+    }
+  };
+  floats(c.skin);
+  if (std::any_of(c.lead.begin(), c.lead.end(), [](float l) { return l != 0.0f; })) {
+    s += " leads ";
+    floats(c.lead);
   }
   return s;
 }

@@ -32,11 +32,13 @@ bool one_wave(const std::vector<int>& plan, const ClusterSlots& slots);
 /// tier that cannot double keeps its blocks. More agents than one-block slots: one block each.
 std::vector<int> balanced_plan(const std::vector<double>& work, const ClusterSlots& slots);
 
-/// What the rollout tuner chooses for each agent: its blocks (1, 2, 4, 8 or 16) and its Verlet
-/// skin (m).
+/// What the rollout tuner chooses for each agent: its blocks (1, 2, 4, 8 or 16), its Verlet
+/// skin (m) and its list's lead (in skins: how far ahead along its velocity the list is gathered;
+/// empty = none for every agent).
 struct RolloutConfig {
   std::vector<int> blocks;
   std::vector<float> skin;
+  std::vector<float> lead;
 };
 /// One measurement of a configuration: the rollouts' time (any unit, lower is better; the tuner
 /// compares only) and each agent's step loop (cycles, or any unit: it orders the agents).
@@ -48,6 +50,8 @@ struct TuneOptions {
   bool blocks = true;                      ///< move blocks between agents
   bool skin = true;                        ///< change the agents' skins
   std::vector<float> skins{0.1f, 0.2f, 0.3f};  ///< the skins tried, ascending
+  bool lead = false;                       ///< try the agents' lists gathered ahead (lead_ahead) or around them (0)
+  float lead_ahead = 0.75f;                ///< the lead tried, in skins
   int max_trials = 40;                     ///< configurations measured at most, the start included
   double min_gain = 0.005;                 ///< a move is kept where it is faster by this fraction
   int agents_a_round = 3;                  ///< the slowest agents whose moves are tried, slowest first
@@ -62,7 +66,8 @@ struct TuneResult {
 /// The moves of agent i from `c` (measured as `t`), the most promising first: its blocks doubled,
 /// with, where the doubled plan does not run in one wave, the agents of the shortest loops halved
 /// one at a time (at most three) until it does; then its skin one step up and one step down
-/// (options.skins). Every plan whose blocks it changed runs in one wave.
+/// (options.skins); then (options.lead) its lead switched between 0 and options.lead_ahead. Every
+/// plan whose blocks it changed runs in one wave.
 std::vector<RolloutConfig> tune_moves(const RolloutConfig& c, const RolloutTiming& t, std::size_t i, const ClusterSlots& slots,
                                       const TuneOptions& options);
 
@@ -73,12 +78,14 @@ std::vector<RolloutConfig> tune_moves(const RolloutConfig& c, const RolloutTimin
 /// others give it) can shorten them; measuring, rather than modelling, what a move does is the
 /// point: a model of sphere counts could not see that an APF sphere costs far less than an obstacle
 /// sphere with its neighbour, nor which lists overflow (docs/benchmarks.md, 2026-12-13).
-/// An Error for a start whose vectors do not match in size. A start that needs two waves (more
+/// An Error for a start whose vectors do not match in size (lead may be empty: no leads); the
+/// result's lead has an entry an agent. A start that needs two waves (more
 /// agents than SMs, or a plan forced so) is measured like any other; the moves' plans fit one.
 TuneResult tune_rollouts(const RolloutConfig& start, const ClusterSlots& slots, const TuneOptions& options,
                          const std::function<RolloutTiming(const RolloutConfig&)>& measure);
 
-/// "b0,b1,... skins s0,s1,..." (blocks, then skins in m as printed with %g).
+/// "b0,b1,... skins s0,s1,..." (blocks, then skins in m as printed with %g), then " leads
+/// l0,l1,..." where an agent's lead is not 0.
 std::string describe(const RolloutConfig& c);
 
 }  // namespace gmapp::exec::detail

@@ -35,6 +35,11 @@ struct RolloutAgent {
   planner::Inertia inertia;
   int angular_class = 0;  ///< agents of equal gains and inertia share one rotor trajectory (set by the backend)
   float skin = 0.2f;      ///< the agent's Verlet-list skin, m (set by the backend: its default, or the tuner's)
+  /// How far ahead of the agent, in skins along its velocity, its list is gathered (0: around it;
+  /// set by the backend: GMAPP_CUDA_LEAD, or the tuner's). Moving straight on, the agent then stays
+  /// within the skin of the list's centre for 1 + lead skins of path; the rebuild test (more than
+  /// a skin from the centre) keeps every list a superset of the spheres within reach.
+  float lead = 0.0f;
 };
 struct RolloutSpec {
   int steps = 0;
@@ -52,7 +57,7 @@ class CudaRollouts {
   virtual void set_world(const world::SnapshotPtr& snapshot) = 0;
   /// A world built on the device (no upload).
   virtual void set_world(const world::DeviceSnapshotPtr& snapshot) = 0;
-  /// Plans the blocks again and gives every agent the default skin: a tuning (tune) is undone.
+  /// Plans the blocks again and gives every agent the default skin and lead: a tuning (tune) is undone.
   virtual void set_agents(const std::vector<RolloutAgent>& agents, const RolloutSpec& spec) = 0;
   /// Throws gmapp::Error if a force became non-finite (overflow without f_max). The kernels may
   /// write poses, twists and clearance directly (registered with the driver at their first run):

@@ -14,6 +14,7 @@
 
 namespace {
 using gmapp::exec::detail::balanced_plan;
+using gmapp::exec::detail::describe;
 using gmapp::exec::detail::ClusterSlots;
 using gmapp::exec::detail::one_wave;
 using gmapp::exec::detail::RolloutConfig;
@@ -225,6 +226,53 @@ TEST(TuneRollouts, BadStartsAndMeasurementsAreErrors) {
     return t;
   };
   EXPECT_THROW(tune_rollouts(config({4, 4}), small_chip(), TuneOptions{}, short_measure), gmapp::Error);
+}
+
+// The lists' lead (TuneOptions::lead): one more move an agent, its lead switched between 0 and
+// lead_ahead, after the blocks and skins; the tuner keeps it only for the agent it speeds up, and
+// describe names the leads only where one is set. A start without leads has none for every agent.
+TEST(TuneMoves, TheLeadIsSwitchedWhereAsked) {
+  const RolloutConfig c = config({16, 4});
+  RolloutTiming t;
+  t.agent = {10.0, 5.0};
+  TuneOptions opt;
+  EXPECT_EQ(tune_moves(c, t, 0, h100(), opt).size(), 2u);  // skins only: the lead is off by default
+  opt.lead = true;
+  const std::vector<RolloutConfig> moves = tune_moves(c, t, 0, h100(), opt);
+  ASSERT_EQ(moves.size(), 3u);
+  EXPECT_EQ(moves[2].blocks, c.blocks);
+  EXPECT_EQ(moves[2].skin, c.skin);
+  EXPECT_EQ(moves[2].lead, (std::vector<float>{0.75f, 0.0f}));
+  const std::vector<RolloutConfig> back = tune_moves(moves[2], t, 0, h100(), opt);
+  ASSERT_EQ(back.size(), 3u);
+  EXPECT_EQ(back[2].lead, (std::vector<float>{0.0f, 0.0f}));
+  EXPECT_EQ(describe(c), "16,4 skins 0.2,0.2");
+  EXPECT_EQ(describe(moves[2]), "16,4 skins 0.2,0.2 leads 0.75,0");
+  EXPECT_EQ(describe(back[2]), "16,4 skins 0.2,0.2");
+}
+
+TEST(TuneRollouts, KeepsALeadOnlyWhereItIsFaster) {
+  // Agent 0's loop falls with a lead, agent 1's rises; the rollouts take the slowest loop.
+  auto measure = [](const RolloutConfig& c) {
+    RolloutTiming t;
+    const float l0 = c.lead.empty() ? 0.0f : c.lead[0], l1 = c.lead.empty() ? 0.0f : c.lead[1];
+    t.agent = {l0 > 0.0f ? 7.0 : 10.0, l1 > 0.0f ? 9.0 : 6.0};
+    t.time = std::max(t.agent[0], t.agent[1]);
+    return t;
+  };
+  TuneOptions opt;
+  opt.blocks = false;
+  opt.skin = false;
+  opt.lead = true;
+  const auto r = tune_rollouts(config({16, 16}), small_chip(), opt, measure);
+  EXPECT_EQ(r.config.lead, (std::vector<float>{0.75f, 0.0f}));
+  EXPECT_DOUBLE_EQ(r.best.time, 7.0);
+  EXPECT_EQ(r.accepted, 1);
+  EXPECT_EQ(r.start.time, 10.0);
+  // A start's leads must be none or one an agent.
+  RolloutConfig bad = config({16, 16});
+  bad.lead = {0.5f};
+  EXPECT_THROW(tune_rollouts(bad, small_chip(), opt, measure), gmapp::Error);
 }
 
 // A start that needs two waves (more agents than SMs, or a plan forced so: here two clusters of 16

@@ -383,6 +383,17 @@ class ScopedEnv {
   std::optional<std::string> old_;
 };
 
+// Lists gathered ahead of the agents along their velocity (GMAPP_CUDA_LEAD for all; the tuner may
+// choose it per agent, RolloutAgent::lead): every step of every scene still steps like the CPU
+// planner, since the rebuild test keeps each list a superset of the spheres within reach; in the
+// IEEE and the fast build.
+TEST(Gpu, RolloutListsGatheredAheadStepLikeTheCpu) {
+  GMAPP_NEED_GPU();
+  ScopedEnv lead("GMAPP_CUDA_LEAD", "0.75");
+  check_every_scene(cuda, "lists 0.75 skin ahead: ");
+  check_every_scene(cuda.with_fast_math(), "lists 0.75 skin ahead, fast math: ");
+}
+
 // exec::Policy::tune: the first plan() times other plans of blocks an agent and other skins and
 // keeps the fastest (tune_rollouts). The rollouts under what it chose are held to the bounds of
 // the automatic plan's; a later plan() does not tune again and repeats the same bits.
@@ -689,7 +700,8 @@ TEST(Gpu, RolloutAgentsOfMixedClusterSizesStepLikeTheCpu) {
 
 TEST(Gpu, RolloutTuningVariablesAreChecked) {
   GMAPP_NEED_GPU();
-  for (const auto& [var, bad] : {std::pair{"GMAPP_CUDA_SKIN", "-1"}, std::pair{"GMAPP_CUDA_THREADS", "1024"},
+  for (const auto& [var, bad] : {std::pair{"GMAPP_CUDA_SKIN", "-1"}, std::pair{"GMAPP_CUDA_LEAD", "-0.5"},
+                                 std::pair{"GMAPP_CUDA_LEAD", "1.5"}, std::pair{"GMAPP_CUDA_THREADS", "1024"},
                                  std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "32"}, std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16x"},
                                  std::pair{"GMAPP_CUDA_FAST", "yes"}, std::pair{"GMAPP_CUDA_WALK_RANKS", "0x10000"},
                                  std::pair{"GMAPP_CUDA_BLOCKS_PLAN", "8,8"}, std::pair{"GMAPP_CUDA_BLOCKS_PLAN", "8,8,8,8,8,8,8,8,8,8,8,8,8,8,8,3"},
