@@ -775,17 +775,17 @@ class Rollouts final : public CudaRollouts {
     TuneOptions opt;
     opt.blocks = !blocks_fixed_ && cc_major_ >= 9;
     opt.skin = !skin_fixed_;
-    opt.lead = !lead_fixed_ && !skin_fixed_;  // a lead is a fraction of the skin: both tuned, or neither
+    opt.lead = !lead_fixed_ && !skin_fixed_;  // a lead is a fraction of the skin: with the skin fixed, the lead is left too
     RolloutConfig first;
     first.blocks = plan_;
     for (const RolloutAgent& ag : agents_h_) {
       first.skin.push_back(ag.skin);
       first.lead.push_back(ag.lead);
     }
-    if (!opt.blocks && !opt.skin && !opt.lead)
+    if (!opt.blocks && !opt.skin)  // (opt.lead needs opt.skin)
       return std::string("tuning: nothing to tune (") +
              (cc_major_ >= 9 ? "blocks fixed by the variables or the constructor" : "one block an agent before sm_90") +
-             ", skin fixed by GMAPP_CUDA_SKIN)";
+             ", skin fixed by GMAPP_CUDA_SKIN, and so the lead)";
     const auto t0 = std::chrono::steady_clock::now();
     RolloutArgs a = prepare(start, goal);
     profile_d_.reserve(kProfileAt(n_, n_));
@@ -946,12 +946,17 @@ class Rollouts final : public CudaRollouts {
       }
     }
   }
-  /// Makes c the launches' configuration: its plan (commit_plan) and the agents' skins.
+  /// Makes c the launches' configuration: its plan (commit_plan), the agents' skins and leads (no
+  /// leads in c: GMAPP_CUDA_LEAD's, or none). A lead outside [0, 1] skins is an error: beyond one
+  /// skin a fresh list would not cover the reach behind the agent.
   void apply(const RolloutConfig& c) {
+    if (!c.lead.empty() && c.lead.size() != agents_h_.size()) throw Error("CUDA rollouts: a lead for every agent, or none");
+    for (float l : c.lead)
+      if (!(l >= 0.0f && l <= 1.0f)) throw Error("CUDA rollouts: a list's lead must be in [0, 1] skins");
     if (c.blocks != plan_) commit_plan(c.blocks);
     bool changed = false;
     for (std::size_t i = 0; i < agents_h_.size(); ++i) {
-      const float lead = c.lead.empty() ? 0.0f : c.lead[i];
+      const float lead = c.lead.empty() ? lead_ : c.lead[i];
       changed = changed || agents_h_[i].skin != c.skin[i] || agents_h_[i].lead != lead;
       agents_h_[i].skin = c.skin[i];
       agents_h_[i].lead = lead;

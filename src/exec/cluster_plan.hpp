@@ -51,7 +51,7 @@ struct TuneOptions {
   bool skin = true;                        ///< change the agents' skins
   std::vector<float> skins{0.1f, 0.2f, 0.3f};  ///< the skins tried, ascending
   bool lead = false;                       ///< try the agents' lists gathered ahead (lead_ahead) or around them (0)
-  float lead_ahead = 0.75f;                ///< the lead tried, in skins
+  float lead_ahead = 0.75f;                ///< the lead tried, in skins: (0, 1] (an Error otherwise)
   int max_trials = 40;                     ///< configurations measured at most, the start included
   double min_gain = 0.005;                 ///< a move is kept where it is faster by this fraction
   int agents_a_round = 3;                  ///< the slowest agents whose moves are tried, slowest first

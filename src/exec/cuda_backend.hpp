@@ -35,10 +35,11 @@ struct RolloutAgent {
   planner::Inertia inertia;
   int angular_class = 0;  ///< agents of equal gains and inertia share one rotor trajectory (set by the backend)
   float skin = 0.2f;      ///< the agent's Verlet-list skin, m (set by the backend: its default, or the tuner's)
-  /// How far ahead of the agent, in skins along its velocity, its list is gathered (0: around it;
-  /// set by the backend: GMAPP_CUDA_LEAD, or the tuner's). Moving straight on, the agent then stays
-  /// within the skin of the list's centre for 1 + lead skins of path; the rebuild test (more than
-  /// a skin from the centre) keeps every list a superset of the spheres within reach.
+  /// How far ahead of the agent, in skins along its velocity, its list is gathered: in [0, 1] (0:
+  /// around it; set by the backend: GMAPP_CUDA_LEAD, or the tuner's). Moving straight on, the agent
+  /// then stays within the skin of the list's centre for 1 + lead skins of path; the rebuild test
+  /// (more than a skin from the centre) keeps every list a superset of the spheres within reach,
+  /// a fresh one too as long as the lead is at most one skin.
   float lead = 0.0f;
 };
 struct RolloutSpec {
@@ -66,10 +67,11 @@ class CudaRollouts {
                    float* clearance, planner::Costs* costs) = 0;
   /// Blocks of each agent (a thread-block cluster where > 1), as set_agents planned them (or tune).
   virtual const std::vector<int>& blocks_per_agent() const = 0;
-  /// Times the rollouts from (start, goal) in the current world under other blocks an agent and
-  /// skins (tune_rollouts, src/exec/cluster_plan.hpp) and keeps the fastest; returns one line
-  /// saying what it chose and measured. Blocks fixed by the constructor or the variables, and a
-  /// skin fixed by GMAPP_CUDA_SKIN, are left alone.
+  /// Times the rollouts from (start, goal) in the current world under other blocks an agent,
+  /// skins and list leads (tune_rollouts, src/exec/cluster_plan.hpp) and keeps the fastest;
+  /// returns one line saying what it chose and measured. Blocks fixed by the constructor or the
+  /// variables, a skin fixed by GMAPP_CUDA_SKIN (and then the leads) and a lead fixed by
+  /// GMAPP_CUDA_LEAD are left alone.
   virtual std::string tune(const planner::AgentState& start, const Motorf& goal) = 0;
 };
 /// blocks_per_agent: 0 = chosen from the device; 1, 2, 4, 8 or 16 forces a cluster size. fast_math:

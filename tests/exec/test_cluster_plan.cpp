@@ -269,6 +269,22 @@ TEST(TuneRollouts, KeepsALeadOnlyWhereItIsFaster) {
   EXPECT_DOUBLE_EQ(r.best.time, 7.0);
   EXPECT_EQ(r.accepted, 1);
   EXPECT_EQ(r.start.time, 10.0);
+  EXPECT_EQ(r.trials, 3);  // the start, agent 0's lead (kept), agent 1's; agent 0's way back is the start, not measured again
+  // Where no lead helps, none is kept, and the result still has a lead for every agent.
+  auto never = [](const RolloutConfig& c) {
+    RolloutTiming t;
+    const bool any = std::any_of(c.lead.begin(), c.lead.end(), [](float l) { return l != 0.0f; });
+    t.agent = {any ? 11.0 : 10.0, 6.0};
+    t.time = t.agent[0];
+    return t;
+  };
+  const auto none = tune_rollouts(config({16, 16}), small_chip(), opt, never);
+  EXPECT_EQ(none.config.lead, (std::vector<float>{0.0f, 0.0f}));
+  EXPECT_EQ(none.accepted, 0);
+  // A lead tried beyond one skin would leave a fresh list short of the reach behind the agent.
+  TuneOptions far = opt;
+  far.lead_ahead = 1.5f;
+  EXPECT_THROW(tune_rollouts(config({16, 16}), small_chip(), far, measure), gmapp::Error);
   // A start's leads must be none or one an agent.
   RolloutConfig bad = config({16, 16});
   bad.lead = {0.5f};

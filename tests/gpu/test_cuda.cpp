@@ -392,6 +392,12 @@ TEST(Gpu, RolloutListsGatheredAheadStepLikeTheCpu) {
   ScopedEnv lead("GMAPP_CUDA_LEAD", "0.75");
   check_every_scene(cuda, "lists 0.75 skin ahead: ");
   check_every_scene(cuda.with_fast_math(), "lists 0.75 skin ahead, fast math: ");
+  // The variable reaches the agents and fixes their leads for the tuning, which says so.
+  const eval::Scene scene = eval::builtin_scene("complex");
+  planner::Planner tuned(planner::multi_ensemble(), planner::PlannerSettings{}, cuda.with_tuning());
+  tuned.set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
+  tuned.plan(planner::AgentState{Motorf(Rotor<float>(), scene.start.translation), Twist<float>()}, scene.goal);
+  EXPECT_NE(tuned.tuning().find(" leads 0.75,0.75,"), std::string::npos) << tuned.tuning();
 }
 
 // exec::Policy::tune: the first plan() times other plans of blocks an agent and other skins and

@@ -41,7 +41,7 @@ struct Policy {
   /// Panda planner (which queries the force engine each step) do not read it.
   bool fast_math = false;
   /// Backend::cuda in the planner: at the first planning cycle (or Planner::tune, ahead of it), time the rollouts under other
-  /// plans of blocks an agent and other Verlet skins (a greedy search from the automatic plan,
+  /// plans of blocks an agent, other Verlet skins and lists gathered ahead (a greedy search from the automatic plan,
   /// tens of milliseconds) and keep the fastest for the planner's life (Planner::tuning() says
   /// what was chosen). The results are those of the chosen plan, deterministic from then on; which
   /// plan wins depends on the timings, so two processes may choose differently and their sums may

@@ -101,7 +101,7 @@ class Planner {
   /// True when plan() runs the rollouts on the GPU (exec::cuda).
   bool gpu_rollouts() const { return gpu_ != nullptr; }
   /// With exec::Policy::tune, after the first plan(): one line saying what the GPU rollouts' tuning
-  /// chose and measured (blocks and skins an agent, the kernel's time before and after, trials);
+  /// chose and measured (blocks, skins and list leads an agent, the kernel's time before and after, trials);
   /// empty before, and without tuning.
   const std::string& tuning() const { return tuning_; }
   /// With exec::Policy::tune: tunes now, from (s, goal) in the current world, rather than inside the
