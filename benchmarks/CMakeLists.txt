@@ -46,6 +46,7 @@ if(GMAPP_WITH_CUDA)
   if(_sync_archs)
     add_executable(bench_step_sync bench_step_sync.cu)
     set_property(TARGET bench_step_sync PROPERTY CUDA_ARCHITECTURES ${_sync_archs})
+    target_include_directories(bench_step_sync PRIVATE ${PROJECT_SOURCE_DIR}/cuda)  # tree_sum.cuh, the kernel's reduction
     target_compile_options(bench_step_sync PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:-lineinfo>)
   endif()
 endif()

@@ -26,6 +26,8 @@
 #include <cstdlib>
 #include <vector>
 
+#include "tree_sum.cuh"
+
 namespace {
 
 namespace cg = cooperative_groups;
@@ -93,17 +95,7 @@ __global__ void __launch_bounds__(kThreads, 1) step_loop(unsigned long long* cyc
       float4 u[kWarps];
 #pragma unroll
       for (int w = 0; w < kWarps; ++w) u[w] = sh.part[w * 32 + lane];
-#pragma unroll
-      for (int o = 1; o < kWarps; o <<= 1) {
-#pragma unroll
-        for (int w = 0; w + o < kWarps; w += 2 * o) {
-          u[w].x += u[w + o].x;
-          u[w].y += u[w + o].y;
-          u[w].z += u[w + o].z;
-          u[w].w = fminf(u[w].w, u[w + o].w);
-        }
-      }
-      float4 b = u[0];
+      float4 b = gmapp::exec::detail::tree_sum(u);
       if constexpr (V >= 2) b = make_float4(warp_sum(b.x), warp_sum(b.y), warp_sum(b.z), warp_min(b.w));
       if constexpr (X == kTagged) {
         const unsigned long long tag = static_cast<unsigned long long>(k + 1) << 32;

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "common.cuh"
+#include "tree_sum.cuh"
 #include "cluster_plan.hpp"
 #include "cuda_backend.hpp"
 #include "gmapp/planner/agent.hpp"
@@ -173,26 +174,6 @@ constexpr unsigned kAblateStep = 16;     ///< no integration: the state stays th
 // seven (measured with `-Xptxas -v`: 436 bytes of spill stores in the 512-thread cluster kernel
 // with all heuristics inlined, 0–60 bytes with one).
 using planner::CostAccumulator;
-
-/// v[0] += v[1] + ... + v[N - 1] (forces summed, clearances min'd) by a fixed pairwise tree in
-/// registers: level o adds v[r + o] into v[r]; the levels at or above `live` are left out (their
-/// slots hold zeros). The order is fixed, so every block that sums the same values gets the same bits.
-template <int N>
-__device__ __forceinline__ float4 tree_sum(float4 (&v)[N], unsigned live = N) {
-#pragma unroll
-  for (int o = 1; o < N; o <<= 1) {
-    if (static_cast<unsigned>(o) < live) {
-#pragma unroll
-      for (int r = 0; r + o < N; r += 2 * o) {
-        v[r].x += v[r + o].x;
-        v[r].y += v[r + o].y;
-        v[r].z += v[r + o].z;
-        v[r].w = fminf(v[r].w, v[r + o].w);
-      }
-    }
-  }
-  return v[0];
-}
 
 /// One lane's sums merged with those of lane ^ o (every lane ends with the same bits).
 __device__ __forceinline__ void merge_lanes(CostAccumulator& a, int o) {
