@@ -3,8 +3,9 @@
 //
 //   bench_perception [--benchmark_filter=...]
 //
-// BM_Pipeline/method:M/nocrop:C (M: 0 radix, 1 sort, 2 hash) runs the back-projected clouds and reports the total per frame
-// pair and, as counters, each stage's mean time (ms) and the stage counts; BM_BackProject the two back-projections;
+// BM_Pipeline/method:M/nocrop:C (M: 0 radix, the library's; 1 sort, 2 hash: voxel_methods.hpp, the groupings kept only to
+// be compared) runs the back-projected clouds and reports the total per frame pair and, as counters, each stage's mean
+// time (ms) and the stage counts; BM_BackProject the two back-projections;
 // BM_DepthPair/device:D/nocrop:C the depth pair itself, on the CPU (D = 0) or the CUDA pipeline (D = 1); threads:N the
 // CPU threads (PipelineSettings::threads; the CUDA pipeline ignores it). BM_PerceiveToPlan/route:R the depth pair to
 // one GPU planning cycle, the world handed over through the host (R = 0) or kept on the device (R = 1).
@@ -19,20 +20,22 @@
 #include "gmapp/planner/planner.hpp"
 #include "gmapp/robot/panda.hpp"
 #include "perception/synthetic_rig.hpp"
+#include "voxel_methods.hpp"
 
 namespace {
 
 using namespace gmapp;
 using namespace gmapp::perception;
+using bench::VoxelMethod;
 
 struct Rig {
   std::array<testing::Camera, 2> cams = testing::table_cameras(848, 480);
-  std::array<DepthImage, 2> depth;
-  std::array<PointCloud, 2> clouds;
+  std::array<std::shared_ptr<const DepthImage>, 2> depth;
+  std::array<std::shared_ptr<const PointCloud>, 2> clouds;
   world::SphereWorld robot;
   /// The two depth images as the pipeline takes them (it back-projects them itself).
   std::vector<SensorFrame> depth_pair() const {
-    return {{&depth[0], cams[0].k, 0.001f, cams[0].pose}, {&depth[1], cams[1].k, 0.001f, cams[1].pose}};
+    return {{depth[0], cams[0].k, 0.001f, cams[0].pose}, {depth[1], cams[1].k, 0.001f, cams[1].pose}};
   }
   Rig() {
     testing::SyntheticScene scene = testing::table_scene();
@@ -41,8 +44,9 @@ struct Rig {
       robot.add(s.centre.x, s.centre.y, s.centre.z, s.radius);
     }
     for (int c = 0; c < 2; ++c) {
-      depth[c] = testing::render(scene, cams[c], 0.001f, testing::RenderNoise{}, 17u + static_cast<unsigned>(c));
-      clouds[c] = back_project(depth[c], cams[c].k, 0.001f);
+      depth[c] = std::make_shared<const DepthImage>(
+          testing::render(scene, cams[c], 0.001f, testing::RenderNoise{}, 17u + static_cast<unsigned>(c)));
+      clouds[c] = std::make_shared<const PointCloud>(back_project(*depth[c], cams[c].k, 0.001f));
     }
   }
 };
@@ -53,14 +57,13 @@ const Rig& rig() {
 
 // crop = true: the workspace above the table (~51k points reach the voxelizer); false: no crop box,
 // the whole room (~790k points).
-PipelineSettings settings(VoxelMethod m, bool crop = true) {
+PipelineSettings settings(bool crop = true) {
   PipelineSettings s;
   s.voxel = 0.02f;
   if (crop) s.crop = {-0.3f, -0.8f, 0.02f, 1.2f, 0.8f, 1.3f};
   s.min_points = 3;
   s.persistence = 1;
   s.self_margin = 0.02f;
-  s.voxel_method = m;
   return s;
 }
 
@@ -101,11 +104,12 @@ void measure(benchmark::State& state, Pipeline& p, const std::vector<SensorFrame
 // The back-projected clouds through the CPU pipeline, each voxel method.
 void BM_Pipeline(benchmark::State& state) {
   const Rig& r = rig();
-  PipelineSettings s = settings(static_cast<VoxelMethod>(state.range(0)), state.range(1) == 0);
+  PipelineSettings s = settings(state.range(1) == 0);
   s.threads = static_cast<int>(state.range(2));
   Pipeline p(s);
+  bench::use_voxel_method(p, static_cast<VoxelMethod>(state.range(0)));
   p.set_robot_spheres(r.robot);
-  measure(state, p, {{&r.clouds[0], r.cams[0].pose, 0.0}, {&r.clouds[1], r.cams[1].pose, 0.0}});
+  measure(state, p, {{r.clouds[0], r.cams[0].pose, 0.0}, {r.clouds[1], r.cams[1].pose, 0.0}});
 }
 BENCHMARK(BM_Pipeline)
     ->ArgsProduct({{static_cast<int>(VoxelMethod::radix), static_cast<int>(VoxelMethod::sort), static_cast<int>(VoxelMethod::hash)}, {0, 1}, {1, 2}})
@@ -117,7 +121,7 @@ void BM_BackProject(benchmark::State& state) {
   const Rig& r = rig();
   for (auto _ : state) {
     for (int c = 0; c < 2; ++c) {
-      PointCloud pc = back_project(r.depth[c], r.cams[c].k, 0.001f);
+      PointCloud pc = back_project(*r.depth[c], r.cams[c].k, 0.001f);
       benchmark::DoNotOptimize(pc.x.data());
     }
   }
@@ -129,7 +133,7 @@ BENCHMARK(BM_BackProject)->Unit(benchmark::kMillisecond);
 // device, the spheres back to the host).
 void BM_DepthPair(benchmark::State& state) {
   const Rig& r = rig();
-  PipelineSettings s = settings(VoxelMethod::radix, state.range(1) == 0);
+  PipelineSettings s = settings(state.range(1) == 0);
   s.device = state.range(0) == 1 ? PipelineDevice::cuda : PipelineDevice::cpu;
   s.threads = static_cast<int>(state.range(2));
   std::unique_ptr<Pipeline> p;
@@ -155,7 +159,7 @@ BENCHMARK(BM_DepthPair)->ArgsProduct({{0, 1}, {0, 1}, {1, 2}})->ArgNames({"devic
 void BM_PerceiveToPlan(benchmark::State& state) {
   const Rig& r = rig();
   const bool device = state.range(0) == 1;
-  PipelineSettings s = settings(VoxelMethod::radix, state.range(1) == 0);
+  PipelineSettings s = settings(state.range(1) == 0);
   s.device = PipelineDevice::cuda;
   s.device_world = device;
   s.host_world = !device;

@@ -10,6 +10,7 @@
 // VoxelGrid and Open3D emit the centroid of each voxel; gmapp emits the voxel centre.
 #include <benchmark/benchmark.h>
 
+#include <memory>
 #include <random>
 #include <vector>
 
@@ -32,8 +33,8 @@ using namespace gmapp;
 using namespace gmapp::perception;
 
 // The merged cloud in the base frame.
-const PointCloud& fused() {
-  static const PointCloud c = [] {
+std::shared_ptr<const PointCloud> fused() {
+  static const auto c = std::make_shared<const PointCloud>([] {
     const auto cams = testing::table_cameras(848, 480);
     const testing::SyntheticScene scene = testing::table_scene();
     PointCloud out;
@@ -49,11 +50,11 @@ const PointCloud& fused() {
     out.width = static_cast<std::uint32_t>(out.size());
     out.height = 1;
     return out;
-  }();
+  }());
   return c;
 }
-const PointCloud& random_cloud() {
-  static const PointCloud c = [] {
+std::shared_ptr<const PointCloud> random_cloud() {
+  static const auto c = std::make_shared<const PointCloud>([] {
     PointCloud out;
     std::mt19937 rng(5);
     std::uniform_real_distribution<float> u(-2.0f, 2.0f);
@@ -61,19 +62,21 @@ const PointCloud& random_cloud() {
     out.width = static_cast<std::uint32_t>(out.size());
     out.height = 1;
     return out;
-  }();
+  }());
   return c;
 }
-const PointCloud& cloud(int which) { return which == 0 ? fused() : random_cloud(); }
+std::shared_ptr<const PointCloud> shared_cloud(int which) { return which == 0 ? fused() : random_cloud(); }
+const PointCloud& cloud(int which) { return *shared_cloud(which); }
 
 void BM_Gmapp(benchmark::State& state) {
-  const PointCloud& c = cloud(static_cast<int>(state.range(0)));
+  const std::shared_ptr<const PointCloud> shared = shared_cloud(static_cast<int>(state.range(0)));
+  const PointCloud& c = *shared;
   PipelineSettings s;
   s.voxel = static_cast<float>(state.range(1)) * 1e-3f;
   s.min_points = 1;
   s.threads = static_cast<int>(state.range(2));
   Pipeline p(s);
-  const std::vector<SensorFrame> frames = {{&c, Motorf(), 0.0}};
+  const std::vector<SensorFrame> frames = {{shared, Motorf(), 0.0}};
   std::size_t out = 0;
   PipelineTimings sum;
   PipelineResult r;  // reused, as VoxelGrid's output cloud is below

@@ -10,7 +10,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "gmapp/gmapp.hpp"
@@ -80,7 +82,8 @@ int main(int argc, char** argv) {
     ps.device = gpu ? perception::PipelineDevice::cuda : perception::PipelineDevice::cpu;
     ps.device_world = gpu;  // the planner's world is built on the GPU, from the spheres there
     perception::Pipeline pipeline(ps);
-    const std::vector<perception::SensorFrame> frames = {{&depth, k, scale, camera}};
+    const std::vector<perception::SensorFrame> frames = {
+        {std::make_shared<const perception::DepthImage>(std::move(depth)), k, scale, camera}};  // shared, not copied
 
     std::vector<planner::AgentConfig> agents = planner::multi_ensemble();
     planner::Planner planner(agents, planner::PlannerSettings{}, gpu ? exec::cuda : exec::cpu_grid);

@@ -11,6 +11,7 @@
 #include <cstring>
 #include <filesystem>
 #include <limits>
+#include <memory>
 #include <random>
 #include <set>
 #include <string>
@@ -77,8 +78,8 @@ void compare(PipelineSettings s, const world::SphereWorld* robot, const std::vec
 
 struct Rig {
   std::array<testing::Camera, 2> cams = testing::table_cameras(848, 480);
-  std::array<DepthImage, 2> depth;
-  std::array<PointCloud, 2> clouds;
+  std::array<std::shared_ptr<const DepthImage>, 2> depth;
+  std::array<std::shared_ptr<const PointCloud>, 2> clouds;
   world::SphereWorld robot;
   explicit Rig(unsigned seed) {
     testing::SyntheticScene scene = testing::table_scene();
@@ -87,14 +88,15 @@ struct Rig {
       robot.add(s.centre.x, s.centre.y, s.centre.z, s.radius);
     }
     for (int c = 0; c < 2; ++c) {
-      depth[c] = testing::render(scene, cams[c], 0.001f, testing::RenderNoise{}, seed + static_cast<unsigned>(c));
-      clouds[c] = back_project(depth[c], cams[c].k, 0.001f);
+      depth[c] = std::make_shared<const DepthImage>(
+          testing::render(scene, cams[c], 0.001f, testing::RenderNoise{}, seed + static_cast<unsigned>(c)));
+      clouds[c] = std::make_shared<const PointCloud>(back_project(*depth[c], cams[c].k, 0.001f));
     }
   }
   std::vector<SensorFrame> depth_frames() const {
-    return {{&depth[0], cams[0].k, 0.001f, cams[0].pose}, {&depth[1], cams[1].k, 0.001f, cams[1].pose}};
+    return {{depth[0], cams[0].k, 0.001f, cams[0].pose}, {depth[1], cams[1].k, 0.001f, cams[1].pose}};
   }
-  std::vector<SensorFrame> cloud_frames() const { return {{&clouds[0], cams[0].pose}, {&clouds[1], cams[1].pose}}; }
+  std::vector<SensorFrame> cloud_frames() const { return {{clouds[0], cams[0].pose}, {clouds[1], cams[1].pose}}; }
 };
 
 PipelineSettings rig_settings(bool crop) {
@@ -126,24 +128,24 @@ TEST(CudaPerception, WideCloudTakesTheSortPathAndMatches) {
   // Points spread over 2 km at 1 cm voxels: far too many cells for a dense count.
   std::mt19937 rng(5);
   std::uniform_real_distribution<float> u(-1000.0f, 1000.0f), small(-0.05f, 0.05f);
-  PointCloud c;
+  auto c = std::make_shared<PointCloud>();
   for (int i = 0; i < 200000; ++i) {
     if (i % 3 == 0) {
-      c.push_back(small(rng), small(rng), small(rng));  // a dense clump: voxels with many points
+      c->push_back(small(rng), small(rng), small(rng));  // a dense clump: voxels with many points
     } else {
-      c.push_back(u(rng), u(rng), u(rng) * 0.01f);
+      c->push_back(u(rng), u(rng), u(rng) * 0.01f);
     }
   }
-  c.push_back(std::nanf(""), 1.0f, 2.0f);
-  c.push_back(5000.0f, 0.0f, std::numeric_limits<float>::infinity());
-  c.push_back(20000.0f, 0.0f, 0.0f);  // beyond the key's index range at 1 cm: counted as cropped
+  c->push_back(std::nanf(""), 1.0f, 2.0f);
+  c->push_back(5000.0f, 0.0f, std::numeric_limits<float>::infinity());
+  c->push_back(20000.0f, 0.0f, 0.0f);  // beyond the key's index range at 1 cm: counted as cropped
   PipelineSettings s;
   s.voxel = 0.01f;
   s.min_points = 2;
-  compare(s, nullptr, {{&c, Motorf(Rotor<float>::from_rotation_vector({0.1f, -0.2f, 0.3f}), {1.0f, 2.0f, 3.0f})}},
+  compare(s, nullptr, {{c, Motorf(Rotor<float>::from_rotation_vector({0.1f, -0.2f, 0.3f}), {1.0f, 2.0f, 3.0f})}},
           "2 km cloud, 1 cm voxels (sort)");
   s.min_points = 1;
-  compare(s, nullptr, {{&c, Motorf()}}, "2 km cloud, min 1 (sort)");
+  compare(s, nullptr, {{c, Motorf()}}, "2 km cloud, min 1 (sort)");
 }
 
 TEST(CudaPerception, PersistenceOverASequenceMatches) {
@@ -181,19 +183,20 @@ TEST(CudaPerception, PersistenceOverASequenceMatches) {
 
 TEST(CudaPerception, EmptyAndInvalidInput) {
   GMAPP_NEED_GPU();
-  PointCloud none, nan;
-  for (int i = 0; i < 1000; ++i) nan.push_back(std::nanf(""), 0.0f, 0.0f);
-  DepthImage zeros;
-  zeros.width = 64;
-  zeros.height = 48;
-  zeros.data.assign(64 * 48, 0);
+  const auto none = std::make_shared<const PointCloud>();
+  auto nan = std::make_shared<PointCloud>();
+  for (int i = 0; i < 1000; ++i) nan->push_back(std::nanf(""), 0.0f, 0.0f);
+  auto zeros = std::make_shared<DepthImage>();
+  zeros->width = 64;
+  zeros->height = 48;
+  zeros->data.assign(64 * 48, 0);
   compare(PipelineSettings{}, nullptr, {}, "no frames");
-  compare(PipelineSettings{}, nullptr, {{&none, Motorf()}}, "an empty cloud");
-  compare(PipelineSettings{}, nullptr, {{&nan, Motorf()}}, "all NaN");
-  compare(PipelineSettings{}, nullptr, {{&zeros, Intrinsics{50, 50, 32, 24}, 0.001f, Motorf()}}, "all-zero depth");
+  compare(PipelineSettings{}, nullptr, {{none, Motorf()}}, "an empty cloud");
+  compare(PipelineSettings{}, nullptr, {{nan, Motorf()}}, "all NaN");
+  compare(PipelineSettings{}, nullptr, {{zeros, Intrinsics{50, 50, 32, 24}, 0.001f, Motorf()}}, "all-zero depth");
   PipelineSettings p;
   p.persistence = 2;
-  compare(p, nullptr, {{&nan, Motorf()}}, "all NaN, persistence 2");
+  compare(p, nullptr, {{nan, Motorf()}}, "all NaN, persistence 2");
 }
 
 TEST(CudaPerception, BadSettingsAndFramesAreRejected) {
@@ -202,12 +205,12 @@ TEST(CudaPerception, BadSettingsAndFramesAreRejected) {
   s.device = PipelineDevice::cuda;
   s.persistence = 100;
   Pipeline p(s);
-  PointCloud c;
-  c.push_back(0.0f, 0.0f, 0.0f);
-  EXPECT_THROW(p.run({{&c, Motorf()}}), Error);
+  auto c = std::make_shared<PointCloud>();
+  c->push_back(0.0f, 0.0f, 0.0f);
+  EXPECT_THROW(p.run({{c, Motorf()}}), Error);
   s.persistence = 1;
   Pipeline q(s);
-  std::vector<SensorFrame> many(17, SensorFrame(&c, Motorf()));
+  std::vector<SensorFrame> many(17, SensorFrame(c, Motorf()));
   try {
     q.run(many);
     ADD_FAILURE() << "17 frames accepted";
@@ -215,12 +218,12 @@ TEST(CudaPerception, BadSettingsAndFramesAreRejected) {
     EXPECT_NE(std::string(e.what()).find("at most 16 sensors"), std::string::npos) << e.what();
   }
   // A bad frame is refused before anything reaches the device, and the pipeline still works after.
-  DepthImage d;
-  d.width = 4;
-  d.height = 4;
-  d.data.assign(16, 1000);
-  EXPECT_THROW(q.run({{&d, Intrinsics{0, 50, 2, 2}, 0.001f, Motorf()}}), Error);
-  const PipelineResult r = q.run({{&d, Intrinsics{50, 50, 2, 2}, 0.001f, Motorf()}});
+  auto d = std::make_shared<DepthImage>();
+  d->width = 4;
+  d->height = 4;
+  d->data.assign(16, 1000);
+  EXPECT_THROW(q.run({{d, Intrinsics{0, 50, 2, 2}, 0.001f, Motorf()}}), Error);
+  const PipelineResult r = q.run({{d, Intrinsics{50, 50, 2, 2}, 0.001f, Motorf()}});
   EXPECT_EQ(r.counts.points_in, 16u);
   EXPECT_GT(r.counts.spheres, 0u);
 }
@@ -232,16 +235,13 @@ TEST(CudaPerception, RealFilesMatchTheCpu) {
   int files = 0;
   {
     for (const fs::path& path : testing::real_sensor_files(dir)) {
-      PointCloud cloud;
-      DepthImage img;
       std::vector<SensorFrame> frames;
       try {
         if (testing::is_cloud_file(path)) {
-          cloud = read_cloud(path.string());
-          frames.emplace_back(&cloud, Motorf());
+          frames.emplace_back(std::make_shared<const PointCloud>(read_cloud(path.string())), Motorf());
         } else {
-          img = read_depth(path.string());
-          frames.emplace_back(&img, testing::nominal_intrinsics(img), 0.001f, Motorf());
+          const auto img = std::make_shared<const DepthImage>(read_depth(path.string()));
+          frames.emplace_back(img, testing::nominal_intrinsics(*img), 0.001f, Motorf());
         }
       } catch (const Error& e) {
         // This build may lack a decoder (the GPU machine has no libtiff or liblzf): say so.

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <memory>
 #include <random>
 #include <string>
 #include <tuple>
@@ -13,6 +14,9 @@
 #include "gmapp/exec/policy.hpp"
 #include "gmapp/perception/io.hpp"
 #include "gmapp/perception/pipeline.hpp"
+// The voxel groupings kept only to be compared (benchmarks/) and the pipeline's internal hooks
+// (src/perception/, not installed).
+#include "../../benchmarks/voxel_methods.hpp"
 
 namespace gmapp::perception {
 namespace {
@@ -65,8 +69,14 @@ PointCloud random_cloud(std::size_t n, std::uint32_t seed, float extent) {
   return c;
 }
 
+// A frame's own copy of a cloud or depth image.
+std::shared_ptr<const PointCloud> share(const PointCloud& c) { return std::make_shared<const PointCloud>(c); }
+std::shared_ptr<const DepthImage> share(const DepthImage& d) { return std::make_shared<const DepthImage>(d); }
+
+// The library's voxel grouping (radix) and the two kept in benchmarks/ only to be compared with it.
+using bench::VoxelMethod;
 const VoxelMethod kMethods[] = {VoxelMethod::radix, VoxelMethod::sort, VoxelMethod::hash};
-const char* method_name(VoxelMethod m) { return m == VoxelMethod::radix ? "radix" : m == VoxelMethod::sort ? "sort" : "hash"; }
+const char* method_name(VoxelMethod m) { return bench::voxel_method_name(m); }
 
 TEST(PipelineVoxel, KeyRoundTrip) {
   for (std::int32_t v : {-kVoxelIndexBias, -1, 0, 1, kVoxelIndexBias - 1}) {
@@ -82,16 +92,17 @@ TEST(PipelineVoxel, KeyRoundTrip) {
 TEST(PipelineVoxel, MatchesBruteForceOnRandomClouds) {
   for (std::uint32_t seed = 1; seed <= 4; ++seed) {
     const PointCloud a = random_cloud(40000, seed, 0.8f), b = random_cloud(25000, seed + 100, 2.5f);
+    const std::vector<SensorFrame> frames = {{share(a), Motorf()}, {share(b), Motorf()}};
     for (float voxel : {0.013f, 0.04f, 0.25f}) {
       const auto ref = reference_voxels({&a, &b}, voxel);
       for (VoxelMethod m : kMethods) {
         for (int min_points : {1, 3}) {
           PipelineSettings s;
           s.voxel = voxel;
-          s.voxel_method = m;
           s.min_points = min_points;
           Pipeline p(s);
-          const auto r = p.run({{&a, Motorf()}, {&b, Motorf()}});
+          bench::use_voxel_method(p, m);
+          const auto r = p.run(frames);
           EXPECT_EQ(r.counts.points_in, a.size() + b.size());
           EXPECT_EQ(r.counts.invalid + r.counts.cropped + r.counts.self_filtered, 0u);
           std::uint64_t below = 0;
@@ -128,6 +139,7 @@ TEST(PipelineVoxel, CoherentCloudTakesTheOccupancyBitmapAndMatches) {
   for (int min_points : {1, 2}) {
     for (const PointCloud* c : {&raster, &shuffled}) {
       const auto ref = reference_voxels({c}, voxel);
+      const std::vector<SensorFrame> frames = {{share(*c), Motorf()}};
       std::vector<std::uint64_t> keys1;
       for (int threads : {1, 2, 3, 5}) {  // 5: more threads than set bits (at most 4 do)
         PipelineSettings s;
@@ -137,11 +149,11 @@ TEST(PipelineVoxel, CoherentCloudTakesTheOccupancyBitmapAndMatches) {
         Pipeline p(s);
         PipelineResult r;
         for (int run = 0; run < 2; ++run) {  // the bitmap must be clean again for the second run
-          p.run({{c, Motorf()}}, r);
+          p.run(frames, r);
           const std::string what = std::string(c == &raster ? "raster" : "shuffled") + " min_points " +
                                    std::to_string(min_points) + " threads " + std::to_string(threads);
           const bool want_bitmap = c == &raster && min_points == 1;
-          EXPECT_STREQ(p.last_voxel_path(), want_bitmap ? "bitmap" : "radix32") << what;
+          EXPECT_STREQ(detail::last_voxel_path(p), want_bitmap ? "bitmap" : "radix32") << what;
           expect_world_matches(r, ref, voxel, min_points, what.c_str());
           if (threads == 1 && run == 0) keys1 = p.last_keys();
           EXPECT_EQ(p.last_keys(), keys1) << what;
@@ -161,9 +173,9 @@ TEST(PipelineVoxel, BoundariesAndNegativeCoordinates) {
   for (VoxelMethod m : kMethods) {
     PipelineSettings s;
     s.voxel = v;
-    s.voxel_method = m;
     Pipeline p(s);
-    expect_world_matches(p.run({{&c, Motorf()}}), ref, v, 1, method_name(m));
+    bench::use_voxel_method(p, m);
+    expect_world_matches(p.run({{share(c), Motorf()}}), ref, v, 1, method_name(m));
   }
   EXPECT_EQ(ref.count(Key3(-1, -1, -1)), 1u);
   EXPECT_EQ(ref.count(Key3(4, -4, 0)), 1u);
@@ -185,9 +197,9 @@ TEST(PipelineVoxel, WideIndexRangeUsesAllKeyBits) {
   for (VoxelMethod m : kMethods) {
     PipelineSettings s;
     s.voxel = v;
-    s.voxel_method = m;
     Pipeline p(s);
-    const auto r = p.run({{&c, Motorf()}});
+    bench::use_voxel_method(p, m);
+    const auto r = p.run({{share(c), Motorf()}});
     EXPECT_EQ(r.counts.cropped, 2u) << method_name(m);
     expect_world_matches(r, ref, v, 1, method_name(m));
   }
@@ -205,7 +217,7 @@ TEST(PipelineVoxel, ExtrinsicsTransformIntoTheBaseFrame) {
   PipelineSettings s;
   s.voxel = 0.05f;
   Pipeline p(s);
-  expect_world_matches(p.run({{&a, e}, {&b, f}}), reference_voxels({&expected}, s.voxel), s.voxel, 1, "extrinsics");
+  expect_world_matches(p.run({{share(a), e}, {share(b), f}}), reference_voxels({&expected}, s.voxel), s.voxel, 1, "extrinsics");
 }
 
 TEST(PipelineCounts, InvalidCropSelfFilterExact) {
@@ -243,10 +255,10 @@ TEST(PipelineCounts, InvalidCropSelfFilterExact) {
   robot.add(0.5f, 0.5f, 0.5f, 0.1f);
   robot.add(-0.5f, 0.0f, 0.5f, 0.05f);
   for (VoxelMethod m : kMethods) {
-    s.voxel_method = m;
     Pipeline p(s);
+    bench::use_voxel_method(p, m);
     p.set_robot_spheres(robot);
-    const auto r = p.run({{&c, Motorf()}});
+    const auto r = p.run({{share(c), Motorf()}});
     EXPECT_EQ(r.counts.points_in, c.size());
     EXPECT_EQ(r.counts.invalid, 3u);
     EXPECT_EQ(r.counts.cropped, 4u);
@@ -257,7 +269,7 @@ TEST(PipelineCounts, InvalidCropSelfFilterExact) {
     EXPECT_EQ(r.counts.spheres, 5u);
     // Without the robot the self-filter removes nothing.
     Pipeline q(s);
-    EXPECT_EQ(q.run({{&c, Motorf()}}).counts.self_filtered, 0u);
+    EXPECT_EQ(q.run({{share(c), Motorf()}}).counts.self_filtered, 0u);
   }
 }
 
@@ -283,7 +295,7 @@ TEST(PipelineCounts, SelfFilterMatchesBruteForceWithManySpheres) {
   s.self_margin = margin;
   Pipeline p(s);
   p.set_robot_spheres(robot);
-  const auto r = p.run({{&c, Motorf()}});
+  const auto r = p.run({{share(c), Motorf()}});
   EXPECT_GT(inside, 1000u);
   EXPECT_EQ(r.counts.self_filtered, inside);
 }
@@ -297,7 +309,7 @@ TEST(PipelineFilter, MinPoints) {
   for (int mp = 1; mp <= 6; ++mp) {
     s.min_points = mp;
     Pipeline p(s);
-    const auto r = p.run({{&c, Motorf()}});
+    const auto r = p.run({{share(c), Motorf()}});
     EXPECT_EQ(r.counts.voxels, 5u);
     EXPECT_EQ(r.counts.spheres, static_cast<std::uint64_t>(std::max(0, 6 - mp))) << "min_points " << mp;
     EXPECT_EQ(r.counts.below_min_points, static_cast<std::uint64_t>(std::min(5, mp - 1)));
@@ -312,7 +324,7 @@ TEST(PipelineFilter, Persistence) {
   ab.push_back(0.25f, 0.05f, 0.05f);
   ac = a;
   ac.push_back(0.45f, 0.05f, 0.05f);
-  const PointCloud* seq[] = {&ab, &ab, &ac, &ab, &ab, &ab};
+  const std::shared_ptr<const PointCloud> seq[] = {share(ab), share(ab), share(ac), share(ab), share(ab), share(ab)};
   PipelineSettings s;
   s.voxel = 0.1f;
   s.persistence = 3;
@@ -327,12 +339,12 @@ TEST(PipelineFilter, Persistence) {
     }
   }
   p.reset();
-  EXPECT_EQ(p.run({{&ab, Motorf()}}).counts.spheres, 0u);
+  EXPECT_EQ(p.run({{share(ab), Motorf()}}).counts.spheres, 0u);
   // persistence 1 is this frame only.
   s.persistence = 1;
   Pipeline q(s);
-  EXPECT_EQ(q.run({{&ac, Motorf()}}).counts.spheres, 2u);
-  EXPECT_EQ(q.run({{&ab, Motorf()}}).counts.spheres, 2u);
+  EXPECT_EQ(q.run({{share(ac), Motorf()}}).counts.spheres, 2u);
+  EXPECT_EQ(q.run({{share(ab), Motorf()}}).counts.spheres, 2u);
 }
 
 TEST(PipelineFilter, PersistenceCountsOnlyVoxelsWithEnoughPoints) {
@@ -345,10 +357,10 @@ TEST(PipelineFilter, PersistenceCountsOnlyVoxelsWithEnoughPoints) {
   s.persistence = 2;
   s.min_points = 2;
   Pipeline p(s);
-  EXPECT_EQ(p.run({{&two, Motorf()}}).counts.spheres, 0u);
-  EXPECT_EQ(p.run({{&one, Motorf()}}).counts.spheres, 0u);  // too few points this frame
-  EXPECT_EQ(p.run({{&two, Motorf()}}).counts.spheres, 0u);  // the frame before did not count
-  EXPECT_EQ(p.run({{&two, Motorf()}}).counts.spheres, 1u);
+  EXPECT_EQ(p.run({{share(two), Motorf()}}).counts.spheres, 0u);
+  EXPECT_EQ(p.run({{share(one), Motorf()}}).counts.spheres, 0u);  // too few points this frame
+  EXPECT_EQ(p.run({{share(two), Motorf()}}).counts.spheres, 0u);  // the frame before did not count
+  EXPECT_EQ(p.run({{share(two), Motorf()}}).counts.spheres, 1u);
 }
 
 TEST(PipelineSettings, BadSettingsThrow) {
@@ -399,10 +411,10 @@ TEST(PipelineSettings, BadFramesThrow) {
   c.push_back(0, 0, 0);
   Motorf bad;
   bad.rotor = Rotor<float>(2, 0, 0, 0);
-  EXPECT_THROW(p.run({{&c, bad}}), Error);
+  EXPECT_THROW(p.run({{share(c), bad}}), Error);
   bad.rotor = Rotor<float>();
   bad.translation.x = std::numeric_limits<float>::infinity();
-  EXPECT_THROW(p.run({{&c, bad}}), Error);
+  EXPECT_THROW(p.run({{share(c), bad}}), Error);
   // No frames at all: an empty world.
   const auto r = p.run({});
   EXPECT_EQ(r.counts.points_in, 0u);
@@ -431,7 +443,7 @@ TEST(PipelineDepth, DepthFramesEqualTheirBackProjectedClouds) {
   robot.add(0.5f, -0.2f, 1.5f, 0.3f);
   a.set_robot_spheres(robot);
   b.set_robot_spheres(robot);
-  const PipelineResult rd = a.run({{&d, k, 0.001f, pose}}), rc = b.run({{&c, pose}});
+  const PipelineResult rd = a.run({{share(d), k, 0.001f, pose}}), rc = b.run({{share(c), pose}});
   EXPECT_EQ(rd.counts.points_in, rc.counts.points_in);
   EXPECT_EQ(rd.counts.invalid, rc.counts.invalid);
   EXPECT_GT(rd.counts.invalid, 0u);
@@ -455,26 +467,26 @@ TEST(PipelineDepth, BadDepthFramesThrow) {
   const Intrinsics k{50, 50, 2, 1.5f};
   auto throws = [&](SensorFrame f, const char* needle) {
     try {
-      p.run({SensorFrame(&c, Motorf()), f});
+      p.run({SensorFrame(share(c), Motorf()), f});
       ADD_FAILURE() << "no throw for " << needle;
     } catch (const Error& e) {
       EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
       EXPECT_NE(std::string(e.what()).find("frame 1"), std::string::npos) << e.what();
     }
   };
-  SensorFrame both(&d, k, 0.001f, Motorf());
-  both.cloud = &c;
+  SensorFrame both(share(d), k, 0.001f, Motorf());
+  both.cloud = share(c);
   throws(both, "both a cloud and a depth image");
   throws(SensorFrame(), "neither a cloud nor a depth image");
-  throws(SensorFrame(&d, Intrinsics{0, 50, 2, 1}, 0.001f, Motorf()), "fx and fy must be finite and > 0");
-  throws(SensorFrame(&d, Intrinsics{50, 50, std::nanf(""), 1}, 0.001f, Motorf()), "cx and cy must be finite");
-  throws(SensorFrame(&d, k, 0.0f, Motorf()), "depth scale must be finite and > 0");
-  throws(SensorFrame(&d, k, std::numeric_limits<float>::infinity(), Motorf()), "depth scale must be finite and > 0");
+  throws(SensorFrame(share(d), Intrinsics{0, 50, 2, 1}, 0.001f, Motorf()), "fx and fy must be finite and > 0");
+  throws(SensorFrame(share(d), Intrinsics{50, 50, std::nanf(""), 1}, 0.001f, Motorf()), "cx and cy must be finite");
+  throws(SensorFrame(share(d), k, 0.0f, Motorf()), "depth scale must be finite and > 0");
+  throws(SensorFrame(share(d), k, std::numeric_limits<float>::infinity(), Motorf()), "depth scale must be finite and > 0");
   DepthImage short_image = d;
   short_image.data.resize(11);
-  throws(SensorFrame(&short_image, k, 0.001f, Motorf()), "holds 11 values, not 4 x 3");
+  throws(SensorFrame(share(short_image), k, 0.001f, Motorf()), "holds 11 values, not 4 x 3");
   // The pipeline is unharmed: a good pair still runs.
-  const PipelineResult r = p.run({SensorFrame(&c, Motorf()), SensorFrame(&d, k, 0.001f, Motorf())});
+  const PipelineResult r = p.run({SensorFrame(share(c), Motorf()), SensorFrame(share(d), k, 0.001f, Motorf())});
   EXPECT_EQ(r.counts.points_in, 13u);
   EXPECT_GT(r.counts.spheres, 0u);
 }
@@ -508,16 +520,15 @@ TEST(PipelineThreads, AnyNumberGivesTheOneThreadResult) {
   world::SphereWorld robot;
   robot.add(0.2f, 0.1f, 0.0f, 0.4f);
   robot.add(-0.5f, 0.3f, 0.2f, 0.25f);
-  const std::vector<SensorFrame> frames = {{&a, Motorf()},
-                                           {&d, Intrinsics{40, 40, 26, 20}, 0.001f, Motorf::from_translation({0.1f, 0, 0})},
-                                           {&b, Motorf(Rotor<float>::from_rotation_vector({0.2f, 0.1f, -0.3f}), {0.3f, 0, 0})}};
+  const std::vector<SensorFrame> frames = {{share(a), Motorf()},
+                                           {share(d), Intrinsics{40, 40, 26, 20}, 0.001f, Motorf::from_translation({0.1f, 0, 0})},
+                                           {share(b), Motorf(Rotor<float>::from_rotation_vector({0.2f, 0.1f, -0.3f}), {0.3f, 0, 0})}};
   // Voxels of 11 mm (radix sort), 6 cm (with min_points 1: the occupancy bitmap) and 30 cm (dense counts).
   for (VoxelMethod m : kMethods)
     for (float voxel : {0.011f, 0.06f, 0.3f})
     for (int min_points : {1, 2}) {
       PipelineSettings s;
       s.voxel = voxel;
-      s.voxel_method = m;
       s.min_points = min_points;
       s.persistence = 2;
       s.crop = {-2.0f, -2.5f, -2.0f, 2.0f, 2.0f, 1e7f};
@@ -525,6 +536,7 @@ TEST(PipelineThreads, AnyNumberGivesTheOneThreadResult) {
       for (int threads : {1, 2, 3, 5}) {
         s.threads = threads;
         pipes.emplace_back(s);
+        bench::use_voxel_method(pipes.back(), m);
         pipes.back().set_robot_spheres(robot);
       }
       for (int frame = 0; frame < 2; ++frame) {
@@ -559,16 +571,17 @@ TEST(PipelineThreads, AnyNumberGivesTheOneThreadResult) {
 // once warm.
 TEST(PipelineReuse, RunIntoTheSameResultReusesItsMemory) {
   const PointCloud a = random_cloud(20000, 11, 1.0f);
+  const std::vector<SensorFrame> frames = {{share(a), Motorf()}};
   PipelineSettings s;
   s.voxel = 0.05f;
   Pipeline p(s), q(s);
   PipelineResult out;
-  p.run({{&a, Motorf()}}, out);
-  const PipelineResult want = q.run({{&a, Motorf()}});
+  p.run(frames, out);
+  const PipelineResult want = q.run(frames);
   ASSERT_GT(want.world.size(), 100u);
   const float* x0 = out.world.x().data();
   for (int k = 0; k < 3; ++k) {
-    p.run({{&a, Motorf()}}, out);
+    p.run(frames, out);
     EXPECT_EQ(out.world.x().data(), x0) << "run " << k << " reallocated the world";
     EXPECT_EQ(out.world.x(), want.world.x());
     EXPECT_EQ(out.world.y(), want.world.y());
@@ -580,7 +593,7 @@ TEST(PipelineReuse, RunIntoTheSameResultReusesItsMemory) {
   // A smaller frame into the same result: the counts are this frame's, not accumulated.
   PointCloud b;
   b.push_back(0.01f, 0.01f, 0.01f);
-  p.run({{&b, Motorf()}}, out);
+  p.run({{share(b), Motorf()}}, out);
   EXPECT_EQ(out.counts.points_in, 1u);
   EXPECT_EQ(out.world.size(), 1u);
   EXPECT_EQ(out.world.max_radius(), 0.025f);
@@ -657,6 +670,17 @@ TEST(FrameSync, PoppedCloudsOutliveLaterPushes) {
   EXPECT_EQ(out[0].cloud->x[0], 7.0f);
   Pipeline p;
   EXPECT_EQ(p.run(out).counts.points_in, 1u);
+}
+
+// A shared cloud is stored and handed on as it is: the popped frame holds the same cloud, no copy.
+TEST(FrameSync, SharedCloudsAreNotCopied) {
+  FrameSync fs(1, 0.0, 1.0);
+  const auto cloud = std::make_shared<const PointCloud>(tagged(4));
+  fs.push(0, cloud, Motorf(), 2.0);
+  std::vector<SensorFrame> out;
+  ASSERT_TRUE(fs.pop(out));
+  EXPECT_EQ(out[0].cloud.get(), cloud.get());
+  EXPECT_THROW(fs.push(0, std::shared_ptr<const PointCloud>(), Motorf(), 3.0), Error);
 }
 
 TEST(FrameSync, BadArgumentsThrow) {

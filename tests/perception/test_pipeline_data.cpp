@@ -7,12 +7,14 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <set>
 #include <tuple>
 
 #include "gmapp/perception/io.hpp"
 #include "gmapp/perception/pipeline.hpp"
 #include "gmapp/robot/panda.hpp"
+#include "../../benchmarks/voxel_methods.hpp"  // the groupings kept only to be compared with the library's
 #include "perception/real_files.hpp"
 #include "perception/synthetic_rig.hpp"
 
@@ -35,6 +37,7 @@ TEST(PipelineData, VoxelizationMatchesBruteForceOnEveryRealFile) {
         const DepthImage img = read_depth(p.string());
         cloud = back_project(img, testing::nominal_intrinsics(img), 0.001f);
       }
+      const std::vector<SensorFrame> frames = {{std::make_shared<const PointCloud>(cloud), Motorf()}};
       ++files;
       for (float voxel : {0.01f, 0.05f}) {
         std::map<Key3, int> ref;
@@ -44,12 +47,13 @@ TEST(PipelineData, VoxelizationMatchesBruteForceOnEveryRealFile) {
           ++ref[Key3(static_cast<int>(std::floor(x / voxel)), static_cast<int>(std::floor(y / voxel)),
                      static_cast<int>(std::floor(z / voxel)))];
         }
+        using bench::VoxelMethod;
         for (VoxelMethod m : {VoxelMethod::radix, VoxelMethod::sort, VoxelMethod::hash}) {
           PipelineSettings s;
           s.voxel = voxel;
-          s.voxel_method = m;
           Pipeline pipe(s);
-          const PipelineResult r = pipe.run({{&cloud, Motorf()}});
+          bench::use_voxel_method(pipe, m);
+          const PipelineResult r = pipe.run(frames);
           ASSERT_EQ(r.world.size(), ref.size()) << p << " voxel " << voxel;
           EXPECT_EQ(r.counts.points_in, cloud.size());
           std::size_t j = 0;
@@ -91,7 +95,8 @@ TEST(PipelineRig, TwoCamerasRecoverTheSceneAndRemoveThePanda) {
   s.self_margin = 0.02f;
   Pipeline pipe(s);
   pipe.set_robot_spheres(robot_spheres);
-  const PipelineResult r = pipe.run({{&clouds[0], cams[0].pose}, {&clouds[1], cams[1].pose}});
+  const PipelineResult r = pipe.run({{std::make_shared<const PointCloud>(clouds[0]), cams[0].pose},
+                                     {std::make_shared<const PointCloud>(clouds[1]), cams[1].pose}});
 
   // The true occupancy: voxels holding a surface point of a box on the table that some camera sees.
   std::set<Key3> truth;

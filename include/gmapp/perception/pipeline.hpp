@@ -10,9 +10,9 @@
 
 #include <array>
 #include <cstdint>
-#include <deque>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "gmapp/perception/io.hpp"
@@ -21,14 +21,6 @@
 #include "gmapp/world/sphere_world.hpp"
 
 namespace gmapp::perception {
-
-/// How the voxelize stage groups points by key (all give the same result; docs/perception.md has
-/// the measurements that chose the default).
-enum class VoxelMethod {
-  radix,  ///< LSD radix sort of keys made compact over the cloud's index box (32-bit when they fit; digits <= 12 bits)
-  sort,   ///< std::sort of the 64-bit keys
-  hash,   ///< open-addressing hash of key → count, then std::sort of the distinct keys
-};
 
 /// Where the pipeline runs. Both give the same counts and the same spheres, bit for bit.
 enum class PipelineDevice {
@@ -42,7 +34,6 @@ struct PipelineSettings {
   int min_points = 1;      ///< a voxel needs at least this many points in the frame
   int persistence = 1;     ///< ... and to have been occupied in each of the last this-many frames, this one included (1 = this frame only; at most 1000)
   float self_margin = 0.02f;  ///< self-filter margin added to each robot sphere's radius, m
-  VoxelMethod voxel_method = VoxelMethod::radix;  ///< CPU only (the CUDA pipeline counts into a dense grid or radix-sorts)
   PipelineDevice device = PipelineDevice::cpu;
   /// CPU threads (the caller's included) for the per-point stages and the radix sort: 1 (default),
   /// up to 256, or 0 for one a hardware thread. Any number gives the same result.
@@ -91,32 +82,26 @@ struct PipelineResult {
 };
 
 /// A cloud, or a depth image with its intrinsics, and the pose of its sensor in the robot base frame.
-/// Exactly one of cloud and depth is set. A depth frame is back-projected inside the pipeline (on
-/// the device for the CUDA pipeline, which then uploads 2 bytes a pixel instead of 12).
+/// Exactly one of cloud and depth is set. The frame shares the cloud or image (no copy): it stays
+/// valid as long as a frame holds it. A depth frame is back-projected inside the pipeline (on the
+/// device for the CUDA pipeline, which then uploads 2 bytes a pixel instead of 12).
 struct SensorFrame {
   SensorFrame() = default;
-  SensorFrame(const PointCloud* c, const Motorf& e, double t = 0.0) : cloud(c), extrinsics(e), stamp(t) {}
-  SensorFrame(const DepthImage* d, const Intrinsics& k, float scale, const Motorf& e, double t = 0.0)
-      : extrinsics(e), stamp(t), depth(d), intrinsics(k), depth_scale(scale) {}
+  SensorFrame(std::shared_ptr<const PointCloud> c, const Motorf& e, double t = 0.0)
+      : cloud(std::move(c)), extrinsics(e), stamp(t) {}
+  SensorFrame(std::shared_ptr<const DepthImage> d, const Intrinsics& k, float scale, const Motorf& e, double t = 0.0)
+      : extrinsics(e), stamp(t), depth(std::move(d)), intrinsics(k), depth_scale(scale) {}
 
-  const PointCloud* cloud = nullptr;
+  std::shared_ptr<const PointCloud> cloud;
   Motorf extrinsics;
   double stamp = 0.0;  ///< s
-  const DepthImage* depth = nullptr;
+  std::shared_ptr<const DepthImage> depth;
   Intrinsics intrinsics;    ///< depth frames: pinhole intrinsics
   float depth_scale = 0.0f;  ///< depth frames: metres per raw unit (> 0)
 };
 
 namespace detail {
-class CudaPerception;
-}
-}  // namespace gmapp::perception
-namespace gmapp::exec::detail {
-class WorkerPool;
-}
-namespace gmapp::perception {
-namespace stages {
-struct SelfGrid;
+struct PipelineAccess;
 }
 
 /// Voxel index (floor(p / voxel), computed in float) packed into 64 bits: 21 bits per axis, biased
@@ -153,44 +138,15 @@ class Pipeline {
   /// every frame allocates nothing once warm.
   void run(const std::vector<SensorFrame>& frames, PipelineResult& out);
   /// The keys of the spheres of the last run (sorted), one per sphere.
-  const std::vector<std::uint64_t>& last_keys() const { return out_keys_; }
-  /// How the CPU pipeline's last run found the occupied voxels: "sort", "hash", or for the radix
-  /// method "dense" (counts in a grid over a compact index box), "bitmap" (occupancy bits; min_points
-  /// 1 and coherent points), "radix32" or "radix64" (the key width sorted), "none" (no point left);
-  /// "" before a run, on the CUDA pipeline and after a run that threw. Every path gives the same
-  /// voxels; this says which one paid.
-  const char* last_voxel_path() const { return voxel_path_; }
+  const std::vector<std::uint64_t>& last_keys() const;
   /// Forgets the persistence history.
   void reset();
-  const PipelineSettings& settings() const { return settings_; }
+  const PipelineSettings& settings() const;
 
  private:
-  void build_self_grid();
-  void run_cpu(const std::vector<SensorFrame>& frames, PipelineResult& res);
-  stages::SelfGrid self_grid_view() const;
-  PipelineSettings settings_;
-  std::unique_ptr<detail::CudaPerception> cuda_;
-  std::unique_ptr<exec::detail::WorkerPool> pool_;  ///< threads > 1
-  std::vector<std::uint32_t> radix_count_;
-  world::SphereWorld robot_;
-  std::deque<std::vector<std::uint64_t>> history_;  ///< occupied voxel keys of the last frames (sorted)
-  // Working buffers, kept between runs (no per-run allocation once warm).
-  std::vector<float> px_, py_, pz_;
-  std::vector<std::uint64_t> keys_, tmp_, occ_keys_, out_keys_;
-  std::vector<std::uint32_t> keys32_, tmp32_;
-  std::vector<std::uint16_t> dense_;  ///< radix method, small index boxes: per-cell counts (saturating)
-  const char* voxel_path_ = "";
-  std::vector<std::uint64_t> occupancy_;  ///< radix method, min_points 1: one bit a cell (all zero between runs)
-  std::vector<std::int32_t> ix_, iy_, iz_;
-  std::vector<std::uint32_t> occ_counts_;
-  std::vector<std::uint64_t> hash_keys_;
-  std::vector<std::uint32_t> hash_counts_;
-  // Self-filter: a uniform grid over the grown robot spheres' box, cell → sphere indices (CSR).
-  std::array<float, 3> self_lo_{}, self_hi_{};
-  float self_cell_ = 0;
-  std::array<std::int32_t, 3> self_dims_{};
-  std::vector<std::uint32_t> self_start_, self_ids_;
-  std::vector<float> self_sx_, self_sy_, self_sz_, self_r2_;
+  friend struct detail::PipelineAccess;
+  struct Impl;  ///< src/perception/pipeline_impl.hpp
+  std::unique_ptr<Impl> impl_;
 };
 
 /// The latest frame per sensor; a fused set is emitted only from frames within `tolerance` seconds
@@ -204,12 +160,14 @@ class FrameSync {
  public:
   /// Throws gmapp::Error unless sensors >= 1, tolerance >= 0 and timeout > 0 (not NaN).
   FrameSync(int sensors, double tolerance, double timeout);
-  /// Stores (replaces) sensor i's latest frame. Throws on a bad index or a non-finite stamp.
+  /// Stores (replaces) sensor i's latest frame: a copy of the cloud, the cloud itself (moved), or a
+  /// share of it (no copy). Throws on a bad index, a non-finite stamp or a null cloud.
   void push(int sensor, const PointCloud& cloud, const Motorf& extrinsics, double stamp);
   void push(int sensor, PointCloud&& cloud, const Motorf& extrinsics, double stamp);
+  void push(int sensor, std::shared_ptr<const PointCloud> cloud, const Motorf& extrinsics, double stamp);
   /// True and the fused set (sensor order) when every sensor has a frame and all lie within the
-  /// tolerance; the frames are then consumed. The clouds `out` points to stay valid until the next
-  /// successful pop.
+  /// tolerance; the frames are then consumed. `out` shares the clouds: they stay valid as long as
+  /// it holds them, whatever is pushed later.
   bool pop(std::vector<SensorFrame>& out);
   std::uint64_t dropped() const { return dropped_; }
   std::uint64_t replaced() const { return replaced_; }
@@ -217,13 +175,13 @@ class FrameSync {
 
  private:
   struct Slot {
-    bool valid = false;
-    PointCloud cloud;
+    std::shared_ptr<const PointCloud> cloud;  ///< null: no frame
     Motorf extrinsics;
     double stamp = 0;
   };
-  std::vector<Slot> slots_, taken_;
-  void store(int sensor, PointCloud&& cloud, const Motorf& extrinsics, double stamp);
+  std::vector<Slot> slots_;
+  void check(int sensor, double stamp) const;
+  void store(int sensor, std::shared_ptr<const PointCloud> cloud, const Motorf& extrinsics, double stamp);
   double tolerance_, timeout_;
   double newest_;  ///< the newest stamp pushed so far
   std::uint64_t dropped_ = 0, replaced_ = 0;
