@@ -65,6 +65,10 @@ add_library(gmapp
   src/exec/force_engine.cpp
   src/exec/worker_pool.cpp
   src/exec/cluster_plan.cpp
+  src/exec/cpu_rollouts.cpp
+  src/exec/cpu_forces.cpp
+  src/exec/backends.cpp
+  src/exec/rollout_options.cpp
   src/io/world_json.cpp
   src/planner/costs.cpp
   src/planner/planner.cpp
@@ -82,6 +86,8 @@ add_library(gmapp::gmapp ALIAS gmapp)
 target_include_directories(gmapp PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# The private interfaces between the modules (src/exec: the force backends and rollout engines).
+target_include_directories(gmapp PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/exec)
 target_compile_features(gmapp PUBLIC cxx_std_17)
 target_compile_options(gmapp PRIVATE $<$<COMPILE_LANGUAGE:CXX>:${GMAPP_WARNINGS}>)
 set_target_properties(gmapp PROPERTIES EXPORT_NAME gmapp)
@@ -147,7 +153,8 @@ foreach(t IN LISTS GMAPP_SIMD_TARGETS)
 endforeach()
 
 if(GMAPP_WITH_CUDA)
-  target_sources(gmapp PRIVATE cuda/device.cu cuda/world.cu cuda/device_snapshot.cu cuda/forces.cu cuda/rollout.cu cuda/rollout_fast.cu
+  target_sources(gmapp PRIVATE cuda/device.cu cuda/world.cu cuda/device_snapshot.cu cuda/forces.cu
+                             cuda/rollout/engine.cu cuda/rollout/kernels.cu cuda/rollout/kernels_fast.cu
                              cuda/perception.cu)
   target_include_directories(gmapp PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/exec ${CMAKE_CURRENT_SOURCE_DIR}/cuda
                                            ${CMAKE_CURRENT_SOURCE_DIR}/src/perception)
@@ -155,9 +162,12 @@ if(GMAPP_WITH_CUDA)
   # the integration rounds like the host code (which is compiled without FMA).
   # The perception kernels likewise, so that they find the CPU pipeline's voxels bit for bit, and the
   # device-built snapshot, whose neighbour distances must round like WorldSnapshot's.
-  set_source_files_properties(cuda/rollout.cu cuda/perception.cu cuda/device_snapshot.cu PROPERTIES COMPILE_OPTIONS "--fmad=false")
-  # The tuning variant of the rollouts (GMAPP_CUDA_FAST=1): contraction and approximate division and square root.
-  set_source_files_properties(cuda/rollout_fast.cu PROPERTIES COMPILE_OPTIONS "--fmad=true;-prec-div=false;-prec-sqrt=false")
+  set(GMAPP_CUDA_IEEE_FLAGS "--fmad=false")
+  set(GMAPP_CUDA_FAST_FLAGS "--fmad=true;-prec-div=false;-prec-sqrt=false")
+  set_source_files_properties(cuda/rollout/kernels.cu cuda/perception.cu cuda/device_snapshot.cu
+                              PROPERTIES COMPILE_OPTIONS "${GMAPP_CUDA_IEEE_FLAGS}")
+  # exec::Policy::fast_math's rollout kernels: contraction and approximate division and square root.
+  set_source_files_properties(cuda/rollout/kernels_fast.cu PROPERTIES COMPILE_OPTIONS "${GMAPP_CUDA_FAST_FLAGS}")
   # Line info for compute-sanitizer and profilers; no effect on the generated code.
   target_compile_options(gmapp PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:-lineinfo>)
   target_compile_definitions(gmapp PRIVATE GMAPP_WITH_CUDA)

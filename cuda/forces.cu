@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "common.cuh"
-#include "cuda_backend.hpp"
+#include "force_backend.hpp"
 
 namespace gmapp::exec::detail {
 
@@ -100,7 +100,7 @@ __global__ void __launch_bounds__(kThreads) grid_kernel(DeviceWorldView w, const
   });
 }
 
-class Forces final : public CudaForces {
+class Forces final : public ForceBackend {
  public:
   Forces(Backend backend, void* stream) : backend_(backend == Backend::cuda ? Backend::cuda_grid : backend) {
     if (stream) {
@@ -216,7 +216,7 @@ class Forces final : public CudaForces {
 
 }  // namespace
 
-std::unique_ptr<CudaForces> make_cuda_forces(Backend backend, void* stream) {
+std::unique_ptr<ForceBackend> make_cuda_forces(Backend backend, void* stream) {
   return std::make_unique<Forces>(backend, stream);
 }
 

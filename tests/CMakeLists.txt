@@ -9,6 +9,7 @@ add_executable(gmapp_tests
   exec/test_force_engine.cpp
   exec/test_worker_pool.cpp
   exec/test_cluster_plan.cpp
+  exec/test_rollout_options.cpp
   planner/test_planner.cpp
   planner/test_realtime.cpp
   eval/test_eval.cpp
@@ -19,7 +20,7 @@ add_executable(gmapp_tests
   perception/test_pipeline_data.cpp
 )
 target_include_directories(gmapp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src/exec
-                                               ${PROJECT_SOURCE_DIR}/src/eval)
+                                               ${PROJECT_SOURCE_DIR}/src/eval ${PROJECT_SOURCE_DIR}/benchmarks)
 target_compile_options(gmapp_tests PRIVATE ${GMAPP_WARNINGS})
 target_link_libraries(gmapp_tests PRIVATE gmapp GTest::gtest GTest::gtest_main Eigen3::Eigen Threads::Threads)
 # The reader tests write their own PNG and TIFF files (test_io.cpp).
@@ -35,7 +36,8 @@ include(GoogleTest)
 gtest_discover_tests(gmapp_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cpu)
 
 if(GMAPP_WITH_CUDA)
-  add_executable(gmapp_gpu_tests gpu/test_cuda.cpp gpu/test_perception_cuda.cpp gpu/test_device_world.cpp)
+  add_executable(gmapp_gpu_tests gpu/test_cuda_forces.cpp gpu/rollout_check.cpp gpu/test_rollout_parity.cpp
+                                 gpu/test_rollout_engine.cpp gpu/test_perception_cuda.cpp gpu/test_device_world.cpp)
   target_include_directories(gmapp_gpu_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_options(gmapp_gpu_tests PRIVATE ${GMAPP_WARNINGS})
   target_link_libraries(gmapp_gpu_tests PRIVATE gmapp GTest::gtest GTest::gtest_main)

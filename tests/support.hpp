@@ -11,6 +11,16 @@
 
 namespace gmapp::test {
 
+/// Every heuristic of the library's one list (heuristics/list.hpp), in its order: the values of
+/// the tests parameterised over heuristics.
+inline std::vector<HeuristicId> all_heuristics() {
+  return {
+#define GMAPP_X_ID(T, id) HeuristicId::id,
+      GMAPP_HEURISTICS(GMAPP_X_ID)
+#undef GMAPP_X_ID
+  };
+}
+
 /// Random spheres in a cube of edge `extent` (some clustered, radii 0.01..0.05 m).
 inline world::SphereWorld random_world(std::size_t n, std::uint32_t seed, float extent = 2.0f) {
   std::mt19937 rng(seed);

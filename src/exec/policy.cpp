@@ -1,6 +1,5 @@
 #include "gmapp/exec/policy.hpp"
 
-#include <cstdlib>
 #include <string>
 
 #include "gmapp/core/error.hpp"
@@ -56,14 +55,7 @@ std::vector<SimdTarget> simd_targets_available() {
 
 SimdTarget simd_target_resolved(SimdTarget requested) {
   if (requested != SimdTarget::best) return requested;
-  const auto avail = simd_targets_available();
-  SimdTarget best = avail.back();
-  if (const char* cap = std::getenv("GMAPP_SIMD")) {
-    const std::string c = cap;
-    for (SimdTarget t : avail)
-      if (c == to_string(t)) best = t;
-  }
-  return best;
+  return simd_targets_available().back();
 }
 
 int simd_lanes(SimdTarget t) {

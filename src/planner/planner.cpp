@@ -6,9 +6,7 @@
 
 #include "gmapp/core/error.hpp"
 #include "gmapp/heuristics/registry.hpp"
-#if defined(GMAPP_WITH_CUDA)
-#include "cuda_backend.hpp"
-#endif
+#include "rollout_engine.hpp"
 
 namespace gmapp::planner {
 
@@ -24,37 +22,26 @@ bool finite_state(const AgentState& s) {
 }
 }  // namespace
 
-struct Planner::Gpu {
-#if defined(GMAPP_WITH_CUDA)
-  std::unique_ptr<exec::detail::CudaRollouts> rollouts;
-#endif
-};
-
-Planner::~Planner() { gpu_.reset(); }  // before result_, whose arrays its rollouts have registered
+Planner::~Planner() { rollouts_.reset(); }  // before result_, whose arrays a GPU engine has registered
 Planner::Planner(Planner&&) noexcept = default;
 Planner& Planner::operator=(Planner&&) noexcept = default;
 
 void Planner::set_world(world::SnapshotPtr snapshot) {
-#if defined(GMAPP_WITH_CUDA)
-  if (gpu_ && snapshot) gpu_->rollouts->set_world(snapshot);
-#endif
-  engine_.set_world(std::move(snapshot));
+  if (snapshot) rollouts_->set_world(snapshot);
+  engine_->set_world(std::move(snapshot));
   device_world_.reset();
 }
 
 void Planner::set_world(world::DeviceSnapshotPtr snapshot) {
   if (!snapshot) throw Error("planner: the device snapshot is null");
-  if (!gpu_)
-    throw Error("planner: a world in GPU memory needs the GPU rollouts (exec::cuda with point-mass agents); "
-                "use a host snapshot (world::make_snapshot) with this policy");
-#if defined(GMAPP_WITH_CUDA)
-  gpu_->rollouts->set_world(snapshot);
-#endif
+  rollouts_->set_world(snapshot);
   device_world_ = std::move(snapshot);
 }
 
+bool Planner::gpu_rollouts() const { return rollouts_->on_gpu(); }
+
 Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& settings, const exec::Policy& policy)
-    : agents_(std::move(agents)), settings_(settings), engine_(policy) {
+    : agents_(std::move(agents)), settings_(settings), engine_(std::make_unique<exec::ForceEngine>(policy)) {
   if (agents_.empty()) throw Error("planner: no agents");
   if (settings_.steps < 2) throw Error("planner: steps (N_k) must be >= 2, got " + std::to_string(settings_.steps));
   if (!(settings_.dt > 0.0f) || !std::isfinite(settings_.dt)) throw Error("planner: dt must be finite and > 0");
@@ -87,9 +74,8 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
     if (!(a.inertia.mass > 0.0f) || !(a.inertia.rot_inertia > 0.0f))
       throw Error("planner: agent " + std::to_string(i) + " (" + a.name + "): mass and inertia must be > 0");
   }
+  exec::validate(settings_.gpu, agents_.size());
   const std::size_t n = agents_.size(), k = static_cast<std::size_t>(settings_.steps);
-  queries_.resize(n);
-  forces_.resize(n);
   totals_.resize(n);
   Rollouts& r = result_.rollouts;
   r.agents = static_cast<int>(n);
@@ -100,30 +86,15 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
   if (settings_.robot.is_panda()) r.joints.resize(n * k);
   r.costs.resize(n);
   r.stalled.assign(n, 0);
-#if defined(GMAPP_WITH_CUDA)
-  // The rollout kernel drives the point mass; the Panda's rollouts step the arm on the host and
-  // query the GPU force engine (the grid kernel) once per step.
-  if (policy.backend == exec::Backend::cuda && !settings_.robot.is_panda()) {
-    std::vector<exec::detail::RolloutAgent> ra(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      const AgentConfig& a = agents_[i];
-      ra[i].query = exec::detail::PreparedQuery{};
-      exec::detail::set_agent(ra[i].query, a.heuristic, a.params, settings_.cost.r_obs);
-      ra[i].gains = a.gains;
-      ra[i].inertia = a.inertia;
-    }
-    exec::detail::RolloutSpec spec;
-    spec.steps = settings_.steps;
-    spec.dt = settings_.dt;
-    spec.cost = settings_.cost;
-    spec.weights = settings_.weights;
-    spec.min_clearance = settings_.min_clearance;
-    gpu_ = std::make_unique<Gpu>();
-    gpu_->rollouts = exec::detail::make_cuda_rollouts(policy.stream, 0, policy.fast_math);
-    gpu_->rollouts->set_agents(ra, spec);
-    tune_ = policy.tune;
-  }
-#endif
+  exec::detail::RolloutSpec spec;
+  spec.steps = settings_.steps;
+  spec.dt = settings_.dt;
+  spec.cost = settings_.cost;
+  spec.weights = settings_.weights;
+  spec.min_clearance = settings_.min_clearance;
+  spec.robot = settings_.robot;
+  rollouts_ = exec::detail::make_rollout_engine(policy, agents_, spec, settings_.gpu, *engine_);
+  tune_ = policy.tune && rollouts_->on_gpu();
 }
 
 const PlanResult& Planner::plan(const AgentState& s, const Motorf& goal) {
@@ -142,65 +113,28 @@ const std::string& Planner::tune(const AgentState& s, const Motorf& goal) {
 
 const std::string& Planner::tune(const RobotState& rs, const Motorf& goal) {
   if (!tune_) return tuning_;
-  if (!engine_.world() && !device_world_) throw Error("planner: no world set");
+  if (!engine_->world() && !device_world_) throw Error("planner: no world set");
   if (!finite_state(rs.agent)) throw Error("planner: the robot state is not finite");
   tune_ = false;  // once, also where it throws
-#if defined(GMAPP_WITH_CUDA)
-  if (gpu_) tuning_ = gpu_->rollouts->tune(rs.agent, goal);
-#endif
+  tuning_ = rollouts_->tune(rs.agent, goal);
   return tuning_;
 }
 
 const PlanResult& Planner::plan(const RobotState& rs, const Motorf& goal) {
-  if (!engine_.world() && !device_world_) throw Error("planner: no world set");
+  if (!engine_->world() && !device_world_) throw Error("planner: no world set");
   const AgentState& s = rs.agent;
   if (!finite_state(s)) throw Error("planner: the robot state is not finite");
   const bool panda = settings_.robot.is_panda();
   if (panda) robot::validate_joints(rs.joints.q, "planner: the Panda's joint state");
   Rollouts& r = result_.rollouts;
   const int n = r.agents, steps = r.steps;
-#if defined(GMAPP_WITH_CUDA)
-  if (gpu_) {
-    if (std::fabs(s.pose.rotor.squared_norm() - 1.0f) > 1e-3f ||
-        std::fabs(goal.rotor.squared_norm() - 1.0f) > 1e-3f)
+  if (rollouts_->on_gpu()) {
+    if (std::fabs(s.pose.rotor.squared_norm() - 1.0f) > 1e-3f || std::fabs(goal.rotor.squared_norm() - 1.0f) > 1e-3f)
       throw Error("planner: the robot pose or the goal rotor is not a unit quaternion");
     if (tune_) tune(rs, goal);
-    gpu_->rollouts->run(s, goal, r.poses.data(), r.twists.data(), r.clearance.data(), r.costs.data());
-    for (int a = 0; a < n; ++a) totals_[a] = r.costs[a].total;
   }
-#endif
-  if (!gpu_) {
-    std::vector<AgentState>& state = states_;
-    state.assign(static_cast<std::size_t>(n), s);
-    if (panda) arms_.assign(static_cast<std::size_t>(n), rs.joints);
-    for (int k = 0; k < steps; ++k) {
-      for (int a = 0; a < n; ++a) {
-        queries_[a] = make_query(agents_[a], state[a], goal);
-        queries_[a].distance_cutoff = settings_.cost.r_obs;
-      }
-      engine_.reduce(queries_.data(), queries_.size(), forces_.data());  // one batched call per step
-      for (int a = 0; a < n; ++a) {
-        const std::size_t at = static_cast<std::size_t>(a) * steps + k;
-        r.poses[at] = state[a].pose;
-        r.twists[at] = state[a].twist;
-        r.clearance[at] = forces_[a].min_distance;
-        if (panda) {
-          r.joints[at] = arms_[a].q;
-          if (k + 1 < steps)
-            state[a] = step_panda(agents_[a], state[a], arms_[a], settings_.robot.panda, goal, forces_[a].wrench, settings_.dt);
-        } else if (k + 1 < steps) {
-          state[a] = step_point_mass(agents_[a], state[a], goal, forces_[a].wrench, settings_.dt);
-        }
-      }
-    }
-    for (int a = 0; a < n; ++a) {
-      CostAccumulator acc;
-      const float* c = r.clearance.data() + static_cast<std::size_t>(a) * steps;
-      for (int k = 0; k < steps; ++k) acc.add(r.pose(a, k).translation, c[k], goal.translation, settings_.cost);
-      r.costs[a] = acc.finish(settings_.cost, settings_.weights, settings_.min_clearance);
-      totals_[a] = r.costs[a].total;
-    }
-  }
+  rollouts_->run(rs, goal, r);
+  for (int a = 0; a < n; ++a) totals_[a] = r.costs[a].total;
   // The stall rule (host side, after the rollouts' costs: the same for the CPU and GPU rollouts).
   for (int a = 0; a < n; ++a) {
     r.stalled[a] = 0;

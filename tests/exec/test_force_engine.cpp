@@ -59,8 +59,7 @@ TEST_P(Parity, FloatBackendsAgreeWithTheDoubleReference) {
 }
 
 INSTANTIATE_TEST_SUITE_P(AllHeuristics, Parity,
-                         ::testing::Values(HeuristicId::apf, HeuristicId::mfi, HeuristicId::goal, HeuristicId::obstacle,
-                                           HeuristicId::goal_obstacle, HeuristicId::random, HeuristicId::fixed),
+                         ::testing::ValuesIn(test::all_heuristics()),
                          [](const auto& info) { return std::string(heuristic_info(info.param).name); });
 
 // The grid visits every sphere brute force admits, and both count the same contributors.

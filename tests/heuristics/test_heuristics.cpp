@@ -10,6 +10,7 @@
 #include "gmapp/exec/force_engine.hpp"
 #include "gmapp/heuristics/registry.hpp"
 #include "kernels.hpp"
+#include "support.hpp"
 
 namespace gmapp {
 namespace {
@@ -325,8 +326,7 @@ TEST_P(Degenerate, InputsStayFinite) {
 }
 
 INSTANTIATE_TEST_SUITE_P(AllHeuristics, Degenerate,
-                         ::testing::Values(HeuristicId::apf, HeuristicId::mfi, HeuristicId::goal, HeuristicId::obstacle,
-                                           HeuristicId::goal_obstacle, HeuristicId::random, HeuristicId::fixed),
+                         ::testing::ValuesIn(test::all_heuristics()),
                          [](const auto& info) { return std::string(heuristic_info(info.param).name); });
 
 TEST(ForceClip, LimitsTheSummedMagnitude) {

@@ -45,8 +45,8 @@ struct Policy {
   /// tens of milliseconds) and keep the fastest for the planner's life (Planner::tuning() says
   /// what was chosen). The results are those of the chosen plan, deterministic from then on; which
   /// plan wins depends on the timings, so two processes may choose differently and their sums may
-  /// differ in the last bits. Off by default. GMAPP_CUDA_BLOCKS_PLAN, GMAPP_CUDA_BLOCKS_PER_AGENT
-  /// and GMAPP_CUDA_SKIN, where set, fix what they set.
+  /// differ in the last bits. Off by default. The planner's exec::RolloutOptions
+  /// (PlannerSettings::gpu) may fix the blocks, the skins and the leads; the tuning leaves those.
   bool tune = false;
 
   /// The same policy on a given CUDA stream.
@@ -93,8 +93,7 @@ Backend backend_from_name(const std::string& name);
 
 /// Instruction sets this binary was built for and this CPU runs, narrowest first.
 std::vector<SimdTarget> simd_targets_available();
-/// The target `best` resolves to on this CPU (the environment variable GMAPP_SIMD=sse2|avx2|avx512
-/// caps it, for testing).
+/// The target `best` resolves to on this CPU: the widest it runs (Policy::with_simd names another).
 SimdTarget simd_target_resolved(SimdTarget requested);
 /// Lanes of a float pack for a target.
 int simd_lanes(SimdTarget t);

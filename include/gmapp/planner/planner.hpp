@@ -9,10 +9,16 @@
 #include <vector>
 
 #include "gmapp/exec/force_engine.hpp"
+#include "gmapp/exec/rollout_options.hpp"
 #include "gmapp/planner/agent.hpp"
 #include "gmapp/planner/arm_agent.hpp"
 #include "gmapp/planner/costs.hpp"
+#include "gmapp/planner/rollouts.hpp"
 #include "gmapp/world/device_snapshot.hpp"
+
+namespace gmapp::exec::detail {
+class RolloutEngine;  // src/exec/rollout_engine.hpp
+}
 
 namespace gmapp::planner {
 
@@ -38,19 +44,10 @@ struct PlannerSettings {
   float stall_penalty = 10.0f;
   float stall_window = 2.0f;   ///< s, clamped to the rollout's length
   float stall_speed = 0.125f;  ///< m/s
-};
-
-/// The rollouts of one planning cycle: agent a's sample k is at index a·steps + k. Sample 0 is the
-/// robot state the cycle started from.
-struct Rollouts {
-  int agents = 0, steps = 0;
-  std::vector<Motorf> poses;
-  std::vector<Twist<float>> twists;
-  std::vector<float> clearance;  ///< min signed clearance to the sphere world (m, +inf beyond r_obs)
-  std::vector<robot::JointVector> joints;  ///< the Panda's joint positions per sample (empty for the point mass)
-  std::vector<Costs> costs;      ///< one per agent (total includes the stall penalty, when applied)
-  std::vector<unsigned char> stalled;  ///< one per agent: 1 when the stall rule applied to its rollout
-  const Motorf& pose(int a, int k) const { return poses[static_cast<std::size_t>(a) * steps + k]; }
+  /// exec::cuda with the point mass: how the whole-rollout kernel is launched (threads a block,
+  /// Verlet skins, list leads, blocks an agent, test hooks). Read by no other policy; validated by
+  /// the constructor with every policy.
+  exec::RolloutOptions gpu;
 };
 
 /// The stall rule (PlannerSettings::stall_*): true when the rollout p[0..n) (samples dt apart)
@@ -81,7 +78,7 @@ class Planner {
   /// PipelineResult::device_world): the rollouts read it where it is. Needs the GPU rollouts
   /// (exec::cuda with point-mass agents, gpu_rollouts()); throws gmapp::Error otherwise or if null.
   void set_world(world::DeviceSnapshotPtr snapshot);
-  const world::SnapshotPtr& world() const { return engine_.world(); }
+  const world::SnapshotPtr& world() const { return engine_->world(); }
 
   /// One planning cycle from the robot state s towards goal. The result stays valid until the
   /// next call. Throws gmapp::Error if no world is set, the state is not finite, or (Panda) the
@@ -97,9 +94,9 @@ class Planner {
   int best() const { return result_.best; }
   /// Forget the agent in control (the next cycle selects by plain argmin).
   void reset() { result_.best = -1; }
-  exec::ForceEngine& engine() { return engine_; }
+  exec::ForceEngine& engine() { return *engine_; }
   /// True when plan() runs the rollouts on the GPU (exec::cuda).
-  bool gpu_rollouts() const { return gpu_ != nullptr; }
+  bool gpu_rollouts() const;
   /// With exec::Policy::tune, after the first plan(): one line saying what the GPU rollouts' tuning
   /// chose and measured (blocks, skins and list leads an agent, the kernel's time before and after, trials);
   /// empty before, and without tuning.
@@ -116,24 +113,21 @@ class Planner {
  private:
   std::vector<AgentConfig> agents_;
   PlannerSettings settings_;
-  exec::ForceEngine engine_;
-  struct Gpu;
-  /// Before result_: the GPU rollouts write result_'s arrays directly (registered with the driver),
-  /// so a move assignment replaces them before those arrays go, and ~Planner resets it first.
-  std::unique_ptr<Gpu> gpu_;
+  /// On the heap: the CPU rollout engine queries it, and its address must survive a move.
+  std::unique_ptr<exec::ForceEngine> engine_;
+  /// Before result_: a GPU engine writes result_'s arrays directly (registered with the driver),
+  /// so a move assignment replaces it before those arrays go, and ~Planner resets it first.
+  std::unique_ptr<exec::detail::RolloutEngine> rollouts_;
   PlanResult result_;
-  std::vector<AgentState> states_;
-  std::vector<robot::PandaState> arms_;
-  std::vector<exec::AgentQuery> queries_;
-  std::vector<exec::ForceResult> forces_;
   std::vector<float> totals_;
   world::DeviceSnapshotPtr device_world_;  ///< the current world when it lives on the device
   bool tune_ = false;    ///< exec::Policy::tune, not yet done
   std::string tuning_;   ///< what the tuning chose
 };
 
-/// The paper's MULTI ensemble: each heuristic (apf, mfi, goal, obstacle, goal_obstacle, random)
-/// with a large and a small detection radius — 12 agents (docs/planner.md gives the values).
+/// The MULTI ensemble, 16 agents: each of the paper's heuristics (apf, mfi, goal, obstacle,
+/// goal_obstacle, random) with a large and a small detection radius (the paper's 12), then four
+/// fixed-current agents of different seeds (docs/planner.md gives the values and why).
 std::vector<AgentConfig> multi_ensemble();
 /// Twin-agent planners: one heuristic with a large and a small detection radius.
 std::vector<AgentConfig> apf_pair();

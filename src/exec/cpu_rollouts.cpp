@@ -1,0 +1,81 @@
+// The CPU rollout engine: a step at a time for all agents, one batched force query a step through
+// the ForceEngine (whatever its policy), then each agent's integration (point mass or Panda) and,
+// after the last step, its four costs. The reference every other rollout engine is tested against.
+#include <string>
+#include <vector>
+
+#include "gmapp/core/error.hpp"
+#include "rollout_engine.hpp"
+
+namespace gmapp::exec::detail {
+
+namespace {
+
+class CpuRollouts final : public RolloutEngine {
+ public:
+  CpuRollouts(const std::vector<planner::AgentConfig>& agents, const RolloutSpec& spec, ForceEngine& forces)
+      : agents_(agents), spec_(spec), forces_(forces), queries_(agents.size()), results_(agents.size()) {}
+
+  bool on_gpu() const override { return false; }
+  void set_world(const world::SnapshotPtr&) override {}  // the planner sets the force engine's
+  void set_world(const world::DeviceSnapshotPtr&) override {
+    throw Error("planner: a world in GPU memory needs the GPU rollouts (exec::cuda with point-mass agents); "
+                "use a host snapshot (world::make_snapshot) with this policy");
+  }
+  std::string tune(const planner::AgentState&, const Motorf&) override { return {}; }
+
+  void run(const planner::RobotState& rs, const Motorf& goal, planner::Rollouts& r) override {
+    const int n = static_cast<int>(agents_.size()), steps = spec_.steps;
+    const bool panda = spec_.robot.is_panda();
+    states_.assign(static_cast<std::size_t>(n), rs.agent);
+    if (panda) arms_.assign(static_cast<std::size_t>(n), rs.joints);
+    for (int k = 0; k < steps; ++k) {
+      for (int a = 0; a < n; ++a) {
+        queries_[a] = planner::make_query(agents_[a], states_[a], goal);
+        queries_[a].distance_cutoff = spec_.cost.r_obs;
+      }
+      forces_.reduce(queries_.data(), queries_.size(), results_.data());  // one batched call per step
+      for (int a = 0; a < n; ++a) record_and_step(a, k, goal, r);
+    }
+    for (int a = 0; a < n; ++a) {
+      planner::CostAccumulator acc;
+      const float* c = r.clearance.data() + static_cast<std::size_t>(a) * steps;
+      for (int k = 0; k < steps; ++k) acc.add(r.pose(a, k).translation, c[k], goal.translation, spec_.cost);
+      r.costs[a] = acc.finish(spec_.cost, spec_.weights, spec_.min_clearance);
+    }
+  }
+
+ private:
+  /// Stores agent a's sample k and, before the last step, integrates it one step.
+  void record_and_step(int a, int k, const Motorf& goal, planner::Rollouts& r) {
+    const std::size_t at = static_cast<std::size_t>(a) * spec_.steps + k;
+    planner::AgentState& s = states_[a];
+    r.poses[at] = s.pose;
+    r.twists[at] = s.twist;
+    r.clearance[at] = results_[a].min_distance;
+    const bool last = k + 1 >= spec_.steps;
+    if (spec_.robot.is_panda()) {
+      r.joints[at] = arms_[a].q;
+      if (!last) s = planner::step_panda(agents_[a], s, arms_[a], spec_.robot.panda, goal, results_[a].wrench, spec_.dt);
+    } else if (!last) {
+      s = planner::step_point_mass(agents_[a], s, goal, results_[a].wrench, spec_.dt);
+    }
+  }
+
+  std::vector<planner::AgentConfig> agents_;
+  RolloutSpec spec_;
+  ForceEngine& forces_;
+  std::vector<planner::AgentState> states_;
+  std::vector<robot::PandaState> arms_;
+  std::vector<AgentQuery> queries_;
+  std::vector<ForceResult> results_;
+};
+
+}  // namespace
+
+std::unique_ptr<RolloutEngine> make_cpu_rollouts(const std::vector<planner::AgentConfig>& agents, const RolloutSpec& spec,
+                                                 ForceEngine& forces) {
+  return std::make_unique<CpuRollouts>(agents, spec, forces);
+}
+
+}  // namespace gmapp::exec::detail
