@@ -1,5 +1,5 @@
 // The synchronisation floor of one rollout step, without the physics: what the GPU rollout
-// kernel's skeleton (cuda/rollout.cu) costs when no sphere is visited and nothing is integrated.
+// kernel's skeleton (cuda/rollout/) costs when no sphere is visited and nothing is integrated.
 // 384 threads a block (the kernel's default), 200 dependent steps, cycles a step of the slowest
 // block (clock64 around the loop), the best of five launches.
 //
@@ -14,9 +14,9 @@
 // its partial to every block (st.async completing on a transaction barrier, as the kernel does;
 // the expectation's arrival here is relaxed and comes first), waits (three ways), and sums them;
 // or an LL exchange (each float tagged with its step in one 8-byte word, remote plain stores,
-// polled). As many clusters as fit at once, up to 11 (the benchmark's agents). The numbers of
-// 2026-12-13 (from this file's first form, whose V1 summed the twelve serially) are in
-// docs/benchmarks.md.
+// polled). As many clusters as fit at once, up to 11 (the benchmark's agents). The measured
+// numbers are in docs/benchmarks.md ("Synchronisation floor of a rollout step"); their V1 row
+// comes from a probe that summed the twelve serially, where this file sums by the pairwise tree.
 #include <cooperative_groups.h>
 #include <cuda/ptx>
 

@@ -107,6 +107,15 @@ struct DeviceSnapshot::Impl {
   void sort_into_grid(const float4* in, std::uint32_t n, const GridShape& g, float4* out, std::uint32_t* order,
                       std::uint32_t* cells, cudaStream_t st);
 };
+
+namespace detail {
+/// The CUDA files' access to a snapshot's device buffers (DeviceSnapshot befriends it; the public
+/// header does not show the buffers).
+struct DeviceSnapshotAccess {
+  static DeviceSnapshot::Impl& impl(DeviceSnapshot& s) { return *s.impl_; }
+  static const DeviceSnapshot::Impl& impl(const DeviceSnapshot& s) { return *s.impl_; }
+};
+}  // namespace detail
 }  // namespace gmapp::world
 
 namespace gmapp::exec::detail {
@@ -124,7 +133,9 @@ class DeviceWorld {
   void set(const world::SnapshotPtr& snap, cudaStream_t compute);
   /// A world already on the device: no copy; `compute` waits for its build.
   void set(const world::DeviceSnapshotPtr& snap, cudaStream_t compute);
-  const DeviceWorldView& view() const { return dev_ ? dev_->impl().view : slots_[cur_].view; }
+  const DeviceWorldView& view() const {
+    return dev_ ? world::detail::DeviceSnapshotAccess::impl(*dev_).view : slots_[cur_].view;
+  }
   bool has_world() const { return snap_ != nullptr || dev_ != nullptr; }
   const world::SnapshotPtr& snapshot() const { return snap_; }
 
@@ -356,10 +367,10 @@ __device__ __forceinline__ std::uint32_t grid_tile_sphere(const GridTile<kThread
 /// agree on whether their spheres are within reach), the chunks round-robin over the ranks and,
 /// within a block, over its warps. Element k of a tile goes to rank (k / 32) mod n_ranks. Thread
 /// tid of block `rank` takes elements tile_first + m · n_ranks · kThreads, m = 0, 1, ...
-/// Dealt in chunks of kThreads (rank k / kThreads mod n_ranks), as before 2026-12-13, a block got
-/// rows next to each other, so the blocks whose rows crossed the agent's reach had the work and
-/// the others waited; dealt in warp-sized chunks every block samples the whole box (measured with
-/// three other changes, docs/benchmarks.md, 2026-12-13: 613 → 592 µs a cycle at 100k).
+/// Dealt in chunks of kThreads (rank k / kThreads mod n_ranks), a block would get rows next to
+/// each other, so the blocks whose rows cross the agent's reach would have the work and the others
+/// would wait; dealt in warp-sized chunks every block samples the whole box (measured together with
+/// three other changes: 613 → 592 µs a cycle at 100k, docs/lab/2026-12-13-rollout-sessions.md).
 constexpr unsigned kChunk = 32;
 template <int kThreads>
 __device__ __forceinline__ std::uint32_t tile_first(unsigned rank, unsigned n_ranks) {

@@ -375,7 +375,7 @@ class Perception final : public CudaPerception {
     world::DeviceSnapshot& d = device_snapshot_for(out);
     world::SnapshotOptions opt;
     opt.cell_size = s.device_cell;
-    d.impl().build(spheres_d_.p, n_out, opt, stream_);
+    world::detail::DeviceSnapshotAccess::impl(d).build(spheres_d_.p, n_out, opt, stream_);
     GMAPP_CUDA(cudaStreamSynchronize(stream_));
     return ms_since(tw);
   }

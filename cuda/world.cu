@@ -62,7 +62,7 @@ void DeviceWorld::set(const world::SnapshotPtr& snap, cudaStream_t compute) {
 void DeviceWorld::set(const world::DeviceSnapshotPtr& snap, cudaStream_t compute) {
   if (!snap) throw Error("CUDA world: the device snapshot is null");
   if (dev_ && dev_->id() == snap->id()) return;
-  GMAPP_CUDA(cudaStreamWaitEvent(compute, snap->impl().ready, 0));
+  GMAPP_CUDA(cudaStreamWaitEvent(compute, world::detail::DeviceSnapshotAccess::impl(*snap).ready, 0));
   dev_ = snap;
   snap_.reset();
 }

@@ -1,6 +1,7 @@
 // The CUDA rollout kernel's plan of blocks an agent (src/exec/cluster_plan.hpp): host code, tested
 // here without a GPU against the cluster slots the H100 reported (cudaOccupancyMaxActiveClusters
-// for the 384-thread kernel, 2026-12-13: 7, 15 and 30 clusters of 16, 8 and 4 blocks).
+// for the 384-thread kernel: 7, 15 and 30 clusters of 16, 8 and 4 blocks;
+// docs/lab/2026-12-13-rollout-sessions.md).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -115,10 +116,10 @@ RolloutConfig config(std::vector<int> blocks, float skin = 0.2f) {
   return c;
 }
 
-// The benchmark's automatic plan, with the loops the H100 measured for the fast build at 100k
-// (2026-12-13; cycles a step): obstacle_small (agent 7, 4 blocks) was the slowest. Doubling it alone
-// needs 31 slots of 4 (30 exist); the shortest loop that has blocks to give, apf_small (agent 1, 8
-// blocks), gives half of them.
+// The benchmark's automatic plan, with the loops measured for the fast build at 100k (cycles a
+// step, docs/lab/2026-12-13-rollout-sessions.md): obstacle_small (agent 7, 4 blocks) is the
+// slowest. Doubling it alone needs 31 slots of 4 (30 exist); the shortest loop that has blocks to
+// give, apf_small (agent 1, 8 blocks), gives half of them.
 TEST(TuneMoves, TheSlowestDoublesWithTheShortestLoopsGiving) {
   const RolloutConfig c = config({16, 8, 16, 4, 16, 4, 16, 4, 16, 4, 16});
   RolloutTiming t;

@@ -35,9 +35,9 @@ class MotorTest : public ::testing::Test {
   }
   // Random motors, with rotation angles spread over [0, 2π] and the edge cases near 0, π and 2π.
   Motor<T> motor(int i) {
-    const T edge[] = {T(0), T(1e-7), T(1e-3), Rotor<T>::kPi() - T(1e-3), Rotor<T>::kPi(), Rotor<T>::kPi() + T(1e-3),
-                      T(2) * Rotor<T>::kPi() - T(1e-2)};
-    const T angle = i < 7 ? edge[i] : uni(0, T(2) * Rotor<T>::kPi());
+    const T edge[] = {T(0), T(1e-7), T(1e-3), Rotor<T>::kPi - T(1e-3), Rotor<T>::kPi, Rotor<T>::kPi + T(1e-3),
+                      T(2) * Rotor<T>::kPi - T(1e-2)};
+    const T angle = i < 7 ? edge[i] : uni(0, T(2) * Rotor<T>::kPi);
     return Motor<T>(Rotor<T>::from_rotation_vector(unit() * angle), vec(2));
   }
   static double tol() { return Tol<T>::v; }
@@ -98,13 +98,13 @@ TYPED_TEST(MotorTest, ExpLogRoundTripsOnTheDoubleCover) {
     this->expect_same_motor(Motor<T>::exp(m.log()), m, 20 * this->tol());
     this->expect_same_motor(Motor<T>::screw_exp(m.screw_log()), m, 200 * this->tol());
     // log∘exp = id for generators with angle < 2π.
-    const T angle = this->uni(0, T(1.95) * Rotor<T>::kPi());
+    const T angle = this->uni(0, T(1.95) * Rotor<T>::kPi);
     const Twist<T> xi(this->unit() * angle, this->vec(2));
     const Twist<T> back = Motor<T>::exp(xi).log();
     this->expect_same_vec(back.angular, xi.angular, 50 * this->tol());
     this->expect_same_vec(back.linear, xi.linear, 50 * this->tol());
     // The screw log's V⁻¹ grows like cot(θ/2) towards 2π; test it where it is well conditioned.
-    const Twist<T> xs(this->unit() * this->uni(0, T(1.5) * Rotor<T>::kPi()), this->vec(2));
+    const Twist<T> xs(this->unit() * this->uni(0, T(1.5) * Rotor<T>::kPi), this->vec(2));
     const Twist<T> sback = Motor<T>::screw_exp(xs).screw_log();
     this->expect_same_vec(sback.angular, xs.angular, 50 * this->tol());
     this->expect_same_vec(sback.linear, xs.linear, 200 * this->tol());
@@ -114,14 +114,14 @@ TYPED_TEST(MotorTest, ExpLogRoundTripsOnTheDoubleCover) {
 TYPED_TEST(MotorTest, ExpIsDecoupledTranslationThenRotation) {
   using T = TypeParam;
   // exp(ω, v) = T(v)·R(ω): the translation is v itself, the rotation is about ω by |ω|.
-  const Twist<T> xi(Vec3<T>(0, 0, T(0.5) * Rotor<T>::kPi()), Vec3<T>(1, 2, 3));
+  const Twist<T> xi(Vec3<T>(0, 0, T(0.5) * Rotor<T>::kPi), Vec3<T>(1, 2, 3));
   const Motor<T> m = Motor<T>::exp(xi);
   this->expect_same_vec(m.translation, Vec3<T>(1, 2, 3), this->tol());
   this->expect_same_vec(m.rotate(Vec3<T>(1, 0, 0)), Vec3<T>(0, 1, 0), this->tol());
   // gafro's generator of a rotation θ about z is [e12, e13, e23] = (θ, 0, 0).
   T g[6];
   to_gafro_generator(xi, g);
-  EXPECT_NEAR(g[0], T(0.5) * Rotor<T>::kPi(), this->tol());
+  EXPECT_NEAR(g[0], T(0.5) * Rotor<T>::kPi, this->tol());
   EXPECT_NEAR(g[1], 0, this->tol());
   EXPECT_NEAR(g[2], 0, this->tol());
   const Twist<T> r = from_gafro_generator<T>(g);
@@ -129,8 +129,8 @@ TYPED_TEST(MotorTest, ExpIsDecoupledTranslationThenRotation) {
   // Rotor coefficients: R = cos(θ/2) − sin(θ/2) e12 for that rotation (gafro's rotor convention).
   T c[8];
   m.coefficients(c);
-  EXPECT_NEAR(c[0], std::cos(T(0.25) * Rotor<T>::kPi()), this->tol());
-  EXPECT_NEAR(c[1], -std::sin(T(0.25) * Rotor<T>::kPi()), this->tol());
+  EXPECT_NEAR(c[0], std::cos(T(0.25) * Rotor<T>::kPi), this->tol());
+  EXPECT_NEAR(c[1], -std::sin(T(0.25) * Rotor<T>::kPi), this->tol());
 }
 
 TYPED_TEST(MotorTest, QuaternionSignGivesTheSamePose) {
@@ -211,7 +211,7 @@ TYPED_TEST(MotorTest, GafroCoefficientsRoundTrip) {
 
 TYPED_TEST(MotorTest, NearZeroAndNearPiStayFinite) {
   using T = TypeParam;
-  for (T a : {T(0), T(1e-30), T(1e-12), T(1e-6), Rotor<T>::kPi(), T(2) * Rotor<T>::kPi()}) {
+  for (T a : {T(0), T(1e-30), T(1e-12), T(1e-6), Rotor<T>::kPi, T(2) * Rotor<T>::kPi}) {
     const Motor<T> m = Motor<T>::exp(Twist<T>(Vec3<T>(a, 0, 0), Vec3<T>(1, 0, 0)));
     const Twist<T> l = m.log(), s = m.screw_log();
     for (int k = 0; k < 6; ++k) {

@@ -63,9 +63,10 @@ struct ScalarOps<float> : detail::ScalarOpsBase<float> {
   /// of contact it is evaluated again in double and rounded once. The SIMD loop's clearance
   /// (gmapp/exec/detail/simd_ops.hpp) is the same function, lane by lane (the same bits where ‖d‖
   /// is; the AVX2 and AVX-512 loops, built with FMA, may round ‖d‖ differently: test
-  /// MinDistance.ScalarAndSimdLoopsAgree). Until 2026-12-13 every pair took the double path here:
-  /// on the GPU its double square root and conversions were about a tenth of a listed sphere's
-  /// instructions (docs/benchmarks.md: 590 → 522 µs a cycle at 100k on the H100).
+  /// MinDistance.ScalarAndSimdLoopsAgree). Only pairs near contact take the double path: on the GPU
+  /// its double square root and conversions are about a tenth of a listed sphere's instructions,
+  /// and taking it for every pair costs 590 against 522 µs a cycle at 100k on the H100
+  /// (docs/lab/2026-12-13-rollout-sessions.md).
   GMAPP_HD GMAPP_INLINE static float clearance(float dx, float dy, float dz, float dist, float r_a, float r) {
     const float c = dist - (r_a + r);
     if (!(c < kClearanceInDoubleBelow && c > -kClearanceInDoubleBelow)) return c;

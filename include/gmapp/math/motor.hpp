@@ -19,6 +19,9 @@ namespace gmapp {
 /// Unit quaternion (w, x, y, z) used as the rotor of a motor.
 template <class T>
 struct Rotor {
+  /// π in T (a constexpr scalar, so device code reads its value too).
+  static constexpr T kPi = T(3.14159265358979323846);
+
   T w, x, y, z;
 
   GMAPP_HD Rotor() : w(1), x(0), y(0), z(0) {}
@@ -63,8 +66,8 @@ struct Rotor {
     if (s < T(1e-12)) {
       if (w >= T(0)) return q * T(2);  // first order: θ ≈ 2|q|
       // −1 is the rotation by 2π about any axis; pick the axis of q, else z.
-      if (s > T(0)) return q * (T(2) * kPi() / s);
-      return Vec3<T>(T(0), T(0), T(2) * kPi());
+      if (s > T(0)) return q * (T(2) * kPi / s);
+      return Vec3<T>(T(0), T(0), T(2) * kPi);
     }
     const T angle = T(2) * math::atan2(s, w);
     return q * (angle / s);
@@ -101,9 +104,6 @@ struct Rotor {
     if (q.w < T(0)) q = -q;
     return q.normalized();
   }
-
-  GMAPP_HD static T kPi() { return T(3.14159265358979323846); }
-
 };
 
 template <class T>

@@ -32,6 +32,10 @@ struct DeviceSnapshotCopy {
   std::vector<std::uint32_t> original_index;  ///< sorted k -> index in the source spheres
 };
 
+namespace detail {
+struct DeviceSnapshotAccess;  ///< the CUDA backend's way to the device buffers (cuda/common.cuh)
+}  // namespace detail
+
 class DeviceSnapshot {
  public:
   struct Impl;  ///< device buffers (cuda/); opaque to host code
@@ -47,9 +51,8 @@ class DeviceSnapshot {
   /// Copies every array back (synchronises with the build).
   DeviceSnapshotCopy download() const;
 
-  Impl& impl() const { return *impl_; }
-
  private:
+  friend struct detail::DeviceSnapshotAccess;
   std::unique_ptr<Impl> impl_;
 };
 
