@@ -2,6 +2,7 @@
 // and the grid kernel. All return per-query partials that the ForceEngine finishes like the CPU's.
 #include <algorithm>
 #include <array>
+#include <type_traits>
 #include <vector>
 
 #include "common.cuh"
@@ -100,11 +101,13 @@ __global__ void __launch_bounds__(kThreads) grid_kernel(DeviceWorldView w, const
   });
 }
 
+static_assert(std::is_same_v<CudaStream, cudaStream_t>, "exec::CudaStream must be the runtime's cudaStream_t");
+
 class Forces final : public ForceBackend {
  public:
-  Forces(Backend backend, void* stream) : backend_(backend == Backend::cuda ? Backend::cuda_grid : backend) {
+  Forces(Backend backend, CudaStream stream) : backend_(backend == Backend::cuda ? Backend::cuda_grid : backend) {
     if (stream) {
-      stream_ = static_cast<cudaStream_t>(stream);
+      stream_ = stream;
     } else {
       GMAPP_CUDA(cudaStreamCreateWithFlags(&own_, cudaStreamNonBlocking));
       stream_ = own_;
@@ -216,7 +219,7 @@ class Forces final : public ForceBackend {
 
 }  // namespace
 
-std::unique_ptr<ForceBackend> make_cuda_forces(Backend backend, void* stream) {
+std::unique_ptr<ForceBackend> make_cuda_forces(Backend backend, CudaStream stream) {
   return std::make_unique<Forces>(backend, stream);
 }
 

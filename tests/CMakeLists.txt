@@ -46,7 +46,6 @@ endif()
 
 # Every public header compiles on its own.
 file(GLOB_RECURSE GMAPP_PUBLIC_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/include/gmapp/*.hpp)
-list(FILTER GMAPP_PUBLIC_HEADERS EXCLUDE REGEX "detail/simd_ops.hpp")
 set(_hdr_srcs)
 foreach(h IN LISTS GMAPP_PUBLIC_HEADERS)
   string(MAKE_C_IDENTIFIER ${h} id)

@@ -71,7 +71,7 @@ class CudaRollouts final : public RolloutEngine {
     skin_ = options.skin.value_or(0.2f);
     lead_ = options.lead.value_or(0.0f);
     if (policy.stream) {
-      stream_ = static_cast<cudaStream_t>(policy.stream);
+      stream_ = policy.stream;
     } else {
       GMAPP_CUDA(cudaStreamCreateWithFlags(&own_, cudaStreamNonBlocking));
       stream_ = own_;

@@ -77,7 +77,7 @@ std::vector<RolloutConfig> tune_moves(const RolloutConfig& c, const RolloutTimin
 /// were measured. A configuration is measured once. The rollouts wait for their slowest agent, so only its moves (and the blocks
 /// others give it) can shorten them; measuring, rather than modelling, what a move does is the
 /// point: a model of sphere counts could not see that an APF sphere costs far less than an obstacle
-/// sphere with its neighbour, nor which lists overflow (docs/benchmarks.md, 2026-12-13).
+/// sphere with its neighbour, nor which lists overflow (docs/lab/2026-12-13-rollout-sessions.md).
 /// An Error for a start whose vectors do not match in size (lead may be empty: no leads); the
 /// result's lead has an entry an agent. A start that needs two waves (more
 /// agents than SMs, or a plan forced so) is measured like any other; the moves' plans fit one.

@@ -29,8 +29,8 @@ std::unique_ptr<ForceBackend> make_force_backend(const Policy& policy, SimdTarge
 
 /// cpu_scalar, cpu_scalar_double, cpu_simd or cpu_grid; threads: the worker pool's size (>= 1).
 std::unique_ptr<ForceBackend> make_cpu_forces(Backend backend, SimdTarget simd, int threads);
-/// cuda_alg1, cuda_brute, cuda_grid or cuda (= cuda_grid); stream: a cudaStream_t or null.
+/// cuda_alg1, cuda_brute, cuda_grid or cuda (= cuda_grid); stream: the policy's, or null.
 /// Defined only in builds with GMAPP_WITH_CUDA (cuda/forces.cu).
-std::unique_ptr<ForceBackend> make_cuda_forces(Backend backend, void* stream);
+std::unique_ptr<ForceBackend> make_cuda_forces(Backend backend, CudaStream stream);
 
 }  // namespace gmapp::exec::detail

@@ -6,7 +6,7 @@
 #include <experimental/simd>
 #include <limits>
 
-#include "gmapp/exec/detail/simd_ops.hpp"
+#include "simd_ops.hpp"
 #include "gmapp/heuristics/list.hpp"
 #include "kernels.hpp"
 

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <ostream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -36,6 +37,7 @@ RolloutOptions small_world_options(int blocks, unsigned walk, std::vector<int> p
   o.blocks_plan = std::move(plan);
   return o;
 }
+void PrintTo(const SmallWorldShape& s, std::ostream* os) { *os << s.name; }  // the test's name, not its bytes
 class GpuSmallWorld : public ::testing::TestWithParam<SmallWorldShape> {};
 
 TEST_P(GpuSmallWorld, RolloutInASmallWorldStepsLikeTheCpu) {

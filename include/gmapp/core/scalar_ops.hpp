@@ -2,7 +2,7 @@
 //
 // A heuristic is written once, templated on its scalar T. T is float or double (scalar CPU loops,
 // CUDA kernels) or a SIMD pack (the CPU SIMD loop, whose specialisation of ScalarOps lives in
-// gmapp/exec/detail/simd_ops.hpp and is never included by public headers). Branches are written as
+// src/exec/simd_ops.hpp and is never included by public headers). Branches are written as
 // masks through ops::select so that one body serves all three backends.
 #pragma once
 
@@ -47,7 +47,7 @@ struct ScalarOpsBase {
 }  // namespace detail
 
 /// Below this |‖d‖ − (r_a + r)| (m) the float clearance is evaluated again in double: the one
-/// threshold of ScalarOps<float>::clearance and of the SIMD loop's (gmapp/exec/detail/simd_ops.hpp).
+/// threshold of ScalarOps<float>::clearance and of the SIMD loop's (src/exec/simd_ops.hpp).
 constexpr float kClearanceInDoubleBelow = 1e-3f;
 
 template <>
@@ -61,7 +61,7 @@ struct ScalarOps<float> : detail::ScalarOpsBase<float> {
   /// small difference of large numbers, and float loses it (1 ulp of ‖d‖ is a 1e-4 relative error
   /// at 20 µm clearance, and the 1/d_O² fields amplify it), so where the float value is within 1 mm
   /// of contact it is evaluated again in double and rounded once. The SIMD loop's clearance
-  /// (gmapp/exec/detail/simd_ops.hpp) is the same function, lane by lane (the same bits where ‖d‖
+  /// (src/exec/simd_ops.hpp) is the same function, lane by lane (the same bits where ‖d‖
   /// is; the AVX2 and AVX-512 loops, built with FMA, may round ‖d‖ differently: test
   /// MinDistance.ScalarAndSimdLoopsAgree). Only pairs near contact take the double path: on the GPU
   /// its double square root and conversions are about a tenth of a listed sphere's instructions,

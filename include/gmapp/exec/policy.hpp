@@ -8,7 +8,14 @@
 #include <string>
 #include <vector>
 
+// The CUDA runtime's stream object: cudaStream_t is CUstream_st*. Declared here so that this header
+// needs no CUDA header and a caller's cudaStream_t passes as it is.
+struct CUstream_st;
+
 namespace gmapp::exec {
+
+/// A CUDA stream (the type of cudaStream_t); null: the engine's own.
+using CudaStream = ::CUstream_st*;
 
 enum class Backend {
   cpu_scalar,         ///< Algorithm 1 semantics over all spheres, one at a time, in float: the oracle
@@ -33,7 +40,7 @@ struct Policy {
   Backend backend = Backend::cpu_simd;
   SimdTarget simd = SimdTarget::best;
   int threads = 0;        ///< CPU threads for batches; 0 = all hardware threads
-  void* stream = nullptr; ///< cudaStream_t for Backend::cuda (nullptr = the engine's own stream)
+  CudaStream stream = nullptr;  ///< the CUDA backends' stream (null: the engine's own)
   /// Backend::cuda in the planner: the whole-rollout kernel as compiled with FMA contraction and
   /// approximate float division and square root (at most 2 ulp) instead of IEEE rounding like the
   /// host code. Faster (docs/benchmarks.md); its rollouts agree with the CPU planner's within the
@@ -50,7 +57,7 @@ struct Policy {
   bool tune = false;
 
   /// The same policy on a given CUDA stream.
-  Policy on(void* cuda_stream) const {
+  Policy on(CudaStream cuda_stream) const {
     Policy p = *this;
     p.stream = cuda_stream;
     return p;

@@ -1,4 +1,4 @@
-// gmapp/exec/detail/simd_ops.hpp — ScalarOps for std::experimental::simd packs, so the heuristic
+// src/exec/simd_ops.hpp — ScalarOps for std::experimental::simd packs, so the heuristic
 // formulas (written for ScalarOps<T>) instantiate on SIMD packs. Included only by the library's
 // SIMD translation units; public headers never include it.
 #pragma once
