@@ -120,12 +120,14 @@ void print_floor(const std::size_t* sizes, std::size_t count) {
     }
     const double samples = static_cast<double>(r.agents) * r.steps;
     const double back = samples * (sizeof(Motorf) + sizeof(Twist<float>) + sizeof(float)) / 1024.0;
-    std::printf("%8zu %12.0f %14.1f %14.0f %16.1f %12.1f\n", n, pairs, pairs / samples, most, pairs * 2 * sizeof(float) * 4 / 1e6, back);
+    std::printf("%8zu %12.0f %14.1f %14.0f %16.1f %12.1f\n", n, pairs, pairs / samples, most, pairs * 2 * sizeof(float) * 4 / 1e6,
+                back);
   }
-  std::printf("(list bytes: a float4 sphere and a float4 term a pair, read from shared memory; back: the poses,\n"
-              " twists and clearances the host gets once a cycle; %d steps depend on each other, so the\n"
-              " latency of one step, times %d, bounds the cycle from below as well: docs/benchmarks.md)\n",
-              kSteps, kSteps);
+  std::printf(
+      "(list bytes: a float4 sphere and a float4 term a pair, read from shared memory; back: the poses,\n"
+      " twists and clearances the host gets once a cycle; %d steps depend on each other, so the\n"
+      " latency of one step, times %d, bounds the cycle from below as well: docs/benchmarks.md)\n",
+      kSteps, kSteps);
 }
 
 }  // namespace
@@ -150,7 +152,8 @@ int main(int argc, char** argv) {
           if (exec::is_cuda(policy.backend) && !exec::cuda_available()) continue;
           const std::string b = std::string(name) + "/" + std::to_string(n) + "/" + std::to_string(na) + "x" + std::to_string(nk);
           g_names[b] = Key{name, n, na, nk};
-          benchmark::RegisterBenchmark(b.c_str(), [name = std::string(name), policy = policy, n, na, nk](benchmark::State& s) { cycle(s, name, policy, n, na, nk); })
+          benchmark::RegisterBenchmark(b.c_str(), [name = std::string(name), policy = policy, n, na,
+                                                   nk](benchmark::State& s) { cycle(s, name, policy, n, na, nk); })
               ->Unit(benchmark::kMicrosecond)
               ->UseRealTime();
         }
@@ -161,7 +164,8 @@ int main(int argc, char** argv) {
       if (exec::is_cuda(policy.backend) && !exec::cuda_available()) continue;
       const std::string b = std::string(name) + "/far" + std::to_string(n) + "/11x200";
       g_names[b] = Key{name, kFar + n, 11, 200};
-      benchmark::RegisterBenchmark(b.c_str(), [name = std::string(name), policy = policy, n](benchmark::State& s) { cycle(s, name, policy, kFar + n, 11, 200); })
+      benchmark::RegisterBenchmark(b.c_str(), [name = std::string(name), policy = policy,
+                                               n](benchmark::State& s) { cycle(s, name, policy, kFar + n, 11, 200); })
           ->Unit(benchmark::kMicrosecond)
           ->UseRealTime();
     }
@@ -170,10 +174,11 @@ int main(int argc, char** argv) {
   benchmark::Shutdown();
 
   std::printf("\nPlanning cycle, ms (median of the run's iterations), MULTI heuristics, wall worlds; ratios in this run\n");
-  std::printf("(fast: the rollout kernel with exec::Policy::fast_math; tuned, tuned_f: the same with exec::Policy::tune,\n"
-              " the plan chosen at the warm-up cycle, printed below; best: the fastest of the four)\n");
-  std::printf("%8s %7s %10s %10s %10s %10s %10s %10s %10s %10s %10s %10s\n", "spheres", "NaxNk", "cpu_grid", "alg1", "brute", "grid",
-              "rollout", "fast", "tuned", "tuned_f", "alg1/best", "cpu/best");
+  std::printf(
+      "(fast: the rollout kernel with exec::Policy::fast_math; tuned, tuned_f: the same with exec::Policy::tune,\n"
+      " the plan chosen at the warm-up cycle, printed below; best: the fastest of the four)\n");
+  std::printf("%8s %7s %10s %10s %10s %10s %10s %10s %10s %10s %10s %10s\n", "spheres", "NaxNk", "cpu_grid", "alg1", "brute",
+              "grid", "rollout", "fast", "tuned", "tuned_f", "alg1/best", "cpu/best");
   for (std::size_t n : sizes)
     for (int na : agent_counts)
       for (int nk : step_counts) {
@@ -186,8 +191,8 @@ int main(int argc, char** argv) {
         for (double x : {r, f, t, tf})
           if (x > 0 && (best == 0 || x < best)) best = x;
         auto ratio = [](double x, double y) { return (x > 0 && y > 0) ? x / y : 0.0; };
-        std::printf("%8zu %3dx%-3d %10.3f %10.3f %10.3f %10.3f %10.3f %10.3f %10.3f %10.3f %9.1fx %9.1fx\n", n, na, nk, c, a, b, g, r,
-                    f, t, tf, ratio(a, best), ratio(c, best));
+        std::printf("%8zu %3dx%-3d %10.3f %10.3f %10.3f %10.3f %10.3f %10.3f %10.3f %10.3f %9.1fx %9.1fx\n", n, na, nk, c, a, b,
+                    g, r, f, t, tf, ratio(a, best), ratio(c, best));
       }
   std::printf("\nSame neighbourhood (one small wall near the agents, the other spheres >= 5 m away), 11x200, ms\n");
   std::printf("%8s %10s %10s %10s %10s %10s\n", "spheres", "cpu_grid", "rollout", "fast", "tuned", "tuned_f");
@@ -201,7 +206,8 @@ int main(int argc, char** argv) {
   if (!g_tuning.empty()) std::printf("\nWhat the tuned paths chose (exec::Policy::tune, at each benchmark's warm-up cycle)\n");
   for (const auto& [key, line] : g_tuning) {
     const auto& [path, n, na, nk] = key;
-    std::printf("%-24s %8zu%s %3dx%-3d %s\n", path.c_str(), n >= kFar ? n - kFar : n, n >= kFar ? " far" : "    ", na, nk, line.c_str());
+    std::printf("%-24s %8zu%s %3dx%-3d %s\n", path.c_str(), n >= kFar ? n - kFar : n, n >= kFar ? " far" : "    ", na, nk,
+                line.c_str());
   }
   if (std::getenv("GMAPP_BENCH_NO_FLOOR") == nullptr) print_floor(sizes, std::size(sizes));
   return 0;

@@ -22,9 +22,7 @@ struct Key {
   std::string backend;
   std::size_t n;
   std::size_t batch;
-  bool operator<(const Key& o) const {
-    return std::tie(backend, n, batch) < std::tie(o.backend, o.n, o.batch);
-  }
+  bool operator<(const Key& o) const { return std::tie(backend, n, batch) < std::tie(o.backend, o.n, o.batch); }
 };
 std::map<Key, double> g_ns_per_query;  // filled by the reporter
 std::map<std::string, Key> g_names;
@@ -101,8 +99,8 @@ int main(int argc, char** argv) {
   benchmark::Shutdown();
 
   std::printf("\nAPF, wall worlds (r_O = 0.02 m lattice, 4 layers), r_d = 0.3 m; ns per query and ratios in this run\n");
-  std::printf("%9s %6s %12s %12s %12s %10s %10s %10s\n", "spheres", "batch", "scalar", "simd", "grid",
-              "simd/scal", "grid/simd", "grid/scal");
+  std::printf("%9s %6s %12s %12s %12s %10s %10s %10s\n", "spheres", "batch", "scalar", "simd", "grid", "simd/scal", "grid/simd",
+              "grid/scal");
   for (std::size_t n : sizes)
     for (std::size_t batch : {std::size_t(1), std::size_t(11)}) {
       auto get = [&](const char* b) {

@@ -112,7 +112,10 @@ void BM_Pipeline(benchmark::State& state) {
   measure(state, p, {{r.clouds[0], r.cams[0].pose, 0.0}, {r.clouds[1], r.cams[1].pose, 0.0}});
 }
 BENCHMARK(BM_Pipeline)
-    ->ArgsProduct({{static_cast<int>(VoxelMethod::radix), static_cast<int>(VoxelMethod::sort), static_cast<int>(VoxelMethod::hash)}, {0, 1}, {1, 2}})
+    ->ArgsProduct({{static_cast<int>(VoxelMethod::radix), static_cast<int>(VoxelMethod::sort),
+                    static_cast<int>(VoxelMethod::hash)},
+                   {0, 1},
+                   {1, 2}})
     ->ArgNames({"method", "nocrop", "threads"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
@@ -148,7 +151,11 @@ void BM_DepthPair(benchmark::State& state) {
   p->run(frames);  // warm-up: buffers, first launches
   measure(state, *p, frames);
 }
-BENCHMARK(BM_DepthPair)->ArgsProduct({{0, 1}, {0, 1}, {1, 2}})->ArgNames({"device", "nocrop", "threads"})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_DepthPair)
+    ->ArgsProduct({{0, 1}, {0, 1}, {1, 2}})
+    ->ArgNames({"device", "nocrop", "threads"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // Sensor to plan on the GPU: the depth pair through the CUDA pipeline, the world into a CUDA
 // planner (MULTI, 11 × 200), one planning cycle. route:0 hands the world over through the host
@@ -182,7 +189,9 @@ void BM_PerceiveToPlan(benchmark::State& state) {
   PipelineResult res;
   double perceive = 0, handoff = 0, plan = 0;
   using Clock = std::chrono::steady_clock;
-  const auto ms = [](Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
+  const auto ms = [](Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double, std::milli>(b - a).count();
+  };
   const auto cycle = [&] {
     const auto t0 = Clock::now();
     p->run(frames, res);
@@ -207,7 +216,11 @@ void BM_PerceiveToPlan(benchmark::State& state) {
   state.counters["plan_ms"] = plan / n;
   state.counters["spheres"] = static_cast<double>(res.counts.spheres);
 }
-BENCHMARK(BM_PerceiveToPlan)->ArgsProduct({{0, 1}, {0, 1}})->ArgNames({"route", "nocrop"})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_PerceiveToPlan)
+    ->ArgsProduct({{0, 1}, {0, 1}})
+    ->ArgNames({"route", "nocrop"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 

@@ -33,13 +33,13 @@ namespace {
 namespace cg = cooperative_groups;
 constexpr int kThreads = 384, kWarps = kThreads / 32, kSteps = 200, kMaxRanks = 16;
 
-#define SYNC_CHECK(x)                                                                                  \
-  do {                                                                                                 \
-    const cudaError_t e_ = (x);                                                                        \
-    if (e_ != cudaSuccess) {                                                                           \
-      std::fprintf(stderr, "bench_step_sync: %s: %s\n", #x, cudaGetErrorString(e_));                  \
-      std::exit(1);                                                                                    \
-    }                                                                                                  \
+#define SYNC_CHECK(x)                                                                \
+  do {                                                                               \
+    const cudaError_t e_ = (x);                                                      \
+    if (e_ != cudaSuccess) {                                                         \
+      std::fprintf(stderr, "bench_step_sync: %s: %s\n", #x, cudaGetErrorString(e_)); \
+      std::exit(1);                                                                  \
+    }                                                                                \
   } while (0)
 
 /// How the blocks of a cluster exchange their partials.
@@ -104,8 +104,8 @@ __global__ void __launch_bounds__(kThreads, 1) step_loop(unsigned long long* cyc
           asm volatile("st.relaxed.cluster.shared::cluster.v2.u64 [%0], {%1, %2};" ::"l"(dst), "l"(tag | __float_as_uint(b.x)),
                        "l"(tag | __float_as_uint(b.y))
                        : "memory");
-          asm volatile("st.relaxed.cluster.shared::cluster.v2.u64 [%0], {%1, %2};" ::"l"(dst + 2), "l"(tag | __float_as_uint(b.z)),
-                       "l"(tag | __float_as_uint(b.w))
+          asm volatile("st.relaxed.cluster.shared::cluster.v2.u64 [%0], {%1, %2};" ::"l"(dst + 2),
+                       "l"(tag | __float_as_uint(b.z)), "l"(tag | __float_as_uint(b.w))
                        : "memory");
         }
         float4 a = make_float4(0.0f, 0.0f, 0.0f, 1e30f);
@@ -115,7 +115,8 @@ __global__ void __launch_bounds__(kThreads, 1) step_loop(unsigned long long* cyc
           do {
             asm volatile("ld.volatile.shared.v2.u64 {%0, %1}, [%2];" : "=l"(w0), "=l"(w1) : "l"(src) : "memory");
             asm volatile("ld.volatile.shared.v2.u64 {%0, %1}, [%2];" : "=l"(w2), "=l"(w3) : "l"(src + 2) : "memory");
-          } while ((w0 >> 32) != (tag >> 32) || (w1 >> 32) != (tag >> 32) || (w2 >> 32) != (tag >> 32) || (w3 >> 32) != (tag >> 32));
+          } while ((w0 >> 32) != (tag >> 32) || (w1 >> 32) != (tag >> 32) || (w2 >> 32) != (tag >> 32) ||
+                   (w3 >> 32) != (tag >> 32));
           a.x += __uint_as_float(static_cast<unsigned>(w0));
           a.y += __uint_as_float(static_cast<unsigned>(w1));
           a.z += __uint_as_float(static_cast<unsigned>(w2));
@@ -124,16 +125,17 @@ __global__ void __launch_bounds__(kThreads, 1) step_loop(unsigned long long* cyc
         b = a;
       } else if constexpr (X != kNone) {
         if (lane == 0)
-          (void)cuda::ptx::mbarrier_arrive_expect_tx(cuda::ptx::sem_relaxed, cuda::ptx::scope_cta, cuda::ptx::space_shared, &sh.full[k & 1],
-                                                     n * static_cast<unsigned>(sizeof(float4)));
+          (void)cuda::ptx::mbarrier_arrive_expect_tx(cuda::ptx::sem_relaxed, cuda::ptx::scope_cta, cuda::ptx::space_shared,
+                                                     &sh.full[k & 1], n * static_cast<unsigned>(sizeof(float4)));
         if (static_cast<unsigned>(lane) < n) {
           const float v[4] = {b.x, b.y, b.z, b.w};
-          cuda::ptx::st_async(reinterpret_cast<float*>(cl.map_shared_rank(&sh.inbox[k & 1][rank], static_cast<unsigned>(lane))), v,
-                              cl.map_shared_rank(&sh.full[k & 1], static_cast<unsigned>(lane)));
+          cuda::ptx::st_async(reinterpret_cast<float*>(cl.map_shared_rank(&sh.inbox[k & 1][rank], static_cast<unsigned>(lane))),
+                              v, cl.map_shared_rank(&sh.full[k & 1], static_cast<unsigned>(lane)));
         }
         const unsigned parity = static_cast<unsigned>(k >> 1) & 1u;
         if constexpr (X == kTryWaitCluster) {
-          while (!cuda::ptx::mbarrier_try_wait_parity(cuda::ptx::sem_acquire, cuda::ptx::scope_cluster, &sh.full[k & 1], parity)) {
+          while (
+              !cuda::ptx::mbarrier_try_wait_parity(cuda::ptx::sem_acquire, cuda::ptx::scope_cluster, &sh.full[k & 1], parity)) {
           }
         } else if constexpr (X == kTryWaitCta) {
           while (!cuda::ptx::mbarrier_try_wait_parity(cuda::ptx::sem_acquire, cuda::ptx::scope_cta, &sh.full[k & 1], parity)) {
@@ -163,7 +165,8 @@ __global__ void __launch_bounds__(kThreads, 1) step_loop(unsigned long long* cyc
         }
         float x = static_cast<float>(fx), y = static_cast<float>(fy), z = static_cast<float>(fz);
         for (int i = 0; i < 3; ++i) {
-          const float nx = 0.9f * x - 0.1f * y + 0.2f * z, ny = 0.1f * x + 0.9f * y - 0.3f * z, nz = 0.3f * x + 0.2f * y + 0.9f * z;
+          const float nx = 0.9f * x - 0.1f * y + 0.2f * z, ny = 0.1f * x + 0.9f * y - 0.3f * z,
+                      nz = 0.3f * x + 0.2f * y + 0.9f * z;
           x = nx;
           y = ny;
           z = nz;
@@ -204,7 +207,8 @@ void run(const char* what, int size, int sms) {
   attr[0].val.clusterDim.z = 1;
   cfg.attrs = attr;
   cfg.numAttrs = X == kNone ? 0 : 1;
-  if (X != kNone && size > 8) SYNC_CHECK(cudaFuncSetAttribute(step_loop<V, X>, cudaFuncAttributeNonPortableClusterSizeAllowed, 1));
+  if (X != kNone && size > 8)
+    SYNC_CHECK(cudaFuncSetAttribute(step_loop<V, X>, cudaFuncAttributeNonPortableClusterSizeAllowed, 1));
   if (X != kNone) {
     int fit = 0;
     cfg.gridDim = dim3(static_cast<unsigned>(size));
@@ -256,7 +260,8 @@ int main() {
   cudaDeviceProp prop{};
   SYNC_CHECK(cudaGetDeviceProperties(&prop, 0));
   if (prop.major < 9) {
-    std::fprintf(stderr, "bench_step_sync: needs sm_90 or later (clusters, st.async); device 0 is sm_%d%d\n", prop.major, prop.minor);
+    std::fprintf(stderr, "bench_step_sync: needs sm_90 or later (clusters, st.async); device 0 is sm_%d%d\n", prop.major,
+                 prop.minor);
     return 1;
   }
   std::printf("%s, %d SMs; %d threads a block, %d steps\n", prop.name, prop.multiProcessorCount, kThreads, kSteps);

@@ -95,7 +95,11 @@ void BM_Gmapp(benchmark::State& state) {
   state.counters["points"] = static_cast<double>(c.size());
   state.counters["voxels"] = static_cast<double>(out);
 }
-BENCHMARK(BM_Gmapp)->ArgsProduct({{0, 1}, {10, 20, 40}, {1, 2}})->ArgNames({"random", "voxel_mm", "threads"})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Gmapp)
+    ->ArgsProduct({{0, 1}, {10, 20, 40}, {1, 2}})
+    ->ArgNames({"random", "voxel_mm", "threads"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 #if defined(GMAPP_BENCH_PCL)
 void BM_PclVoxelGrid(benchmark::State& state) {
@@ -134,7 +138,10 @@ void BM_Open3dVoxelDownSample(benchmark::State& state) {
   state.counters["points"] = static_cast<double>(c.size());
   state.counters["voxels"] = static_cast<double>(out);
 }
-BENCHMARK(BM_Open3dVoxelDownSample)->ArgsProduct({{0, 1}, {10, 20, 40}})->ArgNames({"random", "voxel_mm"})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Open3dVoxelDownSample)
+    ->ArgsProduct({{0, 1}, {10, 20, 40}})
+    ->ArgNames({"random", "voxel_mm"})
+    ->Unit(benchmark::kMillisecond);
 #endif
 
 }  // namespace

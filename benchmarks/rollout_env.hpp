@@ -48,21 +48,23 @@ inline bool env_flag(const char* name, const char* v) {
 /// GMAPP_CUDA_FAST is set. Throws gmapp::Error naming the variable.
 inline exec::RolloutOptions rollout_options_from_env(exec::Policy& policy) {
   using namespace detail;
-  static const char* const known[] = {"THREADS", "SKIN", "LEAD", "BLOCKS_PER_AGENT", "BLOCKS_PLAN", "FAST",
-                                      "WALK_RANKS", "NO_REGISTER", "HOST_TIMES", "PROFILE", "ABLATE"};
+  static const char* const known[] = {"THREADS",    "SKIN",        "LEAD",       "BLOCKS_PER_AGENT", "BLOCKS_PLAN", "FAST",
+                                      "WALK_RANKS", "NO_REGISTER", "HOST_TIMES", "PROFILE",          "ABLATE"};
   for (char** e = environ; *e; ++e) {
     const std::string kv = *e;
     if (kv.rfind("GMAPP_CUDA_", 0) != 0) continue;
     const std::string name = kv.substr(11, kv.find('=') - 11);
     bool ok = false;
     for (const char* k : known) ok = ok || name == k;
-    if (!ok) throw Error("GMAPP_CUDA_" + name + " is not an option of the rollouts (benchmarks/rollout_env.hpp lists them); unset it");
+    if (!ok)
+      throw Error("GMAPP_CUDA_" + name + " is not an option of the rollouts (benchmarks/rollout_env.hpp lists them); unset it");
   }
   exec::RolloutOptions o;
   if (const char* v = env("GMAPP_CUDA_THREADS")) o.threads = static_cast<int>(env_number("GMAPP_CUDA_THREADS", v));
   if (const char* v = env("GMAPP_CUDA_SKIN")) o.skin = static_cast<float>(env_number("GMAPP_CUDA_SKIN", v));
   if (const char* v = env("GMAPP_CUDA_LEAD")) o.lead = static_cast<float>(env_number("GMAPP_CUDA_LEAD", v));
-  if (const char* v = env("GMAPP_CUDA_BLOCKS_PER_AGENT")) o.blocks_per_agent = static_cast<int>(env_number("GMAPP_CUDA_BLOCKS_PER_AGENT", v));
+  if (const char* v = env("GMAPP_CUDA_BLOCKS_PER_AGENT"))
+    o.blocks_per_agent = static_cast<int>(env_number("GMAPP_CUDA_BLOCKS_PER_AGENT", v));
   if (const char* v = env("GMAPP_CUDA_BLOCKS_PLAN")) {
     const std::string list = v;
     for (std::size_t at = 0; at <= list.size();) {

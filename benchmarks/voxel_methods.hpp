@@ -22,8 +22,8 @@ namespace gmapp::perception::bench {
 
 enum class VoxelMethod {
   radix,  ///< the library's (dense counts, occupancy bitmap or LSD radix sort over a compact index box)
-  sort,   ///< std::sort of the 64-bit keys
-  hash,   ///< open-addressing hash of key → count, then std::sort of the distinct keys
+  sort,  ///< std::sort of the 64-bit keys
+  hash,  ///< open-addressing hash of key → count, then std::sort of the distinct keys
 };
 inline const char* voxel_method_name(VoxelMethod m) {
   return m == VoxelMethod::radix ? "radix" : m == VoxelMethod::sort ? "sort" : "hash";

@@ -14,7 +14,7 @@ namespace gmapp::bench {
 struct WallWorld {
   world::SphereWorld world;
   std::vector<Vec3<float>> wall_centres;  // one per wall
-  std::vector<float> wall_half;           // half edge of each (square) wall
+  std::vector<float> wall_half;  // half edge of each (square) wall
 };
 
 /// About n spheres: 2 m × 2 m walls (10 000 spheres each) 1 m apart along y, rows of 10 walls along x;
@@ -54,8 +54,8 @@ inline WallWorld far_world(std::size_t n) {
 }
 
 /// Queries 0.02–0.25 m in front of or behind a random point of a random wall, moving towards it.
-inline std::vector<exec::AgentQuery> wall_queries(const WallWorld& w, HeuristicId h, std::size_t count,
-                                                  std::uint32_t seed, float r_d = 0.3f) {
+inline std::vector<exec::AgentQuery> wall_queries(const WallWorld& w, HeuristicId h, std::size_t count, std::uint32_t seed,
+                                                  float r_d = 0.3f) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> u(-1.0f, 1.0f), gap(0.02f, 0.25f);
   std::vector<exec::AgentQuery> qs;

@@ -27,11 +27,11 @@ inline void cuda_check(cudaError_t e, const char* what) {
 
 /// Device pointers of a world snapshot.
 struct DeviceWorldView {
-  const float4* s = nullptr;   ///< (x, y, z, r) of the sorted spheres
+  const float4* s = nullptr;  ///< (x, y, z, r) of the sorted spheres
   const float4* nn = nullptr;  ///< nearest-neighbour offsets (w unused); null without neighbours
   std::uint32_t n = 0;
   float max_radius = 0.0f;
-  world::GridView grid;        ///< cell_start is a device pointer
+  world::GridView grid;  ///< cell_start is a device pointer
 };
 
 /// Where a Buffer's memory lives.
@@ -87,7 +87,7 @@ struct DeviceSnapshot::Impl {
   std::uint32_t n = 0;
   bool has_nn = false;
   std::uint64_t id = 0;
-  cudaEvent_t ready = nullptr;       ///< recorded after the build, on the stream that built it
+  cudaEvent_t ready = nullptr;  ///< recorded after the build, on the stream that built it
   cudaStream_t own_stream = nullptr;  ///< make_device_snapshot's stream (null when built on a caller's)
   // build scratch
   exec::detail::DeviceBuffer<std::uint64_t> keys, keys_alt;
@@ -133,9 +133,7 @@ class DeviceWorld {
   void set(const world::SnapshotPtr& snap, cudaStream_t compute);
   /// A world already on the device: no copy; `compute` waits for its build.
   void set(const world::DeviceSnapshotPtr& snap, cudaStream_t compute);
-  const DeviceWorldView& view() const {
-    return dev_ ? world::detail::DeviceSnapshotAccess::impl(*dev_).view : slots_[cur_].view;
-  }
+  const DeviceWorldView& view() const { return dev_ ? world::detail::DeviceSnapshotAccess::impl(*dev_).view : slots_[cur_].view; }
   bool has_world() const { return snap_ != nullptr || dev_ != nullptr; }
   const world::SnapshotPtr& snapshot() const { return snap_; }
 
@@ -259,8 +257,8 @@ __device__ __forceinline__ void visit_listed_sphere(const AgentView<float>& a, f
 }
 
 template <class H>
-__device__ __forceinline__ void visit_sphere(const AgentView<float>& a, float reach, const DeviceWorldView& w,
-                                             std::uint32_t i, ThreadSum& t) {
+__device__ __forceinline__ void visit_sphere(const AgentView<float>& a, float reach, const DeviceWorldView& w, std::uint32_t i,
+                                             ThreadSum& t) {
   const float4 c = __ldg(&w.s[i]);
   float4 d = make_float4(0.0f, 0.0f, 0.0f, 0.0f);
   if constexpr (H::kUsesNeighbour) d = __ldg(&w.nn[i]);
@@ -332,7 +330,7 @@ static __device__ __noinline__ world::GridQueryBox grid_box(const DeviceWorldVie
 /// number of spheres (the same in every thread); ends with a __syncthreads. Out of line (grid_box).
 template <int kThreads>
 __device__ __noinline__ std::uint32_t grid_tile_scan(const DeviceWorldView& w, world::GridQueryBox box, Vec3<float> p, int base,
-                                                       int rows, GridTile<kThreads>& tile) {
+                                                     int rows, GridTile<kThreads>& tile) {
   const int tid = threadIdx.x;
   std::uint32_t b = 0, e = 0;
   if (base + tid < rows) world::grid_row_run(w.grid, box, p, base + tid, &b, &e);
@@ -412,8 +410,8 @@ constexpr float kListFar = 1.0e18f;
 /// goal_obstacle 64 → 28, fixed 4 → 0). grid_walk stays inline: out of line it made them grow.
 template <int kThreads, class Extra>
 __device__ __noinline__ int grid_gather(Vec3<float> p, float radius, const DeviceWorldView& w, GridTile<kThreads>& tile,
-                           unsigned rank, unsigned n_ranks, float4* list, float4* extra_list, int cap_iters,
-                           const Extra& extra) {
+                                        unsigned rank, unsigned n_ranks, float4* list, float4* extra_list, int cap_iters,
+                                        const Extra& extra) {
   const world::GridQueryBox box = grid_box(w, p, radius);
   const int rows = w.n == 0 ? 0 : box.rows();
   const int tid = threadIdx.x;

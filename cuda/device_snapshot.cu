@@ -74,7 +74,8 @@ __global__ void cell_keys(const float4* s, std::uint32_t n, GridShape g, std::ui
   const float4 c = s[i];
   const std::uint32_t cell =
       (static_cast<std::uint32_t>(grid_cell_of(c.z, g.oz, g.cell, g.nz)) * static_cast<std::uint32_t>(g.ny) +
-       static_cast<std::uint32_t>(grid_cell_of(c.y, g.oy, g.cell, g.ny))) * static_cast<std::uint32_t>(g.nx) +
+       static_cast<std::uint32_t>(grid_cell_of(c.y, g.oy, g.cell, g.ny))) *
+          static_cast<std::uint32_t>(g.nx) +
       static_cast<std::uint32_t>(grid_cell_of(c.x, g.ox, g.cell, g.nx));
   keys[i] = (static_cast<std::uint64_t>(cell) << 32) | ordered_key(c.x);
   idx[i] = i;
@@ -139,12 +140,12 @@ void DeviceSnapshot::Impl::sort_into_grid(const float4* in, std::uint32_t n, con
   int bits = 32;
   while (bits < 64 && (std::uint64_t(1) << (bits - 32)) <= nc) ++bits;
   std::size_t tb = 0;
-  GMAPP_CUDA(cub::DeviceRadixSort::SortPairs(nullptr, tb, keys.p, keys_alt.p, idx.p, order_alt.p, static_cast<int>(n), 0,
-                                             bits, st));
+  GMAPP_CUDA(
+      cub::DeviceRadixSort::SortPairs(nullptr, tb, keys.p, keys_alt.p, idx.p, order_alt.p, static_cast<int>(n), 0, bits, st));
   if (tb > temp.cap) GMAPP_CUDA(cudaStreamSynchronize(st));  // an earlier sort may still use the old scratch
   temp.reserve(tb);
-  GMAPP_CUDA(cub::DeviceRadixSort::SortPairs(temp.p, tb, keys.p, keys_alt.p, idx.p, order_alt.p, static_cast<int>(n), 0,
-                                             bits, st));
+  GMAPP_CUDA(
+      cub::DeviceRadixSort::SortPairs(temp.p, tb, keys.p, keys_alt.p, idx.p, order_alt.p, static_cast<int>(n), 0, bits, st));
   cell_starts<<<blocks_for(nc + 1), kThreads, 0, st>>>(keys_alt.p, n, static_cast<std::uint32_t>(nc), cells);
   GMAPP_CUDA_LAUNCHED("device snapshot cell_starts");
   gather<<<blocks_for(n), kThreads, 0, st>>>(in, order_alt.p, n, out);

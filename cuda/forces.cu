@@ -31,8 +31,8 @@ __device__ __forceinline__ void commit(const ThreadSum& r, DevicePartial& out) {
 // Algorithm 1: one obstacle per thread, a shared-memory tree reduction, one atomic accumulation per
 // block; one kernel per heuristic type, blockIdx.y = the agents of that type.
 template <class H>
-__global__ void __launch_bounds__(kAlg1Threads) alg1_kernel(DeviceWorldView w, const PreparedQuery* queries,
-                                                            const int* agents, DevicePartial* out) {
+__global__ void __launch_bounds__(kAlg1Threads)
+    alg1_kernel(DeviceWorldView w, const PreparedQuery* queries, const int* agents, DevicePartial* out) {
   __shared__ float sf[3][kAlg1Threads];
   __shared__ float sm[kAlg1Threads];
   __shared__ unsigned sc[kAlg1Threads];
@@ -146,9 +146,7 @@ class Forces final : public ForceBackend {
     const DeviceWorldView& w = world_.view();
     if (w.n > 0) {
       switch (backend_) {
-        case Backend::cuda_alg1:
-          launch_alg1(q, n, w);
-          break;
+        case Backend::cuda_alg1: launch_alg1(q, n, w); break;
         case Backend::cuda_brute: {
           const int per_agent = std::max(1, std::min<int>(64, static_cast<int>((w.n + 4 * kThreads - 1) / (4 * kThreads))));
           brute_kernel<<<dim3(per_agent, ni), kThreads, 0, stream_>>>(w, queries_d_.p, out_d_.p);

@@ -26,9 +26,9 @@ namespace gmapp::perception::detail {
 
 namespace {
 
+using exec::detail::cuda_check;
 using exec::detail::DeviceBuffer;
 using exec::detail::PinnedBuffer;
-using exec::detail::cuda_check;
 using namespace kernels;
 
 using Clock = std::chrono::steady_clock;
@@ -295,7 +295,8 @@ class Perception final : public CudaPerception {
     pos_d_.reserve(entries);
     cur_d_.reserve(entries);
     unsigned long long* stats = counters_d_.p + kCounters;
-    classify<<<grid, kThreads, 0, stream_>>>(counts_d_.p, entries, g.n_runs, static_cast<std::uint32_t>(s.min_points), flags_d_.p, stats);
+    classify<<<grid, kThreads, 0, stream_>>>(counts_d_.p, entries, g.n_runs, static_cast<std::uint32_t>(s.min_points), flags_d_.p,
+                                             stats);
     GMAPP_CUDA_LAUNCHED("perception classify");
     scan(flags_d_.p, pos_d_.p, entries);
     scatter_keys<<<grid, kThreads, 0, stream_>>>(flags_d_.p, pos_d_.p, entries, g.uniq, g.box, cur_d_.p, counts_out_d_.p);
@@ -359,7 +360,8 @@ class Perception final : public CudaPerception {
     if (need > 0) {  // this frame's voxels with enough points join the history
       auto slot = take_history_slot(need);
       slot->keys.reserve(std::max<std::uint32_t>(v.n_cur, 1));
-      if (v.n_cur) GMAPP_CUDA(cudaMemcpyAsync(slot->keys.p, cur_d_.p, v.n_cur * sizeof(std::uint64_t), cudaMemcpyDeviceToDevice, stream_));
+      if (v.n_cur)
+        GMAPP_CUDA(cudaMemcpyAsync(slot->keys.p, cur_d_.p, v.n_cur * sizeof(std::uint64_t), cudaMemcpyDeviceToDevice, stream_));
       slot->n = v.n_cur;
       history_.push_back(std::move(slot));
     }

@@ -41,7 +41,8 @@ void DeviceWorld::set(const world::SnapshotPtr& snap, cudaStream_t compute) {
   s.s.reserve(n + 1);
   s.cells.reserve(cells + 1);
   if (n) GMAPP_CUDA(cudaMemcpyAsync(s.s.p, stage_s_.p, n * sizeof(float4), cudaMemcpyHostToDevice, upload_));
-  if (cells) GMAPP_CUDA(cudaMemcpyAsync(s.cells.p, stage_cells_.p, cells * sizeof(std::uint32_t), cudaMemcpyHostToDevice, upload_));
+  if (cells)
+    GMAPP_CUDA(cudaMemcpyAsync(s.cells.p, stage_cells_.p, cells * sizeof(std::uint32_t), cudaMemcpyHostToDevice, upload_));
   s.view = DeviceWorldView{};
   if (snap->has_neighbours()) {
     s.nn.reserve(n + 1);

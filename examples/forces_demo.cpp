@@ -34,9 +34,8 @@ int main() {
     q.goal = Motorf::from_translation({0.0f, 2.0f, 0.0f});
     queries.push_back(q);
   }
-  const std::pair<const char*, exec::Policy> backends[] = {{"scalar", exec::cpu_scalar},
-                                                           {"simd", exec::cpu_simd},
-                                                           {"grid", exec::cpu_grid}};
+  const std::pair<const char*, exec::Policy> backends[] = {
+      {"scalar", exec::cpu_scalar}, {"simd", exec::cpu_simd}, {"grid", exec::cpu_grid}};
   std::vector<std::vector<exec::ForceResult>> results;
   std::printf("%-8s %-7s %10s %10s\n", "backend", "isa", "batch us", "per query");
   for (const auto& [name, policy] : backends) {

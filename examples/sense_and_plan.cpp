@@ -104,12 +104,13 @@ int main(int argc, char** argv) {
       const planner::PlanResult& plan = planner.plan(robot, goal);
       const auto t3 = Clock::now();
       const Vec3<float> next = plan.rollouts.pose(plan.best, 1).translation;  // where the controller steers
-      std::printf("frame %d: %llu points, %llu spheres | perceive %.2f ms, world %.2f ms, plan %.2f ms | "
-                  "best agent %d (%s), cost %.2f, next (%.3f, %.3f, %.3f)\n",
-                  frame, static_cast<unsigned long long>(r.counts.points_in), static_cast<unsigned long long>(r.counts.spheres),
-                  ms(t0, t1), ms(t1, t2), ms(t2, t3), plan.best, agents[static_cast<std::size_t>(plan.best)].name.c_str(),
-                  static_cast<double>(plan.rollouts.costs[static_cast<std::size_t>(plan.best)].total),
-                  static_cast<double>(next.x), static_cast<double>(next.y), static_cast<double>(next.z));
+      std::printf(
+          "frame %d: %llu points, %llu spheres | perceive %.2f ms, world %.2f ms, plan %.2f ms | "
+          "best agent %d (%s), cost %.2f, next (%.3f, %.3f, %.3f)\n",
+          frame, static_cast<unsigned long long>(r.counts.points_in), static_cast<unsigned long long>(r.counts.spheres),
+          ms(t0, t1), ms(t1, t2), ms(t2, t3), plan.best, agents[static_cast<std::size_t>(plan.best)].name.c_str(),
+          static_cast<double>(plan.rollouts.costs[static_cast<std::size_t>(plan.best)].total), static_cast<double>(next.x),
+          static_cast<double>(next.y), static_cast<double>(next.z));
     }
     if (r.counts.spheres == 0) {
       std::fprintf(stderr, "the frame gave no spheres: nothing to plan around\n");

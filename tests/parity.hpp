@@ -23,8 +23,7 @@ inline std::vector<exec::AgentQuery> random_queries(HeuristicId h, std::size_t n
 }
 
 inline void expect_parity(const std::vector<exec::AgentQuery>& qs, const std::vector<exec::ForceResult>& got,
-                          const std::vector<exec::ForceResult>& want, const world::WorldSnapshot& snap,
-                          const std::string& what) {
+                          const std::vector<exec::ForceResult>& want, const world::WorldSnapshot& snap, const std::string& what) {
   for (std::size_t i = 0; i < qs.size(); ++i) {
     const double scale = magnitude_sum(qs[i], snap);
     const Vec3<float> d = got[i].wrench.force - want[i].wrench.force;
@@ -55,9 +54,10 @@ inline int expect_near_contact_parity(const std::vector<exec::Policy>& policies)
       e.set_world(snap);
       const exec::ForceResult got = e.reduce_one(k.query);
       EXPECT_LE(norm(Vec3<double>::cast(got.wrench.force - want.wrench.force)), bound + 1e-30)
-          << exec::to_string(p.backend) << (p.backend == exec::Backend::cpu_simd || p.backend == exec::Backend::cpu_grid
-                                                ? std::string("/") + exec::to_string(p.simd)
-                                                : std::string());
+          << exec::to_string(p.backend)
+          << (p.backend == exec::Backend::cpu_simd || p.backend == exec::Backend::cpu_grid
+                  ? std::string("/") + exec::to_string(p.simd)
+                  : std::string());
     }
   }
   return inside;

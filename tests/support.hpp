@@ -53,10 +53,9 @@ inline exec::AgentQuery random_query(HeuristicId h, std::mt19937& rng, float ext
 inline double magnitude_sum(const exec::AgentQuery& q, const world::WorldSnapshot& s) {
   const auto& g = s.grid();
   const Vec3<float> v = q.pose.rotate(q.twist.linear);
-  const AgentView<double> a = make_agent_view<double>(Vec3<double>::cast(q.pose.translation), Vec3<double>::cast(v),
-                                                      Vec3<double>::cast(q.goal.translation), double(q.params.k_f),
-                                                      double(q.params.r_d), double(q.params.r_a), double(q.params.eps),
-                                                      q.params.seed, double(q.params.k_r));
+  const AgentView<double> a = make_agent_view<double>(
+      Vec3<double>::cast(q.pose.translation), Vec3<double>::cast(v), Vec3<double>::cast(q.goal.translation), double(q.params.k_f),
+      double(q.params.r_d), double(q.params.r_a), double(q.params.eps), q.params.seed, double(q.params.k_r));
   double sum = 0;
   for (std::size_t i = 0; i < g.size(); ++i) {
     SphereView<double> sv;

@@ -36,9 +36,9 @@ struct PointArgs {
   stages::SelfGrid self;  ///< device pointers; used when has_self
   int has_self;
   float voxel;
-  std::uint64_t* keys;               ///< out: one voxel key a surviving point (voxel_key order)
-  unsigned long long* counters;      ///< kCounters
-  int* box;                          ///< lo x, y, z (atomicMin), hi x, y, z (atomicMax)
+  std::uint64_t* keys;  ///< out: one voxel key a surviving point (voxel_key order)
+  unsigned long long* counters;  ///< kCounters
+  int* box;  ///< lo x, y, z (atomicMin), hi x, y, z (atomicMax)
 };
 
 __device__ __forceinline__ std::uint64_t full_key(std::int32_t ix, std::int32_t iy, std::int32_t iz) {
@@ -141,7 +141,8 @@ struct Box {
 };
 __device__ __forceinline__ std::uint64_t compact(const Box& b, std::uint64_t key) {
   return (static_cast<std::uint64_t>(key_axis(key, 2 * kVoxelKeyBits) - b.lo[0]) * b.ny +
-          static_cast<std::uint64_t>(key_axis(key, kVoxelKeyBits) - b.lo[1])) * b.nz +
+          static_cast<std::uint64_t>(key_axis(key, kVoxelKeyBits) - b.lo[1])) *
+             b.nz +
          static_cast<std::uint64_t>(key_axis(key, 0) - b.lo[2]);
 }
 __device__ __forceinline__ std::uint64_t expand(const Box& b, std::uint64_t c) {
@@ -156,8 +157,7 @@ __global__ void count_dense(const std::uint64_t* keys, std::uint32_t n, Box b, s
 }
 
 __global__ void compact_keys(const std::uint64_t* keys, std::uint32_t n, Box b, std::uint64_t* out) {
-  for (std::uint32_t i = blockIdx.x * blockDim.x + threadIdx.x; i < n; i += gridDim.x * blockDim.x)
-    out[i] = compact(b, keys[i]);
+  for (std::uint32_t i = blockIdx.x * blockDim.x + threadIdx.x; i < n; i += gridDim.x * blockDim.x) out[i] = compact(b, keys[i]);
 }
 
 // Voxel statistics: [0] occupied voxels, [1] of them below min_points.
@@ -170,7 +170,8 @@ __global__ void classify(const std::uint32_t* counts, std::uint64_t n, const int
   __syncthreads();
   const std::uint64_t m = n_runs ? static_cast<std::uint64_t>(*n_runs) : n;
   unsigned long long occ = 0, below = 0;
-  for (std::uint64_t j = blockIdx.x * std::uint64_t(blockDim.x) + threadIdx.x; j < n; j += std::uint64_t(gridDim.x) * blockDim.x) {
+  for (std::uint64_t j = blockIdx.x * std::uint64_t(blockDim.x) + threadIdx.x; j < n;
+       j += std::uint64_t(gridDim.x) * blockDim.x) {
     const std::uint32_t c = j < m ? counts[j] : 0u;
     const bool keep = c >= min_points && c > 0;
     occ += c > 0;
@@ -187,7 +188,8 @@ __global__ void classify(const std::uint32_t* counts, std::uint64_t n, const int
 // the number of them to *count. Dense: entry j is cell j; runs: entry j holds compact key uniq[j].
 __global__ void scatter_keys(const std::uint32_t* flags, const std::uint32_t* pos, std::uint64_t n, const std::uint64_t* uniq,
                              Box b, std::uint64_t* out, std::uint32_t* count) {
-  for (std::uint64_t j = blockIdx.x * std::uint64_t(blockDim.x) + threadIdx.x; j < n; j += std::uint64_t(gridDim.x) * blockDim.x) {
+  for (std::uint64_t j = blockIdx.x * std::uint64_t(blockDim.x) + threadIdx.x; j < n;
+       j += std::uint64_t(gridDim.x) * blockDim.x) {
     if (flags[j]) out[pos[j]] = expand(b, uniq ? uniq[j] : j);
     if (j == n - 1) *count = pos[j] + flags[j];
   }
@@ -202,7 +204,8 @@ struct History {
 __global__ void persistent(const std::uint64_t* cur, const std::uint32_t* n_cur, std::uint64_t bound, const History* h,
                            std::uint32_t* flags) {
   const std::uint32_t n = *n_cur;
-  for (std::uint64_t j = blockIdx.x * std::uint64_t(blockDim.x) + threadIdx.x; j < bound; j += std::uint64_t(gridDim.x) * blockDim.x) {
+  for (std::uint64_t j = blockIdx.x * std::uint64_t(blockDim.x) + threadIdx.x; j < bound;
+       j += std::uint64_t(gridDim.x) * blockDim.x) {
     bool keep = j < n;
     if (keep) {
       const std::uint64_t k = cur[j];
@@ -211,7 +214,10 @@ __global__ void persistent(const std::uint64_t* cur, const std::uint32_t* n_cur,
         const std::uint64_t* a = h->keys[f];
         while (lo < hi) {
           const std::uint32_t mid = (lo + hi) >> 1;
-          if (a[mid] < k) lo = mid + 1; else hi = mid;
+          if (a[mid] < k)
+            lo = mid + 1;
+          else
+            hi = mid;
         }
         keep = lo < h->size[f] && a[lo] == k;
       }
@@ -221,7 +227,8 @@ __global__ void persistent(const std::uint64_t* cur, const std::uint32_t* n_cur,
 }
 __global__ void scatter_flagged(const std::uint32_t* flags, const std::uint32_t* pos, std::uint64_t n, const std::uint64_t* in,
                                 std::uint64_t* out, std::uint32_t* count) {
-  for (std::uint64_t j = blockIdx.x * std::uint64_t(blockDim.x) + threadIdx.x; j < n; j += std::uint64_t(gridDim.x) * blockDim.x) {
+  for (std::uint64_t j = blockIdx.x * std::uint64_t(blockDim.x) + threadIdx.x; j < n;
+       j += std::uint64_t(gridDim.x) * blockDim.x) {
     if (flags[j]) out[pos[j]] = in[j];
     if (j == n - 1) *count = pos[j] + flags[j];
   }

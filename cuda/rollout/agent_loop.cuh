@@ -170,8 +170,9 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P, const typename 
         // a.p + 0 = a.p, the same bits); a non-finite velocity falls back to the agent itself.
         Vec3<float> centre = a.p + a.v_hat * ahead;
         if (!(isfinite(centre.x) && isfinite(centre.y) && isfinite(centre.z))) centre = a.p;
-        iters = grid_gather<kThreads>(centre, radius + skin, P.w, tile, rank, n_ranks, list, kListExtra<H> ? extra_list : nullptr,
-                                      kCapIters, [a, &P](std::uint32_t i, const float4& c) { return list_extra<H>(a, P.w, i, c); });
+        iters =
+            grid_gather<kThreads>(centre, radius + skin, P.w, tile, rank, n_ranks, list, kListExtra<H> ? extra_list : nullptr,
+                                  kCapIters, [a, &P](std::uint32_t i, const float4& c) { return list_extra<H>(a, P.w, i, c); });
         built = centre;
         probe.gather_end();
       }
@@ -217,7 +218,8 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P, const typename 
         b = make_float4(warp_sum(b.x), warp_sum(b.y), warp_sum(b.z), warp_min(b.w));
         if constexpr (kCluster) {  // the block's partial, pushed by lane r to rank r's inbox (slot `rank`)
           if (exchange) {
-            if (static_cast<unsigned>(lane) < n_ranks) cluster.push(&sh.inbox[k & 1][rank], &inbox_full[k & 1], static_cast<unsigned>(lane), b);
+            if (static_cast<unsigned>(lane) < n_ranks)
+              cluster.push(&sh.inbox[k & 1][rank], &inbox_full[k & 1], static_cast<unsigned>(lane), b);
             if (lane == 0) Cluster::expect(&inbox_full[k & 1], n_ranks * static_cast<unsigned>(sizeof(float4)));
           }
         }

@@ -128,8 +128,9 @@ class CudaRollouts final : public RolloutEngine {
     if (profiler_) report_profile();
     const int bad = outputs_.first_bad();
     if (bad >= 0)
-      throw Error("CUDA rollouts: agent " + std::to_string(bad) +
-                  ": the repulsive force overflowed float (agent within eps of many spheres with a large k_f?); set f_max to clip it");
+      throw Error(
+          "CUDA rollouts: agent " + std::to_string(bad) +
+          ": the repulsive force overflowed float (agent within eps of many spheres with a large k_f?); set f_max to clip it");
     outputs_.copy_back(out.poses.data(), out.twists.data(), out.clearance.data(), out.costs.data());
     clock.lap(host_times_.copy);
     host_times_.cycles += host_times_.on ? 1 : 0;
@@ -182,8 +183,8 @@ class CudaRollouts final : public RolloutEngine {
 
   RolloutOptions options_;
   RolloutSpec spec_;
-  const RolloutKernels* plain_ = nullptr;     ///< the library's kernels
-  const RolloutKernels* timed_ = nullptr;     ///< the same with each agent's loop clocked (the tuner)
+  const RolloutKernels* plain_ = nullptr;  ///< the library's kernels
+  const RolloutKernels* timed_ = nullptr;  ///< the same with each agent's loop clocked (the tuner)
   const RolloutKernels* launched_ = nullptr;  ///< what run() and the tuner's timings launch: plain_ or the profiler's
   std::shared_ptr<RolloutProfiler> profiler_;
   cudaEvent_t ev_[2] = {nullptr, nullptr};
@@ -191,7 +192,7 @@ class CudaRollouts final : public RolloutEngine {
   float skin_ = 0.2f;  ///< Verlet skin, m: 0.2 beat 0.1 from 1k to 100k spheres and lost 1.7 % at 1M (docs/benchmarks.md)
   float lead_ = 0.0f;  ///< RolloutAgent::lead before tuning
   bool blocks_fixed_ = false;  ///< the plan was fixed by the options: the tuner leaves it
-  std::vector<RolloutAgent> classes_;   ///< one agent of each (gains, inertia) class
+  std::vector<RolloutAgent> classes_;  ///< one agent of each (gains, inertia) class
   std::vector<RolloutAgent> agents_h_;  ///< the agents as uploaded
   PinnedBuffer<planner::PointMassHalfStep> halves_h_;
   DeviceBuffer<planner::PointMassHalfStep> halves_d_;
@@ -211,11 +212,11 @@ class CudaRollouts final : public RolloutEngine {
   } host_times_;
   DeviceBuffer<unsigned long long> loops_d_;  ///< each agent's loop in cycles (the tuner's timed launches)
   int cc_major_ = 0, sms_ = 1, n_ = 0;
-  std::vector<int> plan_;      ///< blocks an agent
+  std::vector<int> plan_;  ///< blocks an agent
   std::vector<Group> groups_;  ///< one launch each
   DeviceBuffer<int> order_d_;  ///< the agents, grouped as groups_
   std::vector<cudaStream_t> side_;  ///< the streams of groups 1, 2, ...
-  std::vector<cudaEvent_t> join_;   ///< their completion
+  std::vector<cudaEvent_t> join_;  ///< their completion
   cudaEvent_t fork_ = nullptr;
   cudaStream_t stream_ = nullptr, own_ = nullptr;
   DeviceWorld world_;
@@ -237,7 +238,8 @@ void CudaRollouts::set_agents(const std::vector<planner::AgentConfig>& agents) {
   agents_d_.reserve(agents.size());
   // On the rollouts' stream, which the launches follow (a plain cudaMemcpy goes on the legacy
   // stream, which a non-blocking stream does not wait for; a pageable source is staged at once).
-  GMAPP_CUDA(cudaMemcpyAsync(agents_d_.p, agents_h_.data(), agents.size() * sizeof(RolloutAgent), cudaMemcpyHostToDevice, stream_));
+  GMAPP_CUDA(
+      cudaMemcpyAsync(agents_d_.p, agents_h_.data(), agents.size() * sizeof(RolloutAgent), cudaMemcpyHostToDevice, stream_));
   const std::size_t samples = agents.size() * static_cast<std::size_t>(spec_.steps);
   poses_d_.reserve(samples);
   clear_d_.reserve(samples);
@@ -285,7 +287,8 @@ void CudaRollouts::upload_halves(const planner::AgentState& start, const Motorf&
   halves_key_valid_ = false;  // until the upload is queued
   const std::size_t per = static_cast<std::size_t>(spec_.steps);
   for (std::size_t c = 0; c < classes_.size(); ++c)
-    planner::point_mass_rotor_halves(classes_[c].gains, classes_[c].inertia, start, goal, spec_.dt, spec_.steps, halves_h_.p + c * per);
+    planner::point_mass_rotor_halves(classes_[c].gains, classes_[c].inertia, start, goal, spec_.dt, spec_.steps,
+                                     halves_h_.p + c * per);
   GMAPP_CUDA(cudaMemcpyAsync(halves_d_.p, halves_h_.p, classes_.size() * per * sizeof(planner::PointMassHalfStep),
                              cudaMemcpyHostToDevice, stream_));
   halves_key_ = key;
@@ -327,7 +330,8 @@ void CudaRollouts::apply(const RolloutConfig& c) {
     agents_h_[i].lead = lead;
   }
   if (changed)
-    GMAPP_CUDA(cudaMemcpyAsync(agents_d_.p, agents_h_.data(), agents_h_.size() * sizeof(RolloutAgent), cudaMemcpyHostToDevice, stream_));
+    GMAPP_CUDA(
+        cudaMemcpyAsync(agents_d_.p, agents_h_.data(), agents_h_.size() * sizeof(RolloutAgent), cudaMemcpyHostToDevice, stream_));
 }
 
 /// Blocks an agent: without clusters (before sm_90) one block an agent; else the options' plan
@@ -408,7 +412,8 @@ RolloutTiming CudaRollouts::measure(RolloutArgs& a, const RolloutConfig& c, std:
   }
   const LoopClock::Args clocked{loops_d_.p};
   launch_all(a, *timed_, &clocked);
-  GMAPP_CUDA(cudaMemcpyAsync(loops.data(), loops_d_.p, loops.size() * sizeof(unsigned long long), cudaMemcpyDeviceToHost, stream_));
+  GMAPP_CUDA(
+      cudaMemcpyAsync(loops.data(), loops_d_.p, loops.size() * sizeof(unsigned long long), cudaMemcpyDeviceToHost, stream_));
   GMAPP_CUDA(cudaStreamSynchronize(stream_));
   for (unsigned long long l : loops) t.agent.push_back(double(l));
   return t;

@@ -35,7 +35,8 @@ struct KernelsOf {
                                     int(dynamic_shared<kThreads>())));
     // Clusters of 16 blocks (more than the portable 8) for the agents with the most spheres.
     if (kCluster && clusters)
-      GMAPP_CUDA(cudaFuncSetAttribute(rollout_kernel<kThreads, kCluster, Probe>, cudaFuncAttributeNonPortableClusterSizeAllowed, 1));
+      GMAPP_CUDA(
+          cudaFuncSetAttribute(rollout_kernel<kThreads, kCluster, Probe>, cudaFuncAttributeNonPortableClusterSizeAllowed, 1));
   }
   template <int kThreads>
   static void prepare_threads(bool clusters) {
@@ -79,7 +80,8 @@ struct KernelsOf {
     cfg.attrs = &attr;
     const bool clustered = blocks > 1;  // one block an agent: no cluster, block barriers only
     cfg.numAttrs = clustered ? 1 : 0;
-    GMAPP_CUDA(cudaLaunchKernelEx(&cfg, clustered ? rollout_kernel<kThreads, true, Probe> : rollout_kernel<kThreads, false, Probe>, a, p));
+    GMAPP_CUDA(cudaLaunchKernelEx(
+        &cfg, clustered ? rollout_kernel<kThreads, true, Probe> : rollout_kernel<kThreads, false, Probe>, a, p));
   }
   static void launch(int threads, int agents, int blocks, cudaStream_t stream, const RolloutArgs& a, const void* probe) {
     const typename Probe::Args p = probe ? *static_cast<const typename Probe::Args*>(probe) : typename Probe::Args{};

@@ -17,7 +17,7 @@ struct RolloutAgent {
   planner::AttractorGains gains;
   planner::Inertia inertia;
   int angular_class = 0;  ///< agents of equal gains and inertia share one rotor trajectory
-  float skin = 0.2f;      ///< the agent's Verlet-list skin, m (the engine's default, or the tuner's)
+  float skin = 0.2f;  ///< the agent's Verlet-list skin, m (the engine's default, or the tuner's)
   /// How far ahead of the agent, in skins along its velocity, its list is gathered: in [0, 1] (0:
   /// around it). Moving straight on, the agent then stays within the skin of the list's centre
   /// for 1 + lead skins of path; the rebuild test (more than a skin from the centre) keeps every
@@ -41,7 +41,7 @@ struct RolloutArgs {
   float min_clearance;
   planner::AgentState start;
   Motorf goal;
-  Motorf* poses;     ///< device memory: the samples the cost pass reads back
+  Motorf* poses;  ///< device memory: the samples the cost pass reads back
   float* clearance;  ///< device memory, likewise
   /// What a cycle returns, in pinned host memory the kernel writes over the bus (mapped): the
   /// samples and the costs need no copy back after the launch.

@@ -11,11 +11,11 @@ namespace gmapp::exec::detail {
 /// The parts of a step a profile may leave out to time what they cost (the rollouts are then
 /// wrong by design): RolloutProfiler's ablation mask, bit for bit.
 enum class StepPart : unsigned {
-  spheres = 1,   ///< the sphere work (list loop or grid walk)
+  spheres = 1,  ///< the sphere work (list loop or grid walk)
   exchange = 2,  ///< the cluster exchange: each block integrates its own partial
-  stores = 4,    ///< the per-step sample stores
+  stores = 4,  ///< the per-step sample stores
   rebuilds = 8,  ///< list rebuilds after the first step
-  step = 16,     ///< the integration: the state stays the start
+  step = 16,  ///< the integration: the state stays the start
 };
 /// The SM's cycle counter and the global nanosecond timer in device code (0 in the host pass,
 /// which parses the probes' bodies too).
@@ -60,7 +60,8 @@ struct LoopClock : NoProbe {
   struct Args {
     unsigned long long* loop_cycles = nullptr;  ///< one an agent, device memory
   };
-  __device__ LoopClock(const Args& a, int agent, bool leader) : NoProbe(NoProbe::Args{}, agent, leader), out_(a.loop_cycles + agent), leader_(leader) {}
+  __device__ LoopClock(const Args& a, int agent, bool leader)
+      : NoProbe(NoProbe::Args{}, agent, leader), out_(a.loop_cycles + agent), leader_(leader) {}
   __device__ void loop_begin() {
     if (leader_) c0_ = sm_clock();
   }

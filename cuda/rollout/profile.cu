@@ -22,7 +22,9 @@ class PhaseProfiler final : public RolloutProfiler {
   explicit PhaseProfiler(unsigned ablate) : ablate_(ablate) {
     if (ablate > 31u) throw Error("rollout profiler: ablate must be a mask of 1, 2, 4, 8, 16 (0 to 31)");
   }
-  const RolloutKernels& kernels(bool fast_math) const override { return fast_math ? profile_kernels_fast() : profile_kernels_ieee(); }
+  const RolloutKernels& kernels(bool fast_math) const override {
+    return fast_math ? profile_kernels_fast() : profile_kernels_ieee();
+  }
   const void* begin(int agents, cudaStream_t stream) override {
     const std::size_t n = profile_at(agents, agents);
     slots_.reserve(n);
@@ -43,13 +45,14 @@ class PhaseProfiler final : public RolloutProfiler {
       if (h[8 + a] > h[8 + slowest]) slowest = a;
     std::string plan;
     for (int b : c.plan) plan += (plan.empty() ? "" : ",") + std::to_string(b);
-    std::fprintf(stderr,
-                 "rollout profile (agent 0, blocks %s x %d threads, clusters of 16/8/4 at once %d/%d/%d, cycles per step): walk %.0f "
-                 "reduce %.0f attractor+barrier %.0f sum %.0f step %.0f | loop %.0f; slowest agent %d: %.0f | SM clock %.2f GHz | "
-                 "kernel %.1f us | ablate %u\n",
-                 plan.c_str(), c.threads, c.clusters[0], c.clusters[1], c.clusters[2], double(h[0]) / steps, double(h[1]) / steps,
-                 double(h[2]) / steps, double(h[3]) / steps, double(h[4]) / steps, double(h[5]) / steps, slowest,
-                 double(h[8 + slowest]) / steps, h[6] ? double(h[5]) / double(h[6]) : 0.0, double(c.kernel_ms) * 1e3, ablate_);
+    std::fprintf(
+        stderr,
+        "rollout profile (agent 0, blocks %s x %d threads, clusters of 16/8/4 at once %d/%d/%d, cycles per step): walk %.0f "
+        "reduce %.0f attractor+barrier %.0f sum %.0f step %.0f | loop %.0f; slowest agent %d: %.0f | SM clock %.2f GHz | "
+        "kernel %.1f us | ablate %u\n",
+        plan.c_str(), c.threads, c.clusters[0], c.clusters[1], c.clusters[2], double(h[0]) / steps, double(h[1]) / steps,
+        double(h[2]) / steps, double(h[3]) / steps, double(h[4]) / steps, double(h[5]) / steps, slowest,
+        double(h[8 + slowest]) / steps, h[6] ? double(h[5]) / double(h[6]) : 0.0, double(c.kernel_ms) * 1e3, ablate_);
     for (int a = 0; a < n; ++a) {
       const unsigned long long* m = h.data() + profile_at(n, a);
       const RolloutAgent& ag = c.agents[static_cast<std::size_t>(a)];

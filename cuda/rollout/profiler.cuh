@@ -14,7 +14,7 @@ struct ProfileContext {
   const std::vector<int>& plan;  ///< blocks an agent
   int threads = 0;
   int clusters[3] = {0, 0, 0};  ///< clusters of 16, 8 and 4 blocks resident at once
-  float kernel_ms = 0.0f;       ///< the cycle's launches, by events
+  float kernel_ms = 0.0f;  ///< the cycle's launches, by events
   int steps = 0;
   const std::vector<RolloutAgent>& agents;
 };

@@ -15,7 +15,7 @@ namespace {
 
 namespace cg = cooperative_groups;
 constexpr int kListSlots = 4096;  // spheres a block can hold in its list (64 KB, + 64 KB of neighbour offsets)
-constexpr int kMaxRanks = 16;     // blocks an agent at most (a cluster of 16: non-portable, sm_90)
+constexpr int kMaxRanks = 16;  // blocks an agent at most (a cluster of 16: non-portable, sm_90)
 
 /// A block's shared memory besides the lists, in the dynamic allocation after them: one copy for
 /// the kernel (declared __shared__ in agent_rollout, each heuristic's instantiation would have its
@@ -23,10 +23,10 @@ constexpr int kMaxRanks = 16;     // blocks an agent at most (a cluster of 16: n
 template <int kThreads>
 struct StepShared {
   GridTile<kThreads> tile;
-  float4 thread_part[kThreads];        // (f_x, f_y, f_z, min clearance) of each thread's spheres this step
-  planner::AgentState next;            // the state after this step, from warp 0
-  float next_min_c;                    // this step's summed minimum clearance
-  int next_bad;                        // this step's summed force was not finite
+  float4 thread_part[kThreads];  // (f_x, f_y, f_z, min clearance) of each thread's spheres this step
+  planner::AgentState next;  // the state after this step, from warp 0
+  float next_min_c;  // this step's summed minimum clearance
+  int next_bad;  // this step's summed force was not finite
   /// Clusters: the blocks' partials of a step (slot r from rank r, by step parity), written by the
   /// other blocks with st.async, and the transaction barrier of each parity that counts their bytes.
   float4 inbox[2][kMaxRanks];
@@ -54,9 +54,7 @@ struct Cluster {
     const float vals[4] = {v.x, v.y, v.z, v.w};
     cuda::ptx::st_async(reinterpret_cast<float*>(map(slot, r)), vals, map(bar, r));
   }
-  __device__ static void init(std::uint64_t* bar) {
-    cuda::ptx::mbarrier_init(bar, 1);
-  }
+  __device__ static void init(std::uint64_t* bar) { cuda::ptx::mbarrier_init(bar, 1); }
   __device__ static void publish_init() { cuda::ptx::fence_mbarrier_init(cuda::ptx::sem_release, cuda::ptx::scope_cluster); }
   __device__ static void expect(std::uint64_t* bar, unsigned bytes) {
     (void)cuda::ptx::mbarrier_arrive_expect_tx(cuda::ptx::sem_release, cuda::ptx::scope_cta, cuda::ptx::space_shared, bar, bytes);

@@ -29,9 +29,11 @@ int run_control(int argc, char** argv) {
   app.add_option("--steps", steps, "rollout steps N_k (default 200)");
   app.add_option("--device", device, "planner device: cpu | cuda | auto (default cpu)");
   app.add_flag("--fast-math", fast_math, "CUDA rollout kernel with FMA and approximate division/sqrt (exec::Policy::fast_math)");
-  app.add_flag("--tune", tune, "CUDA rollouts: time other blocks an agent and skins at the first cycle, keep the fastest (exec::Policy::tune)");
+  app.add_flag("--tune", tune,
+               "CUDA rollouts: time other blocks an agent and skins at the first cycle, keep the fastest (exec::Policy::tune)");
   app.add_option("--cpu", cpu, "pin the control thread to this CPU (default: none)");
-  app.add_option("--spin-us", spin_us, "spin this long before each deadline instead of sleeping, us (default 100; one period = never sleep)");
+  app.add_option("--spin-us", spin_us,
+                 "spin this long before each deadline instead of sleeping, us (default 100; one period = never sleep)");
   app.add_flag("--no-fifo", no_fifo, "do not ask for SCHED_FIFO");
   app.add_flag("--json", json, "print one JSON object");
   bool done = false;
@@ -119,7 +121,8 @@ int run_control(int argc, char** argv) {
       j["goal_distance_m"] = dist;
       std::cout << j.dump(2) << "\n";
     } else {
-      std::printf("ticks %zu, missed deadlines %zu, SCHED_FIFO %s\n", st.ticks, st.missed, st.fifo ? "yes" : "no (not permitted)");
+      std::printf("ticks %zu, missed deadlines %zu, SCHED_FIFO %s\n", st.ticks, st.missed,
+                  st.fifo ? "yes" : "no (not permitted)");
       std::printf("lateness  p50 %.1f us  p99 %.1f us  max %.1f us\n", st.late_p50_us, st.late_p99_us, st.late_max_us);
       std::printf("tick work p50 %.1f us  p99 %.1f us  max %.1f us\n", st.work_p50_us, st.work_p99_us, st.work_max_us);
       std::printf("planning cycles %zu, T_C mean %.2f ms; robot %.3f m from the goal\n", st.cycles, st.cycle_mean_ms, dist);

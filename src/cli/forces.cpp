@@ -91,8 +91,8 @@ double shortest(float f) {
 }
 
 nlohmann::json params_json(const HeuristicParams& p) {
-  return {{"k_f", shortest(p.k_f)}, {"r_d", shortest(p.r_d)}, {"r_a", shortest(p.r_a)},
-          {"eps", shortest(p.eps)}, {"f_max", shortest(p.f_max)}, {"seed", p.seed}, {"k_r", shortest(p.k_r)}};
+  return {{"k_f", shortest(p.k_f)},     {"r_d", shortest(p.r_d)}, {"r_a", shortest(p.r_a)}, {"eps", shortest(p.eps)},
+          {"f_max", shortest(p.f_max)}, {"seed", p.seed},         {"k_r", shortest(p.k_r)}};
 }
 
 }  // namespace
@@ -113,13 +113,14 @@ int parse_or_exit(CLI::App& app, int argc, char** argv, bool& done) {
   return 0;
 }
 
-
 int run_forces(int argc, char** argv) {
   CLI::App app("Repulsive force on one agent in a sphere world", "gmapp forces");
   std::string world_path, heuristic, pose_s, twist_s = "0,0,0,0,0,0", goal_s, backend_s = "grid";
   std::vector<std::string> params;
   bool json = false;
-  app.add_option("--world", world_path, "world or scene file (JSON: {\"spheres\": [[x,y,z,r],...]}, boxes, ...) or a built-in scene name")->required();
+  app.add_option("--world", world_path,
+                 "world or scene file (JSON: {\"spheres\": [[x,y,z,r],...]}, boxes, ...) or a built-in scene name")
+      ->required();
   app.add_option("--heuristic", heuristic, "heuristic name (gmapp heuristics lists them)")->required();
   app.add_option("--param", params, "NAME=VALUE, repeatable (k_f, r_d, r_a, eps, f_max, seed, k_r)");
   app.add_option("--pose", pose_s, "agent pose x,y,z[,qw,qx,qy,qz]")->required();
@@ -146,7 +147,8 @@ int run_forces(int argc, char** argv) {
     }
     q.pose = parse_pose("--pose", pose_s);
     const auto tw = parse_numbers("--twist", twist_s, {6});
-    q.twist = Twist<float>(Vec3<float>(float(tw[0]), float(tw[1]), float(tw[2])), Vec3<float>(float(tw[3]), float(tw[4]), float(tw[5])));
+    q.twist = Twist<float>(Vec3<float>(float(tw[0]), float(tw[1]), float(tw[2])),
+                           Vec3<float>(float(tw[3]), float(tw[4]), float(tw[5])));
     q.goal = goal_s.empty() ? q.pose : parse_pose("--goal", goal_s);
     policy.backend = exec::backend_from_name(backend_s);
     // A world file, or any scene file (its primitives sampled at t = 0), or a built-in scene name.
@@ -218,8 +220,11 @@ int run_heuristics(int argc, char** argv) {
   if (json) {
     nlohmann::json j = nlohmann::json::array();
     for (const auto& h : heuristic_infos()) {
-      j.push_back({{"name", h.name}, {"summary", h.summary}, {"defaults", params_json(h.defaults)},
-                   {"uses_neighbour", h.uses_neighbour}, {"uses_seed", h.uses_seed}});
+      j.push_back({{"name", h.name},
+                   {"summary", h.summary},
+                   {"defaults", params_json(h.defaults)},
+                   {"uses_neighbour", h.uses_neighbour},
+                   {"uses_seed", h.uses_seed}});
     }
     std::cout << j.dump(2) << "\n";
     return 0;
@@ -230,9 +235,10 @@ int run_heuristics(int argc, char** argv) {
     std::printf("%-14s k_f=%g r_d=%g r_a=%g eps=%g f_max=%g k_r=%g%s\n", "", d.k_f, d.r_d, d.r_a, d.eps, d.f_max, d.k_r,
                 h.uses_seed ? (" seed=" + std::to_string(d.seed)).c_str() : "");
   }
-  std::printf("\nparameters: k_f gain, r_d detection radius (m), r_a agent radius (m), eps distance clamp (m),\n"
-              "f_max clip of the summed force (0 = none), seed (random heuristic), k_r repulsion gain added to the\n"
-              "circular fields (0 = none). Set with --param NAME=VALUE.\n");
+  std::printf(
+      "\nparameters: k_f gain, r_d detection radius (m), r_a agent radius (m), eps distance clamp (m),\n"
+      "f_max clip of the summed force (0 = none), seed (random heuristic), k_r repulsion gain added to the\n"
+      "circular fields (0 = none). Set with --param NAME=VALUE.\n");
   return 0;
 }
 

@@ -52,8 +52,10 @@ void add_options(CLI::App& app, Args& a) {
   app.add_option("--joints", a.joints_s, "the Panda's joint angles q1,...,q7 (rad; default the ready pose)");
   app.add_option("--device", a.device, "cpu | cuda | auto (default auto)");
   app.add_option("--out", a.out_path, "write the sphere world as a scene file (docs/scenes.md) for gmapp plan --scene");
-  app.add_option("--start", a.start_s, "the scene's start pose x,y,z[,qw,qx,qy,qz] (default: the TCP with --robot panda, else 0,-2,0)");
-  app.add_option("--goal", a.goal_s, "the scene's goal pose x,y,z[,qw,qx,qy,qz] (default: the start with --robot panda, else 0,2,0)");
+  app.add_option("--start", a.start_s,
+                 "the scene's start pose x,y,z[,qw,qx,qy,qz] (default: the TCP with --robot panda, else 0,-2,0)");
+  app.add_option("--goal", a.goal_s,
+                 "the scene's goal pose x,y,z[,qw,qx,qy,qz] (default: the start with --robot panda, else 0,2,0)");
   app.add_flag("--json", a.json, "print one JSON object");
 }
 
@@ -170,9 +172,8 @@ void print_json(const Args& a, const Inputs& in, bool use_cuda, const perception
   j["voxels"] = c.voxels;
   j["below_min_points"] = c.below_min_points;
   j["spheres"] = c.spheres;
-  j["timings_ms"] = {{"read", in.read_ms},         {"transform", t.transform}, {"crop", t.crop},
-                     {"self_filter", t.self_filter}, {"voxelize", t.voxelize}, {"filter", t.filter},
-                     {"spheres", t.spheres},      {"total", t.total}};
+  j["timings_ms"] = {{"read", in.read_ms},     {"transform", t.transform}, {"crop", t.crop},       {"self_filter", t.self_filter},
+                     {"voxelize", t.voxelize}, {"filter", t.filter},       {"spheres", t.spheres}, {"total", t.total}};
   j["out"] = a.out_path.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.out_path);
   std::cout << j.dump() << "\n";
 }
@@ -194,7 +195,8 @@ void print_table(const Args& a, const Inputs& in, const perception::PipelineSett
   std::printf("%-12s %12llu %12llu %10.3f\n", "self_filter", static_cast<unsigned long long>(after_self),
               static_cast<unsigned long long>(c.self_filtered), t.self_filter);
   std::printf("%-12s %12llu %12s %10.3f  (voxels)\n", "voxelize", static_cast<unsigned long long>(c.voxels), "", t.voxelize);
-  std::printf("%-12s %12llu %12llu %10.3f\n", "filter", static_cast<unsigned long long>(c.voxels - c.below_min_points - c.not_persistent),
+  std::printf("%-12s %12llu %12llu %10.3f\n", "filter",
+              static_cast<unsigned long long>(c.voxels - c.below_min_points - c.not_persistent),
               static_cast<unsigned long long>(c.below_min_points + c.not_persistent), t.filter);
   std::printf("%-12s %12llu %12s %10.3f  (spheres, r = %g m)\n", "spheres", static_cast<unsigned long long>(c.spheres), "",
               t.spheres, static_cast<double>(ps.voxel * 0.5f));
@@ -228,7 +230,8 @@ int run_perceive(int argc, char** argv) {
   const bool use_cuda = a.device == "cuda" || (a.device == "auto" && exec::cuda_available());
   if (a.device == "auto")
     (a.json ? std::cerr : std::cout) << "device: auto -> "
-                                     << (use_cuda ? std::string("cuda") : "cpu (" + exec::cuda_unavailable_reason() + ")") << "\n";
+                                     << (use_cuda ? std::string("cuda") : "cpu (" + exec::cuda_unavailable_reason() + ")")
+                                     << "\n";
   ps.device = use_cuda ? perception::PipelineDevice::cuda : perception::PipelineDevice::cpu;
   perception::PipelineResult r;
   try {

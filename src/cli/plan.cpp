@@ -52,8 +52,10 @@ void add_plan_options(CLI::App& app, PlanArgs& a) {
   app.add_option("--agents", a.agents, "use the first N agents of the planner's ensemble (default all)");
   app.add_option("--steps", a.steps, "rollout steps N_k (default 200)");
   app.add_option("--device", a.device, "cpu | cuda | auto (default auto)");
-  app.add_flag("--fast-math", a.fast_math, "CUDA rollout kernel with FMA and approximate division/sqrt (exec::Policy::fast_math)");
-  app.add_flag("--tune", a.tune, "CUDA rollouts: time other blocks an agent and skins at the first cycle, keep the fastest (exec::Policy::tune)");
+  app.add_flag("--fast-math", a.fast_math,
+               "CUDA rollout kernel with FMA and approximate division/sqrt (exec::Policy::fast_math)");
+  app.add_flag("--tune", a.tune,
+               "CUDA rollouts: time other blocks an agent and skins at the first cycle, keep the fastest (exec::Policy::tune)");
   app.add_option("--trials", a.trials, "seeded trials; trial 0 is the scene's own start and goal (default 1)");
   app.add_option("--seed", a.seed, "first variation seed (default 0)");
   app.add_option("--rate", a.rate, "control rate, Hz (default 100)");
@@ -88,8 +90,9 @@ PlanSetup check_plan_args(const PlanArgs& a) {
     std::string panda_scenes;
     for (const auto& n : names)
       if (eval::builtin_scene(n).robot == "panda") panda_scenes += (panda_scenes.empty() ? "" : ", ") + n;
-    throw Error("--robot panda: scene '" + s.base.name + "' is set up for the point mass (its start and goal are not placed for the arm); Panda scenes: " +
-                panda_scenes + ", or a scene file with \"robot\": \"panda\"");
+    throw Error("--robot panda: scene '" + s.base.name +
+                "' is set up for the point mass (its start and goal are not placed for the arm); Panda scenes: " + panda_scenes +
+                ", or a scene file with \"robot\": \"panda\"");
   }
   return s;
 }
@@ -103,7 +106,7 @@ struct PlanSummary {
   float l_min = std::numeric_limits<float>::infinity(), arm_l_min = std::numeric_limits<float>::infinity();
   nlohmann::json trials_json = nlohmann::json::array();
   std::vector<eval::CycleTrace> trace;  ///< trial 0's cycles, with --trace
-  eval::TrialResult first;              ///< trial 0's result
+  eval::TrialResult first;  ///< trial 0's result
 };
 
 /// Adds trial k's result to the summary and prints its line.
@@ -117,14 +120,16 @@ void add_trial(const PlanArgs& a, planner::Planner& pl, int k, eval::TrialResult
   sum.t_c.insert(sum.t_c.end(), r.t_c_ms.begin(), r.t_c_ms.end());
   if (r.success) sum.t_m.push_back(r.t_m);
   sum.switches.push_back(r.switches);
-  if (!a.json && k == 0 && !pl.tuning().empty()) std::printf("%s (before trial 0's first cycle, not timed)\n", pl.tuning().c_str());
+  if (!a.json && k == 0 && !pl.tuning().empty())
+    std::printf("%s (before trial 0's first cycle, not timed)\n", pl.tuning().c_str());
   if (!a.json) {
     std::printf("trial %3d: %-9s t_m %6.2f s  L_min %7.4f m  switches %3d  cycles %5d  T_C mean %.2f ms", k,
-                r.success ? "success" : (r.collided ? "collision" : "timeout"), r.t_m, r.l_min, r.switches, r.cycles, mean(r.t_c_ms));
+                r.success ? "success" : (r.collided ? "collision" : "timeout"), r.t_m, r.l_min, r.switches, r.cycles,
+                mean(r.t_c_ms));
     if (panda) std::printf("  arm L_min %7.4f m%s", r.arm_clearance, r.arm_contact ? " (arm contact)" : "");
     std::printf("\n");
   }
-  nlohmann::json tj = {{"success", r.success}, {"collided", r.collided}, {"t_m_s", r.t_m}, {"l_min_m", finite_or_null(r.l_min)},
+  nlohmann::json tj = {{"success", r.success},   {"collided", r.collided}, {"t_m_s", r.t_m}, {"l_min_m", finite_or_null(r.l_min)},
                        {"switches", r.switches}, {"cycles", r.cycles}};
   if (panda) {
     tj["arm_l_min_m"] = finite_or_null(r.arm_clearance);
@@ -169,12 +174,14 @@ void print_plan_json(const PlanArgs& a, const PlanSetup& s, const planner::Plann
 }
 
 void print_plan_table(const PlanArgs& a, const PlanSummary& sum) {
-  std::printf("success %d/%d (%.0f%%), collisions %d, T_C mean %.2f ms p50 %.2f p99 %.2f (%.1f us/step), T_M %.2f ± %.2f s, L_min %.4f m, switches %.1f\n",
-              sum.success, a.trials, 100.0 * sum.success / a.trials, sum.collisions, mean(sum.t_c), percentile(sum.t_c, 0.5),
-              percentile(sum.t_c, 0.99), 1e3 * mean(sum.t_c) / a.steps, mean(sum.t_m), t_m_std(sum.t_m), sum.l_min, mean(sum.switches));
+  std::printf(
+      "success %d/%d (%.0f%%), collisions %d, T_C mean %.2f ms p50 %.2f p99 %.2f (%.1f us/step), T_M %.2f ± %.2f s, L_min %.4f "
+      "m, switches %.1f\n",
+      sum.success, a.trials, 100.0 * sum.success / a.trials, sum.collisions, mean(sum.t_c), percentile(sum.t_c, 0.5),
+      percentile(sum.t_c, 0.99), 1e3 * mean(sum.t_c) / a.steps, mean(sum.t_m), t_m_std(sum.t_m), sum.l_min, mean(sum.switches));
   if (a.robot == "panda")
-    std::printf("whole arm (collision spheres, reported, not judged): L_min %.4f m, trials with arm contact %d/%d\n", sum.arm_l_min,
-                sum.arm_contacts, a.trials);
+    std::printf("whole arm (collision spheres, reported, not judged): L_min %.4f m, trials with arm contact %d/%d\n",
+                sum.arm_l_min, sum.arm_contacts, a.trials);
 }
 
 /// --trace: trial 0's cycles and executed path. False where the file cannot be written.
@@ -202,7 +209,8 @@ bool write_plan_trace(const PlanArgs& a, const PlanSetup& s, const PlanSummary& 
   }
   const eval::TrialResult& last = sum.first;
   nlohmann::json path = nlohmann::json::array();
-  for (std::size_t i = 0; i < last.path.size(); ++i) path.push_back({last.path[i].x, last.path[i].y, last.path[i].z, last.agent[i]});
+  for (std::size_t i = 0; i < last.path.size(); ++i)
+    path.push_back({last.path[i].x, last.path[i].y, last.path[i].z, last.agent[i]});
   tj["path"] = path;
   if (a.robot == "panda") tj["joints"] = last.joints;
   std::ofstream f(a.trace_path);
@@ -237,10 +245,11 @@ int run_plan(int argc, char** argv) {
   ss.realtime = a.realtime;
   planner::Planner pl(s.ensemble, ps, s.policy);
   if (!a.json)
-    std::printf("scene %s (%zu spheres%s), robot %s, planner %s (%zu agents), N_k %d, device %s, control %.0f Hz, collisions: %s\n",
-                s.base.name.c_str(), eval::sample_scene(s.base, 0).size(), s.base.dynamic() ? ", dynamic" : "", a.robot.c_str(),
-                a.planner_s.c_str(), s.ensemble.size(), a.steps, exec::is_cuda(s.policy.backend) ? "cuda" : "cpu", a.rate,
-                eval::collision_checker());
+    std::printf(
+        "scene %s (%zu spheres%s), robot %s, planner %s (%zu agents), N_k %d, device %s, control %.0f Hz, collisions: %s\n",
+        s.base.name.c_str(), eval::sample_scene(s.base, 0).size(), s.base.dynamic() ? ", dynamic" : "", a.robot.c_str(),
+        a.planner_s.c_str(), s.ensemble.size(), a.steps, exec::is_cuda(s.policy.backend) ? "cuda" : "cpu", a.rate,
+        eval::collision_checker());
   PlanSummary sum;
   for (int k = 0; k < a.trials; ++k) {
     const std::uint32_t var = a.seed + static_cast<std::uint32_t>(k);
@@ -272,8 +281,8 @@ int run_scenes(int argc, char** argv) {
   for (const auto& n : eval::builtin_scene_names()) {
     const eval::Scene s = eval::builtin_scene(n);
     std::printf("%-12s %9zu %8s %-9s (%.2f, %.2f, %.2f) -> (%.2f, %.2f, %.2f)\n", n.c_str(), eval::sample_scene(s, 0).size(),
-                s.dynamic() ? "yes" : "no", s.robot.c_str(), s.start.translation.x, s.start.translation.y,
-                s.start.translation.z, s.goal.translation.x, s.goal.translation.y, s.goal.translation.z);
+                s.dynamic() ? "yes" : "no", s.robot.c_str(), s.start.translation.x, s.start.translation.y, s.start.translation.z,
+                s.goal.translation.x, s.goal.translation.y, s.goal.translation.z);
   }
   return 0;
 }

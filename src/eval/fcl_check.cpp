@@ -20,8 +20,7 @@ fcl::Transform3d to_fcl(const Motorf& m) {
   tf.translation() = Eigen::Vector3d(m.translation.x, m.translation.y, m.translation.z);
   return tf;
 }
-bool hit(const std::shared_ptr<fcl::CollisionGeometryd>& g, const fcl::Transform3d& tf,
-         const fcl::CollisionObjectd& agent) {
+bool hit(const std::shared_ptr<fcl::CollisionGeometryd>& g, const fcl::Transform3d& tf, const fcl::CollisionObjectd& agent) {
   fcl::CollisionObjectd o(g, tf);
   fcl::CollisionRequestd req;
   fcl::CollisionResultd res;
@@ -30,8 +29,7 @@ bool hit(const std::shared_ptr<fcl::CollisionGeometryd>& g, const fcl::Transform
 }  // namespace
 
 bool fcl_collides(const Scene& s, float t, const Vec3<float>& p, float r_a) {
-  const fcl::CollisionObjectd agent(std::make_shared<fcl::Sphered>(r_a),
-                                    to_fcl(Motorf::from_translation(p)));
+  const fcl::CollisionObjectd agent(std::make_shared<fcl::Sphered>(r_a), to_fcl(Motorf::from_translation(p)));
   for (std::size_t i = 0; i < s.boxes.size(); ++i) {
     const world::Box& b = s.boxes[i];
     if (hit(std::make_shared<fcl::Boxd>(b.size.x, b.size.y, b.size.z), to_fcl(posed(b.pose, s.box_motion[i], t)), agent))

@@ -46,8 +46,7 @@ world::Box box(V3 centre, V3 size, V3 rot = {}) {
 
 // A wall in the x–z plane at y, of width w (x) and height h (z), thickness t, centred at (cx, cz),
 // with a rectangular hole of hw × hh centred at (hx, hz) (hw = 0: no hole).
-void wall_with_hole(Scene& s, float y, float cx, float cz, float w, float h, float t, float hx, float hz, float hw,
-                    float hh) {
+void wall_with_hole(Scene& s, float y, float cx, float cz, float w, float h, float t, float hx, float hz, float hw, float hh) {
   const float x0 = cx - w / 2, x1 = cx + w / 2, z0 = cz - h / 2, z1 = cz + h / 2;
   if (hw <= 0.0f) {
     s.add(box({cx, y, cz}, {w, t, h}));
@@ -55,23 +54,22 @@ void wall_with_hole(Scene& s, float y, float cx, float cz, float w, float h, flo
   }
   const float hx0 = hx - hw / 2, hx1 = hx + hw / 2, hz0 = hz - hh / 2, hz1 = hz + hh / 2;
   auto add = [&](float ax0, float ax1, float az0, float az1) {
-    if (ax1 - ax0 > 1e-4f && az1 - az0 > 1e-4f)
-      s.add(box({(ax0 + ax1) / 2, y, (az0 + az1) / 2}, {ax1 - ax0, t, az1 - az0}));
+    if (ax1 - ax0 > 1e-4f && az1 - az0 > 1e-4f) s.add(box({(ax0 + ax1) / 2, y, (az0 + az1) / 2}, {ax1 - ax0, t, az1 - az0}));
   };
-  add(x0, hx0, z0, z1);      // left of the hole, full height
-  add(hx1, x1, z0, z1);      // right
-  add(hx0, hx1, hz1, z1);    // above
-  add(hx0, hx1, z0, hz0);    // below
+  add(x0, hx0, z0, z1);  // left of the hole, full height
+  add(hx1, x1, z0, z1);  // right
+  add(hx0, hx1, hz1, z1);  // above
+  add(hx0, hx1, z0, hz0);  // below
 }
 
 // Cube cup of edge e centred at c, open towards −y; walls of thickness t.
 void cup(Scene& s, V3 c, float e, float t, Motion m) {
   const float h = e / 2;
-  s.add(box({c.x, c.y + h, c.z}, {e, t, e}), m);                 // back (+y)
-  s.add(box({c.x - h, c.y, c.z}, {t, e, e}), m);                 // −x
-  s.add(box({c.x + h, c.y, c.z}, {t, e, e}), m);                 // +x
-  s.add(box({c.x, c.y, c.z - h}, {e, e, t}), m);                 // −z
-  s.add(box({c.x, c.y, c.z + h}, {e, e, t}), m);                 // +z
+  s.add(box({c.x, c.y + h, c.z}, {e, t, e}), m);  // back (+y)
+  s.add(box({c.x - h, c.y, c.z}, {t, e, e}), m);  // −x
+  s.add(box({c.x + h, c.y, c.z}, {t, e, e}), m);  // +x
+  s.add(box({c.x, c.y, c.z - h}, {e, e, t}), m);  // −z
+  s.add(box({c.x, c.y, c.z + h}, {e, e, t}), m);  // +z
 }
 
 Scene trap() {
@@ -132,11 +130,11 @@ Scene bookshelf() {
   // boards 4 layers thick, rows of books; the goal is inside the middle compartment.
   const float t = 0.08f, x0 = 0.55f, w = 1.0f, d = 0.4f, h = 1.2f;
   const float cx = x0 + d / 2;
-  s.add(box({cx, -w / 2, h / 2}, {d, t, h}));                 // sides
+  s.add(box({cx, -w / 2, h / 2}, {d, t, h}));  // sides
   s.add(box({cx, w / 2, h / 2}, {d, t, h}));
-  s.add(box({x0 + d, 0, h / 2}, {t, w, h}));                  // back
+  s.add(box({x0 + d, 0, h / 2}, {t, w, h}));  // back
   for (int k = 0; k < 4; ++k) s.add(box({cx, 0, 0.04f + k * 0.38f}, {d, w, t}));  // boards
-  for (int k = 0; k < 3; ++k) {                                // books on the lower and upper boards
+  for (int k = 0; k < 3; ++k) {  // books on the lower and upper boards
     if (k == 1) continue;
     s.add(box({cx + 0.05f, -0.25f, 0.08f + k * 0.38f + 0.14f}, {0.28f, 0.36f, 0.28f}));
     s.add(box({cx + 0.05f, 0.25f, 0.08f + k * 0.38f + 0.14f}, {0.28f, 0.36f, 0.28f}));
@@ -165,8 +163,8 @@ Scene tabletop() {
   // A table in front of the Panda (top at the base's height, z = 0) with a 0.4 m high wall standing
   // across the straight line from the ready pose to the goal, which is 0.15 m above the table
   // behind the wall, the tool pointing down.
-  s.add(box({0.55f, 0.0f, -0.02f}, {0.7f, 1.0f, 0.04f}));     // table top, x 0.2..0.9
-  s.add(box({0.45f, -0.15f, 0.2f}, {0.4f, 0.04f, 0.4f}));     // the wall, x 0.25..0.65
+  s.add(box({0.55f, 0.0f, -0.02f}, {0.7f, 1.0f, 0.04f}));  // table top, x 0.2..0.9
+  s.add(box({0.45f, -0.15f, 0.2f}, {0.4f, 0.04f, 0.4f}));  // the wall, x 0.25..0.65
   s.robot_base = Motorf();
   s.q_start = robot::kPandaReady;
   s.start = s.robot_base * robot::panda_fk(s.q_start);
@@ -220,22 +218,31 @@ float cylinder_distance(const world::Cylinder& c, const V3& p) {
 }  // namespace
 
 const std::vector<std::string>& builtin_scene_names() {
-  static const std::vector<std::string> names{"trap",     "opening",   "cluttered", "passage", "opening2",
-                                              "bookshelf", "mobile_trap", "complex", "tabletop"};
+  static const std::vector<std::string> names{"trap",      "opening",     "cluttered", "passage", "opening2",
+                                              "bookshelf", "mobile_trap", "complex",   "tabletop"};
   return names;
 }
 
 Scene builtin_scene(const std::string& name, std::uint32_t variation) {
   Scene s;
-  if (name == "trap") s = trap();
-  else if (name == "opening") s = opening();
-  else if (name == "cluttered") s = cluttered();
-  else if (name == "passage") s = passage();
-  else if (name == "opening2") s = opening2();
-  else if (name == "bookshelf") s = bookshelf();
-  else if (name == "mobile_trap") s = mobile_trap();
-  else if (name == "complex") s = complex_scene();
-  else if (name == "tabletop") s = tabletop();
+  if (name == "trap")
+    s = trap();
+  else if (name == "opening")
+    s = opening();
+  else if (name == "cluttered")
+    s = cluttered();
+  else if (name == "passage")
+    s = passage();
+  else if (name == "opening2")
+    s = opening2();
+  else if (name == "bookshelf")
+    s = bookshelf();
+  else if (name == "mobile_trap")
+    s = mobile_trap();
+  else if (name == "complex")
+    s = complex_scene();
+  else if (name == "tabletop")
+    s = tabletop();
   else {
     std::string valid;
     for (const auto& n : builtin_scene_names()) valid += (valid.empty() ? "" : ", ") + n;
@@ -348,7 +355,8 @@ struct Reader {
   Motorf pose(const json& o, const char* key, Motorf def) const {
     const auto it = o.find(key);
     if (it == o.end()) return def;
-    if (!it->is_object()) throw Error(src + ": " + key + " must be an object {\"position\": [x,y,z], \"orientation\": [qw,qx,qy,qz]}");
+    if (!it->is_object())
+      throw Error(src + ": " + key + " must be an object {\"position\": [x,y,z], \"orientation\": [qw,qx,qy,qz]}");
     return Motorf(quat(*it, key), vec(*it, "position", key, {}, true));
   }
 };
@@ -397,7 +405,8 @@ Scene parse_scene_json(const std::string& text, const std::string& source) {
   s.robot_base = rd.pose(j, "robot_base", s.robot_base);
   if (j.contains("q_start")) {
     const json& q = j["q_start"];
-    if (!q.is_array() || q.size() != robot::kPandaJoints) throw Error(source + ": q_start must be an array of 7 joint angles (rad)");
+    if (!q.is_array() || q.size() != robot::kPandaJoints)
+      throw Error(source + ": q_start must be an array of 7 joint angles (rad)");
     for (int i = 0; i < robot::kPandaJoints; ++i) {
       // Doubles, not rd.num's float: a limit written as a double must read back within the limit.
       if (!q[i].is_number() || !std::isfinite(q[i].get<double>()))

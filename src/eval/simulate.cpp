@@ -17,11 +17,11 @@ const char* collision_checker() { return "fcl"; }
 const char* collision_checker() { return "analytic (built without FCL)"; }
 #endif
 
-TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSettings& cfg,
-                     std::vector<CycleTrace>* trace) {
+TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSettings& cfg, std::vector<CycleTrace>* trace) {
   if (!(cfg.control_rate > 0.0f) || !std::isfinite(cfg.control_rate)) throw Error("simulate: control rate must be > 0");
   if (cfg.plan_period < 0.0f || cfg.goal_tolerance <= 0.0f) throw Error("simulate: plan period >= 0 and goal tolerance > 0");
-  if (!(scene.agent_radius > 0.0f) || !std::isfinite(scene.agent_radius)) throw Error("simulate: the scene's agent radius must be > 0");
+  if (!(scene.agent_radius > 0.0f) || !std::isfinite(scene.agent_radius))
+    throw Error("simulate: the scene's agent radius must be > 0");
   if (!(scene.time_limit > 0.0f) || !std::isfinite(scene.time_limit)) throw Error("simulate: the scene's time limit must be > 0");
   using clock = std::chrono::steady_clock;
   const float dt_c = 1.0f / cfg.control_rate;

@@ -138,9 +138,11 @@ TuneResult tune_rollouts(const RolloutConfig& start, const ClusterSlots& slots, 
                          const std::function<RolloutTiming(const RolloutConfig&)>& measure) {
   const std::size_t n = start.blocks.size();
   if (n == 0 || start.skin.size() != n) throw Error("rollout tuner: the start needs a block count and a skin for every agent");
-  if (!start.lead.empty() && start.lead.size() != n) throw Error("rollout tuner: the start needs no lead or a lead for every agent");
+  if (!start.lead.empty() && start.lead.size() != n)
+    throw Error("rollout tuner: the start needs no lead or a lead for every agent");
   if (options.lead && !(options.lead_ahead > 0.0f && options.lead_ahead <= 1.0f))
-    throw Error("rollout tuner: the lead tried must be in (0, 1] skins (beyond one, a fresh list misses the reach behind the agent)");
+    throw Error(
+        "rollout tuner: the lead tried must be in (0, 1] skins (beyond one, a fresh list misses the reach behind the agent)");
   RolloutConfig first = start;
   if (first.lead.empty()) first.lead.assign(n, 0.0f);
   TuneResult r;

@@ -47,20 +47,20 @@ struct RolloutTiming {
   std::vector<double> agent;
 };
 struct TuneOptions {
-  bool blocks = true;                      ///< move blocks between agents
-  bool skin = true;                        ///< change the agents' skins
+  bool blocks = true;  ///< move blocks between agents
+  bool skin = true;  ///< change the agents' skins
   std::vector<float> skins{0.1f, 0.2f, 0.3f};  ///< the skins tried, ascending
-  bool lead = false;                       ///< try the agents' lists gathered ahead (lead_ahead) or around them (0)
-  float lead_ahead = 0.75f;                ///< the lead tried, in skins: (0, 1] (an Error otherwise)
-  int max_trials = 40;                     ///< configurations measured at most, the start included
-  double min_gain = 0.005;                 ///< a move is kept where it is faster by this fraction
-  int agents_a_round = 3;                  ///< the slowest agents whose moves are tried, slowest first
+  bool lead = false;  ///< try the agents' lists gathered ahead (lead_ahead) or around them (0)
+  float lead_ahead = 0.75f;  ///< the lead tried, in skins: (0, 1] (an Error otherwise)
+  int max_trials = 40;  ///< configurations measured at most, the start included
+  double min_gain = 0.005;  ///< a move is kept where it is faster by this fraction
+  int agents_a_round = 3;  ///< the slowest agents whose moves are tried, slowest first
 };
 struct TuneResult {
   RolloutConfig config;
   RolloutTiming start, best;
-  int trials = 0;     ///< configurations measured
-  int accepted = 0;   ///< moves kept
+  int trials = 0;  ///< configurations measured
+  int accepted = 0;  ///< moves kept
 };
 
 /// The moves of agent i from `c` (measured as `t`), the most promising first: its blocks doubled,

@@ -15,7 +15,7 @@ namespace gmapp::exec::detail {
 
 namespace {
 
-constexpr std::uint32_t kChunk = 16384;           // spheres per brute-force task (multiple of 16)
+constexpr std::uint32_t kChunk = 16384;  // spheres per brute-force task (multiple of 16)
 constexpr std::size_t kParallelPairs = 1u << 16;  // below this much work, threads cost more than they save
 
 Partial empty_partial() {
@@ -27,15 +27,12 @@ Partial empty_partial() {
 const SimdKernels& kernels_for(SimdTarget t) {
   switch (t) {
 #if defined(GMAPP_HAVE_AVX512_TARGET)
-    case SimdTarget::avx512:
-      return avx512::kernels();
+    case SimdTarget::avx512: return avx512::kernels();
 #endif
 #if defined(GMAPP_HAVE_AVX2_TARGET)
-    case SimdTarget::avx2:
-      return avx2::kernels();
+    case SimdTarget::avx2: return avx2::kernels();
 #endif
-    default:
-      return sse2::kernels();
+    default: return sse2::kernels();
   }
 }
 
@@ -103,12 +100,8 @@ class CpuForces final : public ForceBackend {
 
   void run(const PreparedQuery& q, const WorldView& wv, const Task& task, int thread, Partial& part) {
     switch (backend_) {
-      case Backend::cpu_scalar:
-        reduce_scalar_float(q, wv, part);
-        break;
-      case Backend::cpu_scalar_double:
-        reduce_scalar_double(q, wv, part);
-        break;
+      case Backend::cpu_scalar: reduce_scalar_float(q, wv, part); break;
+      case Backend::cpu_scalar_double: reduce_scalar_double(q, wv, part); break;
       case Backend::cpu_simd: {
         const std::uint32_t run[2] = {task.begin, task.end};
         kernels_.reduce_runs(q, wv, run, 1, part);
@@ -126,8 +119,7 @@ class CpuForces final : public ForceBackend {
         kernels_.reduce_runs(q, wv, runs.data(), runs.size() / 2, part);
         break;
       }
-      default:
-        break;
+      default: break;
     }
   }
 
@@ -170,10 +162,8 @@ std::unique_ptr<ForceBackend> make_cpu_forces(Backend backend, SimdTarget simd, 
     case Backend::cpu_scalar:
     case Backend::cpu_scalar_double:
     case Backend::cpu_simd:
-    case Backend::cpu_grid:
-      return std::make_unique<CpuForces>(backend, simd_target_resolved(simd), std::max(threads, 1));
-    default:
-      throw Error(std::string("exec policy: '") + to_string(backend) + "' is not a CPU backend");
+    case Backend::cpu_grid: return std::make_unique<CpuForces>(backend, simd_target_resolved(simd), std::max(threads, 1));
+    default: throw Error(std::string("exec policy: '") + to_string(backend) + "' is not a CPU backend");
   }
 }
 

@@ -19,8 +19,9 @@ class CpuRollouts final : public RolloutEngine {
   bool on_gpu() const override { return false; }
   void set_world(const world::SnapshotPtr&) override {}  // the planner sets the force engine's
   void set_world(const world::DeviceSnapshotPtr&) override {
-    throw Error("planner: a world in GPU memory needs the GPU rollouts (exec::cuda with point-mass agents); "
-                "use a host snapshot (world::make_snapshot) with this policy");
+    throw Error(
+        "planner: a world in GPU memory needs the GPU rollouts (exec::cuda with point-mass agents); "
+        "use a host snapshot (world::make_snapshot) with this policy");
   }
   std::string tune(const planner::AgentState&, const Motorf&) override { return {}; }
 

@@ -40,9 +40,7 @@ Vec3<float> sphere_in_double(const PreparedQuery& q, const WorldView& w, std::si
   if (w.nnx) s.nn = Vec3<float>(w.nnx[i], w.nny[i], w.nnz[i]);
   const AgentView<float> a = agent_view<float>(q);
   Vec3<float> f;
-  visit_heuristic(q.heuristic, [&](auto h) {
-    f = contribution_in_double<decltype(h)>(a.p, a.v, a.g, params_of(a), s);
-  });
+  visit_heuristic(q.heuristic, [&](auto h) { f = contribution_in_double<decltype(h)>(a.p, a.v, a.g, params_of(a), s); });
   return f;
 }
 

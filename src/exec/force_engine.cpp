@@ -64,7 +64,8 @@ ForceEngine::ForceEngine(const Policy& policy) : policy_(policy), impl_(std::mak
   if (policy.backend == Backend::cpu_simd || policy.backend == Backend::cpu_grid) {
     const auto avail = simd_targets_available();
     if (policy.simd != SimdTarget::best && std::find(avail.begin(), avail.end(), policy.simd) == avail.end())
-      throw Error(std::string("exec policy: SIMD target '") + to_string(policy.simd) + "' is not available on this CPU or in this build");
+      throw Error(std::string("exec policy: SIMD target '") + to_string(policy.simd) +
+                  "' is not available on this CPU or in this build");
     target_ = simd_target_resolved(policy.simd);
   }
   impl_->backend = detail::make_force_backend(policy, target_);

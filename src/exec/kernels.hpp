@@ -63,8 +63,8 @@ GMAPP_HD inline void set_motion(PreparedQuery& p, const Motorf& pose, const Twis
 /// The agent as the formulas see it, from a prepared query.
 template <class T>
 GMAPP_HD GMAPP_INLINE AgentView<T> agent_view(const PreparedQuery& q) {
-  return make_agent_view<T>(Vec3<float>(q.px, q.py, q.pz), Vec3<float>(q.vx, q.vy, q.vz), Vec3<float>(q.gx, q.gy, q.gz),
-                            q.k_f, q.r_d, q.r_a, q.eps, q.seed, q.k_r);
+  return make_agent_view<T>(Vec3<float>(q.px, q.py, q.pz), Vec3<float>(q.vx, q.vy, q.vz), Vec3<float>(q.gx, q.gy, q.gz), q.k_f,
+                            q.r_d, q.r_a, q.eps, q.seed, q.k_r);
 }
 
 /// Below this surface distance d_O (m) the float backends evaluate a sphere's contribution in
@@ -85,9 +85,9 @@ constexpr float kDoubleBelow = 0.02f;
 template <class H>
 GMAPP_HD GMAPP_NOINLINE Vec3<float> contribution_in_double(Vec3<float> p, Vec3<float> v, Vec3<float> goal, HeuristicParams k,
                                                            SphereView<float> s) {
-  const AgentView<double> a = make_agent_view<double>(Vec3<double>::cast(p), Vec3<double>::cast(v), Vec3<double>::cast(goal),
-                                                      double(k.k_f), double(k.r_d), double(k.r_a), double(k.eps), k.seed,
-                                                      double(k.k_r));
+  const AgentView<double> a =
+      make_agent_view<double>(Vec3<double>::cast(p), Vec3<double>::cast(v), Vec3<double>::cast(goal), double(k.k_f),
+                              double(k.r_d), double(k.r_a), double(k.eps), k.seed, double(k.k_r));
   SphereView<double> sd;
   sd.c = Vec3<double>::cast(s.c);
   sd.r = double(s.r);
@@ -132,8 +132,8 @@ GMAPP_HD GMAPP_INLINE void accumulate_sphere_with(const AgentView<T>& a, const T
   if (g.d_o <= reach && g.clearance < min_c) min_c = g.clearance;
 }
 template <class H, class T>
-GMAPP_HD GMAPP_INLINE void accumulate_sphere(const AgentView<T>& a, const T& reach, const SphereView<T>& s, Vec3<T>& f,
-                                             T& min_c, std::uint32_t& count) {
+GMAPP_HD GMAPP_INLINE void accumulate_sphere(const AgentView<T>& a, const T& reach, const SphereView<T>& s, Vec3<T>& f, T& min_c,
+                                             std::uint32_t& count) {
   accumulate_sphere_with<H>(a, reach, s, f, min_c, count, [&](const PairGeometry<T>& g) { return contribution<H>(a, s, g); });
 }
 
@@ -175,8 +175,7 @@ struct SimdKernels {
   int lanes;
   /// Over runs of sorted spheres (the whole world in chunks, or the grid's runs): packs with no
   /// sphere in range are skipped by a cheap squared-distance pre-test.
-  void (*reduce_runs)(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs,
-                      std::size_t n_runs, Partial& out);
+  void (*reduce_runs)(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs, Partial& out);
 };
 
 #define GMAPP_DECLARE_SIMD_TARGET(ns) \

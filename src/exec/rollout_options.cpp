@@ -15,7 +15,8 @@ void validate(const RolloutOptions& o, std::size_t agents) {
   const std::string at = "GPU rollout options: ";
   if (o.threads != 256 && o.threads != 384 && o.threads != 512)
     throw Error(at + "threads must be 256, 384 or 512, got " + std::to_string(o.threads));
-  if (o.skin && !(*o.skin >= 0.0f && *o.skin <= 1.0f)) throw Error(at + "skin must be in [0, 1] m, got " + std::to_string(*o.skin));
+  if (o.skin && !(*o.skin >= 0.0f && *o.skin <= 1.0f))
+    throw Error(at + "skin must be in [0, 1] m, got " + std::to_string(*o.skin));
   if (o.lead && !(*o.lead >= 0.0f && *o.lead <= 1.0f))
     throw Error(at + "lead must be in [0, 1] skins, got " + std::to_string(*o.lead));
   if (o.blocks_per_agent != 0 && !cluster_size(o.blocks_per_agent))
@@ -27,7 +28,8 @@ void validate(const RolloutOptions& o, std::size_t agents) {
                   std::to_string(o.blocks_plan.size()));
     for (std::size_t i = 0; i < o.blocks_plan.size(); ++i)
       if (!cluster_size(o.blocks_plan[i]))
-        throw Error(at + "blocks_plan[" + std::to_string(i) + "] must be 1, 2, 4, 8 or 16, got " + std::to_string(o.blocks_plan[i]));
+        throw Error(at + "blocks_plan[" + std::to_string(i) + "] must be 1, 2, 4, 8 or 16, got " +
+                    std::to_string(o.blocks_plan[i]));
   }
   if (o.walk_ranks > 0xffffu) throw Error(at + "walk_ranks must be a mask of ranks 0-15 (0 to 0xffff)");
 }

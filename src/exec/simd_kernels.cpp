@@ -28,8 +28,7 @@ constexpr std::uint32_t kFlush = 2048;
 V load(const float* p) { return V(p, stdx::element_aligned); }
 
 template <class H, bool kPrefilter>
-void reduce_runs_impl(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs,
-                      Partial& out) {
+void reduce_runs_impl(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs, Partial& out) {
   const AgentView<V> a = make_agent_view<V>(Vec3<float>(q.px, q.py, q.pz), Vec3<float>(q.vx, q.vy, q.vz),
                                             Vec3<float>(q.gx, q.gy, q.gz), q.k_f, q.r_d, q.r_a, q.eps, q.seed, q.k_r);
   // Conservative pre-test on squared centre distance, so packs with no sphere in range skip the
@@ -98,8 +97,7 @@ void reduce_runs_impl(const PreparedQuery& q, const WorldView& w, const std::uin
 
 // Most packs of a brute-force chunk hold no sphere in range, and a grid run's packs straddle its
 // cutoff sphere: the pre-test pays for itself in both (measured: the grid loop without it is slower).
-void reduce_runs(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs,
-                 Partial& out) {
+void reduce_runs(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs, Partial& out) {
   visit_heuristic(q.heuristic, [&](auto h) { reduce_runs_impl<decltype(h), true>(q, w, runs, n_runs, out); });
 }
 

@@ -29,8 +29,8 @@ struct ScalarOps<std::experimental::simd<F, Abi>> {
   GMAPP_INLINE static bool any(const mask_type& m) { return std::experimental::any_of(m); }
   /// ‖d‖ − (r_a + r) in F, with the lanes near contact (|clearance| < 1 mm, where F's rounding
   /// of ‖d‖ dominates) re-evaluated in double: ScalarOps<float>::clearance, lane by lane.
-  GMAPP_INLINE static value_type clearance(const value_type& dx, const value_type& dy, const value_type& dz, const value_type& dist,
-                              const value_type& r_a, const value_type& r) {
+  GMAPP_INLINE static value_type clearance(const value_type& dx, const value_type& dy, const value_type& dz,
+                                           const value_type& dist, const value_type& r_a, const value_type& r) {
     namespace stdx = std::experimental;
     value_type c = dist - (r_a + r);
     if constexpr (std::is_same_v<F, float>) {
@@ -41,9 +41,8 @@ struct ScalarOps<std::experimental::simd<F, Abi>> {
   }
   // Cold path of clearance(): the near-contact lanes in double. Arguments by value, so that the hot
   // path keeps its packs in registers (a reference would make them live in memory).
-  __attribute__((noinline, cold)) static value_type refine_clearance(value_type dx, value_type dy, value_type dz,
-                                                                     value_type r_a, value_type r, mask_type near,
-                                                                     value_type c) {
+  __attribute__((noinline, cold)) static value_type refine_clearance(value_type dx, value_type dy, value_type dz, value_type r_a,
+                                                                     value_type r, mask_type near, value_type c) {
     namespace stdx = std::experimental;
     using D = stdx::rebind_simd_t<double, value_type>;
     const D x = stdx::static_simd_cast<D>(dx), y = stdx::static_simd_cast<D>(dy), z = stdx::static_simd_cast<D>(dz);

@@ -31,7 +31,8 @@ class WorkerPool {
   /// all are done. n < 2^32. Not reentrant; one caller at a time.
   template <class F>
   void run(std::size_t n, F& fn) {
-    run_erased(n, [](void* f, std::size_t t, int th) { (*static_cast<F*>(f))(t, th); }, &fn);
+    run_erased(
+        n, [](void* f, std::size_t t, int th) { (*static_cast<F*>(f))(t, th); }, &fn);
   }
 
  private:
@@ -54,7 +55,7 @@ class WorkerPool {
   std::vector<std::thread> workers_;
   Job job_;
   alignas(64) std::atomic<std::uint32_t> done_{0};  // tasks finished by workers in this epoch
-  std::uint32_t epoch_ = 0;                          // caller side only
+  std::uint32_t epoch_ = 0;  // caller side only
   // Sleeping.
   std::mutex m_;
   std::condition_variable cv_;

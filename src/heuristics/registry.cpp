@@ -57,12 +57,18 @@ void validate(const HeuristicParams& p) {
 void set_param(HeuristicParams& p, const std::string& name, double value) {
   if (!std::isfinite(value)) throw Error("parameter " + name + ": value is not finite");
   HeuristicParams q = p;
-  if (name == "k_f") q.k_f = static_cast<float>(value);
-  else if (name == "r_d") q.r_d = static_cast<float>(value);
-  else if (name == "r_a") q.r_a = static_cast<float>(value);
-  else if (name == "eps") q.eps = static_cast<float>(value);
-  else if (name == "f_max") q.f_max = static_cast<float>(value);
-  else if (name == "k_r") q.k_r = static_cast<float>(value);
+  if (name == "k_f")
+    q.k_f = static_cast<float>(value);
+  else if (name == "r_d")
+    q.r_d = static_cast<float>(value);
+  else if (name == "r_a")
+    q.r_a = static_cast<float>(value);
+  else if (name == "eps")
+    q.eps = static_cast<float>(value);
+  else if (name == "f_max")
+    q.f_max = static_cast<float>(value);
+  else if (name == "k_r")
+    q.k_r = static_cast<float>(value);
   else if (name == "seed") {
     if (value < 0 || value >= 4294967296.0 || value != std::floor(value))
       throw Error("parameter seed = " + std::to_string(value) + ": must be an integer in [0, 2^32)");

@@ -33,17 +33,16 @@ bool dimensions_ok(std::uint64_t w, std::uint64_t h, std::uint64_t file_size) {
          w * h * 2 <= file_size * kMaxRatio + 65536;
 }
 
-void check_dimensions(const std::string& path, std::uint64_t w, std::uint64_t h, std::uint64_t file_size,
-                      const char* kind) {
+void check_dimensions(const std::string& path, std::uint64_t w, std::uint64_t h, std::uint64_t file_size, const char* kind) {
   if (dimensions_ok(w, h, file_size)) return;
-  if (w == 0 || h == 0) throw Error(path + ": " + kind + " has an empty image (" + std::to_string(w) + " x " +
-                                    std::to_string(h) + ")");
+  if (w == 0 || h == 0)
+    throw Error(path + ": " + kind + " has an empty image (" + std::to_string(w) + " x " + std::to_string(h) + ")");
   if (w > kMaxPixels || h > kMaxPixels || w * h > kMaxPixels)
     throw Error(path + ": " + kind + " declares " + std::to_string(w) + " x " + std::to_string(h) +
                 " pixels, more than the 2^28 this reader accepts");
   if (w * h * 2 > file_size * kMaxRatio + 65536)
-    throw Error(path + ": " + kind + " declares " + std::to_string(w) + " x " + std::to_string(h) +
-                " pixels, more than a " + std::to_string(file_size) + "-byte file can hold");
+    throw Error(path + ": " + kind + " declares " + std::to_string(w) + " x " + std::to_string(h) + " pixels, more than a " +
+                std::to_string(file_size) + "-byte file can hold");
 }
 
 // ---- PNG ----------------------------------------------------------------------------------------
@@ -142,8 +141,8 @@ DepthImage read_png(const std::string& path) {
     case PngStatus::ok: break;
     case PngStatus::libpng_error: throw Error(path + ": cannot decode PNG: " + ctx.message);
     case PngStatus::not_depth:
-      throw Error(path + ": not a 16-bit single-channel PNG (bit depth " + std::to_string(ctx.bit_depth) +
-                  ", colour type " + png_color_name(ctx.color_type) + ")");
+      throw Error(path + ": not a 16-bit single-channel PNG (bit depth " + std::to_string(ctx.bit_depth) + ", colour type " +
+                  png_color_name(ctx.color_type) + ")");
     case PngStatus::too_large: check_dimensions(path, ctx.width, ctx.height, bytes.size(), "PNG"); break;
     case PngStatus::row_size: throw Error(path + ": unexpected PNG row size " + std::to_string(ctx.row_bytes));
   }
@@ -236,8 +235,8 @@ DepthImage read_tiff(const std::string& path) {
   TIFFGetFieldDefaulted(t, TIFFTAG_SAMPLESPERPIXEL, &spp);
   TIFFGetFieldDefaulted(t, TIFFTAG_SAMPLEFORMAT, &fmt);
   if (bps != 16 || spp != 1 || fmt != SAMPLEFORMAT_UINT)
-    throw Error(path + ": not a 16-bit unsigned single-channel TIFF (" + std::to_string(bps) + " bits, " +
-                std::to_string(spp) + " samples per pixel, sample format " + std::to_string(fmt) + ")");
+    throw Error(path + ": not a 16-bit unsigned single-channel TIFF (" + std::to_string(bps) + " bits, " + std::to_string(spp) +
+                " samples per pixel, sample format " + std::to_string(fmt) + ")");
   check_dimensions(path, w, h, file_size, "TIFF");
 
   DepthImage d;
@@ -254,8 +253,7 @@ DepthImage read_tiff(const std::string& path) {
     for (std::uint32_t y0 = 0; y0 < h; y0 += th)
       for (std::uint32_t x0 = 0; x0 < w; x0 += tw) {
         if (TIFFReadTile(t, tile.data(), x0, y0, 0, 0) < 0)
-          throw Error(path + ": cannot decode TIFF tile at (" + std::to_string(x0) + ", " + std::to_string(y0) +
-                      "): " + why());
+          throw Error(path + ": cannot decode TIFF tile at (" + std::to_string(x0) + ", " + std::to_string(y0) + "): " + why());
         for (std::uint32_t y = y0; y < std::min(h, y0 + th); ++y)
           for (std::uint32_t x = x0; x < std::min(w, x0 + tw); ++x)
             d.data[static_cast<std::size_t>(y) * w + x] = tile[static_cast<std::size_t>(y - y0) * tw + (x - x0)];
@@ -272,7 +270,8 @@ DepthImage read_tiff(const std::string& path) {
 
 #else
 DepthImage read_tiff(const std::string& path) {
-  throw Error(path + ": cannot read TIFF: this gmapp was built without libtiff (GMAPP_WITH_TIFF=OFF); "
+  throw Error(path +
+              ": cannot read TIFF: this gmapp was built without libtiff (GMAPP_WITH_TIFF=OFF); "
               "use a PNG depth image or rebuild with libtiff");
 }
 #endif
@@ -317,7 +316,8 @@ PointCloud back_project(const DepthImage& d, const Intrinsics& k, float scale) {
   if (!(k.fx > 0) || !(k.fy > 0) || !std::isfinite(k.fx) || !std::isfinite(k.fy))
     throw Error("back_project: fx and fy must be finite and > 0, got " + std::to_string(k.fx) + ", " + std::to_string(k.fy));
   if (!std::isfinite(k.cx) || !std::isfinite(k.cy)) throw Error("back_project: cx and cy must be finite");
-  if (!(scale > 0) || !std::isfinite(scale)) throw Error("back_project: scale must be finite and > 0, got " + std::to_string(scale));
+  if (!(scale > 0) || !std::isfinite(scale))
+    throw Error("back_project: scale must be finite and > 0, got " + std::to_string(scale));
   const std::size_t n = static_cast<std::size_t>(d.width) * d.height;
   if (d.data.size() != n)
     throw Error("back_project: the depth image holds " + std::to_string(d.data.size()) + " values, not " +

@@ -100,10 +100,14 @@ Header parse_header(const std::string& path, const std::string& bytes) {
           throw fail("VIEWPOINT value \"" + std::string(w[1 + i]) + "\" is not a finite number");
     } else if (key == "DATA") {
       if (w.size() != 2) throw fail("expected \"DATA <ascii|binary|binary_compressed>\"");
-      if (w[1] == "ascii") h.data = Data::ascii;
-      else if (w[1] == "binary") h.data = Data::binary;
-      else if (w[1] == "binary_compressed") h.data = Data::binary_compressed;
-      else throw fail("unknown DATA type \"" + std::string(w[1]) + "\" (ascii, binary, binary_compressed are read)");
+      if (w[1] == "ascii")
+        h.data = Data::ascii;
+      else if (w[1] == "binary")
+        h.data = Data::binary;
+      else if (w[1] == "binary_compressed")
+        h.data = Data::binary_compressed;
+      else
+        throw fail("unknown DATA type \"" + std::string(w[1]) + "\" (ascii, binary, binary_compressed are read)");
       have_data = true;
       break;
     } else {
@@ -116,14 +120,12 @@ Header parse_header(const std::string& path, const std::string& bytes) {
   const std::size_t nf = h.fields.size();
   auto check_len = [&](bool have, const std::vector<std::string_view>& v, const char* key) {
     if (have && v.size() != nf)
-      throw Error(path + ": PCD " + key + " has " + std::to_string(v.size()) + " entries but FIELDS names " +
-                  std::to_string(nf));
+      throw Error(path + ": PCD " + key + " has " + std::to_string(v.size()) + " entries but FIELDS names " + std::to_string(nf));
   };
   check_len(have_size, sizes, "SIZE");
   check_len(have_type, types, "TYPE");
   check_len(have_count, counts, "COUNT");
-  if (h.data != Data::ascii && (!have_size || !have_type))
-    throw Error(path + ": PCD binary data needs SIZE and TYPE lines");
+  if (h.data != Data::ascii && (!have_size || !have_type)) throw Error(path + ": PCD binary data needs SIZE and TYPE lines");
   for (std::size_t i = 0; i < nf; ++i) {
     Field& f = h.fields[i];
     std::uint64_t v = 0;
@@ -150,13 +152,12 @@ Header parse_header(const std::string& path, const std::string& bytes) {
   if (!h.have_width) h.width = h.points;
   if (!h.have_height) h.height = 1;
   if (h.width > std::numeric_limits<std::uint32_t>::max() || h.height > std::numeric_limits<std::uint32_t>::max())
-    throw Error(path + ": PCD WIDTH " + std::to_string(h.width) + " or HEIGHT " + std::to_string(h.height) +
-                " exceeds 2^32 - 1");
+    throw Error(path + ": PCD WIDTH " + std::to_string(h.width) + " or HEIGHT " + std::to_string(h.height) + " exceeds 2^32 - 1");
   const std::uint64_t wh = h.width * h.height;
   if (!h.have_points) h.points = wh;
   if (wh != h.points)
-    throw Error(path + ": PCD POINTS " + std::to_string(h.points) + " is not WIDTH x HEIGHT = " +
-                std::to_string(h.width) + " x " + std::to_string(h.height));
+    throw Error(path + ": PCD POINTS " + std::to_string(h.points) + " is not WIDTH x HEIGHT = " + std::to_string(h.width) +
+                " x " + std::to_string(h.height));
   h.payload = pos;
   return h;
 }
@@ -215,10 +216,10 @@ PointCloud read_pcd(const std::string& path) {
   PointCloud c;
   c.width = static_cast<std::uint32_t>(h.width);
   c.height = static_cast<std::uint32_t>(h.height);
-  c.viewpoint = Motorf::from_quaternion(static_cast<float>(h.viewpoint[3]), static_cast<float>(h.viewpoint[4]),
-                                        static_cast<float>(h.viewpoint[5]), static_cast<float>(h.viewpoint[6]),
-                                        Vec3<float>(static_cast<float>(h.viewpoint[0]), static_cast<float>(h.viewpoint[1]),
-                                              static_cast<float>(h.viewpoint[2])));
+  c.viewpoint = Motorf::from_quaternion(
+      static_cast<float>(h.viewpoint[3]), static_cast<float>(h.viewpoint[4]), static_cast<float>(h.viewpoint[5]),
+      static_cast<float>(h.viewpoint[6]),
+      Vec3<float>(static_cast<float>(h.viewpoint[0]), static_cast<float>(h.viewpoint[1]), static_cast<float>(h.viewpoint[2])));
   {
     const double qn = std::sqrt(h.viewpoint[3] * h.viewpoint[3] + h.viewpoint[4] * h.viewpoint[4] +
                                 h.viewpoint[5] * h.viewpoint[5] + h.viewpoint[6] * h.viewpoint[6]);
@@ -228,8 +229,8 @@ PointCloud read_pcd(const std::string& path) {
 
   if (h.data == Data::ascii) {
     if (n64 > (rest / 2 + 1) / values)
-      throw Error(path + ": PCD declares " + std::to_string(n64) + " points of " + std::to_string(values) +
-                  " values but only " + std::to_string(rest) + " bytes of ascii data follow");
+      throw Error(path + ": PCD declares " + std::to_string(n64) + " points of " + std::to_string(values) + " values but only " +
+                  std::to_string(rest) + " bytes of ascii data follow");
     const std::size_t n = static_cast<std::size_t>(n64);
     c.x.resize(n);
     c.y.resize(n);
@@ -257,8 +258,8 @@ PointCloud read_pcd(const std::string& path) {
   const auto* data = reinterpret_cast<const unsigned char*>(bytes.data()) + h.payload;
   if (h.data == Data::binary) {
     if (n64 > rest / stride)
-      throw Error(path + ": PCD declares " + std::to_string(n64) + " points of " + std::to_string(stride) +
-                  " bytes but only " + std::to_string(rest) + " bytes follow the header (truncated payload)");
+      throw Error(path + ": PCD declares " + std::to_string(n64) + " points of " + std::to_string(stride) + " bytes but only " +
+                  std::to_string(rest) + " bytes follow the header (truncated payload)");
     const std::size_t n = static_cast<std::size_t>(n64);
     c.x.resize(n);
     c.y.resize(n);

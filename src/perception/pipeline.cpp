@@ -89,8 +89,8 @@ void validate(const PipelineSettings& s) {
     const float lo = s.crop[a], hi = s.crop[a + 3];
     if (std::isnan(lo) || std::isnan(hi)) throw Error(std::string("perception: crop ") + names[a] + " bound is NaN");
     if (lo > hi)
-      throw Error(std::string("perception: crop ") + names[a] + "min (" + num(lo) + ") is greater than " + names[a] +
-                  "max (" + num(hi) + ")");
+      throw Error(std::string("perception: crop ") + names[a] + "min (" + num(lo) + ") is greater than " + names[a] + "max (" +
+                  num(hi) + ")");
   }
   if (s.min_points < 1) throw Error("perception: min_points must be >= 1 (got " + std::to_string(s.min_points) + ")");
   if (s.persistence < 1 || s.persistence > 1000)
@@ -200,7 +200,8 @@ void Pipeline::Impl::run_cpu(const std::vector<SensorFrame>& frames, PipelineRes
   tm.transform = ms_since(t0);
 
   t0 = Clock::now();
-  const stages::Crop box{settings.crop[0], settings.crop[1], settings.crop[2], settings.crop[3], settings.crop[4], settings.crop[5]};
+  const stages::Crop box{settings.crop[0], settings.crop[1], settings.crop[2],
+                         settings.crop[3], settings.crop[4], settings.crop[5]};
   c.cropped = points.keep_if([&](float x, float y, float z) { return stages::in_crop(box, x, y, z); }, threads);
   tm.crop = ms_since(t0);
 

@@ -36,7 +36,7 @@ struct Pipeline::Impl {
   detail::PointStages points;
   detail::RadixVoxelizer radix;
   detail::VoxelGrouping grouping;  ///< set (benchmarks, tests): used instead of radix
-  detail::Occupied occupied;       ///< the voxelize stage's voxels
+  detail::Occupied occupied;  ///< the voxelize stage's voxels
   std::deque<std::vector<std::uint64_t>> history;  ///< occupied voxel keys of the last frames (sorted)
   std::vector<std::uint64_t> out_keys;  ///< the spheres' keys (sorted)
   const char* voxel_path = "";

@@ -19,23 +19,36 @@ using detail::Tokens;
 enum class Scalar { i8, u8, i16, u16, i32, u32, f32, f64 };
 
 bool scalar_from_name(std::string_view n, Scalar& s) {
-  if (n == "char" || n == "int8") s = Scalar::i8;
-  else if (n == "uchar" || n == "uint8") s = Scalar::u8;
-  else if (n == "short" || n == "int16") s = Scalar::i16;
-  else if (n == "ushort" || n == "uint16") s = Scalar::u16;
-  else if (n == "int" || n == "int32") s = Scalar::i32;
-  else if (n == "uint" || n == "uint32") s = Scalar::u32;
-  else if (n == "float" || n == "float32") s = Scalar::f32;
-  else if (n == "double" || n == "float64") s = Scalar::f64;
-  else return false;
+  if (n == "char" || n == "int8")
+    s = Scalar::i8;
+  else if (n == "uchar" || n == "uint8")
+    s = Scalar::u8;
+  else if (n == "short" || n == "int16")
+    s = Scalar::i16;
+  else if (n == "ushort" || n == "uint16")
+    s = Scalar::u16;
+  else if (n == "int" || n == "int32")
+    s = Scalar::i32;
+  else if (n == "uint" || n == "uint32")
+    s = Scalar::u32;
+  else if (n == "float" || n == "float32")
+    s = Scalar::f32;
+  else if (n == "double" || n == "float64")
+    s = Scalar::f64;
+  else
+    return false;
   return true;
 }
 
 std::size_t scalar_size(Scalar s) {
   switch (s) {
-    case Scalar::i8: case Scalar::u8: return 1;
-    case Scalar::i16: case Scalar::u16: return 2;
-    case Scalar::i32: case Scalar::u32: case Scalar::f32: return 4;
+    case Scalar::i8:
+    case Scalar::u8: return 1;
+    case Scalar::i16:
+    case Scalar::u16: return 2;
+    case Scalar::i32:
+    case Scalar::u32:
+    case Scalar::f32: return 4;
     case Scalar::f64: return 8;
   }
   return 0;
@@ -59,8 +72,8 @@ double load_scalar(const unsigned char* p, Scalar s, bool big) {
 struct Property {
   std::string name;
   bool list = false;
-  Scalar type = Scalar::f32;        // the value type (of the items, for a list)
-  Scalar count_type = Scalar::u8;   // lists only
+  Scalar type = Scalar::f32;  // the value type (of the items, for a list)
+  Scalar count_type = Scalar::u8;  // lists only
 };
 struct Element {
   std::string name;
@@ -113,10 +126,14 @@ Header parse_header(const std::string& path, const std::string& bytes) {
     if (key == "comment" || key == "obj_info") continue;
     if (key == "format") {
       if (w.size() != 3) throw fail("expected \"format <ascii|binary_little_endian|binary_big_endian> 1.0\"");
-      if (w[1] == "ascii") h.format = Format::ascii;
-      else if (w[1] == "binary_little_endian") h.format = Format::binary_le;
-      else if (w[1] == "binary_big_endian") h.format = Format::binary_be;
-      else throw fail("unknown format \"" + std::string(w[1]) + "\"");
+      if (w[1] == "ascii")
+        h.format = Format::ascii;
+      else if (w[1] == "binary_little_endian")
+        h.format = Format::binary_le;
+      else if (w[1] == "binary_big_endian")
+        h.format = Format::binary_be;
+      else
+        throw fail("unknown format \"" + std::string(w[1]) + "\"");
       if (w[2] != "1.0" && w[2] != "1") throw fail("unsupported PLY version \"" + std::string(w[2]) + "\"");
       have_format = true;
     } else if (key == "element") {
@@ -188,8 +205,8 @@ PointCloud read_binary(const std::string& path, const std::string& bytes, const 
   std::size_t pos = h.payload;
   const std::size_t end = bytes.size();
   auto truncated = [&](const Element& e, std::uint64_t item) -> Error {
-    return Error(path + ": PLY payload truncated in element \"" + e.name + "\" at item " + std::to_string(item) +
-                 " of " + std::to_string(e.count) + " (file is " + std::to_string(end) + " bytes)");
+    return Error(path + ": PLY payload truncated in element \"" + e.name + "\" at item " + std::to_string(item) + " of " +
+                 std::to_string(e.count) + " (file is " + std::to_string(end) + " bytes)");
   };
   // Skips (or, for the vertex element, visits) one item with list properties, bounds-checked.
   auto walk_item = [&](const Element& e, std::uint64_t item, std::size_t* prop_offsets) {
@@ -206,8 +223,9 @@ PointCloud read_binary(const std::string& path, const std::string& bytes, const 
       if (end - pos < cs) throw truncated(e, item);
       const double c = load_scalar(data + pos, p.count_type, big);
       pos += cs;
-      if (c < 0) throw Error(path + ": PLY element \"" + e.name + "\" item " + std::to_string(item) +
-                             ": negative list length " + std::to_string(static_cast<long long>(c)));
+      if (c < 0)
+        throw Error(path + ": PLY element \"" + e.name + "\" item " + std::to_string(item) + ": negative list length " +
+                    std::to_string(static_cast<long long>(c)));
       const std::uint64_t n = static_cast<std::uint64_t>(c);
       const std::size_t s = scalar_size(p.type);
       if (n > (end - pos) / s) throw truncated(e, item);
@@ -277,8 +295,8 @@ PointCloud read_ascii(const std::string& path, const std::string& bytes, const H
   std::string_view tok;
   auto need = [&](const Element& e, std::uint64_t item, const Property& p) -> double {
     if (!t.next(tok))
-      throw Error(path + ": PLY ascii data ends in element \"" + e.name + "\" at item " + std::to_string(item) +
-                  " of " + std::to_string(e.count) + " (truncated or wrong count)");
+      throw Error(path + ": PLY ascii data ends in element \"" + e.name + "\" at item " + std::to_string(item) + " of " +
+                  std::to_string(e.count) + " (truncated or wrong count)");
     double d = 0;
     if (!detail::parse_double(tok, d))
       throw Error(path + ": PLY ascii data line " + std::to_string(t.line_of(begin)) + ": \"" + std::string(tok) +
@@ -288,8 +306,8 @@ PointCloud read_ascii(const std::string& path, const std::string& bytes, const H
   auto list_len = [&](const Element& e, std::uint64_t item, const Property& p) -> std::uint64_t {
     const double c = need(e, item, p);
     if (!(c >= 0) || c != std::floor(c) || c > 4294967295.0)
-      throw Error(path + ": PLY ascii data line " + std::to_string(t.line_of(begin)) + ": bad list length \"" +
-                  std::string(tok) + "\" (property " + p.name + " of element \"" + e.name + "\")");
+      throw Error(path + ": PLY ascii data line " + std::to_string(t.line_of(begin)) + ": bad list length \"" + std::string(tok) +
+                  "\" (property " + p.name + " of element \"" + e.name + "\")");
     return static_cast<std::uint64_t>(c);
   };
   for (std::size_t ei = 0; ei < vi; ++ei) {
@@ -320,9 +338,12 @@ PointCloud read_ascii(const std::string& path, const std::string& bytes, const H
         continue;
       }
       const double d = need(v, i, p);
-      if (k == xyz.ix) val[0] = d;
-      else if (k == xyz.iy) val[1] = d;
-      else if (k == xyz.iz) val[2] = d;
+      if (k == xyz.ix)
+        val[0] = d;
+      else if (k == xyz.iy)
+        val[1] = d;
+      else if (k == xyz.iz)
+        val[2] = d;
     }
     c.push_back(static_cast<float>(val[0]), static_cast<float>(val[1]), static_cast<float>(val[2]));
   }

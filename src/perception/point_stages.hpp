@@ -236,8 +236,8 @@ class PointStages {
 
   std::size_t total_ = 0;
   std::vector<Segment> seg_;
-  std::vector<float> px_, py_, pz_;          ///< base-frame points, segment by segment
-  std::vector<std::int32_t> ix_, iy_, iz_;   ///< their voxel indices (closed up)
+  std::vector<float> px_, py_, pz_;  ///< base-frame points, segment by segment
+  std::vector<std::int32_t> ix_, iy_, iz_;  ///< their voxel indices (closed up)
 };
 
 }  // namespace gmapp::perception::detail

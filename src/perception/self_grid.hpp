@@ -34,7 +34,8 @@ class SelfFilterGrid {
     sz_ = robot.z();
     r2_.clear();
     if (robot.empty()) return;
-    std::array<float, 3> lo{std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
+    std::array<float, 3> lo{std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
+                            std::numeric_limits<float>::max()};
     std::array<float, 3> hi{-lo[0], -lo[1], -lo[2]};
     for (std::size_t i = 0; i < robot.size(); ++i) {
       const float R = robot.radius(i) + margin;

@@ -35,17 +35,15 @@ GMAPP_HD GMAPP_INLINE void apply(const Transform& t, float x, float y, float z, 
 }
 
 /// x − x is 0 for finite x and NaN for NaN or ±inf.
-GMAPP_HD GMAPP_INLINE bool finite3(float x, float y, float z) {
-  return (x - x == 0.0f) & (y - y == 0.0f) & (z - z == 0.0f);
-}
+GMAPP_HD GMAPP_INLINE bool finite3(float x, float y, float z) { return (x - x == 0.0f) & (y - y == 0.0f) & (z - z == 0.0f); }
 
 /// Pinhole back-projection of one pixel with raw depth != 0, in double then rounded once:
 /// z = raw·scale, x = (u − cx) z / fx, y = (v − cy) z / fy.
 struct Camera {
   double fx, fy, cx, cy, scale;
 };
-GMAPP_HD GMAPP_INLINE void back_project(const Camera& k, std::uint16_t raw, std::uint32_t u, std::uint32_t v, float& x,
-                                        float& y, float& z) {
+GMAPP_HD GMAPP_INLINE void back_project(const Camera& k, std::uint16_t raw, std::uint32_t u, std::uint32_t v, float& x, float& y,
+                                        float& z) {
   const double d = raw * k.scale;
   x = static_cast<float>((u - k.cx) * d / k.fx);
   y = static_cast<float>((v - k.cy) * d / k.fy);
@@ -63,10 +61,10 @@ GMAPP_HD GMAPP_INLINE bool in_crop(const Crop& c, float x, float y, float z) {
 /// The self-filter's uniform grid over the grown robot spheres (cell → sphere ids, CSR).
 struct SelfGrid {
   float lx, ly, lz, hx, hy, hz;  ///< the grown spheres' box
-  float inv;                     ///< 1 / cell
-  std::int32_t mx, my, mz;       ///< dims − 1
-  std::int32_t ny, nz;           ///< dims[1], dims[2]
-  const std::uint32_t* start;    ///< cell c's ids are ids[start[c] .. start[c + 1])
+  float inv;  ///< 1 / cell
+  std::int32_t mx, my, mz;  ///< dims − 1
+  std::int32_t ny, nz;  ///< dims[1], dims[2]
+  const std::uint32_t* start;  ///< cell c's ids are ids[start[c] .. start[c + 1])
   const std::uint32_t* ids;
   const float *sx, *sy, *sz, *r2;  ///< centres and (r + margin)²
 };

@@ -194,8 +194,9 @@ class RadixVoxelizer {
     std::uint16_t* d = dense_.data();
     const auto ny32 = static_cast<std::uint32_t>(b.ny), nz32 = static_cast<std::uint32_t>(b.nz);
     for (std::size_t i = 0; i < in.n; ++i) {
-      std::uint16_t& cnt = d[(static_cast<std::uint32_t>(in.ix[i] - b.lo[0]) * ny32 + static_cast<std::uint32_t>(in.iy[i] - b.lo[1])) * nz32 +
-                             static_cast<std::uint32_t>(in.iz[i] - b.lo[2])];
+      std::uint16_t& cnt =
+          d[(static_cast<std::uint32_t>(in.ix[i] - b.lo[0]) * ny32 + static_cast<std::uint32_t>(in.iy[i] - b.lo[1])) * nz32 +
+            static_cast<std::uint32_t>(in.iz[i] - b.lo[2])];
       cnt = static_cast<std::uint16_t>(cnt + (cnt != 0xFFFFu));
     }
     out.keys.clear();
@@ -245,7 +246,8 @@ class RadixVoxelizer {
     if (bitmap) {
       const std::uint32_t* k32 = keys32_.data();
       std::size_t pairs = 0, near = 0;
-      for (std::size_t i = 8; i < n; i += 8, ++pairs) near += (k32[i] > k32[i - 1] ? k32[i] - k32[i - 1] : k32[i - 1] - k32[i]) < 512u;
+      for (std::size_t i = 8; i < n; i += 8, ++pairs)
+        near += (k32[i] > k32[i - 1] ? k32[i] - k32[i - 1] : k32[i - 1] - k32[i]) < 512u;
       bitmap = 8 * near >= 3 * pairs;  // at least 3 in 8 (the fused rig cloud at 1 cm: 48 %; a random cloud: ~0)
     }
     return bitmap;
@@ -343,8 +345,8 @@ class RadixVoxelizer {
   std::vector<std::uint64_t> keys_, tmp_;  ///< 64-bit compact keys and the sort's other half
   std::vector<std::uint32_t> keys32_, tmp32_;
   std::vector<std::uint32_t> radix_count_;
-  std::vector<std::uint16_t> dense_;       ///< per-cell counts (saturating)
-  std::vector<std::uint64_t> occupancy_;   ///< one bit a cell (all zero between runs)
+  std::vector<std::uint16_t> dense_;  ///< per-cell counts (saturating)
+  std::vector<std::uint64_t> occupancy_;  ///< one bit a cell (all zero between runs)
 };
 
 }  // namespace gmapp::perception::detail

@@ -7,8 +7,7 @@ AgentState step_panda(const AgentConfig& a, const AgentState& s, robot::PandaSta
   const Twist<float> v = twist_update(a, s, goal, f_r_world, dt);
   Twist<double> achieved;
   bool limited = false;
-  joints = arm.step(joints, Twist<double>(Vec3<double>::cast(v.angular), Vec3<double>::cast(v.linear)), dt, &achieved,
-                    &limited);
+  joints = arm.step(joints, Twist<double>(Vec3<double>::cast(v.angular), Vec3<double>::cast(v.linear)), dt, &achieved, &limited);
   AgentState n;
   n.pose = arm.pose(joints.q);
   // Anti-windup only where a limit held the arm back: feeding back the damped pseudo-inverse's small

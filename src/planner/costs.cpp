@@ -7,8 +7,8 @@
 
 namespace gmapp::planner {
 
-Costs rollout_costs(const Vec3<float>* p, const float* clearance, std::size_t n_k, const Vec3<float>& g,
-                    const CostParams& cp, const CostWeights& w) {
+Costs rollout_costs(const Vec3<float>* p, const float* clearance, std::size_t n_k, const Vec3<float>& g, const CostParams& cp,
+                    const CostWeights& w) {
   CostAccumulator acc;
   for (std::size_t k = 0; k < n_k; ++k) acc.add(p[k], clearance[k], g, cp);
   return acc.finish(cp, w);

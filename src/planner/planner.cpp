@@ -12,10 +12,9 @@ namespace gmapp::planner {
 
 namespace {
 bool finite_state(const AgentState& s) {
-  const float v[13] = {s.pose.rotor.w,       s.pose.rotor.x,       s.pose.rotor.y,       s.pose.rotor.z,
-                       s.pose.translation.x, s.pose.translation.y, s.pose.translation.z, s.twist.angular.x,
-                       s.twist.angular.y,    s.twist.angular.z,    s.twist.linear.x,     s.twist.linear.y,
-                       s.twist.linear.z};
+  const float v[13] = {s.pose.rotor.w,       s.pose.rotor.x,       s.pose.rotor.y,    s.pose.rotor.z,    s.pose.translation.x,
+                       s.pose.translation.y, s.pose.translation.z, s.twist.angular.x, s.twist.angular.y, s.twist.angular.z,
+                       s.twist.linear.x,     s.twist.linear.y,     s.twist.linear.z};
   for (float x : v)
     if (!std::isfinite(x)) return false;
   return true;
@@ -51,9 +50,8 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
     throw Error("planner: cost radii must be in (0, 1000] m and a_max finite and > 0");
   if (!(settings_.min_clearance >= 0.0f) || !std::isfinite(settings_.min_clearance))
     throw Error("planner: min_clearance must be finite and >= 0");
-  if (!(settings_.stall_penalty >= 0.0f) || !std::isfinite(settings_.stall_penalty) ||
-      !(settings_.stall_window > 0.0f) || !std::isfinite(settings_.stall_window) || !(settings_.stall_speed >= 0.0f) ||
-      !std::isfinite(settings_.stall_speed))
+  if (!(settings_.stall_penalty >= 0.0f) || !std::isfinite(settings_.stall_penalty) || !(settings_.stall_window > 0.0f) ||
+      !std::isfinite(settings_.stall_window) || !(settings_.stall_speed >= 0.0f) || !std::isfinite(settings_.stall_speed))
     throw Error("planner: stall_penalty and stall_speed must be finite and >= 0, stall_window finite and > 0");
   settings_.cost.dt = settings_.dt;
   if (settings_.robot.is_panda()) {
@@ -139,8 +137,8 @@ const PlanResult& Planner::plan(const RobotState& rs, const Motorf& goal) {
   for (int a = 0; a < n; ++a) {
     r.stalled[a] = 0;
     if (settings_.stall_penalty <= 0.0f) continue;
-    if (rollout_stalled(&r.pose(a, 0), steps, settings_.dt, goal.translation, settings_.cost.r_goal,
-                        settings_.stall_window, settings_.stall_speed)) {
+    if (rollout_stalled(&r.pose(a, 0), steps, settings_.dt, goal.translation, settings_.cost.r_goal, settings_.stall_window,
+                        settings_.stall_speed)) {
       r.stalled[a] = 1;
       r.costs[a].total += settings_.stall_penalty;
       totals_[a] = r.costs[a].total;
@@ -152,8 +150,7 @@ const PlanResult& Planner::plan(const RobotState& rs, const Motorf& goal) {
   return result_;
 }
 
-bool rollout_stalled(const Motorf* poses, int n, float dt, const Vec3<float>& g, float r_goal, float window,
-                     float speed) {
+bool rollout_stalled(const Motorf* poses, int n, float dt, const Vec3<float>& g, float r_goal, float window, float speed) {
   if (n < 2) return false;
   const Vec3<float>& end = poses[n - 1].translation;
   if (norm(end - g) <= r_goal) return false;
@@ -196,8 +193,10 @@ std::vector<AgentConfig> multi_ensemble() {
   v.push_back(make("goal_obstacle_small", HeuristicId::goal_obstacle, 1.0e-2f, 0.3f));
   v.push_back(make("random_large", HeuristicId::random, 2.0e-2f, 1.0f));
   v.push_back(make("random_small", HeuristicId::random, 1.0e-2f, 0.3f));
-  const struct { const char* name; std::uint32_t seed; } fixed[] = {
-      {"fixed_mx", 5}, {"fixed_px", 6}, {"fixed_pz", 1}, {"fixed_mz", 28}};
+  const struct {
+    const char* name;
+    std::uint32_t seed;
+  } fixed[] = {{"fixed_mx", 5}, {"fixed_px", 6}, {"fixed_pz", 1}, {"fixed_mz", 28}};
   for (const auto& f : fixed) {
     v.push_back(make(f.name, HeuristicId::fixed, 2.0e-2f, 1.0f));
     v.back().params.seed = f.seed;

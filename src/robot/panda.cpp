@@ -116,8 +116,8 @@ void validate_joints(const JointVector& q, const char* what) {
   if (!finite) {
     std::snprintf(buf, sizeof buf, ": joint %d (q%d) is not finite", i + 1, i + 1);
   } else {
-    std::snprintf(buf, sizeof buf, ": joint %d (q%d) = %.6g rad is outside the Panda's limits [%.4f, %.4f]", i + 1, i + 1,
-                  q[i], M::q_min[i], M::q_max[i]);
+    std::snprintf(buf, sizeof buf, ": joint %d (q%d) = %.6g rad is outside the Panda's limits [%.4f, %.4f]", i + 1, i + 1, q[i],
+                  M::q_min[i], M::q_max[i]);
   }
   throw Error(std::string(what) + buf);
 }
@@ -230,8 +230,7 @@ JointVector PandaArm::resolve(const JointVector& q, const Twist<double>& v, doub
   return out;
 }
 
-PandaState PandaArm::step(const PandaState& s, const Twist<double>& v, double dt, Twist<double>* achieved,
-                          bool* limited) const {
+PandaState PandaArm::step(const PandaState& s, const Twist<double>& v, double dt, Twist<double>* achieved, bool* limited) const {
   check_step(*this, s.q, v, dt);
   const Mat67 j = to_eigen(jacobian_from(frames_unchecked(s.q), true));
   const Vec7 dq = resolve_with(j, s.q, to_eigen(v), dt, damping, limited);
@@ -256,23 +255,23 @@ const std::vector<LinkSphere>& panda_collision_spheres() {
   // frame 4 from x = −0.0825), link 7 along +z of frame 7 to the flange at 0.107; the hand's
   // fingers open along its y axis.
   static const std::vector<LinkSphere> s = {
-      {0, {0.0f, 0.0f, 0.07f}, 0.075f},      {0, {-0.08f, 0.0f, 0.07f}, 0.065f},    // base
-      {1, {0.0f, 0.0f, -0.19f}, 0.07f},      {1, {0.0f, 0.0f, -0.11f}, 0.07f},      // column
-      {1, {0.0f, -0.07f, 0.0f}, 0.065f},     {1, {0.0f, -0.02f, 0.0f}, 0.065f},     // joint-2 housing
-      {2, {0.0f, 0.0f, 0.04f}, 0.065f},      {2, {0.0f, -0.09f, 0.0f}, 0.065f},     // upper arm
-      {2, {0.0f, -0.17f, 0.0f}, 0.065f},
-      {3, {0.0f, 0.0f, -0.10f}, 0.06f},      {3, {0.0f, 0.0f, -0.03f}, 0.06f},      // upper arm, elbow
-      {3, {0.08f, 0.05f, 0.0f}, 0.055f},     {3, {0.08f, 0.0f, 0.0f}, 0.055f},
-      {4, {0.0f, 0.0f, 0.0f}, 0.06f},        {4, {-0.06f, 0.03f, 0.0f}, 0.055f},    // elbow
-      {4, {-0.08f, 0.10f, 0.0f}, 0.055f},
-      {5, {0.0f, 0.0f, -0.27f}, 0.06f},      {5, {0.0f, 0.0f, -0.20f}, 0.055f},     // forearm
-      {5, {0.0f, 0.03f, -0.13f}, 0.05f},     {5, {0.0f, 0.02f, -0.06f}, 0.05f},
-      {6, {0.0f, 0.0f, 0.0f}, 0.06f},        {6, {0.07f, 0.0f, 0.0f}, 0.05f},       // wrist
-      {7, {0.0f, 0.0f, 0.06f}, 0.05f},       {7, {0.04f, 0.04f, 0.08f}, 0.03f},     // link 7, flange
-      {9, {0.0f, -0.07f, 0.035f}, 0.035f},   {9, {0.0f, -0.025f, 0.035f}, 0.035f},  // hand
-      {9, {0.0f, 0.025f, 0.035f}, 0.035f},   {9, {0.0f, 0.07f, 0.035f}, 0.035f},
-      {9, {0.0f, -0.04f, 0.08f}, 0.018f},    {9, {0.0f, 0.04f, 0.08f}, 0.018f},     // fingers
-      {9, {0.0f, -0.04f, 0.105f}, 0.015f},   {9, {0.0f, 0.04f, 0.105f}, 0.015f},
+      {0, {0.0f, 0.0f, 0.07f}, 0.075f},    {0, {-0.08f, 0.0f, 0.07f}, 0.065f},  // base
+      {1, {0.0f, 0.0f, -0.19f}, 0.07f},    {1, {0.0f, 0.0f, -0.11f}, 0.07f},  // column
+      {1, {0.0f, -0.07f, 0.0f}, 0.065f},   {1, {0.0f, -0.02f, 0.0f}, 0.065f},  // joint-2 housing
+      {2, {0.0f, 0.0f, 0.04f}, 0.065f},    {2, {0.0f, -0.09f, 0.0f}, 0.065f},  // upper arm
+      {2, {0.0f, -0.17f, 0.0f}, 0.065f},   {3, {0.0f, 0.0f, -0.10f}, 0.06f},
+      {3, {0.0f, 0.0f, -0.03f}, 0.06f},  // upper arm, elbow
+      {3, {0.08f, 0.05f, 0.0f}, 0.055f},   {3, {0.08f, 0.0f, 0.0f}, 0.055f},
+      {4, {0.0f, 0.0f, 0.0f}, 0.06f},      {4, {-0.06f, 0.03f, 0.0f}, 0.055f},  // elbow
+      {4, {-0.08f, 0.10f, 0.0f}, 0.055f},  {5, {0.0f, 0.0f, -0.27f}, 0.06f},
+      {5, {0.0f, 0.0f, -0.20f}, 0.055f},  // forearm
+      {5, {0.0f, 0.03f, -0.13f}, 0.05f},   {5, {0.0f, 0.02f, -0.06f}, 0.05f},
+      {6, {0.0f, 0.0f, 0.0f}, 0.06f},      {6, {0.07f, 0.0f, 0.0f}, 0.05f},  // wrist
+      {7, {0.0f, 0.0f, 0.06f}, 0.05f},     {7, {0.04f, 0.04f, 0.08f}, 0.03f},  // link 7, flange
+      {9, {0.0f, -0.07f, 0.035f}, 0.035f}, {9, {0.0f, -0.025f, 0.035f}, 0.035f},  // hand
+      {9, {0.0f, 0.025f, 0.035f}, 0.035f}, {9, {0.0f, 0.07f, 0.035f}, 0.035f},
+      {9, {0.0f, -0.04f, 0.08f}, 0.018f},  {9, {0.0f, 0.04f, 0.08f}, 0.018f},  // fingers
+      {9, {0.0f, -0.04f, 0.105f}, 0.015f}, {9, {0.0f, 0.04f, 0.105f}, 0.015f},
   };
   return s;
 }

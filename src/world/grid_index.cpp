@@ -28,8 +28,8 @@ GridShape grid_shape(const float lo[3], const float hi[3], std::size_t n, float 
   g.nx = dims[0];
   g.ny = dims[1];
   g.nz = dims[2];
-  const float extent = std::max({std::fabs(lo[0]), std::fabs(lo[1]), std::fabs(lo[2]), std::fabs(hi[0]),
-                                 std::fabs(hi[1]), std::fabs(hi[2])});
+  const float extent =
+      std::max({std::fabs(lo[0]), std::fabs(lo[1]), std::fabs(lo[2]), std::fabs(hi[0]), std::fabs(hi[1]), std::fabs(hi[2])});
   g.margin = 4e-7f * (extent + g.cell);
   return g;
 }
@@ -71,8 +71,9 @@ GridIndex::GridIndex(const SphereWorld& w, float cell_size) : n_(w.size()), r_ma
   std::vector<std::uint32_t> cell_of_sphere(n_);
   cell_start_.assign(ncells + 1, 0);
   for (std::size_t i = 0; i < n_; ++i) {
-    const std::size_t c = (static_cast<std::size_t>(cell_of(w.z()[i], origin_.z, nz_)) * ny_ +
-                           cell_of(w.y()[i], origin_.y, ny_)) * nx_ + cell_of(w.x()[i], origin_.x, nx_);
+    const std::size_t c =
+        (static_cast<std::size_t>(cell_of(w.z()[i], origin_.z, nz_)) * ny_ + cell_of(w.y()[i], origin_.y, ny_)) * nx_ +
+        cell_of(w.x()[i], origin_.x, nx_);
     cell_of_sphere[i] = static_cast<std::uint32_t>(c);
     ++cell_start_[c + 1];
   }

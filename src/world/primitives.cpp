@@ -29,7 +29,9 @@ void check_total(double n) {
 // Lattice points along one axis: n = max(1, round(extent / spacing)) cells centred on 0.
 int cells(float extent, float spacing) {
   const double n = std::floor(static_cast<double>(extent) / spacing + 0.5);
-  if (n > 1e5) throw Error("primitive too large for its lattice (" + std::to_string(extent) + " m at spacing " + std::to_string(spacing) + " m)");
+  if (n > 1e5)
+    throw Error("primitive too large for its lattice (" + std::to_string(extent) + " m at spacing " + std::to_string(spacing) +
+                " m)");
   return n < 1.0 ? 1 : static_cast<int>(n);
 }
 float offset(int i, int n, float spacing) { return (static_cast<float>(i) - 0.5f * static_cast<float>(n - 1)) * spacing; }

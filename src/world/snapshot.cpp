@@ -40,10 +40,9 @@ WorldSnapshot::WorldSnapshot(const SphereWorld& w, const SnapshotOptions& opt)
   if (has_nn_ && grid_.size() > 1) {
     // A finer grid for the search (cells about one sphere diameter), so that the first ring of
     // cells holds a lattice neighbour and few others; offsets are then mapped to grid_'s order.
-    SphereWorld sorted(std::vector<float>(grid_.x(), grid_.x() + grid_.size()),
-                       std::vector<float>(grid_.y(), grid_.y() + grid_.size()),
-                       std::vector<float>(grid_.z(), grid_.z() + grid_.size()),
-                       std::vector<float>(grid_.r(), grid_.r() + grid_.size()));
+    SphereWorld sorted(
+        std::vector<float>(grid_.x(), grid_.x() + grid_.size()), std::vector<float>(grid_.y(), grid_.y() + grid_.size()),
+        std::vector<float>(grid_.z(), grid_.z() + grid_.size()), std::vector<float>(grid_.r(), grid_.r() + grid_.size()));
     const GridIndex fine(sorted, std::max(2.02f * grid_.max_radius(), 1e-3f));
     std::vector<float> fx(fine.padded_size(), 0.0f), fy(fine.padded_size(), 0.0f), fz(fine.padded_size(), 0.0f);
     nearest_offsets(fine, fx, fy, fz);

@@ -29,8 +29,7 @@ SphereWorld::SphereWorld(std::vector<float> x, std::vector<float> y, std::vector
   bool ok = true;
   float r_max = 0.0f;
   for (std::size_t i = 0; i < n; ++i) {
-    ok &= (px[i] - px[i] == 0.0f) & (py[i] - py[i] == 0.0f) & (pz[i] - pz[i] == 0.0f) & (pr[i] - pr[i] == 0.0f) &
-          (pr[i] > 0.0f);
+    ok &= (px[i] - px[i] == 0.0f) & (py[i] - py[i] == 0.0f) & (pz[i] - pz[i] == 0.0f) & (pr[i] - pr[i] == 0.0f) & (pr[i] > 0.0f);
     r_max = std::max(r_max, pr[i]);
   }
   if (!ok)

@@ -56,7 +56,7 @@ TEST(Scenes, DistancesAreExact) {
   b.size = {2, 1, 0.5f};
   b.pose = Motorf(Rotor<float>::from_rotation_vector({0, 0, 1.5707963f}), {1, 0, 0});  // long axis along y
   s.add(b);
-  EXPECT_NEAR(distance_to_scene(s, 0, {1, 0, 0}), -0.25f, 1e-5f);   // centre: nearest face is z
+  EXPECT_NEAR(distance_to_scene(s, 0, {1, 0, 0}), -0.25f, 1e-5f);  // centre: nearest face is z
   EXPECT_NEAR(distance_to_scene(s, 0, {1, 1.5f, 0}), 0.5f, 1e-5f);  // beyond the end along y
   EXPECT_NEAR(distance_to_scene(s, 0, {2, 1.5f, 0}), std::hypot(0.5f, 0.5f), 1e-5f);  // edge
   Scene c;
@@ -95,7 +95,8 @@ TEST(SceneJson, RoundTripsAndNamesBadFields) {
   EXPECT_NE(err("{\"balls\": [{\"centre\": [0,0,0]}]}").find("balls[0] needs \"radius\""), std::string::npos);
   EXPECT_NE(err("{\"start\": {\"position\": [0, \"a\", 0]}}").find("start.position[1] must be a number"), std::string::npos);
   EXPECT_NE(err("{\"cylinders\": [{\"centre\": [0,0,0], \"radius\": 1, \"height\": 1, \"orientation\": [0,0,0,0]}]}")
-                .find("must not be zero"), std::string::npos);
+                .find("must not be zero"),
+            std::string::npos);
   EXPECT_NE(err("{\"robot\": \"arm\"}").find("robot must be"), std::string::npos);
   EXPECT_NE(err("{\"name\": 3}").find("name must be a string"), std::string::npos);
   // A size / r_O typo is caught when the scene is sampled, not by exhausting memory.

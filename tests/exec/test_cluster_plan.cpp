@@ -15,8 +15,8 @@
 
 namespace {
 using gmapp::exec::detail::balanced_plan;
-using gmapp::exec::detail::describe;
 using gmapp::exec::detail::ClusterSlots;
+using gmapp::exec::detail::describe;
 using gmapp::exec::detail::one_wave;
 using gmapp::exec::detail::RolloutConfig;
 using gmapp::exec::detail::RolloutTiming;
@@ -45,7 +45,7 @@ int sum(const std::vector<int>& v) { return std::accumulate(v.begin(), v.end(), 
 // them 0.33 m): clusters of 16 for the six, and the 24 blocks one wave leaves for the others.
 TEST(ClusterPlan, BenchmarkAgentsGetSixteenBlocksForTheLargeReach) {
   const std::vector<double> w = {volume(1.0), volume(0.33), volume(1.0), volume(0.3), volume(1.0), volume(0.3),
-                                 volume(1.0), volume(0.3), volume(1.0), volume(0.3), volume(1.0)};
+                                 volume(1.0), volume(0.3),  volume(1.0), volume(0.3), volume(1.0)};
   const std::vector<int> plan = balanced_plan(w, h100());
   EXPECT_EQ(plan, (std::vector<int>{16, 8, 16, 4, 16, 4, 16, 4, 16, 4, 16}));
   EXPECT_TRUE(one_wave(plan, h100()));
@@ -56,13 +56,13 @@ TEST(ClusterPlan, BenchmarkAgentsGetSixteenBlocksForTheLargeReach) {
 // those that ran in one are accepted.
 TEST(ClusterPlan, OneWaveCountsTheSlotsBigClustersLeave) {
   const ClusterSlots s = h100();
-  EXPECT_TRUE(one_wave({16, 4, 16, 4, 16, 4, 16, 4, 16, 4, 16}, s));   // 116 blocks
-  EXPECT_TRUE(one_wave({16, 2, 16, 2, 16, 2, 16, 2, 16, 2, 16}, s));   // 106
+  EXPECT_TRUE(one_wave({16, 4, 16, 4, 16, 4, 16, 4, 16, 4, 16}, s));  // 116 blocks
+  EXPECT_TRUE(one_wave({16, 2, 16, 2, 16, 2, 16, 2, 16, 2, 16}, s));  // 106
   EXPECT_FALSE(one_wave({16, 4, 16, 8, 16, 4, 16, 8, 16, 4, 16}, s));  // 124 blocks: 31 slots of 4
   EXPECT_FALSE(one_wave({16, 8, 16, 8, 16, 4, 16, 8, 16, 4, 16}, s));  // 128
   EXPECT_FALSE(one_wave({16, 8, 16, 8, 16, 8, 16, 8, 16, 8, 16}, s));  // 136 > 132 SMs
-  EXPECT_FALSE(one_wave(std::vector<int>(8, 16), s));                 // 8 clusters of 16, 7 slots
-  EXPECT_FALSE(one_wave(std::vector<int>(16, 8), s));                 // 16 clusters of 8, 15 slots
+  EXPECT_FALSE(one_wave(std::vector<int>(8, 16), s));  // 8 clusters of 16, 7 slots
+  EXPECT_FALSE(one_wave(std::vector<int>(16, 8), s));  // 16 clusters of 8, 15 slots
   EXPECT_TRUE(one_wave(std::vector<int>(15, 8), s));
   EXPECT_TRUE(one_wave(std::vector<int>(132, 1), s));
   EXPECT_FALSE(one_wave(std::vector<int>(133, 1), s));
@@ -73,8 +73,8 @@ TEST(ClusterPlan, EqualAgentsGetEqualBlocks) {
   struct Case {
     int agents, blocks;
   };
-  for (const Case c : {Case{1, 16}, Case{7, 16}, Case{8, 8}, Case{11, 8}, Case{15, 8}, Case{16, 4}, Case{33, 2}, Case{64, 2},
-                       Case{132, 1}}) {
+  for (const Case c :
+       {Case{1, 16}, Case{7, 16}, Case{8, 8}, Case{11, 8}, Case{15, 8}, Case{16, 4}, Case{33, 2}, Case{64, 2}, Case{132, 1}}) {
     const std::vector<int> plan = balanced_plan(std::vector<double>(static_cast<std::size_t>(c.agents), 1.0), h100());
     EXPECT_EQ(plan, std::vector<int>(static_cast<std::size_t>(c.agents), c.blocks)) << c.agents << " agents";
     EXPECT_TRUE(one_wave(plan, h100())) << c.agents << " agents";
@@ -165,8 +165,7 @@ TEST(TuneRollouts, MovesBlocksToTheSlowestAgentUntilTheLoopsAreEven) {
   std::vector<RolloutConfig> measured;
   auto measure = [&](const RolloutConfig& c) {
     ++calls;
-    for (const RolloutConfig& m : measured)
-      EXPECT_FALSE(m.blocks == c.blocks && m.skin == c.skin) << "measured twice";
+    for (const RolloutConfig& m : measured) EXPECT_FALSE(m.blocks == c.blocks && m.skin == c.skin) << "measured twice";
     measured.push_back(c);
     EXPECT_TRUE(one_wave(c.blocks, small_chip()));
     RolloutTiming t;

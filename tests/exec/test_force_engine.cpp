@@ -29,7 +29,6 @@ std::string describe(const Policy& p) {
   return s;
 }
 
-
 class Parity : public ::testing::TestWithParam<HeuristicId> {};
 
 // ‖f − f_ref‖ <= 1e-5 · Σ‖f_i‖ against cpu_scalar in double, for worlds of 1 to 100k spheres.
@@ -58,8 +57,7 @@ TEST_P(Parity, FloatBackendsAgreeWithTheDoubleReference) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(AllHeuristics, Parity,
-                         ::testing::ValuesIn(test::all_heuristics()),
+INSTANTIATE_TEST_SUITE_P(AllHeuristics, Parity, ::testing::ValuesIn(test::all_heuristics()),
                          [](const auto& info) { return std::string(heuristic_info(info.param).name); });
 
 // The grid visits every sphere brute force admits, and both count the same contributors.

@@ -54,7 +54,10 @@ TEST(RolloutOptions, EachBadFieldIsRefusedByName) {
       {"lead", [](RolloutOptions& o) { o.lead = 1.5f; }},
       {"blocks_per_agent", [](RolloutOptions& o) { o.blocks_per_agent = 32; }},
       {"blocks_per_agent", [](RolloutOptions& o) { o.blocks_per_agent = 3; }},
-      {"blocks_plan", [](RolloutOptions& o) { o.blocks_plan = {8, 8}; }},
+      {"blocks_plan",
+       [](RolloutOptions& o) {
+         o.blocks_plan = {8, 8};
+       }},
       {"blocks_plan[15]", [](RolloutOptions& o) { o.blocks_plan = std::vector<int>(16, 8), o.blocks_plan[15] = 3; }},
       {"exclude", [](RolloutOptions& o) { o.blocks_plan = std::vector<int>(16, 8), o.blocks_per_agent = 4; }},
       {"walk_ranks", [](RolloutOptions& o) { o.walk_ranks = 0x10000; }},
@@ -106,11 +109,11 @@ TEST(RolloutOptionsFromEnv, TheVariablesSetTheOptions) {
 }
 
 TEST(RolloutOptionsFromEnv, BadValuesAndUnknownVariablesAreRefusedByName) {
-  for (const auto& [var, value] : {std::pair{"GMAPP_CUDA_THREADS", "1024"}, std::pair{"GMAPP_CUDA_SKIN", "-1"},
-                                   std::pair{"GMAPP_CUDA_LEAD", "1.5"}, std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16x"},
-                                   std::pair{"GMAPP_CUDA_FAST", "yes"}, std::pair{"GMAPP_CUDA_WALK_RANKS", "0x10000"},
-                                   std::pair{"GMAPP_CUDA_BLOCKS_PLAN", "8,8,"}, std::pair{"GMAPP_CUDA_ABLATE", "1"},
-                                   std::pair{"GMAPP_CUDA_EXCHANGE", "pull"}}) {
+  for (const auto& [var, value] :
+       {std::pair{"GMAPP_CUDA_THREADS", "1024"}, std::pair{"GMAPP_CUDA_SKIN", "-1"}, std::pair{"GMAPP_CUDA_LEAD", "1.5"},
+        std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16x"}, std::pair{"GMAPP_CUDA_FAST", "yes"},
+        std::pair{"GMAPP_CUDA_WALK_RANKS", "0x10000"}, std::pair{"GMAPP_CUDA_BLOCKS_PLAN", "8,8,"},
+        std::pair{"GMAPP_CUDA_ABLATE", "1"}, std::pair{"GMAPP_CUDA_EXCHANGE", "pull"}}) {
     ScopedEnv e(var, value);
     Policy policy = cuda;
     try {

@@ -5,6 +5,5 @@
 
 #include "gmapp/exec/policy.hpp"
 
-#define GMAPP_NEED_GPU()                 \
-  if (!::gmapp::exec::cuda_available()) \
-  GTEST_SKIP() << "no CUDA device: " << ::gmapp::exec::cuda_unavailable_reason()
+#define GMAPP_NEED_GPU() \
+  if (!::gmapp::exec::cuda_available()) GTEST_SKIP() << "no CUDA device: " << ::gmapp::exec::cuda_unavailable_reason()

@@ -122,16 +122,18 @@ void check_rollouts(const RolloutCase& scene, const std::vector<planner::AgentCo
             gpu_engine.set_world(snap);
             const Vec3<float> fc = f.wrench.force, fe = exact.reduce_one(q).wrench.force,
                               fg = gpu_engine.reduce_one(q).wrench.force;
-            const planner::AgentState next = planner::step_point_mass(agents[a], sk, scene.goal, exact.reduce_one(q).wrench, ps.dt);
+            const planner::AgentState next =
+                planner::step_point_mass(agents[a], sk, scene.goal, exact.reduce_one(q).wrench, ps.dt);
             const Vec3<float> dv = rg.twists[at + 1].linear - next.twist.linear;
-            std::printf("[ rollout diag ] p (%.9g %.9g %.9g) v (%.9g %.9g %.9g) |v| %.3g\n"
-                        "  f_cpu (%.7g %.7g %.7g) f_exact (%.7g %.7g %.7g) f_cuda_grid (%.7g %.7g %.7g) sum|f_i| %.4g contributing %d\n"
-                        "  next v gpu-exact (%.3g %.3g %.3g) -> implied force gap %.4g N; next p gap %.3g m\n",
-                        sk.pose.translation.x, sk.pose.translation.y, sk.pose.translation.z, sk.twist.linear.x,
-                        sk.twist.linear.y, sk.twist.linear.z, double(norm(sk.twist.linear)), fc.x, fc.y, fc.z, fe.x, fe.y,
-                        fe.z, fg.x, fg.y, fg.z, test::magnitude_sum(q, *snap), int(f.contributing), dv.x, dv.y, dv.z,
-                        double(norm(dv)) * agents[a].inertia.mass / ps.dt,
-                        double(norm(next.pose.translation - rg.poses[at + 1].translation)));
+            std::printf(
+                "[ rollout diag ] p (%.9g %.9g %.9g) v (%.9g %.9g %.9g) |v| %.3g\n"
+                "  f_cpu (%.7g %.7g %.7g) f_exact (%.7g %.7g %.7g) f_cuda_grid (%.7g %.7g %.7g) sum|f_i| %.4g contributing %d\n"
+                "  next v gpu-exact (%.3g %.3g %.3g) -> implied force gap %.4g N; next p gap %.3g m\n",
+                sk.pose.translation.x, sk.pose.translation.y, sk.pose.translation.z, sk.twist.linear.x, sk.twist.linear.y,
+                sk.twist.linear.z, double(norm(sk.twist.linear)), fc.x, fc.y, fc.z, fe.x, fe.y, fe.z, fg.x, fg.y, fg.z,
+                test::magnitude_sum(q, *snap), int(f.contributing), dv.x, dv.y, dv.z,
+                double(norm(dv)) * agents[a].inertia.mass / ps.dt,
+                double(norm(next.pose.translation - rg.poses[at + 1].translation)));
             for (float scale : {1e-6f, 1e-5f, 1e-4f}) {
               double jmp = 0;
               for (int ax = 0; ax < 3; ++ax)
@@ -169,10 +171,11 @@ void check_rollouts(const RolloutCase& scene, const std::vector<planner::AgentCo
       EXPECT_LE(gap, 1e-4) << scene_name << " agent " << a << " " << agents[a].name;
       EXPECT_NEAR(rc.costs[a].total, rg.costs[a].total, 1e-3) << scene_name << " agent " << a;
     }
-    std::printf("[ rollout ] %-9s agent %2d %-20s step %.2g m, clearance %.2g m | gpu-cpu %.3g m (first > 1e-6 at %d), "
-                "cpu under 1e-7 m start change %.3g m%s\n",
-                scene_name, a, agents[a].name.c_str(), step_gap, clear_gap, gap, first, spread,
-                well ? "" : "  (ill-conditioned: path not compared)");
+    std::printf(
+        "[ rollout ] %-9s agent %2d %-20s step %.2g m, clearance %.2g m | gpu-cpu %.3g m (first > 1e-6 at %d), "
+        "cpu under 1e-7 m start change %.3g m%s\n",
+        scene_name, a, agents[a].name.c_str(), step_gap, clear_gap, gap, first, spread,
+        well ? "" : "  (ill-conditioned: path not compared)");
   }
 }
 
@@ -182,7 +185,6 @@ void check_scene(const char* scene_name, const std::vector<planner::AgentConfig>
   check_rollouts({scene_name, world::make_snapshot(eval::sample_scene(scene, 0.0f)), scene.start, scene.goal}, agents,
                  conditioned, gpu_policy, gpu);
 }
-
 
 void check_every_scene(const Policy& policy, const char* label, const RolloutOptions& gpu) {
   switch_steps = steps_checked = 0;
@@ -196,7 +198,6 @@ void check_every_scene(const Policy& policy, const char* label, const RolloutOpt
   EXPECT_GE(well, 10) << label << "too few well-conditioned rollouts: the whole-trajectory check says little";
   EXPECT_LE(switch_steps * 200, steps_checked) << label << "more than 0.5% of the steps sit at a force switch";
 }
-
 
 planner::Rollouts gpu_rollouts_with(const KernelShape& k, const std::vector<planner::AgentConfig>& agents,
                                     const char* scene_name) {

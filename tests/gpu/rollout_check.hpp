@@ -58,6 +58,7 @@ struct KernelShape {
   std::vector<int> plan = {};  ///< blocks_plan (with blocks 0)
 };
 /// The GPU planner's rollouts in a built-in scene with that shape, from a turned, moving start.
-planner::Rollouts gpu_rollouts_with(const KernelShape& k, const std::vector<planner::AgentConfig>& agents, const char* scene_name);
+planner::Rollouts gpu_rollouts_with(const KernelShape& k, const std::vector<planner::AgentConfig>& agents,
+                                    const char* scene_name);
 
 }  // namespace gmapp::exec::test_gpu

@@ -26,7 +26,6 @@ namespace {
 
 const Policy kGpuPolicies[] = {cuda_alg1, cuda_brute, cuda_grid, cuda};
 
-
 TEST(Gpu, DeviceIsFound) {
   GMAPP_NEED_GPU();
   EXPECT_TRUE(cuda_unavailable_reason().empty());
@@ -45,8 +44,8 @@ TEST_P(GpuParity, EveryPathAgreesWithTheDoubleReference) {
   const std::size_t cap = cap_env ? std::strtoull(cap_env, nullptr, 10) : 1000000u;
   for (std::size_t n : {0u, 1u, 33u, 1000u, 4097u, 100003u, 1000000u}) {
     if (n > cap) continue;
-    const auto snap = world::make_snapshot(
-        test::random_world(n, static_cast<std::uint32_t>(n) * 13 + 5, n >= 1000000 ? 6.0f : 2.0f));
+    const auto snap =
+        world::make_snapshot(test::random_world(n, static_cast<std::uint32_t>(n) * 13 + 5, n >= 1000000 ? 6.0f : 2.0f));
     const std::size_t nq = n >= 1000000 ? 3 : 12;
     const std::vector<AgentQuery> qs = test::random_queries(h, nq, static_cast<std::uint32_t>(n) + 900);
     ForceEngine ref(cpu_scalar_double);
@@ -63,13 +62,13 @@ TEST_P(GpuParity, EveryPathAgreesWithTheDoubleReference) {
       e.set_world(snap);
       std::vector<ForceResult> got(nq);
       e.reduce(qs, got);
-      test::expect_parity(qs, got, want, *snap, std::string(to_string(p.backend)) + " " + heuristic_info(h).name + " n=" + std::to_string(n));
+      test::expect_parity(qs, got, want, *snap,
+                          std::string(to_string(p.backend)) + " " + heuristic_info(h).name + " n=" + std::to_string(n));
     }
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(AllHeuristics, GpuParity,
-                         ::testing::ValuesIn(test::all_heuristics()),
+INSTANTIATE_TEST_SUITE_P(AllHeuristics, GpuParity, ::testing::ValuesIn(test::all_heuristics()),
                          [](const auto& info) { return std::string(heuristic_info(info.param).name); });
 
 TEST(Gpu, MixedBatchEqualsSingleQueriesAndWorldsSwitch) {

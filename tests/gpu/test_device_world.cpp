@@ -42,7 +42,7 @@ TEST(DeviceSnapshot, EqualsTheHostSnapshotBitForBit) {
   worlds.push_back({"one sphere", one});
   SphereWorld two = one;
   two.add(-0.0f, 0.0f, 0.0f, 0.02f);  // -0: the host's sort compares floats
-  two.add(0.0f, 0.0f, 0.0f, 0.02f);   // a duplicate centre
+  two.add(0.0f, 0.0f, 0.0f, 0.02f);  // a duplicate centre
   worlds.push_back({"duplicates and -0", two});
   SphereWorld zeros;  // +0 before -0: the lower corner is -0 or +0 depending on the order
   zeros.add(0.0f, 0.0f, 0.0f, 0.02f);
@@ -84,7 +84,8 @@ TEST(DeviceSnapshot, PlannerReadsItAsTheHostSnapshot) {
     const planner::PlanResult b = gpu.plan(s, scene.goal);
     ASSERT_EQ(a.rollouts.poses.size(), b.rollouts.poses.size());
     EXPECT_EQ(std::memcmp(a.rollouts.poses.data(), b.rollouts.poses.data(), a.rollouts.poses.size() * sizeof(Motorf)), 0) << name;
-    EXPECT_EQ(std::memcmp(a.rollouts.clearance.data(), b.rollouts.clearance.data(), a.rollouts.clearance.size() * sizeof(float)), 0)
+    EXPECT_EQ(std::memcmp(a.rollouts.clearance.data(), b.rollouts.clearance.data(), a.rollouts.clearance.size() * sizeof(float)),
+              0)
         << name;
     EXPECT_EQ(a.best, b.best) << name;
     gpu.set_world(make_snapshot(w));  // and back to a host world

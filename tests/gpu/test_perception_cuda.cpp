@@ -55,8 +55,8 @@ void expect_same(const PipelineResult& a, const PipelineResult& b, const std::ve
 }
 
 // Runs frames through a CPU and a CUDA pipeline of the same settings and compares them.
-void compare(PipelineSettings s, const world::SphereWorld* robot, const std::vector<SensorFrame>& frames,
-             const std::string& what, std::uint64_t* spheres = nullptr) {
+void compare(PipelineSettings s, const world::SphereWorld* robot, const std::vector<SensorFrame>& frames, const std::string& what,
+             std::uint64_t* spheres = nullptr) {
   s.device = PipelineDevice::cpu;
   Pipeline cpu(s);
   s.device = PipelineDevice::cuda;
@@ -67,12 +67,13 @@ void compare(PipelineSettings s, const world::SphereWorld* robot, const std::vec
   }
   const PipelineResult a = cpu.run(frames), b = gpu.run(frames);
   expect_same(a, b, cpu.last_keys(), gpu.last_keys(), what);
-  std::printf("[ cuda perception ] %-34s points %llu invalid %llu cropped %llu self %llu voxels %llu spheres %llu | "
-              "cpu %.2f ms, cuda %.3f ms\n",
-              what.c_str(), static_cast<unsigned long long>(b.counts.points_in), static_cast<unsigned long long>(b.counts.invalid),
-              static_cast<unsigned long long>(b.counts.cropped), static_cast<unsigned long long>(b.counts.self_filtered),
-              static_cast<unsigned long long>(b.counts.voxels), static_cast<unsigned long long>(b.counts.spheres), a.timings.total,
-              b.timings.total);
+  std::printf(
+      "[ cuda perception ] %-34s points %llu invalid %llu cropped %llu self %llu voxels %llu spheres %llu | "
+      "cpu %.2f ms, cuda %.3f ms\n",
+      what.c_str(), static_cast<unsigned long long>(b.counts.points_in), static_cast<unsigned long long>(b.counts.invalid),
+      static_cast<unsigned long long>(b.counts.cropped), static_cast<unsigned long long>(b.counts.self_filtered),
+      static_cast<unsigned long long>(b.counts.voxels), static_cast<unsigned long long>(b.counts.spheres), a.timings.total,
+      b.timings.total);
   if (spheres) *spheres = b.counts.spheres;
 }
 

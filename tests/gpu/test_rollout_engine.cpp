@@ -26,9 +26,9 @@ namespace {
 TEST(Gpu, RolloutRotorsAreTheCpuPlannersBitForBit) {
   GMAPP_NEED_GPU();
   std::vector<planner::AgentConfig> classes = planner::multi_ensemble();  // all of one class
-  classes[3].gains.k_ang *= 1.5f;                                          // a second class
-  classes[7].inertia.rot_inertia *= 2.0f;                                  // a third
-  classes[12].inertia.rot_inertia *= 2.0f;                                 // the third again
+  classes[3].gains.k_ang *= 1.5f;  // a second class
+  classes[7].inertia.rot_inertia *= 2.0f;  // a third
+  classes[12].inertia.rot_inertia *= 2.0f;  // the third again
   for (const char* name : {"trap", "complex"}) {
     for (const bool three : {true, false}) {
       const std::vector<planner::AgentConfig> ens = three ? classes : planner::multi_ensemble();
@@ -131,7 +131,8 @@ TEST(Gpu, RolloutOutputsCopiedOrWrittenInPlaceAreTheSameBitsAndHalvesAreReused) 
       gpu.set_world(w);
       for (int i = 0; i < kCycles; ++i) {
         planner::AgentState s;
-        s.pose = Motorf(Rotor<float>::from_rotation_vector({0.3f, -0.2f, 0.9f}), scene.start.translation + Vec3<float>(0.01f * i, 0.0f, 0.0f));
+        s.pose = Motorf(Rotor<float>::from_rotation_vector({0.3f, -0.2f, 0.9f}),
+                        scene.start.translation + Vec3<float>(0.01f * i, 0.0f, 0.0f));
         s.twist = Twist<float>({0.0f, 0.0f, 0.1f}, {0.1f + 0.05f * i, 0.3f, 0.0f});
         out.push_back(gpu.plan(s, scene.goal).rollouts);
       }
@@ -149,10 +150,13 @@ TEST(Gpu, RolloutOutputsCopiedOrWrittenInPlaceAreTheSameBitsAndHalvesAreReused) 
     ASSERT_EQ(a.poses.size(), b.poses.size());
     ASSERT_FALSE(a.poses.empty());
     EXPECT_EQ(std::memcmp(a.poses.data(), b.poses.data(), a.poses.size() * sizeof(Motorf)), 0) << "cycle " << i << ": poses";
-    EXPECT_EQ(std::memcmp(a.twists.data(), b.twists.data(), a.twists.size() * sizeof(Twist<float>)), 0) << "cycle " << i << ": twists";
-    EXPECT_EQ(std::memcmp(a.clearance.data(), b.clearance.data(), a.clearance.size() * sizeof(float)), 0) << "cycle " << i << ": clearances";
+    EXPECT_EQ(std::memcmp(a.twists.data(), b.twists.data(), a.twists.size() * sizeof(Twist<float>)), 0)
+        << "cycle " << i << ": twists";
+    EXPECT_EQ(std::memcmp(a.clearance.data(), b.clearance.data(), a.clearance.size() * sizeof(float)), 0)
+        << "cycle " << i << ": clearances";
     ASSERT_EQ(a.costs.size(), b.costs.size());
-    for (std::size_t j = 0; j < a.costs.size(); ++j) EXPECT_EQ(a.costs[j].total, b.costs[j].total) << "cycle " << i << ", agent " << j;
+    for (std::size_t j = 0; j < a.costs.size(); ++j)
+      EXPECT_EQ(a.costs[j].total, b.costs[j].total) << "cycle " << i << ", agent " << j;
   }
   // The cycles differ (another start translation and linear velocity), the rollouts with them.
   EXPECT_NE(std::memcmp(in_place[0].poses.data(), in_place[1].poses.data(), in_place[0].poses.size() * sizeof(Motorf)), 0);

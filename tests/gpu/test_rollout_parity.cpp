@@ -54,13 +54,15 @@ TEST_P(GpuSmallWorld, RolloutInASmallWorldStepsLikeTheCpu) {
   ASSERT_EQ(agents.size(), 4u);
   switch_steps = steps_checked = 0;
   std::vector<int> conditioned(kHeuristicCount, 0);
-  check_rollouts({"small wall", snap, Motorf::from_translation({0.05f, 0.0f, 0.02f}), Motorf::from_translation({0.0f, 1.0f, 0.0f}), 40},
-                 agents, conditioned, cuda, GetParam().options);
+  check_rollouts(
+      {"small wall", snap, Motorf::from_translation({0.05f, 0.0f, 0.02f}), Motorf::from_translation({0.0f, 1.0f, 0.0f}), 40},
+      agents, conditioned, cuda, GetParam().options);
   EXPECT_EQ(steps_checked, 4 * 39);
 }
 
 INSTANTIATE_TEST_SUITE_P(Shapes, GpuSmallWorld,
-                         ::testing::Values(SmallWorldShape{"planned", {}}, SmallWorldShape{"one_block", small_world_options(1, 0, {})},
+                         ::testing::Values(SmallWorldShape{"planned", {}},
+                                           SmallWorldShape{"one_block", small_world_options(1, 0, {})},
                                            SmallWorldShape{"walking_ranks", small_world_options(0, 0x5555, {})},
                                            SmallWorldShape{"mixed_plan", small_world_options(0, 0, {16, 8, 4, 2})}),
                          [](const auto& info) { return std::string(info.param.name); });
@@ -164,8 +166,8 @@ TEST(Gpu, RolloutBlocksMixingListsAndGridWalksCountEverySphereOnce) {
         const planner::Rollouts lists = gpu_rollouts_with({blocks, threads, false, 0u}, agents, scene);
         for (unsigned walk : {0x5555u, 0xffffu}) {
           const planner::Rollouts mixed = gpu_rollouts_with({blocks, threads, false, walk}, agents, scene);
-          const std::string what = std::string(scene) + ", blocks " + std::to_string(blocks) + ", threads " + std::to_string(threads) +
-                                   ", walking ranks " + std::to_string(walk);
+          const std::string what = std::string(scene) + ", blocks " + std::to_string(blocks) + ", threads " +
+                                   std::to_string(threads) + ", walking ranks " + std::to_string(walk);
           ASSERT_EQ(mixed.poses.size(), lists.poses.size()) << what;
           std::size_t differ = 0;
           for (std::size_t i = 0; i < lists.poses.size(); ++i)
@@ -210,9 +212,11 @@ TEST(Gpu, RolloutAgentsOfMixedClusterSizesStepLikeTheCpu) {
       }
     // Another cluster size partitions an agent's spheres differently, so its float sums round
     // differently somewhere: were the plan not applied, nothing would differ.
-    EXPECT_GT(odd_differ, 0u) << scene << ": the agents given other cluster sizes are the uniform plan's bits (plan not applied?)";
+    EXPECT_GT(odd_differ, 0u) << scene
+                              << ": the agents given other cluster sizes are the uniform plan's bits (plan not applied?)";
     for (std::size_t a = 0; a < agents.size(); ++a)
-      moved += norm(m.pose(static_cast<int>(a), static_cast<int>(steps) - 1).translation - m.pose(static_cast<int>(a), 0).translation) > 1e-3f;
+      moved += norm(m.pose(static_cast<int>(a), static_cast<int>(steps) - 1).translation -
+                    m.pose(static_cast<int>(a), 0).translation) > 1e-3f;
     EXPECT_EQ(differ, 0u) << scene << ": samples of the 8-block agents that differ from the uniform plan's";
     EXPECT_EQ(moved, agents.size()) << scene << ": agents that did not move";
   }

@@ -289,8 +289,7 @@ TEST(FixedCurrent, OneRotationDirectionPerAgentInFrontOfAWall) {
     EXPECT_LT(norm(force(s, q).wrench.force), 0.25f * norm(f)) << "seed " << seed;
   }
   // u is the same for every obstacle and differs between seeds.
-  EXPECT_GT(norm(heuristics::FixedCurrent::agent_vector<float>(1u) - heuristics::FixedCurrent::agent_vector<float>(5u)),
-            0.5f);
+  EXPECT_GT(norm(heuristics::FixedCurrent::agent_vector<float>(1u) - heuristics::FixedCurrent::agent_vector<float>(5u)), 0.5f);
   EXPECT_NEAR(norm(heuristics::FixedCurrent::agent_vector<float>(6u)), 1.0f, 1e-6f);
 }
 
@@ -300,7 +299,7 @@ TEST_P(Degenerate, InputsStayFinite) {
   const HeuristicId h = GetParam();
   world::SphereWorld w;
   w.add(0, 0, 0, 0.05f);
-  w.add(0, 0, 0, 0.05f);      // coincident spheres
+  w.add(0, 0, 0, 0.05f);  // coincident spheres
   w.add(0.3f, 0, 0, 0.02f);
   const auto s = world::make_snapshot(w);
   const auto empty = world::make_snapshot(world::SphereWorld());
@@ -325,8 +324,7 @@ TEST_P(Degenerate, InputsStayFinite) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(AllHeuristics, Degenerate,
-                         ::testing::ValuesIn(test::all_heuristics()),
+INSTANTIATE_TEST_SUITE_P(AllHeuristics, Degenerate, ::testing::ValuesIn(test::all_heuristics()),
                          [](const auto& info) { return std::string(heuristic_info(info.param).name); });
 
 TEST(ForceClip, LimitsTheSummedMagnitude) {
@@ -362,7 +360,8 @@ TEST(ForceClip, CannotScaleOnlyWhereTheDoubleClipLeavesTheBits) {
     const float scale = std::ldexp(1.0f, static_cast<int>(uniform() * 276.0f) - 149);  // 2^-149 .. 2^126
     const float x = (uniform() - 0.5f) * scale, y = (uniform() - 0.5f) * scale, z = (uniform() - 0.5f) * scale;
     const float mag = std::sqrt(static_cast<float>(double(x) * x + double(y) * y + double(z) * z));
-    const float f_max = i % 2 == 0 ? std::ldexp(1.0f + uniform(), static_cast<int>(uniform() * 130.0f) - 60) : mag * (0.9f + 0.2f * uniform());
+    const float f_max =
+        i % 2 == 0 ? std::ldexp(1.0f + uniform(), static_cast<int>(uniform() * 130.0f) - 60) : mag * (0.9f + 0.2f * uniform());
     const bool same = leaves_bits(x, y, z, f_max);
     if (clip_cannot_scale(x, y, z, f_max)) {
       ++skipped;
@@ -372,21 +371,21 @@ TEST(ForceClip, CannotScaleOnlyWhereTheDoubleClipLeavesTheBits) {
     clipped += same ? 0 : 1;
   }
   EXPECT_GT(skipped, 100000);  // the shortcut is taken
-  EXPECT_GT(clipped, 50000);   // and the clip happens where it must
+  EXPECT_GT(clipped, 50000);  // and the clip happens where it must
   EXPECT_GT(near_margin, 100);  // close to the margin's edge, too
   // At the edge of the margin: |f| = 5·2^e against f_max a little above, skipped only below 0.98 f_max².
   for (int e : {-40, -3, 0, 7, 50}) {
     const float x = std::ldexp(3.0f, e), y = std::ldexp(4.0f, e), mag = std::ldexp(5.0f, e);
-    EXPECT_FALSE(clip_cannot_scale(x, y, 0.0f, mag)) << e;                // |f| = f_max: the double path
-    EXPECT_FALSE(clip_cannot_scale(x, y, 0.0f, mag * 1.005f)) << e;       // within 1 % of f_max²
-    EXPECT_TRUE(clip_cannot_scale(x, y, 0.0f, mag * 1.02f)) << e;         // 4 % below f_max²
+    EXPECT_FALSE(clip_cannot_scale(x, y, 0.0f, mag)) << e;  // |f| = f_max: the double path
+    EXPECT_FALSE(clip_cannot_scale(x, y, 0.0f, mag * 1.005f)) << e;  // within 1 % of f_max²
+    EXPECT_TRUE(clip_cannot_scale(x, y, 0.0f, mag * 1.02f)) << e;  // 4 % below f_max²
     EXPECT_TRUE(leaves_bits(x, y, 0.0f, mag * 1.02f)) << e;
   }
-  EXPECT_TRUE(clip_cannot_scale(1.0f, 2.0f, 3.0f, 0.0f));   // no clip
+  EXPECT_TRUE(clip_cannot_scale(1.0f, 2.0f, 3.0f, 0.0f));  // no clip
   EXPECT_FALSE(clip_cannot_scale(0.0f, 0.0f, 0.0f, 1e-16f));  // f_max below the range: the double path decides
-  EXPECT_FALSE(clip_cannot_scale(1.0f, 0.0f, 0.0f, 1e19f));   // above it, likewise
+  EXPECT_FALSE(clip_cannot_scale(1.0f, 0.0f, 0.0f, 1e19f));  // above it, likewise
   const float inf = std::numeric_limits<float>::infinity(), nan = std::numeric_limits<float>::quiet_NaN();
-  EXPECT_FALSE(clip_cannot_scale(inf, 0.0f, 0.0f, 1.0f));     // overflowed: the double path decides
+  EXPECT_FALSE(clip_cannot_scale(inf, 0.0f, 0.0f, 1.0f));  // overflowed: the double path decides
   EXPECT_FALSE(clip_cannot_scale(nan, 0.0f, 0.0f, 1.0f));
   EXPECT_FALSE(clip_cannot_scale(3e19f, 0.0f, 0.0f, 1e18f));  // the float square overflows: not "certainly below"
 }

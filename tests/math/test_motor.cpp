@@ -30,13 +30,14 @@ class MotorTest : public ::testing::Test {
   Vec3<T> vec(T s) { return {uni(-s, s), uni(-s, s), uni(-s, s)}; }
   Vec3<T> unit() {
     Vec3<T> v;
-    do v = vec(1); while (norm(v) < T(0.1));
+    do v = vec(1);
+    while (norm(v) < T(0.1));
     return v * (T(1) / norm(v));
   }
   // Random motors, with rotation angles spread over [0, 2π] and the edge cases near 0, π and 2π.
   Motor<T> motor(int i) {
-    const T edge[] = {T(0), T(1e-7), T(1e-3), Rotor<T>::kPi - T(1e-3), Rotor<T>::kPi, Rotor<T>::kPi + T(1e-3),
-                      T(2) * Rotor<T>::kPi - T(1e-2)};
+    const T edge[] = {
+        T(0), T(1e-7), T(1e-3), Rotor<T>::kPi - T(1e-3), Rotor<T>::kPi, Rotor<T>::kPi + T(1e-3), T(2) * Rotor<T>::kPi - T(1e-2)};
     const T angle = i < 7 ? edge[i] : uni(0, T(2) * Rotor<T>::kPi);
     return Motor<T>(Rotor<T>::from_rotation_vector(unit() * angle), vec(2));
   }

@@ -83,10 +83,10 @@ struct Camera {
 };
 
 struct RenderNoise {
-  float sigma0 = 0.0005f;   ///< depth noise σ = sigma0 + sigma2·z², m
+  float sigma0 = 0.0005f;  ///< depth noise σ = sigma0 + sigma2·z², m
   float sigma2 = 0.001f;
-  float dropout = 0.03f;    ///< fraction of pixels with no measurement
-  float max_range = 6.0f;   ///< m
+  float dropout = 0.03f;  ///< fraction of pixels with no measurement
+  float max_range = 6.0f;  ///< m
 };
 
 /// Depth image (raw = round(z / scale), 0 = no measurement) of the scene seen by the camera.
@@ -116,7 +116,8 @@ inline bool visible(const SyntheticScene& s, const Camera& cam, const Vec3<float
   const Vec3<float> pc = cam.pose.inverse().act(p);
   if (pc.z <= 0.05f) return false;
   const float u = cam.k.fx * pc.x / pc.z + cam.k.cx, v = cam.k.fy * pc.y / pc.z + cam.k.cy;
-  if (u < -0.5f || v < -0.5f || u > static_cast<float>(cam.width) - 0.5f || v > static_cast<float>(cam.height) - 0.5f) return false;
+  if (u < -0.5f || v < -0.5f || u > static_cast<float>(cam.width) - 0.5f || v > static_cast<float>(cam.height) - 0.5f)
+    return false;
   const Vec3<float> d = (p - cam.pose.translation) * (1.0f / pc.z);  // camera-z component 1
   return s.cast(cam.pose.translation, d) >= pc.z - 1e-4f;
 }
@@ -145,7 +146,7 @@ inline std::vector<Vec3<float>> surface_samples(const AABB& b, float step) {
 constexpr std::size_t kFirstObject = 5;
 inline SyntheticScene table_scene() {
   SyntheticScene s;
-  s.boxes.push_back({{0.25f, -0.6f, -0.05f}, {1.05f, 0.6f, 0.0f}});     // table
+  s.boxes.push_back({{0.25f, -0.6f, -0.05f}, {1.05f, 0.6f, 0.0f}});  // table
   // the room: floor 0.75 m below the table top, walls behind the robot and to the sides
   s.boxes.push_back({{-3.0f, -3.0f, -0.80f}, {3.0f, 3.0f, -0.75f}});
   s.boxes.push_back({{-1.55f, -3.0f, -0.80f}, {-1.50f, 3.0f, 2.5f}});

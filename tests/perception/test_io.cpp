@@ -44,13 +44,13 @@ std::optional<std::string> data_file(const std::string& rel, std::string& why) {
   }
   return p.string();
 }
-#define GMAPP_DATA(var, rel)                        \
-  std::string var;                                  \
-  {                                                 \
-    std::string why_;                               \
-    const auto p_ = data_file(rel, why_);           \
-    if (!p_) GTEST_SKIP() << why_;                  \
-    var = *p_;                                      \
+#define GMAPP_DATA(var, rel)              \
+  std::string var;                        \
+  {                                       \
+    std::string why_;                     \
+    const auto p_ = data_file(rel, why_); \
+    if (!p_) GTEST_SKIP() << why_;        \
+    var = *p_;                            \
   }
 
 /// A fresh temporary folder, removed at the end of the test.
@@ -110,11 +110,11 @@ std::string error_of(const std::function<void()>& f) {
   }
   return "";
 }
-#define EXPECT_IO_ERROR(call, file, words)                                                    \
-  do {                                                                                        \
-    const std::string m_ = error_of([&] { (void)(call); });                                   \
-    EXPECT_FALSE(m_.empty()) << "no error for " << (file);                                   \
-    EXPECT_NE(m_.find(file), std::string::npos) << "message does not name the file: " << m_; \
+#define EXPECT_IO_ERROR(call, file, words)                                                         \
+  do {                                                                                             \
+    const std::string m_ = error_of([&] { (void)(call); });                                        \
+    EXPECT_FALSE(m_.empty()) << "no error for " << (file);                                         \
+    EXPECT_NE(m_.find(file), std::string::npos) << "message does not name the file: " << m_;       \
     EXPECT_NE(m_.find(words), std::string::npos) << "message lacks \"" << (words) << "\": " << m_; \
   } while (0)
 
@@ -150,8 +150,7 @@ Stats stats(const PointCloud& c) {
 }
 
 /// Counts and ranges as the data READMEs state them (rounded there, hence tol).
-void expect_cloud(const PointCloud& c, std::size_t n, std::size_t nan, const float (&lo)[3], const float (&hi)[3],
-                  float tol) {
+void expect_cloud(const PointCloud& c, std::size_t n, std::size_t nan, const float (&lo)[3], const float (&hi)[3], float tol) {
   const Stats s = stats(c);
   EXPECT_EQ(s.n, n);
   EXPECT_EQ(c.y.size(), n);
@@ -159,8 +158,10 @@ void expect_cloud(const PointCloud& c, std::size_t n, std::size_t nan, const flo
   EXPECT_EQ(s.nan, nan);
   EXPECT_EQ(s.nonfinite, nan);
   for (int k = 0; k < 3; ++k) {
-    EXPECT_NEAR(s.lo[k], lo[k], tol) << "min of " << "xyz"[k];
-    EXPECT_NEAR(s.hi[k], hi[k], tol) << "max of " << "xyz"[k];
+    EXPECT_NEAR(s.lo[k], lo[k], tol) << "min of "
+                                     << "xyz"[k];
+    EXPECT_NEAR(s.hi[k], hi[k], tol) << "max of "
+                                     << "xyz"[k];
   }
 }
 
@@ -329,8 +330,8 @@ void expect_reproduces(const std::string& tiff, const std::string& pcd) {
   EXPECT_EQ(nan_mismatch, 0u);
   EXPECT_EQ(nan, b.size() - depth_stats(d).valid);
   EXPECT_LE(worst, 1e-6) << "max |depth→cloud − PCD| = " << worst << " m";
-  std::printf("  %s: max |back_project - pcd| = %.3g m over %zu points, %zu NaN\n",
-              fs::path(tiff).filename().c_str(), worst, b.size(), nan);
+  std::printf("  %s: max |back_project - pcd| = %.3g m over %zu points, %zu NaN\n", fs::path(tiff).filename().c_str(), worst,
+              b.size(), nan);
 }
 
 TEST(DepthCloud, ReproducesBothPclPairs) {
@@ -498,11 +499,13 @@ TEST(PcdRead, BinaryCompressedFieldsOneAfterAnother) {
 
 TEST(PcdRead, ReadCloudByExtension) {
   TempDir dir;
-  const std::string body = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\n"
-                           "POINTS 1\nDATA ascii\n1 2 3\n";
+  const std::string body =
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\n"
+      "POINTS 1\nDATA ascii\n1 2 3\n";
   EXPECT_EQ(read_cloud(dir.write("UP.PCD", body)).size(), 1u);
-  EXPECT_EQ(read_cloud(dir.write("v.Ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
-                                          "property float y\nproperty float z\nend_header\n1 2 3\n"))
+  EXPECT_EQ(read_cloud(dir.write("v.Ply",
+                                 "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
+                                 "property float y\nproperty float z\nend_header\n1 2 3\n"))
                 .z[0],
             3.0f);
   const std::string other = dir.write("cloud.xyz", body);
@@ -539,8 +542,8 @@ TEST(DepthRead, SixteenBitPngRoundTrip) {
 }
 
 #if GMAPP_HAVE_TIFF
-void write_tiff(const std::string& path, std::uint32_t w, std::uint32_t h, int bits, bool tiled,
-                std::uint16_t compression, const std::vector<std::uint16_t>& px) {
+void write_tiff(const std::string& path, std::uint32_t w, std::uint32_t h, int bits, bool tiled, std::uint16_t compression,
+                const std::vector<std::uint16_t>& px) {
   TIFF* t = TIFFOpen(path.c_str(), "w");
   ASSERT_NE(t, nullptr);
   TIFFSetField(t, TIFFTAG_IMAGEWIDTH, w);
@@ -585,8 +588,10 @@ TEST(DepthRead, TiffStripsAndTilesAnyCompression) {
     const char* name;
     bool tiled;
     std::uint16_t compression;
-  } cases[] = {{"none.tif", false, COMPRESSION_NONE}, {"packbits.tiff", false, COMPRESSION_PACKBITS},
-               {"lzw.TIF", false, COMPRESSION_LZW}, {"deflate_tiled.tiff", true, COMPRESSION_ADOBE_DEFLATE}};
+  } cases[] = {{"none.tif", false, COMPRESSION_NONE},
+               {"packbits.tiff", false, COMPRESSION_PACKBITS},
+               {"lzw.TIF", false, COMPRESSION_LZW},
+               {"deflate_tiled.tiff", true, COMPRESSION_ADOBE_DEFLATE}};
   for (const Case& k : cases) {
     const std::string p = dir.path(k.name);
     write_tiff(p, w, h, 16, k.tiled, k.compression, px);
@@ -657,8 +662,10 @@ TEST(ReaderErrors, PlyMalformed) {
   };
   std::string trunc = "ply\nformat binary_little_endian 1.0\nelement vertex 10\n" + xyz + "end_header\n";
   trunc += std::string(5 * 12, '\0');
-  std::string list_trunc = "ply\nformat binary_little_endian 1.0\nelement face 1\nproperty list uchar int i\n"
-                           "element vertex 1\n" + xyz + "end_header\n";
+  std::string list_trunc =
+      "ply\nformat binary_little_endian 1.0\nelement face 1\nproperty list uchar int i\n"
+      "element vertex 1\n" +
+      xyz + "end_header\n";
   list_trunc += '\xff';
   list_trunc += std::string(40, '\0');
   const std::vector<Case> cases = {
@@ -679,13 +686,15 @@ TEST(ReaderErrors, PlyMalformed) {
       {"fewlines.ply", "ply\nformat ascii 1.0\nelement vertex 3\n" + xyz + "end_header\n1 2 3\n4 5 6\n7 8\n",
        "ends in element \"vertex\" at item 2 of 3"},
       {"nan.ply", "ply\nformat ascii 1.0\nelement vertex 1\n" + xyz + "end_header\n1 two 3\n", "not a number"},
-      {"huge.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\n" + xyz + "end_header\n" +
-                       std::string(24, '\0'),
+      {"huge.ply",
+       "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\n" + xyz + "end_header\n" + std::string(24, '\0'),
        "4000000000 vertices"},
       {"huge2.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000000000\n" + xyz + "end_header\n",
        "more than 2^32"},
-      {"hugeelem.ply", "ply\nformat binary_little_endian 1.0\nelement junk 18446744073709551615\nproperty int a\n"
-                       "element vertex 1\n" + xyz + "end_header\n" + std::string(12, '\0'),
+      {"hugeelem.ply",
+       "ply\nformat binary_little_endian 1.0\nelement junk 18446744073709551615\nproperty int a\n"
+       "element vertex 1\n" +
+           xyz + "end_header\n" + std::string(12, '\0'),
        "only"},
       {"hugeascii.ply", "ply\nformat ascii 1.0\nelement vertex 3000000000\n" + xyz + "end_header\n1 2 3\n",
        "3000000000 vertices"},
@@ -717,45 +726,44 @@ TEST(ReaderErrors, PcdMalformed) {
     const char* words;
   };
   const std::vector<Case> cases = {
-      {"empty.pcd", "", "not a PCD"},
-      {"nodata.pcd", ok + "WIDTH 1\nHEIGHT 1\nPOINTS 1\n", "no DATA line"},
-      {"nofields.pcd", "VERSION 0.7\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3\n", "no FIELDS"},
-      {"version.pcd", "VERSION 0.9\n" + ok.substr(12) + "WIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3\n", "version"},
-      {"garbage.pcd", "VERSION 0.7\nFIELDS x y z\nhello world\nDATA ascii\n", "unknown header line"},
-      {"datatype.pcd", ok + "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA binary_lz4\n", "unknown DATA type"},
-      {"sizes.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4\nTYPE F F F\nWIDTH 1\nPOINTS 1\nDATA binary\n", "SIZE has 2"},
-      {"size3.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 3\nTYPE F F F\nWIDTH 1\nPOINTS 1\nDATA binary\n", "SIZE"},
-      {"f2.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 2\nTYPE F F F\nWIDTH 1\nPOINTS 1\nDATA binary\n", "TYPE F and SIZE 2"},
-      {"type.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F Q\nWIDTH 1\nPOINTS 1\nDATA binary\n", "TYPE"},
-      {"noy.pcd", "VERSION 0.7\nFIELDS x z\nSIZE 4 4\nTYPE F F\nWIDTH 1\nPOINTS 1\nDATA binary\n" + std::string(8, 0),
-       "no y field"},
-      {"count.pcd", ok + "WIDTH 3\nHEIGHT 2\nPOINTS 5\nDATA ascii\n", "not WIDTH x HEIGHT"},
-      {"width.pcd", ok + "WIDTH -1\nPOINTS 1\nDATA ascii\n", "WIDTH <non-negative integer>"},
-      {"viewpoint.pcd", ok + "WIDTH 1\nVIEWPOINT 0 0 0 1 0 0\nPOINTS 1\nDATA ascii\n1 2 3\n", "VIEWPOINT"},
-      {"zeroq.pcd", ok + "WIDTH 1\nVIEWPOINT 0 0 0 0 0 0 0\nPOINTS 1\nDATA ascii\n1 2 3\n", "quaternion"},
-      {"trunc.pcd", trunc, "truncated payload"},
-      {"asciishort.pcd", ok + "WIDTH 3\nPOINTS 3\nDATA ascii\n1 2 3\n4 5 6\n7 8\n", "ends at point 2 of 3"},
-      {"asciinum.pcd", ok + "WIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3x\n", "not a number"},
-      {"huge.pcd", ok + "WIDTH 4000000000\nHEIGHT 4000000000\nPOINTS 16000000000000000000\nDATA binary\n" +
-                       std::string(12, '\0'),
-       "truncated payload"},
-      {"hugeascii.pcd", ok + "WIDTH 100000000\nPOINTS 100000000\nDATA ascii\n1 2 3\n", "only"},
-      {"nosizes.pcd", pcd_header("binary_compressed") + "abc", "no size words"},
-      {"usize.pcd", compressed(zs, rs + 4, z), "LZF size mismatch"},
-      {"csize.pcd", compressed(zs + 100, rs, z), "truncated payload"},
+    {"empty.pcd", "", "not a PCD"},
+    {"nodata.pcd", ok + "WIDTH 1\nHEIGHT 1\nPOINTS 1\n", "no DATA line"},
+    {"nofields.pcd", "VERSION 0.7\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3\n", "no FIELDS"},
+    {"version.pcd", "VERSION 0.9\n" + ok.substr(12) + "WIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3\n", "version"},
+    {"garbage.pcd", "VERSION 0.7\nFIELDS x y z\nhello world\nDATA ascii\n", "unknown header line"},
+    {"datatype.pcd", ok + "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA binary_lz4\n", "unknown DATA type"},
+    {"sizes.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4\nTYPE F F F\nWIDTH 1\nPOINTS 1\nDATA binary\n", "SIZE has 2"},
+    {"size3.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 3\nTYPE F F F\nWIDTH 1\nPOINTS 1\nDATA binary\n", "SIZE"},
+    {"f2.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 2\nTYPE F F F\nWIDTH 1\nPOINTS 1\nDATA binary\n", "TYPE F and SIZE 2"},
+    {"type.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F Q\nWIDTH 1\nPOINTS 1\nDATA binary\n", "TYPE"},
+    {"noy.pcd", "VERSION 0.7\nFIELDS x z\nSIZE 4 4\nTYPE F F\nWIDTH 1\nPOINTS 1\nDATA binary\n" + std::string(8, 0),
+     "no y field"},
+    {"count.pcd", ok + "WIDTH 3\nHEIGHT 2\nPOINTS 5\nDATA ascii\n", "not WIDTH x HEIGHT"},
+    {"width.pcd", ok + "WIDTH -1\nPOINTS 1\nDATA ascii\n", "WIDTH <non-negative integer>"},
+    {"viewpoint.pcd", ok + "WIDTH 1\nVIEWPOINT 0 0 0 1 0 0\nPOINTS 1\nDATA ascii\n1 2 3\n", "VIEWPOINT"},
+    {"zeroq.pcd", ok + "WIDTH 1\nVIEWPOINT 0 0 0 0 0 0 0\nPOINTS 1\nDATA ascii\n1 2 3\n", "quaternion"},
+    {"trunc.pcd", trunc, "truncated payload"},
+    {"asciishort.pcd", ok + "WIDTH 3\nPOINTS 3\nDATA ascii\n1 2 3\n4 5 6\n7 8\n", "ends at point 2 of 3"},
+    {"asciinum.pcd", ok + "WIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3x\n", "not a number"},
+    {"huge.pcd", ok + "WIDTH 4000000000\nHEIGHT 4000000000\nPOINTS 16000000000000000000\nDATA binary\n" + std::string(12, '\0'),
+     "truncated payload"},
+    {"hugeascii.pcd", ok + "WIDTH 100000000\nPOINTS 100000000\nDATA ascii\n1 2 3\n", "only"},
+    {"nosizes.pcd", pcd_header("binary_compressed") + "abc", "no size words"},
+    {"usize.pcd", compressed(zs, rs + 4, z), "LZF size mismatch"},
+    {"csize.pcd", compressed(zs + 100, rs, z), "truncated payload"},
 #if GMAPP_HAVE_LZF
-      {"corrupt.pcd", compressed(zs, rs, bad_lzf), "corrupt LZF"},
-      {"shortlzf.pcd", compressed(zs - 10, rs, z), "decompresses to"},
+    {"corrupt.pcd", compressed(zs, rs, bad_lzf), "corrupt LZF"},
+    {"shortlzf.pcd", compressed(zs - 10, rs, z), "decompresses to"},
 #endif
-      {"ratio.pcd",
-       "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 100000000\nPOINTS 100000000\nDATA binary_compressed\n" +
-           [] {
-             std::string s;
-             put<std::uint32_t>(s, 4);
-             put<std::uint32_t>(s, 1200000000u);
-             return s + "abcd";
-           }(),
-       "more than LZF can produce"},
+    {"ratio.pcd",
+     "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 100000000\nPOINTS 100000000\nDATA binary_compressed\n" +
+         [] {
+           std::string s;
+           put<std::uint32_t>(s, 4);
+           put<std::uint32_t>(s, 1200000000u);
+           return s + "abcd";
+         }(),
+     "more than LZF can produce"},
   };
   for (const Case& k : cases) {
     const std::string p = dir.write(k.name, k.bytes);

@@ -187,7 +187,7 @@ TEST(PipelineVoxel, WideIndexRangeUsesAllKeyBits) {
   const float v = 1.0f;
   for (float x : {-1048576.0f, -3.5f, 0.5f, 1048575.0f})
     for (float y : {-1048000.0f, 2.0f, 1048575.0f}) c.push_back(x, y, -x - 1.0f);
-  c.push_back(1048576.0f, 0, 0);   // index 2^20: beyond the key range → cropped
+  c.push_back(1048576.0f, 0, 0);  // index 2^20: beyond the key range → cropped
   c.push_back(-2.0e6f, 0, 0);
   const auto ref = [&] {
     PointCloud in;
@@ -520,46 +520,48 @@ TEST(PipelineThreads, AnyNumberGivesTheOneThreadResult) {
   world::SphereWorld robot;
   robot.add(0.2f, 0.1f, 0.0f, 0.4f);
   robot.add(-0.5f, 0.3f, 0.2f, 0.25f);
-  const std::vector<SensorFrame> frames = {{share(a), Motorf()},
-                                           {share(d), Intrinsics{40, 40, 26, 20}, 0.001f, Motorf::from_translation({0.1f, 0, 0})},
-                                           {share(b), Motorf(Rotor<float>::from_rotation_vector({0.2f, 0.1f, -0.3f}), {0.3f, 0, 0})}};
+  const std::vector<SensorFrame> frames = {
+      {share(a), Motorf()},
+      {share(d), Intrinsics{40, 40, 26, 20}, 0.001f, Motorf::from_translation({0.1f, 0, 0})},
+      {share(b), Motorf(Rotor<float>::from_rotation_vector({0.2f, 0.1f, -0.3f}), {0.3f, 0, 0})}};
   // Voxels of 11 mm (radix sort), 6 cm (with min_points 1: the occupancy bitmap) and 30 cm (dense counts).
   for (VoxelMethod m : kMethods)
     for (float voxel : {0.011f, 0.06f, 0.3f})
-    for (int min_points : {1, 2}) {
-      PipelineSettings s;
-      s.voxel = voxel;
-      s.min_points = min_points;
-      s.persistence = 2;
-      s.crop = {-2.0f, -2.5f, -2.0f, 2.0f, 2.0f, 1e7f};
-      std::vector<Pipeline> pipes;
-      for (int threads : {1, 2, 3, 5}) {
-        s.threads = threads;
-        pipes.emplace_back(s);
-        bench::use_voxel_method(pipes.back(), m);
-        pipes.back().set_robot_spheres(robot);
-      }
-      for (int frame = 0; frame < 2; ++frame) {
-        const PipelineResult ref = pipes[0].run(frames);
-        EXPECT_GT(ref.counts.self_filtered, 0u);
-        EXPECT_GT(ref.counts.invalid, 0u);
-        if (frame == 1) {
-          EXPECT_GT(ref.counts.spheres, 0u);
+      for (int min_points : {1, 2}) {
+        PipelineSettings s;
+        s.voxel = voxel;
+        s.min_points = min_points;
+        s.persistence = 2;
+        s.crop = {-2.0f, -2.5f, -2.0f, 2.0f, 2.0f, 1e7f};
+        std::vector<Pipeline> pipes;
+        for (int threads : {1, 2, 3, 5}) {
+          s.threads = threads;
+          pipes.emplace_back(s);
+          bench::use_voxel_method(pipes.back(), m);
+          pipes.back().set_robot_spheres(robot);
         }
-        for (std::size_t k = 1; k < pipes.size(); ++k) {
-          const PipelineResult r = pipes[k].run(frames);
-          const std::string what = std::string(method_name(m)) + " voxel " + std::to_string(voxel) + " pipe " + std::to_string(k);
-          EXPECT_EQ(r.counts.points_in, ref.counts.points_in) << what;
-          EXPECT_EQ(r.counts.invalid, ref.counts.invalid) << what;
-          EXPECT_EQ(r.counts.cropped, ref.counts.cropped) << what;
-          EXPECT_EQ(r.counts.self_filtered, ref.counts.self_filtered) << what;
-          EXPECT_EQ(r.counts.voxels, ref.counts.voxels) << what;
-          EXPECT_EQ(r.counts.below_min_points, ref.counts.below_min_points) << what;
-          EXPECT_EQ(r.counts.not_persistent, ref.counts.not_persistent) << what;
-          EXPECT_EQ(pipes[k].last_keys(), pipes[0].last_keys()) << what;
+        for (int frame = 0; frame < 2; ++frame) {
+          const PipelineResult ref = pipes[0].run(frames);
+          EXPECT_GT(ref.counts.self_filtered, 0u);
+          EXPECT_GT(ref.counts.invalid, 0u);
+          if (frame == 1) {
+            EXPECT_GT(ref.counts.spheres, 0u);
+          }
+          for (std::size_t k = 1; k < pipes.size(); ++k) {
+            const PipelineResult r = pipes[k].run(frames);
+            const std::string what =
+                std::string(method_name(m)) + " voxel " + std::to_string(voxel) + " pipe " + std::to_string(k);
+            EXPECT_EQ(r.counts.points_in, ref.counts.points_in) << what;
+            EXPECT_EQ(r.counts.invalid, ref.counts.invalid) << what;
+            EXPECT_EQ(r.counts.cropped, ref.counts.cropped) << what;
+            EXPECT_EQ(r.counts.self_filtered, ref.counts.self_filtered) << what;
+            EXPECT_EQ(r.counts.voxels, ref.counts.voxels) << what;
+            EXPECT_EQ(r.counts.below_min_points, ref.counts.below_min_points) << what;
+            EXPECT_EQ(r.counts.not_persistent, ref.counts.not_persistent) << what;
+            EXPECT_EQ(pipes[k].last_keys(), pipes[0].last_keys()) << what;
+          }
         }
       }
-    }
   PipelineSettings bad;
   bad.threads = -1;
   EXPECT_THROW(Pipeline{bad}, Error);
@@ -647,13 +649,13 @@ TEST(FrameSync, TimeoutDropsAndCounts) {
   fs.push(1, tagged(1), Motorf(), 10.0);
   fs.push(0, tagged(0), Motorf(), 10.05);  // within the timeout: sensor 1's frame stays
   EXPECT_EQ(fs.dropped(), 0u);
-  fs.push(0, tagged(0), Motorf(), 10.2);   // sensor 1's frame is now 0.2 s old: dropped
+  fs.push(0, tagged(0), Motorf(), 10.2);  // sensor 1's frame is now 0.2 s old: dropped
   EXPECT_EQ(fs.dropped(), 1u);
   EXPECT_EQ(fs.replaced(), 1u);
   fs.push(1, tagged(1), Motorf(), 10.05);  // too old on arrival
   EXPECT_EQ(fs.dropped(), 2u);
   EXPECT_FALSE(fs.pop(out));
-  fs.push(0, tagged(0), Motorf(), 10.1);   // older than the stored frame of sensor 0: dropped
+  fs.push(0, tagged(0), Motorf(), 10.1);  // older than the stored frame of sensor 0: dropped
   EXPECT_EQ(fs.dropped(), 3u);
   fs.push(1, tagged(1), Motorf(), 10.205);
   ASSERT_TRUE(fs.pop(out));

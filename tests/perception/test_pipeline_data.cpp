@@ -114,12 +114,13 @@ TEST(PipelineRig, TwoCamerasRecoverTheSceneAndRemoveThePanda) {
   std::size_t both = 0;
   for (const Key3& k : got) both += truth.count(k);
   const double iou = static_cast<double>(both) / static_cast<double>(got.size() + truth.size() - both);
-  std::printf("[ rig      ] points %llu, invalid %llu, cropped %llu, self-filtered %llu, voxels %llu, spheres %llu; "
-              "true voxels %zu, IoU %.3f; %.2f ms\n",
-              static_cast<unsigned long long>(r.counts.points_in), static_cast<unsigned long long>(r.counts.invalid),
-              static_cast<unsigned long long>(r.counts.cropped), static_cast<unsigned long long>(r.counts.self_filtered),
-              static_cast<unsigned long long>(r.counts.voxels), static_cast<unsigned long long>(r.counts.spheres), truth.size(),
-              iou, r.timings.total);
+  std::printf(
+      "[ rig      ] points %llu, invalid %llu, cropped %llu, self-filtered %llu, voxels %llu, spheres %llu; "
+      "true voxels %zu, IoU %.3f; %.2f ms\n",
+      static_cast<unsigned long long>(r.counts.points_in), static_cast<unsigned long long>(r.counts.invalid),
+      static_cast<unsigned long long>(r.counts.cropped), static_cast<unsigned long long>(r.counts.self_filtered),
+      static_cast<unsigned long long>(r.counts.voxels), static_cast<unsigned long long>(r.counts.spheres), truth.size(), iou,
+      r.timings.total);
   EXPECT_GE(iou, 0.8);
   EXPECT_GT(r.counts.self_filtered, 5000u);  // the arm is in view
   // No sphere is left on the arm: every voxel centre lies outside the arm's spheres.

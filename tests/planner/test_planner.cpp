@@ -24,10 +24,10 @@ TEST(Costs, StraightLineAtConstantSpeed) {
   cp.r_goal = 0.5f;
   cp.r_obs = 0.3f;
   const Costs c = rollout_costs(p.data(), clear.data(), p.size(), {0, 2, 0}, cp, CostWeights{});
-  EXPECT_FLOAT_EQ(c.goal, 1.0f);             // always beyond r_goal: min(d, r)/r = 1
-  EXPECT_FLOAT_EQ(c.obs, 0.0f);              // nothing within r_obs
+  EXPECT_FLOAT_EQ(c.goal, 1.0f);  // always beyond r_goal: min(d, r)/r = 1
+  EXPECT_FLOAT_EQ(c.obs, 0.0f);  // nothing within r_obs
   EXPECT_NEAR(c.path, 1.0f - 1.0f / 2.0f, 1e-6f);
-  EXPECT_NEAR(c.smooth, 0.0f, 1e-6f);        // constant velocity: no jerk
+  EXPECT_NEAR(c.smooth, 0.0f, 1e-6f);  // constant velocity: no jerk
   EXPECT_NEAR(c.total, c.goal + c.obs + c.path + c.smooth, 1e-6f);
 }
 
@@ -101,12 +101,12 @@ TEST(Costs, SamplesSummedInSharesGiveTheStreamsCosts) {
 }
 
 TEST(Select, HysteresisKeepsTheAgentInControl) {
-  EXPECT_EQ(select_best({3, 1, 2}, -1, 0.9f), 1);           // no current: plain argmin
-  EXPECT_EQ(select_best({1.0f, 0.95f, 2}, 0, 0.9f), 0);     // 0.95 is not < 0.9·1.0
+  EXPECT_EQ(select_best({3, 1, 2}, -1, 0.9f), 1);  // no current: plain argmin
+  EXPECT_EQ(select_best({1.0f, 0.95f, 2}, 0, 0.9f), 0);  // 0.95 is not < 0.9·1.0
   EXPECT_EQ(select_best({1.0f, 0.85f, 0.8f}, 0, 0.9f), 2);  // both beat 0.9, the argmin wins
   EXPECT_EQ(select_best({1.0f, 0.85f, 0.8f}, 0, 1.0f), 2);
-  EXPECT_EQ(select_best({2, 2}, -1, 0.9f), 0);              // ties: lower index
-  EXPECT_EQ(select_best({kInf, 1}, 0, 0.9f), 1);            // a non-finite current gives way
+  EXPECT_EQ(select_best({2, 2}, -1, 0.9f), 0);  // ties: lower index
+  EXPECT_EQ(select_best({kInf, 1}, 0, 0.9f), 1);  // a non-finite current gives way
   EXPECT_EQ(select_best({}, -1, 0.9f), -1);
   EXPECT_THROW(select_best({1}, 0, 0.0f), Error);
   EXPECT_THROW(select_best({1}, 0, 1.5f), Error);
@@ -170,13 +170,13 @@ TEST(Agent, SplitStepIsTheMotorProductBitForBit) {
     Motorf want = s.pose * Motorf::exp(v * dt);
     want.rotor = want.rotor.normalized();
     const AgentState got = integrate_point_mass(a.inertia, s, fa, fr, dt);
-    const float w[] = {want.rotor.w, want.rotor.x, want.rotor.y, want.rotor.z,
-                       want.translation.x, want.translation.y, want.translation.z,
-                       v.angular.x, v.angular.y, v.angular.z, v.linear.x, v.linear.y, v.linear.z};
-    const float g[] = {got.pose.rotor.w, got.pose.rotor.x, got.pose.rotor.y, got.pose.rotor.z,
-                       got.pose.translation.x, got.pose.translation.y, got.pose.translation.z,
-                       got.twist.angular.x, got.twist.angular.y, got.twist.angular.z,
-                       got.twist.linear.x, got.twist.linear.y, got.twist.linear.z};
+    const float w[] = {want.rotor.w,       want.rotor.x,       want.rotor.y, want.rotor.z, want.translation.x,
+                       want.translation.y, want.translation.z, v.angular.x,  v.angular.y,  v.angular.z,
+                       v.linear.x,         v.linear.y,         v.linear.z};
+    const float g[] = {got.pose.rotor.w,       got.pose.rotor.x,       got.pose.rotor.y,       got.pose.rotor.z,
+                       got.pose.translation.x, got.pose.translation.y, got.pose.translation.z, got.twist.angular.x,
+                       got.twist.angular.y,    got.twist.angular.z,    got.twist.linear.x,     got.twist.linear.y,
+                       got.twist.linear.z};
     ASSERT_EQ(std::memcmp(w, g, sizeof w), 0) << "sample " << i;
   }
 }
@@ -185,7 +185,8 @@ TEST(Agent, SplitStepIsTheMotorProductBitForBit) {
 // point_mass_rotor_halves gives, bit for bit, the rotors and angular velocities the CPU planner's
 // rollouts reach step by step among obstacles, and attractor_force is attractor()'s force.
 TEST(Agent, RotorTrajectoryAheadOfTimeIsTheRolloutsOwn) {
-  const world::SphereWorld w = world::sample(world::Box{Motorf::from_translation({0.6f, 0.0f, 0.0f}), {0.05f, 0.8f, 0.8f}}, 0.02f);
+  const world::SphereWorld w =
+      world::sample(world::Box{Motorf::from_translation({0.6f, 0.0f, 0.0f}), {0.05f, 0.8f, 0.8f}}, 0.02f);
   PlannerSettings ps;
   Planner planner(multi_ensemble(), ps, exec::cpu_grid);
   planner.set_world(world::make_snapshot(w));

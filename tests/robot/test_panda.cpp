@@ -22,9 +22,7 @@ void expect_near(const V3d& a, const V3d& b, double tol, const std::string& what
   EXPECT_NEAR(a.y, b.y, tol) << what;
   EXPECT_NEAR(a.z, b.z, tol) << what;
 }
-V3d axis(const Motord& m, int i) {
-  return m.rotate(V3d(i == 0 ? 1.0 : 0.0, i == 1 ? 1.0 : 0.0, i == 2 ? 1.0 : 0.0));
-}
+V3d axis(const Motord& m, int i) { return m.rotate(V3d(i == 0 ? 1.0 : 0.0, i == 1 ? 1.0 : 0.0, i == 2 ? 1.0 : 0.0)); }
 
 JointVector random_q(std::mt19937& rng, double margin) {
   JointVector q;
@@ -77,12 +75,12 @@ TEST(PandaFk, ReadyPoseByHand) {
   // up by 0.0825), the forearm (0.384) at φ = π/2 (+x). Joint 6 turns about −y by π/2: a7 (0.088)
   // points along +x, the flange axis straight down (0.107, then the TCP's 0.1034). With s = √½:
   const double s = std::sqrt(0.5);
-  const V3d o3(-0.316 * s, 0, 0.333 + 0.316 * s);             // (−0.22345, 0, 0.55645)
-  const V3d o4 = o3 + V3d(0.0825 * s, 0, 0.0825 * s);          // (−0.16511, 0, 0.61478)
-  const V3d o5 = o4 + V3d(0.384, 0, 0.0825);                   // ( 0.21889, 0, 0.69728)
-  const V3d o7 = o5 + V3d(0.088, 0, 0);                        // ( 0.30689, 0, 0.69728)
-  const V3d flange = o7 - V3d(0, 0, 0.107);                    // ( 0.30689, 0, 0.59028)
-  const V3d tcp_p = flange - V3d(0, 0, 0.1034);                // ( 0.30689, 0, 0.48688)
+  const V3d o3(-0.316 * s, 0, 0.333 + 0.316 * s);  // (−0.22345, 0, 0.55645)
+  const V3d o4 = o3 + V3d(0.0825 * s, 0, 0.0825 * s);  // (−0.16511, 0, 0.61478)
+  const V3d o5 = o4 + V3d(0.384, 0, 0.0825);  // ( 0.21889, 0, 0.69728)
+  const V3d o7 = o5 + V3d(0.088, 0, 0);  // ( 0.30689, 0, 0.69728)
+  const V3d flange = o7 - V3d(0, 0, 0.107);  // ( 0.30689, 0, 0.59028)
+  const V3d tcp_p = flange - V3d(0, 0, 0.1034);  // ( 0.30689, 0, 0.48688)
   const auto f = panda_link_frames(kPandaReady);
   expect_near(f[3].translation, o3, 1e-12, "frame 3");
   expect_near(f[4].translation, o4, 1e-12, "frame 4");
@@ -372,8 +370,8 @@ TEST(PandaSpheres, CoverTheKinematicChain) {
     const auto f = panda_link_frames(q);
     const std::vector<world::Sphere> s = posed_spheres(q);
     const V3d elbow_return = f[4].act(V3d(-0.0825, 0, 0));
-    const V3d pts[] = {f[0].translation, f[1].translation, f[3].translation, f[4].translation, elbow_return,
-                       f[5].translation, f[7].translation, f[8].translation};
+    const V3d pts[] = {f[0].translation, f[1].translation, f[3].translation, f[4].translation,
+                       elbow_return,     f[5].translation, f[7].translation, f[8].translation};
     for (int seg = 0; seg + 1 < 8; ++seg) {
       for (int k = 0; k <= 20; ++k) {
         const V3d p = pts[seg] + (pts[seg + 1] - pts[seg]) * (k / 20.0);

@@ -188,7 +188,8 @@ TEST(Snapshot, NearestNeighbourOffsetsEqualBruteForce) {
         const double dx = double(g.x()[j]) - g.x()[k], dy = double(g.y()[j]) - g.y()[k], dz = double(g.z()[j]) - g.z()[k];
         best = std::min(best, dx * dx + dy * dy + dz * dz);
       }
-      const double got = double(s.nn_x()[k]) * s.nn_x()[k] + double(s.nn_y()[k]) * s.nn_y()[k] + double(s.nn_z()[k]) * s.nn_z()[k];
+      const double got =
+          double(s.nn_x()[k]) * s.nn_x()[k] + double(s.nn_y()[k]) * s.nn_y()[k] + double(s.nn_z()[k]) * s.nn_z()[k];
       if (g.size() == 1) {
         EXPECT_EQ(got, 0.0);
       } else {

@@ -95,36 +95,56 @@ struct ScalarOps<double> : detail::ScalarOpsBase<double> {
 namespace math {
 #if defined(GMAPP_ON_DEVICE)
 template <class T>
-GMAPP_HD GMAPP_INLINE T sin(T a) { return ::sin(a); }
+GMAPP_HD GMAPP_INLINE T sin(T a) {
+  return ::sin(a);
+}
 template <class T>
-GMAPP_HD GMAPP_INLINE T cos(T a) { return ::cos(a); }
+GMAPP_HD GMAPP_INLINE T cos(T a) {
+  return ::cos(a);
+}
 template <class T>
-GMAPP_HD GMAPP_INLINE T atan2(T a, T b) { return ::atan2(a, b); }
+GMAPP_HD GMAPP_INLINE T atan2(T a, T b) {
+  return ::atan2(a, b);
+}
 #else
 template <class T>
-GMAPP_INLINE T sin(T a) { return std::sin(a); }
+GMAPP_INLINE T sin(T a) {
+  return std::sin(a);
+}
 template <class T>
-GMAPP_INLINE T cos(T a) { return std::cos(a); }
+GMAPP_INLINE T cos(T a) {
+  return std::cos(a);
+}
 template <class T>
-GMAPP_INLINE T atan2(T a, T b) { return std::atan2(a, b); }
+GMAPP_INLINE T atan2(T a, T b) {
+  return std::atan2(a, b);
+}
 #endif
 }  // namespace math
 
 /// Free-function spelling of ScalarOps, resolved when the formula is instantiated.
 namespace ops {
 template <class T>
-GMAPP_HD GMAPP_INLINE T sqrt(const T& x) { return ScalarOps<T>::sqrt(x); }
+GMAPP_HD GMAPP_INLINE T sqrt(const T& x) {
+  return ScalarOps<T>::sqrt(x);
+}
 template <class T>
-GMAPP_HD GMAPP_INLINE T max(const T& a, const T& b) { return ScalarOps<T>::max(a, b); }
+GMAPP_HD GMAPP_INLINE T max(const T& a, const T& b) {
+  return ScalarOps<T>::max(a, b);
+}
 template <class T>
-GMAPP_HD GMAPP_INLINE T min(const T& a, const T& b) { return ScalarOps<T>::min(a, b); }
+GMAPP_HD GMAPP_INLINE T min(const T& a, const T& b) {
+  return ScalarOps<T>::min(a, b);
+}
 /// m ? a : b, lane by lane. Both a and b are evaluated; NaN in the unselected one is dropped.
 template <class T>
 GMAPP_HD GMAPP_INLINE T select(const typename ScalarOps<T>::mask_type& m, const T& a, const T& b) {
   return ScalarOps<T>::select(m, a, b);
 }
 template <class T>
-GMAPP_HD GMAPP_INLINE bool any(const typename ScalarOps<T>::mask_type& m) { return ScalarOps<T>::any(m); }
+GMAPP_HD GMAPP_INLINE bool any(const typename ScalarOps<T>::mask_type& m) {
+  return ScalarOps<T>::any(m);
+}
 }  // namespace ops
 
 }  // namespace gmapp

@@ -36,22 +36,29 @@ struct Vec3 {
 };
 
 template <class T>
-GMAPP_HD GMAPP_INLINE Vec3<T> operator*(const T& s, const Vec3<T>& v) { return v * s; }
+GMAPP_HD GMAPP_INLINE Vec3<T> operator*(const T& s, const Vec3<T>& v) {
+  return v * s;
+}
 template <class T>
-GMAPP_HD GMAPP_INLINE T dot(const Vec3<T>& a, const Vec3<T>& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+GMAPP_HD GMAPP_INLINE T dot(const Vec3<T>& a, const Vec3<T>& b) {
+  return a.x * b.x + a.y * b.y + a.z * b.z;
+}
 template <class T>
 GMAPP_HD GMAPP_INLINE Vec3<T> cross(const Vec3<T>& a, const Vec3<T>& b) {
   return Vec3<T>(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
 }
 template <class T>
-GMAPP_HD GMAPP_INLINE T squared_norm(const Vec3<T>& a) { return dot(a, a); }
+GMAPP_HD GMAPP_INLINE T squared_norm(const Vec3<T>& a) {
+  return dot(a, a);
+}
 template <class T>
-GMAPP_HD GMAPP_INLINE T norm(const Vec3<T>& a) { return ops::sqrt(dot(a, a)); }
+GMAPP_HD GMAPP_INLINE T norm(const Vec3<T>& a) {
+  return ops::sqrt(dot(a, a));
+}
 
 /// Lane-wise select of whole vectors.
 template <class T>
-GMAPP_HD GMAPP_INLINE Vec3<T> select(const typename ScalarOps<T>::mask_type& m, const Vec3<T>& a,
-                               const Vec3<T>& b) {
+GMAPP_HD GMAPP_INLINE Vec3<T> select(const typename ScalarOps<T>::mask_type& m, const Vec3<T>& a, const Vec3<T>& b) {
   return Vec3<T>(ops::select(m, a.x, b.x), ops::select(m, a.y, b.y), ops::select(m, a.z, b.z));
 }
 

@@ -15,7 +15,7 @@ namespace gmapp::eval {
 
 /// Constant world-frame velocity of an obstacle; the angular velocity turns it about its centre.
 struct Motion {
-  Vec3<float> linear;   ///< m/s
+  Vec3<float> linear;  ///< m/s
   Vec3<float> angular;  ///< rad/s
   bool moving() const { return squared_norm(linear) > 0.0f || squared_norm(angular) > 0.0f; }
 };
@@ -28,13 +28,13 @@ struct Scene {
   std::vector<Motion> ball_motion;
   std::vector<world::Cylinder> cylinders;
   std::vector<Motion> cylinder_motion;
-  world::SphereWorld raw;          ///< spheres given as they are (static), e.g. from perception
+  world::SphereWorld raw;  ///< spheres given as they are (static), e.g. from perception
   Motorf start = Motorf::from_translation({0.0f, -2.0f, 0.0f});
   Motorf goal = Motorf::from_translation({0.0f, 2.0f, 0.0f});
-  float r_o = 0.02f;               ///< sphere radius of the sampled world, m (lattice 2·r_o)
-  float agent_radius = 0.02f;      ///< m
-  float time_limit = 120.0f;       ///< s
-  std::string robot = "pointmass"; ///< the robot the scene is meant for ("pointmass" or "panda")
+  float r_o = 0.02f;  ///< sphere radius of the sampled world, m (lattice 2·r_o)
+  float agent_radius = 0.02f;  ///< m
+  float time_limit = 120.0f;  ///< s
+  std::string robot = "pointmass";  ///< the robot the scene is meant for ("pointmass" or "panda")
   /// The Panda's base frame in the world and its start configuration (used when a trial runs with
   /// the Panda: it starts at robot_base · FK(q_start), and `start` is the point mass's start).
   /// Built-in Panda scenes set start to that same pose, so both robots start alike.

@@ -20,9 +20,9 @@ namespace gmapp::eval {
 
 struct SimSettings {
   float control_rate = 100.0f;  ///< Hz
-  float plan_period = 0.02f;    ///< s: a planning cycle starts at most this often (0 = back to back)
-  float goal_tolerance = 0.10f; ///< m
-  bool realtime = false;        ///< pace the loop to wall time
+  float plan_period = 0.02f;  ///< s: a planning cycle starts at most this often (0 = back to back)
+  float goal_tolerance = 0.10f;  ///< m
+  bool realtime = false;  ///< pace the loop to wall time
   float sense_period = 1.0f / 30.0f;  ///< s between world updates of a dynamic scene (a 30 FPS camera; 0 = every cycle)
   /// When >= 0, charge this planning time (s) to the clock instead of the measured wall time, so a
   /// trial is reproducible bit for bit (tests, comparisons across machines).
@@ -33,24 +33,24 @@ struct TrialResult {
   bool success = false;
   bool collided = false;
   bool timed_out = false;
-  float t_m = 0.0f;         ///< motion time until the goal (or the end), s
-  float l_min = 0.0f;       ///< minimum clearance to the true geometry over the motion, m
-  int switches = 0;         ///< N_sw
+  float t_m = 0.0f;  ///< motion time until the goal (or the end), s
+  float l_min = 0.0f;  ///< minimum clearance to the true geometry over the motion, m
+  int switches = 0;  ///< N_sw
   int cycles = 0;
   std::vector<double> t_c_ms;  ///< wall time of each planning cycle
   std::vector<Vec3<float>> path;  ///< the executed positions, one per control tick
-  std::vector<int> agent;         ///< agent in control at each tick (-1 before the first plan)
+  std::vector<int> agent;  ///< agent in control at each tick (-1 before the first plan)
   /// Panda only: the minimum over the control ticks (and the start) of the whole-arm clearance,
   /// min over the posed collision spheres of (distance to the true geometry − radius), m; +inf for
   /// the point mass. Reported, not judged: success and `collided` concern the end-effector sphere.
   float arm_clearance = std::numeric_limits<float>::infinity();
-  bool arm_contact = false;                ///< Panda: some link sphere touched the true geometry
+  bool arm_contact = false;  ///< Panda: some link sphere touched the true geometry
   std::vector<robot::JointVector> joints;  ///< Panda: the joint positions, one per control tick
 };
 
 /// Optional per-cycle record for --trace.
 struct CycleTrace {
-  float t = 0.0f;        ///< sim time the cycle started
+  float t = 0.0f;  ///< sim time the cycle started
   double wall_ms = 0.0;
   int best = -1;
   std::vector<planner::Costs> costs;

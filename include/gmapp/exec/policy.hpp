@@ -18,14 +18,14 @@ namespace gmapp::exec {
 using CudaStream = ::CUstream_st*;
 
 enum class Backend {
-  cpu_scalar,         ///< Algorithm 1 semantics over all spheres, one at a time, in float: the oracle
+  cpu_scalar,  ///< Algorithm 1 semantics over all spheres, one at a time, in float: the oracle
   cpu_scalar_double,  ///< the same loop evaluated in double: the reference the tests compare against
-  cpu_simd,           ///< SIMD over all spheres (best instruction set chosen at run time)
-  cpu_grid,           ///< SIMD over the grid cells within the cutoff: the same answer, less work
-  cuda,               ///< the fastest CUDA path: grid kernel for force queries, whole-rollout kernel in the planner
-  cuda_alg1,          ///< Algorithm 1 as published: one sphere a thread, one kernel and stream per heuristic
-  cuda_brute,         ///< all spheres, all agents in one launch, warp-shuffle reductions
-  cuda_grid,          ///< one launch over the grid cells within each agent's cutoff
+  cpu_simd,  ///< SIMD over all spheres (best instruction set chosen at run time)
+  cpu_grid,  ///< SIMD over the grid cells within the cutoff: the same answer, less work
+  cuda,  ///< the fastest CUDA path: grid kernel for force queries, whole-rollout kernel in the planner
+  cuda_alg1,  ///< Algorithm 1 as published: one sphere a thread, one kernel and stream per heuristic
+  cuda_brute,  ///< all spheres, all agents in one launch, warp-shuffle reductions
+  cuda_grid,  ///< one launch over the grid cells within each agent's cutoff
 };
 
 /// True for the CUDA backends.
@@ -39,7 +39,7 @@ enum class SimdTarget { best, sse2, avx2, avx512 };
 struct Policy {
   Backend backend = Backend::cpu_simd;
   SimdTarget simd = SimdTarget::best;
-  int threads = 0;        ///< CPU threads for batches; 0 = all hardware threads
+  int threads = 0;  ///< CPU threads for batches; 0 = all hardware threads
   CudaStream stream = nullptr;  ///< the CUDA backends' stream (null: the engine's own)
   /// Backend::cuda in the planner: the whole-rollout kernel as compiled with FMA contraction and
   /// approximate float division and square root (at most 2 ulp) instead of IEEE rounding like the

@@ -13,13 +13,13 @@ namespace gmapp {
 
 /// Parameters shared by all heuristics. Units: metres, the gain k_f in the heuristic's own units.
 struct HeuristicParams {
-  float k_f = 1e-3f;     ///< repulsion gain k_f (Algorithm 1, line 10)
-  float r_d = 0.3f;      ///< detection radius r_d: spheres whose surface distance d_O > r_d are ignored
-  float r_a = 0.02f;     ///< agent radius r_a
-  float eps = 1e-5f;     ///< clamp ε of the surface distance (Algorithm 1, line 6)
-  float f_max = 0.0f;    ///< clip of the summed force magnitude, N; 0 = no clip
+  float k_f = 1e-3f;  ///< repulsion gain k_f (Algorithm 1, line 10)
+  float r_d = 0.3f;  ///< detection radius r_d: spheres whose surface distance d_O > r_d are ignored
+  float r_a = 0.02f;  ///< agent radius r_a
+  float eps = 1e-5f;  ///< clamp ε of the surface distance (Algorithm 1, line 6)
+  float f_max = 0.0f;  ///< clip of the summed force magnitude, N; 0 = no clip
   std::uint32_t seed = 0;  ///< seed of the random heuristic's per-obstacle vectors
-  float k_r = 0.0f;      ///< gain of the APF repulsion the circular-field agents add (the framework's repelForce); 0 = none
+  float k_r = 0.0f;  ///< gain of the APF repulsion the circular-field agents add (the framework's repelForce); 0 = none
 };
 
 /// The agent as the formulas see it (world frame). T is float, double or a SIMD pack.
@@ -34,18 +34,20 @@ struct AgentView {
   // Derived once per agent, not per sphere:
   Vec3<T> v_hat;  ///< v / ‖v‖ (zero when the agent does not move)
   Vec3<T> g_hat;  ///< (g − p) / ‖g − p‖ (zero at the goal)
-  T g_norm;       ///< ‖g − p‖
-  T inv_r_d;      ///< 1 / r_d
+  T g_norm;  ///< ‖g − p‖
+  T inv_r_d;  ///< 1 / r_d
 };
 
 /// Smallest length treated as non-zero when normalising.
 template <class T>
-GMAPP_HD GMAPP_INLINE T tiny() { return T(1e-12f); }
+GMAPP_HD GMAPP_INLINE T tiny() {
+  return T(1e-12f);
+}
 
 /// An AgentView from plain numbers (each broadcast to T).
 template <class T, class S>
-GMAPP_HD GMAPP_INLINE AgentView<T> make_agent_view(const Vec3<S>& p, const Vec3<S>& v, const Vec3<S>& g, S k_f, S r_d,
-                                             S r_a, S eps, std::uint32_t seed, S k_r = S(0)) {
+GMAPP_HD GMAPP_INLINE AgentView<T> make_agent_view(const Vec3<S>& p, const Vec3<S>& v, const Vec3<S>& g, S k_f, S r_d, S r_a,
+                                                   S eps, std::uint32_t seed, S k_r = S(0)) {
   AgentView<T> a;
   a.p = Vec3<T>(T(p.x), T(p.y), T(p.z));
   a.v = Vec3<T>(T(v.x), T(v.y), T(v.z));
@@ -66,20 +68,20 @@ GMAPP_HD GMAPP_INLINE AgentView<T> make_agent_view(const Vec3<S>& p, const Vec3<
 /// One obstacle sphere as the formulas see it.
 template <class T>
 struct SphereView {
-  Vec3<T> c;   ///< centre p_O, m
-  T r;         ///< radius r_O, m
+  Vec3<T> c;  ///< centre p_O, m
+  T r;  ///< radius r_O, m
   Vec3<T> nn;  ///< p_nn − p_O: offset to the nearest other sphere centre (zero when none or unused)
 };
 
 /// Geometry of one agent–sphere pair (Algorithm 1, lines 5-8).
 template <class T>
 struct PairGeometry {
-  Vec3<T> d;      ///< p − p_O, from the obstacle centre to the agent
-  T dist;         ///< ‖d‖
-  T clearance;    ///< ‖d‖ − (r_a + r_O), signed surface distance (negative when penetrating)
-  T d_o;          ///< max(clearance, ε), line 6
-  T inv_d_o;      ///< 1 / d_o
-  Vec3<T> n;      ///< unit vector from the agent to the obstacle centre; zero when coincident
+  Vec3<T> d;  ///< p − p_O, from the obstacle centre to the agent
+  T dist;  ///< ‖d‖
+  T clearance;  ///< ‖d‖ − (r_a + r_O), signed surface distance (negative when penetrating)
+  T d_o;  ///< max(clearance, ε), line 6
+  T inv_d_o;  ///< 1 / d_o
+  Vec3<T> n;  ///< unit vector from the agent to the obstacle centre; zero when coincident
   typename ScalarOps<T>::mask_type active;  ///< d_o <= r_d, line 8
 };
 
@@ -127,8 +129,7 @@ struct has_sphere_term<H, std::void_t<decltype(H::kSphereTerm)>> : std::bool_con
 /// heuristic's force() applies its own gains. Valid where g.active; callers mask (SIMD, CUDA) or
 /// branch (scalar reference) on it.
 template <class H, class T>
-GMAPP_HD GMAPP_INLINE Vec3<T> contribution(const AgentView<T>& a, const SphereView<T>& s,
-                                     const PairGeometry<T>& g) {
+GMAPP_HD GMAPP_INLINE Vec3<T> contribution(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g) {
   return H::force(a, s, g);
 }
 
@@ -136,8 +137,7 @@ GMAPP_HD GMAPP_INLINE Vec3<T> contribution(const AgentView<T>& a, const SphereVi
 /// (1/d_O²) · v̂ × (ĉ × v̂), zero when the agent does not move, and skipped for an obstacle behind
 /// the agent (relative to the goal) while the agent moves away from it.
 template <class T>
-GMAPP_HD GMAPP_INLINE Vec3<T> circular_field(const AgentView<T>& a, const PairGeometry<T>& g,
-                                       const Vec3<T>& c_hat) {
+GMAPP_HD GMAPP_INLINE Vec3<T> circular_field(const AgentView<T>& a, const PairGeometry<T>& g, const Vec3<T>& c_hat) {
   const auto behind = (dot(g.n, a.g_hat) < T(-0.01f)) && (dot(g.n, a.v) * g.dist < T(-0.01f));
   const Vec3<T> f = cross(a.v_hat, cross(c_hat, a.v_hat)) * (g.inv_d_o * g.inv_d_o);
   return select(behind, Vec3<T>(), f);

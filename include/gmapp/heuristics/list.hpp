@@ -14,13 +14,13 @@
 #include "gmapp/heuristics/random.hpp"
 
 // X(Type, id): id is the HeuristicId enumerator and must equal Type::kName.
-#define GMAPP_HEURISTICS(X)                     \
-  X(::gmapp::heuristics::Apf, apf)              \
-  X(::gmapp::heuristics::Mfi, mfi)              \
-  X(::gmapp::heuristics::GoalCurrent, goal)     \
-  X(::gmapp::heuristics::ObstacleCurrent, obstacle) \
+#define GMAPP_HEURISTICS(X)                                  \
+  X(::gmapp::heuristics::Apf, apf)                           \
+  X(::gmapp::heuristics::Mfi, mfi)                           \
+  X(::gmapp::heuristics::GoalCurrent, goal)                  \
+  X(::gmapp::heuristics::ObstacleCurrent, obstacle)          \
   X(::gmapp::heuristics::GoalObstacleCurrent, goal_obstacle) \
-  X(::gmapp::heuristics::RandomCurrent, random)  \
+  X(::gmapp::heuristics::RandomCurrent, random)              \
   X(::gmapp::heuristics::FixedCurrent, fixed)
 
 namespace gmapp {
@@ -42,8 +42,7 @@ template <class F>
 decltype(auto) visit_heuristic(HeuristicId id, F&& f) {
   switch (id) {
 #define GMAPP_X_CASE(T, id_) \
-  case HeuristicId::id_:     \
-    return f(T{});
+  case HeuristicId::id_: return f(T{});
     GMAPP_HEURISTICS(GMAPP_X_CASE)
 #undef GMAPP_X_CASE
   }
@@ -56,9 +55,7 @@ template <class F>
 __device__ void visit_heuristic_device(HeuristicId id, F&& f) {
   switch (id) {
 #define GMAPP_X_CASE(T, id_) \
-  case HeuristicId::id_:     \
-    f(T{});                  \
-    return;
+  case HeuristicId::id_: f(T{}); return;
     GMAPP_HEURISTICS(GMAPP_X_CASE)
 #undef GMAPP_X_CASE
   }

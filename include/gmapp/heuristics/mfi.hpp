@@ -13,7 +13,8 @@ namespace gmapp::heuristics {
 
 struct Mfi {
   static constexpr const char* kName = "mfi";
-  static constexpr const char* kSummary = "magnetic-field-inspired, eqs. (2)-(3): k_f/d_O * v^ x (c x v), c = tangential velocity";
+  static constexpr const char* kSummary =
+      "magnetic-field-inspired, eqs. (2)-(3): k_f/d_O * v^ x (c x v), c = tangential velocity";
   static constexpr bool kUsesNeighbour = false;
   static constexpr bool kUsesSeed = false;
   static constexpr HeuristicParams kDefaults{1e-2f, 0.3f, 0.02f, 1e-5f, 0.0f, 0};

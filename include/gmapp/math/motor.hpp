@@ -108,8 +108,8 @@ struct Rotor {
 
 template <class T>
 struct Motor {
-  Rotor<T> rotor;        ///< R
-  Vec3<T> translation;   ///< t, in the frame the motor maps into
+  Rotor<T> rotor;  ///< R
+  Vec3<T> translation;  ///< t, in the frame the motor maps into
 
   GMAPP_HD Motor() = default;
   GMAPP_HD Motor(const Rotor<T>& r, const Vec3<T>& t) : rotor(r), translation(t) {}
@@ -121,9 +121,7 @@ struct Motor {
   }
 
   /// Composition (the geometric product): (a * b).act(x) == a.act(b.act(x)).
-  GMAPP_HD Motor operator*(const Motor& b) const {
-    return Motor(rotor * b.rotor, translation + rotor.rotate(b.translation));
-  }
+  GMAPP_HD Motor operator*(const Motor& b) const { return Motor(rotor * b.rotor, translation + rotor.rotate(b.translation)); }
   GMAPP_HD Motor compose(const Motor& b) const { return *this * b; }
   /// The inverse (the reverse M̃ of a unit motor).
   GMAPP_HD Motor inverse() const {
@@ -140,9 +138,7 @@ struct Motor {
   GMAPP_HD Motor canonical() const { return rotor.w < T(0) ? Motor(-rotor, translation) : *this; }
 
   /// Paper / gafro exponential: exp(ω, v) = T(v)·R(ω).
-  GMAPP_HD static Motor exp(const Twist<T>& xi) {
-    return Motor(Rotor<T>::from_rotation_vector(xi.angular), xi.linear);
-  }
+  GMAPP_HD static Motor exp(const Twist<T>& xi) { return Motor(Rotor<T>::from_rotation_vector(xi.angular), xi.linear); }
   /// Exact inverse of exp on the double cover.
   GMAPP_HD Twist<T> log() const { return Twist<T>(rotor.to_rotation_vector(), translation); }
 
@@ -244,8 +240,7 @@ struct Motor {
     const Rotor<T> r(c[0], -c[3], c[2], -c[1]);
     const T s = c[0], m12 = c[1], m13 = c[2], m23 = c[3];
     const T m1 = c[4], m2 = c[5], m3 = c[6], m123 = c[7];
-    const Vec3<T> t(T(-2) * (s * m1 + m12 * m2 + m13 * m3 + m23 * m123),
-                    T(-2) * (-m12 * m1 + s * m2 + m23 * m3 - m13 * m123),
+    const Vec3<T> t(T(-2) * (s * m1 + m12 * m2 + m13 * m3 + m23 * m123), T(-2) * (-m12 * m1 + s * m2 + m23 * m3 - m13 * m123),
                     T(-2) * (-m13 * m1 - m23 * m2 + s * m3 + m12 * m123));
     return Motor(r, t);
   }
@@ -254,7 +249,6 @@ struct Motor {
   GMAPP_HD Motor<U> cast() const {
     return Motor<U>(Rotor<U>(U(rotor.w), U(rotor.x), U(rotor.y), U(rotor.z)), Vec3<U>::cast(translation));
   }
-
 };
 
 /// The gafro generator [e12, e13, e23, e1∞, e2∞, e3∞] of a twist: (ωz, −ωy, ωx, vx, vy, vz).

@@ -13,7 +13,7 @@ namespace gmapp {
 template <class T>
 struct Twist {
   Vec3<T> angular;  ///< ω, rad/s (or rad for a generator)
-  Vec3<T> linear;   ///< v, m/s (or m)
+  Vec3<T> linear;  ///< v, m/s (or m)
 
   GMAPP_HD Twist() = default;
   GMAPP_HD Twist(const Vec3<T>& w, const Vec3<T>& v) : angular(w), linear(v) {}
@@ -31,7 +31,7 @@ struct Twist {
 template <class T>
 struct Wrench {
   Vec3<T> torque;  ///< N·m
-  Vec3<T> force;   ///< N
+  Vec3<T> force;  ///< N
 
   GMAPP_HD Wrench() = default;
   GMAPP_HD Wrench(const Vec3<T>& m, const Vec3<T>& f) : torque(m), force(f) {}

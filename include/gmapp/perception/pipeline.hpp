@@ -30,9 +30,11 @@ enum class PipelineDevice {
 
 struct PipelineSettings {
   float voxel = 0.04f;  ///< voxel edge = 2·r_O, m; the spheres get radius voxel/2
-  std::array<float, 6> crop{-1e30f, -1e30f, -1e30f, 1e30f, 1e30f, 1e30f};  ///< xmin, ymin, zmin, xmax, ymax, zmax (base frame, inclusive)
-  int min_points = 1;      ///< a voxel needs at least this many points in the frame
-  int persistence = 1;     ///< ... and to have been occupied in each of the last this-many frames, this one included (1 = this frame only; at most 1000)
+  std::array<float, 6> crop{-1e30f, -1e30f, -1e30f,
+                            1e30f,  1e30f,  1e30f};  ///< xmin, ymin, zmin, xmax, ymax, zmax (base frame, inclusive)
+  int min_points = 1;  ///< a voxel needs at least this many points in the frame
+  int persistence =
+      1;  ///< ... and to have been occupied in each of the last this-many frames, this one included (1 = this frame only; at most 1000)
   float self_margin = 0.02f;  ///< self-filter margin added to each robot sphere's radius, m
   PipelineDevice device = PipelineDevice::cpu;
   /// CPU threads (the caller's included) for the per-point stages and the radix sort: 1 (default),
@@ -53,14 +55,14 @@ void validate(const PipelineSettings& s);
 /// Counts at every stage of one run. points_in = invalid + cropped + self_filtered + the points
 /// that were voxelized; voxels = below_min_points + not_persistent + spheres.
 struct PipelineCounts {
-  std::uint64_t points_in = 0;      ///< all points of all clouds
-  std::uint64_t invalid = 0;        ///< non-finite after the transform (NaN, ±inf)
-  std::uint64_t cropped = 0;        ///< outside the crop box (or beyond the voxel index range ±2^20)
+  std::uint64_t points_in = 0;  ///< all points of all clouds
+  std::uint64_t invalid = 0;  ///< non-finite after the transform (NaN, ±inf)
+  std::uint64_t cropped = 0;  ///< outside the crop box (or beyond the voxel index range ±2^20)
   std::uint64_t self_filtered = 0;  ///< inside a robot sphere grown by the margin
-  std::uint64_t voxels = 0;         ///< distinct occupied voxels before the voxel filters
+  std::uint64_t voxels = 0;  ///< distinct occupied voxels before the voxel filters
   std::uint64_t below_min_points = 0;  ///< voxels with fewer than min_points points
-  std::uint64_t not_persistent = 0;    ///< voxels (with enough points) not occupied in all of the last `persistence` frames
-  std::uint64_t spheres = 0;        ///< spheres in the world
+  std::uint64_t not_persistent = 0;  ///< voxels (with enough points) not occupied in all of the last `persistence` frames
+  std::uint64_t spheres = 0;  ///< spheres in the world
 };
 /// Wall time of each stage, ms (steady_clock). transform includes the back-projection of depth
 /// frames, the merge and the invalid-point drop; filter is min_points and persistence; total is the
@@ -96,7 +98,7 @@ struct SensorFrame {
   Motorf extrinsics;
   double stamp = 0.0;  ///< s
   std::shared_ptr<const DepthImage> depth;
-  Intrinsics intrinsics;    ///< depth frames: pinhole intrinsics
+  Intrinsics intrinsics;  ///< depth frames: pinhole intrinsics
   float depth_scale = 0.0f;  ///< depth frames: metres per raw unit (> 0)
 };
 

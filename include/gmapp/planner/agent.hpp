@@ -24,13 +24,13 @@ struct AttractorGains {
 
 /// The inertia tensor 𝓘 = diag(1/J·I₃, 1/m·I₃) (so v̇ = 𝓘 F), and optional speed limits.
 struct Inertia {
-  float mass = 1.0f;       ///< kg
+  float mass = 1.0f;  ///< kg
   float rot_inertia = 1.0f;  ///< kg·m²
   /// Speed limits applied after each velocity update (0 = none). The paper's update has none; the
   /// multi-agent framework's agents clip their speed, and without a limit an agent at ε from a wall
   /// can cross it within one δt. Documented in docs/planner.md.
-  float v_max = 0.0f;      ///< m/s
-  float w_max = 0.0f;      ///< rad/s
+  float v_max = 0.0f;  ///< m/s
+  float w_max = 0.0f;  ///< rad/s
 };
 
 /// One virtual agent: a heuristic (with r_a, r_d, k_f, ... in its params) + attractor + inertia.
@@ -108,8 +108,8 @@ GMAPP_HD inline Twist<float> twist_update(const Inertia& inertia, const AgentSta
                       linear_velocity(inertia, s, fa.force, f_r_world.force, dt));
 }
 
-inline Twist<float> twist_update(const AgentConfig& a, const AgentState& s, const Motorf& goal,
-                                 const Wrench<float>& f_r_world, float dt) {
+inline Twist<float> twist_update(const AgentConfig& a, const AgentState& s, const Motorf& goal, const Wrench<float>& f_r_world,
+                                 float dt) {
   return twist_update(a.inertia, s, attractor(a.gains, s, goal), f_r_world, dt);
 }
 
@@ -121,7 +121,7 @@ inline Twist<float> twist_update(const AgentConfig& a, const AgentState& s, cons
 /// one, with the same arithmetic. (The arm's step is planner/arm_agent.hpp.)
 struct PointMassHalfStep {
   Vec3<float> angular;  ///< ω_k
-  Rotor<float> rotor;   ///< R_{k+1}, normalised
+  Rotor<float> rotor;  ///< R_{k+1}, normalised
 };
 GMAPP_HD inline PointMassHalfStep rotate_point_mass(const Inertia& inertia, const AgentState& s, const Vec3<float>& fa_torque,
                                                     const Vec3<float>& torque_r_world, float dt) {
@@ -166,8 +166,8 @@ GMAPP_HD inline AgentState step_point_mass(const AttractorGains& gains, const In
   return integrate_point_mass(inertia, s, attractor(gains, s, goal), f_r_world, dt);
 }
 
-inline AgentState step_point_mass(const AgentConfig& a, const AgentState& s, const Motorf& goal,
-                                  const Wrench<float>& f_r_world, float dt) {
+inline AgentState step_point_mass(const AgentConfig& a, const AgentState& s, const Motorf& goal, const Wrench<float>& f_r_world,
+                                  float dt) {
   return step_point_mass(a.gains, a.inertia, s, goal, f_r_world, dt);
 }
 

@@ -17,9 +17,9 @@ namespace gmapp::planner {
 
 struct CostParams {
   float r_goal = 0.3f;  ///< r_d of the goal-distance cost, m
-  float r_obs = 0.3f;   ///< r_d of the obstacle-distance cost, m
+  float r_obs = 0.3f;  ///< r_d of the obstacle-distance cost, m
   float a_max = 10.0f;  ///< a_max of the smoothness normalisation, m/s²
-  float dt = 0.02f;     ///< Δt between trajectory samples, s
+  float dt = 0.02f;  ///< Δt between trajectory samples, s
 };
 
 struct CostWeights {
@@ -28,7 +28,7 @@ struct CostWeights {
 
 struct Costs {
   float goal = 0, obs = 0, path = 0, smooth = 0;  ///< C_{i,1..4}
-  float total = 0;                                ///< Σ w_j C_{i,j} (+ the collision penalty, when applied)
+  float total = 0;  ///< Σ w_j C_{i,j} (+ the collision penalty, when applied)
 };
 
 /// Added to the total cost of a rollout that comes closer than the planner's min_clearance to the
@@ -39,16 +39,16 @@ constexpr float kCollisionPenalty = 100.0f;
 /// sample at a time (add), or in any order and split over threads (add_sample on each, then merge).
 struct CostAccumulator {
   double goal = 0, obs = 0, len = 0, jerk = 0;
-  Vec3<double> p1;        ///< the first sample minus the goal
+  Vec3<double> p1;  ///< the first sample minus the goal
   Vec3<float> q1, q2, q3;  ///< the last three samples (streaming)
   float worst = 3.0e38f;  ///< smallest clearance seen
-  std::size_t n = 0;      ///< samples summed
+  std::size_t n = 0;  ///< samples summed
 
   /// What sample k (0-based) adds, given it and the samples before it (b1 = p_{k-1}, b2 = p_{k-2},
   /// b3 = p_{k-3}: read only where k ≥ 1, 2, 3). clearance: m, +inf when nothing was within reach,
   /// negative for penetration (counted as 0). Neither n nor p1 is touched (see add and merge).
-  GMAPP_HD void add_sample(std::size_t k, const Vec3<float>& p, const Vec3<float>& b1, const Vec3<float>& b2, const Vec3<float>& b3,
-                           float clearance, const Vec3<float>& g, const CostParams& cp) {
+  GMAPP_HD void add_sample(std::size_t k, const Vec3<float>& p, const Vec3<float>& b1, const Vec3<float>& b2,
+                           const Vec3<float>& b3, float clearance, const Vec3<float>& g, const CostParams& cp) {
     const double dg = norm(Vec3<double>::cast(p - g));
     goal += (dg < double(cp.r_goal) ? dg : double(cp.r_goal)) / cp.r_goal;
     const double dobs = clearance > 0.0f ? static_cast<double>(clearance) : 0.0;  // +inf saturates below
@@ -56,7 +56,8 @@ struct CostAccumulator {
     if (clearance < worst) worst = clearance;
     if (k >= 1) len += norm(Vec3<double>::cast(p - b1));  // path length from float differences
     if (k >= 3) {
-      const Vec3<double> j = Vec3<double>::cast(p) - Vec3<double>::cast(b1) * 3.0 + Vec3<double>::cast(b2) * 3.0 - Vec3<double>::cast(b3);
+      const Vec3<double> j =
+          Vec3<double>::cast(p) - Vec3<double>::cast(b1) * 3.0 + Vec3<double>::cast(b2) * 3.0 - Vec3<double>::cast(b3);
       jerk += squared_norm(j);
     }
   }

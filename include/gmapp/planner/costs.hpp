@@ -13,8 +13,8 @@ namespace gmapp::planner {
 
 /// Costs of one trajectory p^(1..N_k) with obstacle clearances d^(1..N_k) (m; +inf = nothing within
 /// reach; negative = penetration, counted as 0) against the goal position g.
-Costs rollout_costs(const Vec3<float>* p, const float* clearance, std::size_t n_k, const Vec3<float>& g,
-                    const CostParams& cp, const CostWeights& w);
+Costs rollout_costs(const Vec3<float>* p, const float* clearance, std::size_t n_k, const Vec3<float>& g, const CostParams& cp,
+                    const CostWeights& w);
 
 /// i* = argmin { C_i : C_i < α·C_best } with C_best the cost of the agent now in control
 /// (`current`, or none when current < 0). Returns current when no agent beats it by the factor α,

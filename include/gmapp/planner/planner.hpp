@@ -23,10 +23,10 @@ class RolloutEngine;  // src/exec/rollout_engine.hpp
 namespace gmapp::planner {
 
 struct PlannerSettings {
-  int steps = 200;        ///< N_k
-  float dt = 0.02f;       ///< δt of the rollouts, s
-  float alpha = 0.9f;     ///< hysteresis α of the selection rule, (0, 1]
-  CostParams cost;        ///< cost.dt is set to dt
+  int steps = 200;  ///< N_k
+  float dt = 0.02f;  ///< δt of the rollouts, s
+  float alpha = 0.9f;  ///< hysteresis α of the selection rule, (0, 1]
+  CostParams cost;  ///< cost.dt is set to dt
   CostWeights weights;
   /// Rollouts that come closer than this to the sphere world (m) are penalised by
   /// kCollisionPenalty + their depth below it: a collision-free rollout always beats one that is
@@ -42,7 +42,7 @@ struct PlannerSettings {
   /// cost: a collision-free rollout that keeps moving always beats a stalled one, and a stalled one
   /// still beats one that collides (kCollisionPenalty). stall_penalty = 0 disables the rule.
   float stall_penalty = 10.0f;
-  float stall_window = 2.0f;   ///< s, clamped to the rollout's length
+  float stall_window = 2.0f;  ///< s, clamped to the rollout's length
   float stall_speed = 0.125f;  ///< m/s
   /// exec::cuda with the point mass: how the whole-rollout kernel is launched (threads a block,
   /// Verlet skins, list leads, blocks an agent, test hooks). Read by no other policy; validated by
@@ -52,13 +52,12 @@ struct PlannerSettings {
 
 /// The stall rule (PlannerSettings::stall_*): true when the rollout p[0..n) (samples dt apart)
 /// moves less than speed·window over its last `window` seconds and ends farther than r_goal from g.
-bool rollout_stalled(const Motorf* poses, int n, float dt, const Vec3<float>& g, float r_goal, float window,
-                     float speed);
+bool rollout_stalled(const Motorf* poses, int n, float dt, const Vec3<float>& g, float r_goal, float window, float speed);
 
 struct PlanResult {
-  int best = -1;           ///< i*, the agent now in control
-  int previous = -1;       ///< the agent in control before this cycle (-1 at the first)
-  bool switched = false;   ///< best != previous (and previous >= 0)
+  int best = -1;  ///< i*, the agent now in control
+  int previous = -1;  ///< the agent in control before this cycle (-1 at the first)
+  bool switched = false;  ///< best != previous (and previous >= 0)
   Rollouts rollouts;
 };
 
@@ -121,8 +120,8 @@ class Planner {
   PlanResult result_;
   std::vector<float> totals_;
   world::DeviceSnapshotPtr device_world_;  ///< the current world when it lives on the device
-  bool tune_ = false;    ///< exec::Policy::tune, not yet done
-  std::string tuning_;   ///< what the tuning chose
+  bool tune_ = false;  ///< exec::Policy::tune, not yet done
+  std::string tuning_;  ///< what the tuning chose
 };
 
 /// The MULTI ensemble, 16 agents: each of the paper's heuristics (apf, mfi, goal, obstacle,

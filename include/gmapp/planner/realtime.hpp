@@ -80,12 +80,12 @@ struct RealtimeSettings {
 /// Control-tick timing over the recorded ticks. Lateness = tick start − its deadline.
 struct TickStats {
   std::size_t ticks = 0;
-  std::size_t missed = 0;        ///< ticks that started a whole period or more late, or ran past the next deadline
+  std::size_t missed = 0;  ///< ticks that started a whole period or more late, or ran past the next deadline
   double late_p50_us = 0, late_p99_us = 0, late_max_us = 0;
   double work_p50_us = 0, work_p99_us = 0, work_max_us = 0;  ///< time inside the tick
-  std::size_t cycles = 0;        ///< planning cycles completed
+  std::size_t cycles = 0;  ///< planning cycles completed
   double cycle_mean_ms = 0;
-  bool fifo = false;             ///< whether SCHED_FIFO was granted
+  bool fifo = false;  ///< whether SCHED_FIFO was granted
 };
 
 /// What the control thread sends a real robot each tick: the commanded state and the sim/robot time.

@@ -30,8 +30,14 @@ struct PandaModel {
   /// Rows 1..7 are the joints, row 8 the flange. Metres and radians.
   static constexpr double a[8] = {0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088, 0.0};
   static constexpr double d[8] = {0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0, 0.107};
-  static constexpr double alpha[8] = {0.0, -1.5707963267948966, 1.5707963267948966, 1.5707963267948966,
-                                      -1.5707963267948966, 1.5707963267948966, 1.5707963267948966, 0.0};
+  static constexpr double alpha[8] = {0.0,
+                                      -1.5707963267948966,
+                                      1.5707963267948966,
+                                      1.5707963267948966,
+                                      -1.5707963267948966,
+                                      1.5707963267948966,
+                                      1.5707963267948966,
+                                      0.0};
   static constexpr double q_min[7] = {-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973};
   static constexpr double q_max[7] = {2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973};
   static constexpr double dq_max[7] = {2.1750, 2.1750, 2.1750, 2.1750, 2.6100, 2.6100, 2.6100};
@@ -42,8 +48,8 @@ struct PandaModel {
 
 /// The Panda "ready" configuration (0, −π/4, 0, −3π/4, 0, π/2, π/4) of Franka's examples: TCP at
 /// (0.307, 0, 0.487) m, pointing down.
-inline constexpr JointVector kPandaReady = {0.0, -0.7853981633974483, 0.0, -2.356194490192345,
-                                            0.0, 1.5707963267948966, 0.7853981633974483};
+inline constexpr JointVector kPandaReady = {
+    0.0, -0.7853981633974483, 0.0, -2.356194490192345, 0.0, 1.5707963267948966, 0.7853981633974483};
 
 /// Joint positions and velocities.
 struct PandaState {
@@ -89,7 +95,7 @@ JointVector damped_pseudo_inverse(const Jacobian& j, const Twist<double>& v, dou
 
 /// The arm as an agent's body: the base pose in the world and the resolution settings.
 struct PandaArm {
-  Motorf base;             ///< base frame in the world
+  Motorf base;  ///< base frame in the world
   /// λ of the damped pseudo-inverse (rad/s and m/s alike). 0.02 keeps the tracking error below
   /// λ²/σ² (a few % for the Panda's smallest singular values of ~0.1 away from singularities)
   /// and bounds |q̇| by |v|/(2λ) near one; docs/robot.md.

@@ -26,9 +26,9 @@ namespace gmapp::world {
 struct DeviceSnapshotCopy {
   GridShape shape;
   float max_radius = 0.0f;
-  std::vector<float> x, y, z, r;           ///< size() entries
-  std::vector<float> nn_x, nn_y, nn_z;     ///< size() entries; zero without neighbours
-  std::vector<std::uint32_t> cell_start;   ///< nx·ny·nz + 1 entries
+  std::vector<float> x, y, z, r;  ///< size() entries
+  std::vector<float> nn_x, nn_y, nn_z;  ///< size() entries; zero without neighbours
+  std::vector<std::uint32_t> cell_start;  ///< nx·ny·nz + 1 entries
   std::vector<std::uint32_t> original_index;  ///< sorted k -> index in the source spheres
 };
 

@@ -16,8 +16,8 @@ namespace gmapp::world {
 /// are the sorted spheres of cell c = (iz·ny + iy)·nx + ix. Border cells extend to infinity.
 struct GridView {
   float ox = 0, oy = 0, oz = 0;  ///< origin, m
-  float cell = 1.0f;             ///< cell edge, m
-  float margin = 0.0f;           ///< rounding allowance, m
+  float cell = 1.0f;  ///< cell edge, m
+  float margin = 0.0f;  ///< rounding allowance, m
   int nx = 0, ny = 0, nz = 0;
   const std::uint32_t* cell_start = nullptr;  ///< nx·ny·nz + 1 entries
 };
@@ -25,7 +25,7 @@ struct GridView {
 /// The rows of cells (along x) a query of radius `radius` around p may reach.
 struct GridQueryBox {
   int lo[3] = {0, 0, 0}, hi[3] = {-1, -1, -1};  ///< inclusive cell ranges per axis; empty when hi < lo
-  float rr2 = 0.0f;                              ///< squared padded radius
+  float rr2 = 0.0f;  ///< squared padded radius
   GMAPP_HD int rows_y() const { return hi[1] - lo[1] + 1; }
   GMAPP_HD int rows() const { return hi[0] < lo[0] ? 0 : (hi[1] - lo[1] + 1) * (hi[2] - lo[2] + 1); }
 };
@@ -81,8 +81,9 @@ GMAPP_HD GMAPP_INLINE void grid_row_run(const GridView& g, const GridQueryBox& b
   const int x0 = l <= static_cast<float>(box.lo[0]) ? box.lo[0] : static_cast<int>(l);
   const int x1 = h >= static_cast<float>(box.hi[0]) ? box.hi[0] : static_cast<int>(h);
   if (x0 > x1) return;
-  const std::uint32_t rowc = (static_cast<std::uint32_t>(iz) * static_cast<std::uint32_t>(g.ny) + static_cast<std::uint32_t>(iy)) *
-                             static_cast<std::uint32_t>(g.nx);
+  const std::uint32_t rowc =
+      (static_cast<std::uint32_t>(iz) * static_cast<std::uint32_t>(g.ny) + static_cast<std::uint32_t>(iy)) *
+      static_cast<std::uint32_t>(g.nx);
   *b = g.cell_start[rowc + static_cast<std::uint32_t>(x0)];
   *e = g.cell_start[rowc + static_cast<std::uint32_t>(x1) + 1];
 }
@@ -112,8 +113,10 @@ GMAPP_HD inline std::uint32_t grid_nearest_other(const GridView& g, const Pos& p
   std::uint32_t best_j = k;
   for (int ring = 0; ring <= max_ring; ++ring) {
     auto visit = [&](int ix, int iy, int iz) {
-      const std::uint32_t c = (static_cast<std::uint32_t>(iz) * static_cast<std::uint32_t>(dims[1]) + static_cast<std::uint32_t>(iy)) *
-                                  static_cast<std::uint32_t>(dims[0]) + static_cast<std::uint32_t>(ix);
+      const std::uint32_t c =
+          (static_cast<std::uint32_t>(iz) * static_cast<std::uint32_t>(dims[1]) + static_cast<std::uint32_t>(iy)) *
+              static_cast<std::uint32_t>(dims[0]) +
+          static_cast<std::uint32_t>(ix);
       for (std::uint32_t j = g.cell_start[c]; j < g.cell_start[c + 1]; ++j) {
         if (j == k) continue;
         double pj[3];

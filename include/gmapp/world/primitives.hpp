@@ -11,15 +11,15 @@
 namespace gmapp::world {
 
 struct Box {
-  Motorf pose;          ///< centre and orientation in the world frame
-  Vec3<float> size;     ///< full edge lengths along the box axes, m
+  Motorf pose;  ///< centre and orientation in the world frame
+  Vec3<float> size;  ///< full edge lengths along the box axes, m
 };
 struct Sphere {
   Vec3<float> centre;
   float radius = 0.0f;  ///< m
 };
 struct Cylinder {
-  Motorf pose;          ///< centre and orientation; the axis is the local z axis
+  Motorf pose;  ///< centre and orientation; the axis is the local z axis
   float radius = 0.0f;  ///< m
   float height = 0.0f;  ///< full length along the axis, m
 };

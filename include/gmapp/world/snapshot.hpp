@@ -16,8 +16,8 @@
 namespace gmapp::world {
 
 struct SnapshotOptions {
-  float cell_size = 0.14f;         ///< grid cell edge, m
-  bool nearest_neighbours = true; ///< compute p_nn − p_O (needed by obstacle, goal_obstacle)
+  float cell_size = 0.14f;  ///< grid cell edge, m
+  bool nearest_neighbours = true;  ///< compute p_nn − p_O (needed by obstacle, goal_obstacle)
 };
 
 class WorldSnapshot {
