@@ -13,6 +13,7 @@ target_link_libraries(bench_planner PRIVATE gmapp benchmark::benchmark)
 add_executable(bench_cycle bench_cycle.cpp)
 target_compile_options(bench_cycle PRIVATE ${GMAPP_WARNINGS})
 target_link_libraries(bench_cycle PRIVATE gmapp gmapp_bench_support benchmark::benchmark)
+target_include_directories(bench_cycle PRIVATE ${PROJECT_SOURCE_DIR}/src/cli)  # rollout_env.hpp
 # The rollout kernel's phase profile (GMAPP_CUDA_PROFILE, GMAPP_CUDA_ABLATE): the tools' own
 # kernels, compiled only into the tools that use them, never into the library.
 if(GMAPP_WITH_CUDA)

@@ -6,7 +6,7 @@
 //
 //   ./build/benchmarks/bench_cycle                       # everything (CUDA paths need a GPU)
 //   ./build/benchmarks/bench_cycle --benchmark_filter=/11x200
-// The GPU rollouts' launch options come from GMAPP_CUDA_* variables (rollout_env.hpp).
+// The GPU rollouts' launch options come from GMAPP_CUDA_* variables (src/cli/rollout_env.hpp).
 // After the tables, the physical floor of an 11 x 200 cycle (GMAPP_BENCH_NO_FLOOR=1 leaves it out).
 #include <benchmark/benchmark.h>
 
@@ -47,7 +47,7 @@ void cycle(benchmark::State& state, const std::string& path, exec::Policy policy
   ps.steps = steps;
   std::unique_ptr<planner::Planner> p;
   try {
-    if (exec::is_cuda(policy.backend)) ps.gpu = bench::rollout_options_from_env(policy);  // scripts/gpu-check's variables
+    if (policy.backend == exec::Backend::cuda) ps.gpu = tools::rollout_options_from_env(policy);  // scripts/gpu-check's variables
     p = std::make_unique<planner::Planner>(ens, ps, policy);
   } catch (const std::exception& e) {
     state.SkipWithError(e.what());

@@ -20,7 +20,7 @@ add_executable(gmapp_tests
   perception/test_pipeline_data.cpp
 )
 target_include_directories(gmapp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src/exec
-                                               ${PROJECT_SOURCE_DIR}/src/eval ${PROJECT_SOURCE_DIR}/benchmarks)
+                                               ${PROJECT_SOURCE_DIR}/src/eval ${PROJECT_SOURCE_DIR}/src/cli)
 target_compile_options(gmapp_tests PRIVATE ${GMAPP_WARNINGS})
 target_link_libraries(gmapp_tests PRIVATE gmapp GTest::gtest GTest::gtest_main Eigen3::Eigen Threads::Threads)
 # The reader tests write their own PNG and TIFF files (test_io.cpp).

@@ -4,6 +4,7 @@
 // kernels_fast.cu, or a tool's profiler) and returns the samples the kernels wrote (outputs.cuh).
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -70,33 +71,32 @@ class CudaRollouts final : public RolloutEngine {
     threads_ = options.threads;
     skin_ = options.skin.value_or(0.2f);
     lead_ = options.lead.value_or(0.0f);
-    if (policy.stream) {
-      stream_ = policy.stream;
-    } else {
-      GMAPP_CUDA(cudaStreamCreateWithFlags(&own_, cudaStreamNonBlocking));
-      stream_ = own_;
+    try {
+      if (policy.stream) {
+        stream_ = policy.stream;
+      } else {
+        GMAPP_CUDA(cudaStreamCreateWithFlags(&own_, cudaStreamNonBlocking));
+        stream_ = own_;
+      }
+      int dev = 0;
+      GMAPP_CUDA(cudaGetDevice(&dev));
+      GMAPP_CUDA(cudaDeviceGetAttribute(&cc_major_, cudaDevAttrComputeCapabilityMajor, dev));
+      GMAPP_CUDA(cudaDeviceGetAttribute(&sms_, cudaDevAttrMultiProcessorCount, dev));
+      plain_ = &rollout_kernels(policy.fast_math, false);
+      timed_ = &rollout_kernels(policy.fast_math, true);
+      launched_ = options_.profiler ? &options_.profiler->kernels(policy.fast_math) : plain_;
+      plain_->prepare(cc_major_ >= 9);
+      timed_->prepare(cc_major_ >= 9);
+      if (launched_ != plain_) launched_->prepare(cc_major_ >= 9);
+      set_agents(agents);
+    } catch (...) {
+      release();  // no destructor runs for an object whose constructor throws
+      throw;
     }
-    int dev = 0;
-    GMAPP_CUDA(cudaGetDevice(&dev));
-    GMAPP_CUDA(cudaDeviceGetAttribute(&cc_major_, cudaDevAttrComputeCapabilityMajor, dev));
-    GMAPP_CUDA(cudaDeviceGetAttribute(&sms_, cudaDevAttrMultiProcessorCount, dev));
-    plain_ = &rollout_kernels(policy.fast_math, false);
-    timed_ = &rollout_kernels(policy.fast_math, true);
-    profiler_ = options.profiler;
-    launched_ = profiler_ ? &profiler_->kernels(policy.fast_math) : plain_;
-    for (const RolloutKernels* k : {plain_, timed_, launched_}) k->prepare(cc_major_ >= 9);
-    set_agents(agents);
   }
   ~CudaRollouts() override {
     if (host_times_.cycles > 0) print_host_times();
-    wait_all();
-    outputs_.release_targets();  // nothing of this object's writes into them any more
-    for (cudaEvent_t e : ev_)
-      if (e) cudaEventDestroy(e);
-    for (cudaStream_t st : side_) cudaStreamDestroy(st);
-    for (cudaEvent_t e : join_) cudaEventDestroy(e);
-    if (fork_) cudaEventDestroy(fork_);
-    if (own_) cudaStreamDestroy(own_);
+    release();
   }
 
   bool on_gpu() const override { return true; }
@@ -104,20 +104,23 @@ class CudaRollouts final : public RolloutEngine {
   void set_world(const world::DeviceSnapshotPtr& snapshot) override { world_.set(snapshot, stream_); }
 
   void run(const planner::RobotState& rs, const Motorf& goal, planner::Rollouts& out) override {
+    // The rotor halves are integrated from the start's and the goal's rotors as given.
+    if (std::fabs(rs.agent.pose.rotor.squared_norm() - 1.0f) > 1e-3f || std::fabs(goal.rotor.squared_norm() - 1.0f) > 1e-3f)
+      throw Error("planner: the robot pose or the goal rotor is not a unit quaternion");
     HostClock clock(host_times_.on);
     RolloutArgs a = prepare(rs.agent, goal);
     // The caller's arrays, where they can be registered: the kernels write the samples into them
     // and nothing is copied after the launch (else into the pinned outputs).
     host_times_.in_place = outputs_.bind(a, out.poses.data(), out.twists.data(), out.clearance.data());
     clock.lap(host_times_.prepare);
-    const void* probe = profiler_ ? profiler_->begin(n_, stream_) : nullptr;
-    if (profiler_) {
+    const void* probe = options_.profiler ? options_.profiler->begin(n_, stream_) : nullptr;
+    if (options_.profiler) {
       make_events();
       GMAPP_CUDA(cudaEventRecord(ev_[0], stream_));
     }
     try {
       launch_all(a, *launched_, probe);
-      if (profiler_) GMAPP_CUDA(cudaEventRecord(ev_[1], stream_));
+      if (options_.profiler) GMAPP_CUDA(cudaEventRecord(ev_[1], stream_));
     } catch (...) {
       wait_all();  // nothing launched may still write into the caller's arrays after the throw
       throw;
@@ -125,7 +128,7 @@ class CudaRollouts final : public RolloutEngine {
     clock.lap(host_times_.launch);
     GMAPP_CUDA(cudaStreamSynchronize(stream_));  // the kernels' writes to the pinned outputs are visible from here
     clock.lap(host_times_.wait);
-    if (profiler_) report_profile();
+    if (options_.profiler) report_profile();
     const int bad = outputs_.first_bad();
     if (bad >= 0)
       throw Error(
@@ -165,9 +168,25 @@ class CudaRollouts final : public RolloutEngine {
   /// Waits for every stream of this object's, quietly (on an error path: the first error is the
   /// one to report).
   void wait_all() noexcept {
-    (void)cudaStreamSynchronize(stream_);
+    if (stream_) (void)cudaStreamSynchronize(stream_);
     for (cudaStream_t st : side_) (void)cudaStreamSynchronize(st);
     (void)cudaGetLastError();
+  }
+  /// Waits for the launches, unregisters the caller's arrays (nothing writes into them any more)
+  /// and destroys the streams and events this object made.
+  void release() noexcept {
+    wait_all();
+    outputs_.release_targets();
+    for (cudaEvent_t e : ev_)
+      if (e) cudaEventDestroy(e);
+    for (cudaStream_t st : side_) cudaStreamDestroy(st);
+    for (cudaEvent_t e : join_) cudaEventDestroy(e);
+    if (fork_) cudaEventDestroy(fork_);
+    if (own_) cudaStreamDestroy(own_);
+    ev_[0] = ev_[1] = fork_ = nullptr;
+    side_.clear();
+    join_.clear();
+    own_ = stream_ = nullptr;
   }
   void make_events() {
     if (ev_[0]) return;
@@ -186,7 +205,6 @@ class CudaRollouts final : public RolloutEngine {
   const RolloutKernels* plain_ = nullptr;  ///< the library's kernels
   const RolloutKernels* timed_ = nullptr;  ///< the same with each agent's loop clocked (the tuner)
   const RolloutKernels* launched_ = nullptr;  ///< what run() and the tuner's timings launch: plain_ or the profiler's
-  std::shared_ptr<RolloutProfiler> profiler_;
   cudaEvent_t ev_[2] = {nullptr, nullptr};
   int threads_ = 384;
   float skin_ = 0.2f;  ///< Verlet skin, m: 0.2 beat 0.1 from 1k to 100k spheres and lost 1.7 % at 1M (docs/benchmarks.md)
@@ -258,7 +276,6 @@ RolloutArgs CudaRollouts::prepare(const planner::AgentState& start, const Motorf
   a.order = order_d_.p;
   a.first = 0;
   a.steps = spec_.steps;
-  a.n_agents = n_;
   a.dt = spec_.dt;
   a.cost = spec_.cost;
   a.weights = spec_.weights;
@@ -403,7 +420,8 @@ RolloutTiming CudaRollouts::measure(RolloutArgs& a, const RolloutConfig& c, std:
   RolloutTiming t;
   t.time = 1e30;
   for (int rep = 0; rep < 3; ++rep) {
-    const void* probe = profiler_ ? profiler_->begin(n_, stream_) : nullptr;  // a profiler's kernels: every launch profiled
+    const void* probe =
+        options_.profiler ? options_.profiler->begin(n_, stream_) : nullptr;  // a profiler's kernels: every launch profiled
     GMAPP_CUDA(cudaEventRecord(ev_[0], stream_));
     launch_all(a, *launched_, probe);
     GMAPP_CUDA(cudaEventRecord(ev_[1], stream_));
@@ -464,7 +482,7 @@ std::string CudaRollouts::tune(const planner::AgentState& start, const Motorf& g
 
 void CudaRollouts::report_profile() {
   ProfileContext c{plan_, threads_, {max_clusters(16), max_clusters(8), max_clusters(4)}, elapsed_ms(), spec_.steps, agents_h_};
-  profiler_->report(c, stream_);
+  options_.profiler->report(c, stream_);
 }
 
 void CudaRollouts::print_host_times() const {

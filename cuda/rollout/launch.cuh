@@ -34,7 +34,6 @@ struct RolloutArgs {
   const int* __restrict__ order;
   int first;
   int steps;
-  int n_agents;
   float dt;
   planner::CostParams cost;
   planner::CostWeights weights;

@@ -11,6 +11,7 @@
 #include "gmapp/core/error.hpp"
 #include "gmapp/eval/scene.hpp"
 #include "gmapp/planner/realtime.hpp"
+#include "rollout_env.hpp"
 
 namespace gmapp::cli {
 
@@ -42,6 +43,7 @@ int run_control(int argc, char** argv) {
 
   eval::Scene scene;
   exec::Policy policy = exec::cpu_grid.with_threads(1);  // the other core stays with the control thread
+  exec::RolloutOptions gpu;  // the GPU rollouts' launch options (GMAPP_CUDA_*)
   std::vector<planner::AgentConfig> ens;
   try {
     if (!(rate >= 1.0f && rate <= 20000.0f)) throw Error("--rate must be in [1, 20000] Hz");
@@ -49,6 +51,7 @@ int run_control(int argc, char** argv) {
     if (steps < 2 || steps > 100000) throw Error("--steps must be in [2, 100000]");
     if (!(spin_us >= 0.0) || spin_us * 1e-6 > 1.0 / rate) throw Error("--spin-us must be in [0, one control period]");
     policy = planner_policy(device, fast_math, tune, json, policy);
+    if (policy.backend == exec::Backend::cuda) gpu = tools::rollout_options_from_env(policy);
     ens = planner::ensemble(planner_s);
     scene = eval::load_scene(scene_s);
   } catch (const Error& e) {
@@ -58,6 +61,7 @@ int run_control(int argc, char** argv) {
   try {
     planner::PlannerSettings ps;
     ps.steps = steps;
+    ps.gpu = gpu;
     planner::Planner pl(ens, ps, policy);
     planner::RealtimeSettings rs;
     rs.control_rate = rate;

@@ -17,6 +17,7 @@
 #include "gmapp/core/error.hpp"
 #include "gmapp/eval/simulate.hpp"
 #include "gmapp/exec/policy.hpp"
+#include "rollout_env.hpp"
 
 namespace gmapp::cli {
 
@@ -68,6 +69,7 @@ void add_plan_options(CLI::App& app, PlanArgs& a) {
 /// What the options name, checked: the policy, the ensemble and the scene (throws gmapp::Error).
 struct PlanSetup {
   exec::Policy policy = exec::cpu_grid;
+  exec::RolloutOptions gpu;  ///< the GPU rollouts' launch options (GMAPP_CUDA_* variables)
   std::vector<planner::AgentConfig> ensemble;
   eval::Scene base;
   bool builtin = false;
@@ -79,6 +81,7 @@ PlanSetup check_plan_args(const PlanArgs& a) {
   if (!(a.rate >= 1.0f && a.rate <= 100000.0f)) throw Error("--rate must be in [1, 100000] Hz");
   if (a.robot != "pointmass" && a.robot != "panda") throw Error("--robot must be pointmass or panda");
   s.policy = planner_policy(a.device, a.fast_math, a.tune, a.json, exec::cpu_grid);
+  if (s.policy.backend == exec::Backend::cuda) s.gpu = tools::rollout_options_from_env(s.policy);
   s.ensemble = planner::ensemble(a.planner_s);
   if (a.agents < 0 || a.agents > static_cast<int>(s.ensemble.size()))
     throw Error("--agents must be in [1, " + std::to_string(s.ensemble.size()) + "] for planner " + a.planner_s);
@@ -238,6 +241,7 @@ int run_plan(int argc, char** argv) {
 
   planner::PlannerSettings ps;
   ps.steps = a.steps;
+  ps.gpu = s.gpu;
   if (a.robot == "panda") ps.robot = planner::RobotModel::panda_at(s.base.robot_base);
   if (a.no_stall) ps.stall_penalty = 0.0f;
   eval::SimSettings ss;

@@ -101,8 +101,8 @@ void ForceEngine::reduce(const AgentQuery* queries, std::size_t n, ForceResult* 
   m.prepared.resize(n);
   for (std::size_t i = 0; i < n; ++i) m.prepared[i] = prepare(queries[i], i, world_->has_neighbours());
 
-  // The backend's sums, each added to +0 (as the CPU backends combine their chunks): every
-  // backend returns the same zero.
+  // The backend's sums, each combined with an empty partial (+0, +inf) as the CPU backends
+  // combine their chunks: every backend returns the same zero and the same clearance.
   m.totals.resize(n);
   if (n > 0) m.backend->reduce(m.prepared.data(), n, m.totals.data());
   m.staged.assign(n, ForceResult{});
@@ -111,6 +111,7 @@ void ForceEngine::reduce(const AgentQuery* queries, std::size_t n, ForceResult* 
     t.fx += 0.0;
     t.fy += 0.0;
     t.fz += 0.0;
+    t.min_clearance = std::min(std::numeric_limits<float>::infinity(), t.min_clearance);  // as the chunks' combine
   }
   // Clip and check before writing anything out.
   for (std::size_t i = 0; i < n; ++i) {

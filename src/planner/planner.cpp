@@ -126,11 +126,7 @@ const PlanResult& Planner::plan(const RobotState& rs, const Motorf& goal) {
   if (panda) robot::validate_joints(rs.joints.q, "planner: the Panda's joint state");
   Rollouts& r = result_.rollouts;
   const int n = r.agents, steps = r.steps;
-  if (rollouts_->on_gpu()) {
-    if (std::fabs(s.pose.rotor.squared_norm() - 1.0f) > 1e-3f || std::fabs(goal.rotor.squared_norm() - 1.0f) > 1e-3f)
-      throw Error("planner: the robot pose or the goal rotor is not a unit quaternion");
-    if (tune_) tune(rs, goal);
-  }
+  if (tune_) tune(rs, goal);
   rollouts_->run(rs, goal, r);
   for (int a = 0; a < n; ++a) totals_[a] = r.costs[a].total;
   // The stall rule (host side, after the rollouts' costs: the same for the CPU and GPU rollouts).

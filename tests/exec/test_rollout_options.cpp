@@ -1,6 +1,6 @@
 // The GPU rollouts' launch options (exec::RolloutOptions): every field checked by name, with every
 // policy (the CPU planner refuses them too, so a configuration error shows where CI runs), and the
-// benchmarks' reading of them from the environment (benchmarks/rollout_env.hpp).
+// benchmarks' reading of them from the environment (src/cli/rollout_env.hpp).
 #include <gtest/gtest.h>
 
 #include <cctype>
@@ -96,7 +96,7 @@ TEST(RolloutOptionsFromEnv, TheVariablesSetTheOptions) {
       p("GMAPP_CUDA_BLOCKS_PLAN", "16,8,4"), f("GMAPP_CUDA_FAST", "1"), w("GMAPP_CUDA_WALK_RANKS", "0x55"),
       r("GMAPP_CUDA_NO_REGISTER", "1"), h("GMAPP_CUDA_HOST_TIMES", "1");
   Policy policy = cuda;
-  const RolloutOptions o = bench::rollout_options_from_env(policy);
+  const RolloutOptions o = tools::rollout_options_from_env(policy);
   EXPECT_EQ(o.threads, 512);
   EXPECT_FLOAT_EQ(o.skin.value_or(-1.0f), 0.3f);
   EXPECT_FLOAT_EQ(o.lead.value_or(-1.0f), 0.75f);
@@ -113,11 +113,13 @@ TEST(RolloutOptionsFromEnv, BadValuesAndUnknownVariablesAreRefusedByName) {
        {std::pair{"GMAPP_CUDA_THREADS", "1024"}, std::pair{"GMAPP_CUDA_SKIN", "-1"}, std::pair{"GMAPP_CUDA_LEAD", "1.5"},
         std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16x"}, std::pair{"GMAPP_CUDA_FAST", "yes"},
         std::pair{"GMAPP_CUDA_WALK_RANKS", "0x10000"}, std::pair{"GMAPP_CUDA_BLOCKS_PLAN", "8,8,"},
-        std::pair{"GMAPP_CUDA_ABLATE", "1"}, std::pair{"GMAPP_CUDA_EXCHANGE", "pull"}}) {
+        std::pair{"GMAPP_CUDA_ABLATE", "1"}, std::pair{"GMAPP_CUDA_EXCHANGE", "pull"},
+        std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "8.5"}, std::pair{"GMAPP_CUDA_WALK_RANKS", "0x100000000"},
+        std::pair{"GMAPP_CUDA_THREADS", "1e10"}, std::pair{"GMAPP_CUDA_PROFILE", "1"}}) {
     ScopedEnv e(var, value);
     Policy policy = cuda;
     try {
-      bench::rollout_options_from_env(policy);
+      tools::rollout_options_from_env(policy);
       ADD_FAILURE() << var << "=" << value << " was accepted";
     } catch (const Error& err) {
       // The variable, or the option it sets.

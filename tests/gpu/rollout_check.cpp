@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <memory>
 #include <string>
 
@@ -25,6 +26,14 @@ double max_gap(const planner::Rollouts& a, const planner::Rollouts& b, int agent
 }
 
 int switch_steps = 0, steps_checked = 0;
+
+std::size_t rotor_diff(const planner::Rollouts& a, const planner::Rollouts& b) {
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < a.poses.size(); ++i)
+    n += std::memcmp(&a.poses[i].rotor, &b.poses[i].rotor, sizeof(Rotor<float>)) != 0 ||
+         std::memcmp(&a.twists[i].angular, &b.twists[i].angular, sizeof(Vec3<float>)) != 0;
+  return n;
+}
 
 namespace {
 constexpr float Vec3<float>::*kAxis[3] = {&Vec3<float>::x, &Vec3<float>::y, &Vec3<float>::z};

@@ -29,6 +29,9 @@ extern int switch_steps, steps_checked;
 /// farther apart than 1e-6 m (-1: none).
 double max_gap(const planner::Rollouts& a, const planner::Rollouts& b, int agent, int* first = nullptr);
 
+/// Samples whose rotor or angular velocity differ, bit for bit, between two rollouts of one shape.
+std::size_t rotor_diff(const planner::Rollouts& a, const planner::Rollouts& b);
+
 /// A world, a start and a goal to compare the GPU rollouts with the CPU's on.
 struct RolloutCase {
   const char* name;

@@ -49,11 +49,7 @@ TEST(Gpu, RolloutRotorsAreTheCpuPlannersBitForBit) {
                                  ", threads " + std::to_string(k.threads) + ", fast " + (k.fast ? "1" : "0");
         const planner::Rollouts g = gpu_rollouts_with(k, ens, name);
         ASSERT_EQ(g.poses.size(), rc.poses.size()) << what;
-        std::size_t rotor_diff = 0;
-        for (std::size_t i = 0; i < rc.poses.size(); ++i)
-          rotor_diff += std::memcmp(&rc.poses[i].rotor, &g.poses[i].rotor, sizeof(Rotor<float>)) != 0 ||
-                        std::memcmp(&rc.twists[i].angular, &g.twists[i].angular, sizeof(Vec3<float>)) != 0;
-        EXPECT_EQ(rotor_diff, 0u) << what << ": samples whose rotor differs from the CPU's";
+        EXPECT_EQ(rotor_diff(rc, g), 0u) << what << ": samples whose rotor differs from the CPU's";
         for (int a = 0; a < rc.agents; ++a)
           EXPECT_LE(norm(g.pose(a, 10).translation - rc.pose(a, 10).translation), 1e-5f) << what << " agent " << a;
       }
@@ -99,11 +95,7 @@ TEST(Gpu, RolloutRotorHalvesFollowEveryCyclesStartAndGoal) {
     const planner::Rollouts rc = cpu.plan(s, goal).rollouts;
     const planner::Rollouts g = gpu.plan(s, goal).rollouts;
     ASSERT_EQ(g.poses.size(), rc.poses.size()) << c.what;
-    std::size_t rotor_diff = 0;
-    for (std::size_t i = 0; i < rc.poses.size(); ++i)
-      rotor_diff += std::memcmp(&rc.poses[i].rotor, &g.poses[i].rotor, sizeof(Rotor<float>)) != 0 ||
-                    std::memcmp(&rc.twists[i].angular, &g.twists[i].angular, sizeof(Vec3<float>)) != 0;
-    EXPECT_EQ(rotor_diff, 0u) << c.what << ": samples whose rotor differs from the CPU's";
+    EXPECT_EQ(rotor_diff(rc, g), 0u) << c.what << ": samples whose rotor differs from the CPU's";
     for (int a = 0; a < rc.agents; ++a)
       EXPECT_LE(norm(g.pose(a, 10).translation - rc.pose(a, 10).translation), 1e-5f) << c.what << " agent " << a;
   }

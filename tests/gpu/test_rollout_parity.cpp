@@ -79,6 +79,35 @@ TEST(Gpu, FastMathRolloutsMatchTheCpuPlanner) {
   check_every_scene(cuda.with_fast_math(), "fast math: ");
 }
 
+// Other launch shapes held to the same bounds, every scene: threads a block and a smaller Verlet
+// skin (whose lists overflow and rebuild differently), in the IEEE and the fast build. A
+// 256-thread run of these found the walk over the wrong box (below).
+struct LaunchShape {
+  const char* name;
+  int threads;
+  float skin;
+  bool fast;
+};
+void PrintTo(const LaunchShape& s, std::ostream* os) { *os << s.name; }
+class GpuLaunchShapes : public ::testing::TestWithParam<LaunchShape> {};
+
+TEST_P(GpuLaunchShapes, EverySceneStepsLikeTheCpu) {
+  GMAPP_NEED_GPU();
+  const LaunchShape& k = GetParam();
+  RolloutOptions o;
+  o.threads = k.threads;
+  o.skin = k.skin;
+  check_every_scene(cuda.with_fast_math(k.fast), (std::string(k.name) + ": ").c_str(), o);
+}
+
+INSTANTIATE_TEST_SUITE_P(Shapes, GpuLaunchShapes,
+                         ::testing::Values(LaunchShape{"t384_skin0p1", 384, 0.1f, false},
+                                           LaunchShape{"t256_skin0p1", 256, 0.1f, false},
+                                           LaunchShape{"t512_skin0p1_fast", 512, 0.1f, true},
+                                           LaunchShape{"t384_skin0p1_fast", 384, 0.1f, true},
+                                           LaunchShape{"t256_skin0p1_fast", 256, 0.1f, true}),
+                         [](const auto& info) { return std::string(info.param.name); });
+
 // Lists gathered ahead of the agents along their velocity (RolloutOptions::lead for all; the tuner
 // may choose it per agent): every step of every scene still steps like the CPU
 // planner, since the rebuild test keeps each list a superset of the spheres within reach; in the

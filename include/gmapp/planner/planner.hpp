@@ -69,6 +69,7 @@ class Planner {
   /// policies (cuda_alg1, cuda_brute, cuda_grid) and the CPU ones query the force engine once per step.
   Planner(std::vector<AgentConfig> agents, const PlannerSettings& settings, const exec::Policy& policy = exec::cpu_grid);
   ~Planner();
+  /// A moved-from planner may only be destroyed or assigned to.
   Planner(Planner&&) noexcept;
   Planner& operator=(Planner&&) noexcept;
 
@@ -112,11 +113,12 @@ class Planner {
  private:
   std::vector<AgentConfig> agents_;
   PlannerSettings settings_;
-  /// On the heap: the CPU rollout engine queries it, and its address must survive a move.
-  std::unique_ptr<exec::ForceEngine> engine_;
-  /// Before result_: a GPU engine writes result_'s arrays directly (registered with the driver),
-  /// so a move assignment replaces it before those arrays go, and ~Planner resets it first.
+  /// Before engine_, which a CPU engine queries, and result_, whose arrays a GPU engine writes
+  /// directly (registered with the driver): a move assignment replaces it before either goes, and
+  /// ~Planner resets it first.
   std::unique_ptr<exec::detail::RolloutEngine> rollouts_;
+  /// On the heap: the CPU rollout engine holds it, and its address must survive a move.
+  std::unique_ptr<exec::ForceEngine> engine_;
   PlanResult result_;
   std::vector<float> totals_;
   world::DeviceSnapshotPtr device_world_;  ///< the current world when it lives on the device
