@@ -342,13 +342,17 @@ class Perception final : public CudaPerception {
     unsigned long long* ch = reinterpret_cast<unsigned long long*>(small_h_.p);
     const unsigned long long* stats = counters_d_.p + kCounters;
     GMAPP_CUDA(cudaMemcpyAsync(ch, stats, 2 * sizeof(unsigned long long), cudaMemcpyDeviceToHost, stream_));
-    GMAPP_CUDA(cudaMemcpyAsync(small_h_.p + 8, counts_out_d_.p, 2 * sizeof(std::uint32_t), cudaMemcpyDeviceToHost, stream_));
+    // The second count exists only where the persistence filter ran (copying it otherwise read
+    // memory no kernel wrote: compute-sanitizer initcheck).
+    const bool persisted = need > 0 && !f.none;
+    GMAPP_CUDA(cudaMemcpyAsync(small_h_.p + 8, counts_out_d_.p, (persisted ? 2 : 1) * sizeof(std::uint32_t),
+                               cudaMemcpyDeviceToHost, stream_));
     GMAPP_CUDA(cudaStreamSynchronize(stream_));
     VoxelResult v;
     v.voxels = ch[0];
     v.below = ch[1];
-    std::uint32_t nn[2];
-    std::memcpy(nn, small_h_.p + 8, sizeof nn);
+    std::uint32_t nn[2] = {0, 0};
+    std::memcpy(nn, small_h_.p + 8, (persisted ? 2 : 1) * sizeof(std::uint32_t));
     v.n_cur = nn[0];
     v.n_out = f.none ? 0u : (need > 0 ? nn[1] : nn[0]);
     keys_h_.reserve(std::max<std::uint32_t>(v.n_out, 1));
