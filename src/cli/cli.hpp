@@ -1,6 +1,7 @@
 // Shared pieces of the gmapp command-line tool (not installed).
 #pragma once
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,9 @@ Motorf parse_pose(const std::string& option, const std::string& text);
 /// ignored, saying so unless quiet, where auto falls back to the CPU; --tune (exec::Policy::tune)
 /// likewise.
 exec::Policy planner_policy(const std::string& device, bool fast_math, bool tune, bool quiet, const exec::Policy& cpu);
+
+/// --max-spheres N: the spheres a scene may sample to (eval::Scene::max_spheres), N >= 1.
+void add_max_spheres_option(CLI::App& app, std::size_t& max_spheres);
 
 /// Parses argv into app. On --help prints the help; on a bad argument prints the error. Sets done
 /// and returns the exit code when the command should stop there (0 for help, 2 for an error).

@@ -37,6 +37,8 @@ int run_control(int argc, char** argv) {
                  "spin this long before each deadline instead of sleeping, us (default 100; one period = never sleep)");
   app.add_flag("--no-fifo", no_fifo, "do not ask for SCHED_FIFO");
   app.add_flag("--json", json, "print one JSON object");
+  std::size_t max_spheres = eval::kDefaultMaxSpheres;
+  add_max_spheres_option(app, max_spheres);
   bool done = false;
   const int rc = parse_or_exit(app, argc, argv, done);
   if (done) return rc;
@@ -54,6 +56,7 @@ int run_control(int argc, char** argv) {
     if (policy.backend == exec::Backend::cuda) gpu = tools::rollout_options_from_env(policy);
     ens = planner::ensemble(planner_s);
     scene = eval::load_scene(scene_s);
+    scene.max_spheres = max_spheres;
   } catch (const Error& e) {
     std::cerr << "gmapp control: " << e.what() << "\n";
     return kExitUsage;
@@ -133,7 +136,7 @@ int run_control(int argc, char** argv) {
     }
   } catch (const Error& e) {
     std::cerr << "gmapp control: " << e.what() << "\n";
-    return 1;
+    return kExitUsage;
   }
   return 0;
 }

@@ -90,12 +90,53 @@ double shortest(float f) {
   return std::strtod(buf, nullptr);
 }
 
+// Every --param applied, then all checked together (heuristics' validate): a rule between two of
+// them (eps < r_d) holds for the values given, in whatever order they come. A name given twice
+// keeps its last value.
+HeuristicParams apply_params(HeuristicParams p, const std::vector<std::string>& params) {
+  for (const std::string& s : params) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos || eq == 0) throw Error("--param: expected NAME=VALUE, got '" + s + "'");
+    const std::string name = s.substr(0, eq);
+    const double v = parse_numbers("--param " + name, s.substr(eq + 1), {1})[0];
+    if (name == "seed") {
+      if (v < 0 || v >= 4294967296.0 || v != std::floor(v))
+        throw Error("parameter seed = " + std::to_string(v) + ": must be an integer in [0, 2^32)");
+      p.seed = static_cast<std::uint32_t>(v);
+      continue;
+    }
+    float* field = name == "k_f"     ? &p.k_f
+                   : name == "r_d"   ? &p.r_d
+                   : name == "r_a"   ? &p.r_a
+                   : name == "eps"   ? &p.eps
+                   : name == "f_max" ? &p.f_max
+                   : name == "k_r"   ? &p.k_r
+                                     : nullptr;
+    if (field == nullptr) {
+      HeuristicParams scratch = p;
+      set_param(scratch, name, v);  // throws "unknown parameter", listing the valid ones
+      throw Error("--param: unknown parameter '" + name + "'");
+    }
+    if (std::fabs(v) > 3.4e38) throw Error("parameter " + name + " = " + s.substr(eq + 1) + " is outside float's range");
+    *field = static_cast<float>(v);
+  }
+  validate(p);
+  return p;
+}
+
 nlohmann::json params_json(const HeuristicParams& p) {
   return {{"k_f", shortest(p.k_f)},     {"r_d", shortest(p.r_d)}, {"r_a", shortest(p.r_a)}, {"eps", shortest(p.eps)},
           {"f_max", shortest(p.f_max)}, {"seed", p.seed},         {"k_r", shortest(p.k_r)}};
 }
 
 }  // namespace
+
+void add_max_spheres_option(CLI::App& app, std::size_t& max_spheres) {
+  app.add_option("--max-spheres", max_spheres,
+                 "refuse a scene estimated to sample to more spheres than this (default " +
+                     std::to_string(eval::kDefaultMaxSpheres) + ")")
+      ->check(CLI::Range(std::size_t(1), std::size_t(1) << 31));
+}
 
 int parse_or_exit(CLI::App& app, int argc, char** argv, bool& done) {
   done = false;
@@ -128,6 +169,8 @@ int run_forces(int argc, char** argv) {
   app.add_option("--goal", goal_s, "goal pose x,y,z[,qw,qx,qy,qz] (default: the agent's pose)");
   app.add_option("--backend", backend_s, "scalar | scalar_double | simd | grid | cuda (default grid)");
   app.add_flag("--json", json, "print one JSON object");
+  std::size_t max_spheres = eval::kDefaultMaxSpheres;
+  add_max_spheres_option(app, max_spheres);
   bool done = false;
   const int rc = parse_or_exit(app, argc, argv, done);
   if (done) return rc;
@@ -137,14 +180,7 @@ int run_forces(int argc, char** argv) {
   std::shared_ptr<const world::WorldSnapshot> snap;
   try {
     q.heuristic = heuristic_from_name(heuristic);
-    q.params = heuristic_info(q.heuristic).defaults;
-    for (const std::string& p : params) {
-      const auto eq = p.find('=');
-      if (eq == std::string::npos || eq == 0) throw Error("--param: expected NAME=VALUE, got '" + p + "'");
-      const std::string name = p.substr(0, eq);
-      const auto v = parse_numbers("--param " + name, p.substr(eq + 1), {1});
-      set_param(q.params, name, v[0]);
-    }
+    q.params = apply_params(heuristic_info(q.heuristic).defaults, params);
     q.pose = parse_pose("--pose", pose_s);
     const auto tw = parse_numbers("--twist", twist_s, {6});
     q.twist = Twist<float>(Vec3<float>(float(tw[0]), float(tw[1]), float(tw[2])),
@@ -153,16 +189,19 @@ int run_forces(int argc, char** argv) {
     policy.backend = exec::backend_from_name(backend_s);
     // A world file, or any scene file (its primitives sampled at t = 0), or a built-in scene name.
     const auto& names = eval::builtin_scene_names();
-    world::SphereWorld w;
+    eval::Scene scene;
     if (std::find(names.begin(), names.end(), world_path) != names.end()) {
-      w = eval::sample_scene(eval::builtin_scene(world_path), 0.0f);
+      scene = eval::builtin_scene(world_path);
     } else {
       std::ifstream f(world_path, std::ios::binary);
       if (!f) throw Error(world_path + ": cannot open the world file");
       std::stringstream text;
       text << f.rdbuf();
-      w = eval::sample_scene(eval::parse_scene_json(text.str(), world_path), 0.0f);
+      if (f.bad()) throw Error(world_path + ": read error");
+      scene = eval::parse_scene_json(text.str(), world_path, true);
     }
+    scene.max_spheres = max_spheres;
+    const world::SphereWorld w = eval::sample_scene(scene, 0.0f);
     world::SnapshotOptions opt;
     opt.nearest_neighbours = heuristic_info(q.heuristic).uses_neighbour;
     snap = world::make_snapshot(w, opt);

@@ -1,10 +1,13 @@
 // gmapp — the command-line tool. Subcommands: forces, heuristics, plan, scenes, control, scene, perceive.
 #include <cstdio>
 #include <cstring>
+#include <exception>
+#include <new>
 #include <string>
 
 #include "cli.hpp"
 #include "gmapp/core/config.hpp"
+#include "gmapp/core/error.hpp"
 
 namespace {
 void usage(std::FILE* f) {
@@ -20,14 +23,8 @@ void usage(std::FILE* f) {
                "  perceive     depth images / point clouds to a sphere world (gmapp perceive --help)\n"
                "  version      print the version\n");
 }
-}  // namespace
 
-int main(int argc, char** argv) {
-  if (argc < 2) {
-    usage(stderr);
-    return gmapp::cli::kExitUsage;
-  }
-  const std::string cmd = argv[1];
+int dispatch(const std::string& cmd, int argc, char** argv) {
   if (cmd == "forces") return gmapp::cli::run_forces(argc - 1, argv + 1);
   if (cmd == "heuristics") return gmapp::cli::run_heuristics(argc - 1, argv + 1);
   if (cmd == "plan") return gmapp::cli::run_plan(argc - 1, argv + 1);
@@ -46,4 +43,27 @@ int main(int argc, char** argv) {
   std::fprintf(stderr, "gmapp: unknown command '%s'\n\n", cmd.c_str());
   usage(stderr);
   return gmapp::cli::kExitUsage;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    usage(stderr);
+    return gmapp::cli::kExitUsage;
+  }
+  const std::string cmd = argv[1];
+  // The last guard: whatever a command does not catch still ends as a message and an exit code,
+  // never as std::terminate. gmapp::Error and running out of memory come from the input (2).
+  try {
+    return dispatch(cmd, argc, argv);
+  } catch (const gmapp::Error& e) {
+    std::fprintf(stderr, "gmapp %s: %s\n", cmd.c_str(), e.what());
+    return gmapp::cli::kExitUsage;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "gmapp %s: out of memory: the input is too large for this machine\n", cmd.c_str());
+    return gmapp::cli::kExitUsage;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "gmapp %s: internal error: %s\n", cmd.c_str(), e.what());
+    return 1;
+  }
 }

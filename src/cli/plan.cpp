@@ -44,13 +44,16 @@ struct PlanArgs {
   unsigned seed = 0;
   float rate = 100.0f;
   bool json = false, realtime = false, no_stall = false, fast_math = false, tune = false;
+  std::size_t max_spheres = eval::kDefaultMaxSpheres;
+  CLI::Option* o_agents = nullptr;
 };
 
 void add_plan_options(CLI::App& app, PlanArgs& a) {
   app.add_option("--scene", a.scene_s, "built-in scene name (gmapp scenes) or scene JSON file")->required();
   app.add_option("--planner", a.planner_s, "apf | mfi | multi (default multi)");
   app.add_option("--robot", a.robot, "pointmass | panda (default pointmass)");
-  app.add_option("--agents", a.agents, "use the first N agents of the planner's ensemble (default all)");
+  a.o_agents =
+      app.add_option("--agents", a.agents, "use the first N agents of the planner's ensemble, N in [1, its size] (default all)");
   app.add_option("--steps", a.steps, "rollout steps N_k (default 200)");
   app.add_option("--device", a.device, "cpu | cuda | auto (default auto)");
   app.add_flag("--fast-math", a.fast_math,
@@ -64,6 +67,7 @@ void add_plan_options(CLI::App& app, PlanArgs& a) {
   app.add_flag("--realtime", a.realtime, "pace the simulation to wall time");
   app.add_flag("--json", a.json, "print one JSON object");
   app.add_flag("--no-stall", a.no_stall, "disable the stall rule (PlannerSettings::stall_penalty = 0; docs/planner.md)");
+  add_max_spheres_option(app, a.max_spheres);
 }
 
 /// What the options name, checked: the policy, the ensemble and the scene (throws gmapp::Error).
@@ -73,6 +77,7 @@ struct PlanSetup {
   std::vector<planner::AgentConfig> ensemble;
   eval::Scene base;
   bool builtin = false;
+  std::size_t spheres = 0;  ///< the base scene's world at t = 0
 };
 PlanSetup check_plan_args(const PlanArgs& a) {
   PlanSetup s;
@@ -83,12 +88,17 @@ PlanSetup check_plan_args(const PlanArgs& a) {
   s.policy = planner_policy(a.device, a.fast_math, a.tune, a.json, exec::cpu_grid);
   if (s.policy.backend == exec::Backend::cuda) s.gpu = tools::rollout_options_from_env(s.policy);
   s.ensemble = planner::ensemble(a.planner_s);
-  if (a.agents < 0 || a.agents > static_cast<int>(s.ensemble.size()))
-    throw Error("--agents must be in [1, " + std::to_string(s.ensemble.size()) + "] for planner " + a.planner_s);
-  if (a.agents > 0) s.ensemble.resize(static_cast<std::size_t>(a.agents));
+  // Not given: all agents. Given: in [1, N], as the help says (0 is not "all").
+  const bool agents_given = a.o_agents != nullptr && a.o_agents->count() > 0;
+  if (agents_given && (a.agents < 1 || a.agents > static_cast<int>(s.ensemble.size())))
+    throw Error("--agents must be in [1, " + std::to_string(s.ensemble.size()) + "] for planner " + a.planner_s + ", got " +
+                std::to_string(a.agents));
+  if (agents_given) s.ensemble.resize(static_cast<std::size_t>(a.agents));
   const auto& names = eval::builtin_scene_names();
   s.builtin = std::find(names.begin(), names.end(), a.scene_s) != names.end();
   s.base = eval::load_scene(a.scene_s);
+  s.base.max_spheres = a.max_spheres;
+  s.spheres = eval::sample_scene(s.base, 0).size();  // refuses a scene too large, before the planner is built
   if (a.robot == "panda" && s.base.robot != "panda") {
     std::string panda_scenes;
     for (const auto& n : names)
@@ -251,19 +261,19 @@ int run_plan(int argc, char** argv) {
   if (!a.json)
     std::printf(
         "scene %s (%zu spheres%s), robot %s, planner %s (%zu agents), N_k %d, device %s, control %.0f Hz, collisions: %s\n",
-        s.base.name.c_str(), eval::sample_scene(s.base, 0).size(), s.base.dynamic() ? ", dynamic" : "", a.robot.c_str(),
-        a.planner_s.c_str(), s.ensemble.size(), a.steps, exec::is_cuda(s.policy.backend) ? "cuda" : "cpu", a.rate,
-        eval::collision_checker());
+        s.base.name.c_str(), s.spheres, s.base.dynamic() ? ", dynamic" : "", a.robot.c_str(), a.planner_s.c_str(),
+        s.ensemble.size(), a.steps, exec::is_cuda(s.policy.backend) ? "cuda" : "cpu", a.rate, eval::collision_checker());
   PlanSummary sum;
   for (int k = 0; k < a.trials; ++k) {
     const std::uint32_t var = a.seed + static_cast<std::uint32_t>(k);
-    const eval::Scene sc = s.builtin ? eval::builtin_scene(a.scene_s, var) : s.base;
+    eval::Scene sc = s.builtin ? eval::builtin_scene(a.scene_s, var) : s.base;
+    sc.max_spheres = a.max_spheres;
     eval::TrialResult r;
     try {
       r = eval::simulate(sc, pl, ss, (k == 0 && !a.trace_path.empty()) ? &sum.trace : nullptr);
     } catch (const Error& e) {
       std::cerr << "gmapp plan: trial " << k << ": " << e.what() << "\n";
-      return 1;
+      return kExitUsage;
     }
     add_trial(a, pl, k, std::move(r), sum);
   }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <new>
 #include <random>
 #include <sstream>
 
@@ -11,6 +12,7 @@
 
 #include "fcl_check.hpp"
 #include "gmapp/core/error.hpp"
+#include "gmapp/world/world_io.hpp"
 
 namespace gmapp::eval {
 
@@ -270,24 +272,85 @@ Scene builtin_scene(const std::string& name, std::uint32_t variation) {
   return s;
 }
 
-world::SphereWorld sample_scene(const Scene& s, float t) {
-  world::SphereWorld w = s.raw;
+namespace {
+// Lattice points along one axis, as world::sample counts them: max(1, round(extent / spacing)).
+double cells(double extent, double spacing) { return std::max(1.0, std::floor(extent / spacing + 0.5)); }
+
+// The estimate of every primitive, and which one is the largest.
+struct Estimate {
+  double total = 0, largest = 0;
+  std::string largest_name;
+  void add(double n, const char* list, std::size_t i) {
+    total += n;
+    if (n > largest) {
+      largest = n;
+      largest_name = std::string(list) + "[" + std::to_string(i) + "]";
+    }
+  }
+};
+Estimate estimate(const Scene& s) {
+  constexpr double kPi = 3.14159265358979323846;
+  Estimate e;
+  const double sp = 2.0 * static_cast<double>(s.r_o);
   for (std::size_t i = 0; i < s.boxes.size(); ++i) {
-    world::Box b = s.boxes[i];
-    b.pose = posed(b.pose, s.box_motion[i], t);
-    w.append(world::sample(b, s.r_o));
+    const auto& z = s.boxes[i].size;
+    e.add(cells(z.x, sp) * cells(z.y, sp) * cells(z.z, sp), "boxes", i);
   }
   for (std::size_t i = 0; i < s.balls.size(); ++i) {
-    world::Sphere b = s.balls[i];
-    b.centre = posed(Motorf::from_translation(b.centre), s.ball_motion[i], t).translation;
-    w.append(world::sample(b, s.r_o));
+    const double n = cells(2.0 * s.balls[i].radius, sp);
+    e.add(std::max(1.0, n * n * n * kPi / 6.0), "balls", i);
   }
   for (std::size_t i = 0; i < s.cylinders.size(); ++i) {
-    world::Cylinder c = s.cylinders[i];
-    c.pose = posed(c.pose, s.cylinder_motion[i], t);
-    w.append(world::sample(c, s.r_o));
+    const double n = cells(2.0 * s.cylinders[i].radius, sp);
+    e.add(std::max(1.0, n * n * kPi / 4.0) * cells(s.cylinders[i].height, sp), "cylinders", i);
   }
-  return w;
+  e.total += static_cast<double>(s.raw.size());
+  return e;
+}
+std::string count_text(double n) {
+  if (n < 1e15) return std::to_string(static_cast<long long>(std::ceil(n)));
+  std::ostringstream o;
+  o.precision(3);
+  o << n;
+  return o.str();
+}
+}  // namespace
+
+double estimated_spheres(const Scene& s) { return estimate(s).total; }
+
+world::SphereWorld sample_scene(const Scene& s, float t) {
+  // Refused before any work: a size or r_o typo would otherwise take minutes and all the memory.
+  if (!std::isfinite(s.r_o) || !(s.r_o > 0.0f))
+    throw Error("scene '" + s.name + "': r_o must be finite and > 0, got " + std::to_string(s.r_o));
+  const Estimate e = estimate(s);
+  if (!(e.total <= static_cast<double>(s.max_spheres)))
+    throw Error("scene '" + s.name + "' would sample to about " + count_text(e.total) + " spheres (the largest, " +
+                (e.largest_name.empty() ? std::string("the raw spheres") : e.largest_name + ", " + count_text(e.largest)) +
+                "), more than its limit of " + std::to_string(s.max_spheres) +
+                " (Scene::max_spheres, gmapp --max-spheres): check the primitives' sizes and r_o = " + std::to_string(s.r_o) +
+                " m");
+  try {
+    world::SphereWorld w = s.raw;
+    w.reserve(static_cast<std::size_t>(e.total) + 1);
+    for (std::size_t i = 0; i < s.boxes.size(); ++i) {
+      world::Box b = s.boxes[i];
+      b.pose = posed(b.pose, s.box_motion[i], t);
+      w.append(world::sample(b, s.r_o));
+    }
+    for (std::size_t i = 0; i < s.balls.size(); ++i) {
+      world::Sphere b = s.balls[i];
+      b.centre = posed(Motorf::from_translation(b.centre), s.ball_motion[i], t).translation;
+      w.append(world::sample(b, s.r_o));
+    }
+    for (std::size_t i = 0; i < s.cylinders.size(); ++i) {
+      world::Cylinder c = s.cylinders[i];
+      c.pose = posed(c.pose, s.cylinder_motion[i], t);
+      w.append(world::sample(c, s.r_o));
+    }
+    return w;
+  } catch (const std::bad_alloc&) {
+    throw Error("scene '" + s.name + "': out of memory sampling about " + count_text(e.total) + " spheres");
+  }
 }
 
 float distance_to_scene(const Scene& s, float t, const V3& p) {
@@ -314,50 +377,104 @@ float distance_to_scene(const Scene& s, float t, const V3& p) {
 
 namespace {
 using nlohmann::json;
+using Keys = std::vector<std::string>;
+
+// Bounds of the file's numbers (docs/scenes.md): coordinates, sizes and radii within 10 km
+// (world::kMaxFileCoordinate), velocities within 1 km/s and 1000 rad/s, a time limit of an hour.
+constexpr double kMaxCoordinate = world::kMaxFileCoordinate;
+constexpr double kMaxSpeed = 1e3;
+constexpr double kMaxTimeLimit = 3600.0;
+
+const Keys kSceneKeys{"name",  "robot", "robot_base", "q_start", "r_o",       "agent_radius", "time_limit",
+                      "start", "goal",  "boxes",      "balls",   "cylinders", "spheres"};
+const Keys kPoseKeys{"position", "orientation"};
+const Keys kBoxKeys{"centre", "size", "orientation", "velocity", "angular_velocity"};
+const Keys kBallKeys{"centre", "radius", "velocity", "angular_velocity"};
+const Keys kCylinderKeys{"centre", "radius", "height", "orientation", "velocity", "angular_velocity"};
+
+std::string shown(double d) {
+  std::ostringstream o;
+  o << d;
+  return o.str();
+}
 
 struct Reader {
   const std::string& src;
-  float num(const json& j, const std::string& where) const {
+  // Every key of object o is one of `valid` (where: the object's path, "" at the top level).
+  void keys(const json& o, const Keys& valid, const std::string& where) const {
+    for (const auto& kv : o.items())
+      if (std::find(valid.begin(), valid.end(), kv.key()) == valid.end())
+        throw Error(src + ": " + (where.empty() ? "" : where + ": ") + world::detail::unknown_key_message(kv.key(), valid));
+  }
+  // A number within ±limit (unit for the message).
+  float num(const json& j, const std::string& where, double limit = kMaxCoordinate, const char* unit = " m") const {
     if (!j.is_number()) throw Error(src + ": " + where + " must be a number");
     const double d = j.get<double>();
-    if (!std::isfinite(d) || std::fabs(d) > 1e9) throw Error(src + ": " + where + " must be a finite number");
+    if (!std::isfinite(d) || std::fabs(d) > 3.4e38)
+      throw Error(src + ": " + where + " = " + shown(d) + " is outside float's range");
+    if (std::fabs(d) > limit)
+      throw Error(src + ": " + where + " = " + shown(d) + " is beyond ±" + shown(limit) + unit + " (docs/scenes.md)");
     return static_cast<float>(d);
   }
-  V3 vec(const json& o, const char* key, const std::string& where, V3 def, bool required = false) const {
+  V3 vec(const json& o, const char* key, const std::string& where, V3 def, bool required = false, double limit = kMaxCoordinate,
+         const char* unit = " m") const {
     const auto it = o.find(key);
     if (it == o.end()) {
       if (required) throw Error(src + ": " + where + " needs \"" + key + "\": [x, y, z]");
       return def;
     }
     if (!it->is_array() || it->size() != 3) throw Error(src + ": " + where + "." + key + " must be [x, y, z]");
-    return {num((*it)[0], where + "." + key + "[0]"), num((*it)[1], where + "." + key + "[1]"),
-            num((*it)[2], where + "." + key + "[2]")};
+    const std::string w = where + "." + key;
+    return {num((*it)[0], w + "[0]", limit, unit), num((*it)[1], w + "[1]", limit, unit), num((*it)[2], w + "[2]", limit, unit)};
   }
   Rotor<float> quat(const json& o, const std::string& where) const {
     const auto it = o.find("orientation");
     if (it == o.end()) return Rotor<float>();
-    if (!it->is_array() || it->size() != 4) throw Error(src + ": " + where + ".orientation must be [qw, qx, qy, qz]");
-    const Rotor<float> q(num((*it)[0], where + ".orientation[0]"), num((*it)[1], where + ".orientation[1]"),
-                         num((*it)[2], where + ".orientation[2]"), num((*it)[3], where + ".orientation[3]"));
-    if (!(q.squared_norm() > 1e-12f)) throw Error(src + ": " + where + ".orientation must not be zero");
-    return q.normalized();
+    const std::string w = where + ".orientation";
+    if (!it->is_array() || it->size() != 4) throw Error(src + ": " + w + " must be [qw, qx, qy, qz]");
+    double q[4], n2 = 0.0;
+    for (int k = 0; k < 4; ++k) {
+      q[k] = num((*it)[k], w + "[" + std::to_string(k) + "]", 2.0, "");
+      n2 += q[k] * q[k];
+    }
+    if (!(n2 > 1e-12)) throw Error(src + ": " + w + " must not be zero");
+    // A unit quaternion written with a few digits (0.7071) is normalised; another length is a
+    // mistake (an axis, degrees), not a rotation.
+    const double n = std::sqrt(n2);
+    if (std::fabs(n - 1.0) > 1e-3)
+      throw Error(src + ": " + w + " must be a unit quaternion [qw, qx, qy, qz], its norm is " + shown(n));
+    return Rotor<float>(static_cast<float>(q[0] / n), static_cast<float>(q[1] / n), static_cast<float>(q[2] / n),
+                        static_cast<float>(q[3] / n));
   }
-  float positive(const json& o, const char* key, const std::string& where) const {
+  // A required number in (0, limit].
+  float positive(const json& o, const char* key, const std::string& where, double limit = kMaxCoordinate,
+                 const char* unit = " m") const {
     const auto it = o.find(key);
     if (it == o.end()) throw Error(src + ": " + where + " needs \"" + key + "\"");
-    const float v = num(*it, where + "." + key);
-    if (!(v > 0.0f)) throw Error(src + ": " + where + "." + key + " must be > 0");
+    const float v = num(*it, where + "." + key, 3.4e38, unit);
+    if (!(v > 0.0f) || v > limit)
+      throw Error(src + ": " + where + "." + key + " must be in (0, " + shown(limit) + "]" + unit + ", got " + shown(v));
     return v;
   }
   Motion motion(const json& o, const std::string& where) const {
-    return Motion{vec(o, "velocity", where, {}), vec(o, "angular_velocity", where, {})};
+    return Motion{vec(o, "velocity", where, {}, false, kMaxSpeed, " m/s"),
+                  vec(o, "angular_velocity", where, {}, false, kMaxSpeed, " rad/s")};
   }
   Motorf pose(const json& o, const char* key, Motorf def) const {
     const auto it = o.find(key);
     if (it == o.end()) return def;
     if (!it->is_object())
       throw Error(src + ": " + key + " must be an object {\"position\": [x,y,z], \"orientation\": [qw,qx,qy,qz]}");
+    keys(*it, kPoseKeys, key);
     return Motorf(quat(*it, key), vec(*it, "position", key, {}, true));
+  }
+  // The object at list[i], its keys checked.
+  const json& item(const json& list, std::size_t i, const char* name, const Keys& valid, std::string& where) const {
+    const json& o = list[i];
+    where = std::string(name) + "[" + std::to_string(i) + "]";
+    if (!o.is_object()) throw Error(src + ": " + where + " must be an object");
+    keys(o, valid, where);
+    return o;
   }
 };
 
@@ -368,26 +485,15 @@ json motion_json(json o, const Motion& m) {
   if (squared_norm(m.angular) > 0) o["angular_velocity"] = vec_json(m.angular);
   return o;
 }
-}  // namespace
 
-Scene parse_scene_json(const std::string& text, const std::string& source) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    std::size_t line = 1, col = 1;
-    for (std::size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        col = 1;
-      } else {
-        ++col;
-      }
-    }
-    throw Error(source + ": not valid JSON at line " + std::to_string(line) + ", column " + std::to_string(col));
-  }
+Scene read_scene(const json& j, const std::string& source, bool require_world) {
   if (!j.is_object()) throw Error(source + ": a scene must be a JSON object");
   const Reader rd{source};
+  rd.keys(j, kSceneKeys, "");
+  if (require_world && !j.contains("boxes") && !j.contains("balls") && !j.contains("cylinders") && !j.contains("spheres"))
+    throw Error(source +
+                ": the scene has no obstacles: give \"boxes\", \"balls\", \"cylinders\" or \"spheres\" (\"spheres\": [] "
+                "for an empty world)");
   Scene s;
   s.name = "custom";
   if (j.contains("name")) {
@@ -396,7 +502,7 @@ Scene parse_scene_json(const std::string& text, const std::string& source) {
   }
   if (j.contains("r_o")) s.r_o = rd.positive(j, "r_o", "scene");
   if (j.contains("agent_radius")) s.agent_radius = rd.positive(j, "agent_radius", "scene");
-  if (j.contains("time_limit")) s.time_limit = rd.positive(j, "time_limit", "scene");
+  if (j.contains("time_limit")) s.time_limit = rd.positive(j, "time_limit", "scene", kMaxTimeLimit, " s");
   if (j.contains("robot")) {
     if (!j["robot"].is_string()) throw Error(source + ": robot must be a string");
     s.robot = j["robot"].get<std::string>();
@@ -424,31 +530,29 @@ Scene parse_scene_json(const std::string& text, const std::string& source) {
     if (!it->is_array()) throw Error(source + ": \"" + key + "\" must be an array");
     return &*it;
   };
+  std::string w;
   if (const json* a = list("boxes")) {
     for (std::size_t i = 0; i < a->size(); ++i) {
-      const json& o = (*a)[i];
-      const std::string w = "boxes[" + std::to_string(i) + "]";
-      if (!o.is_object()) throw Error(source + ": " + w + " must be an object");
+      const json& o = rd.item(*a, i, "boxes", kBoxKeys, w);
       world::Box b;
       b.pose = Motorf(rd.quat(o, w), rd.vec(o, "centre", w, {}, true));
       b.size = rd.vec(o, "size", w, {}, true);
-      if (!(b.size.x > 0 && b.size.y > 0 && b.size.z > 0)) throw Error(source + ": " + w + ".size must be > 0");
+      if (!(b.size.x > 0 && b.size.y > 0 && b.size.z > 0))
+        throw Error(source + ": " + w + ".size must be > 0, got [" + shown(b.size.x) + ", " + shown(b.size.y) + ", " +
+                    shown(b.size.z) + "]");
       s.add(b, rd.motion(o, w));
     }
   }
   if (const json* a = list("balls")) {
     for (std::size_t i = 0; i < a->size(); ++i) {
-      const json& o = (*a)[i];
-      const std::string w = "balls[" + std::to_string(i) + "]";
-      if (!o.is_object()) throw Error(source + ": " + w + " must be an object");
-      s.add(world::Sphere{rd.vec(o, "centre", w, {}, true), rd.positive(o, "radius", w)}, rd.motion(o, w));
+      const json& o = rd.item(*a, i, "balls", kBallKeys, w);
+      const V3 c = rd.vec(o, "centre", w, {}, true);
+      s.add(world::Sphere{c, rd.positive(o, "radius", w)}, rd.motion(o, w));
     }
   }
   if (const json* a = list("cylinders")) {
     for (std::size_t i = 0; i < a->size(); ++i) {
-      const json& o = (*a)[i];
-      const std::string w = "cylinders[" + std::to_string(i) + "]";
-      if (!o.is_object()) throw Error(source + ": " + w + " must be an object");
+      const json& o = rd.item(*a, i, "cylinders", kCylinderKeys, w);
       world::Cylinder c;
       c.pose = Motorf(rd.quat(o, w), rd.vec(o, "centre", w, {}, true));
       c.radius = rd.positive(o, "radius", w);
@@ -457,16 +561,35 @@ Scene parse_scene_json(const std::string& text, const std::string& source) {
     }
   }
   if (const json* a = list("spheres")) {
+    s.raw.reserve(a->size());
     for (std::size_t i = 0; i < a->size(); ++i) {
       const json& o = (*a)[i];
-      const std::string w = "spheres[" + std::to_string(i) + "]";
+      w = "spheres[" + std::to_string(i) + "]";
       if (!o.is_array() || o.size() != 4) throw Error(source + ": " + w + " must be an array of 4 numbers [x, y, z, r]");
+      const float x = rd.num(o[0], w + "[0]"), y = rd.num(o[1], w + "[1]"), z = rd.num(o[2], w + "[2]");
       const float r = rd.num(o[3], w + "[3]");
-      if (!(r > 0)) throw Error(source + ": " + w + ": radius must be > 0");
-      s.raw.add(rd.num(o[0], w + "[0]"), rd.num(o[1], w + "[1]"), rd.num(o[2], w + "[2]"), r);
+      if (!(r > 0)) throw Error(source + ": " + w + ": radius must be > 0, got " + shown(r));
+      s.raw.add(x, y, z, r);
     }
   }
   return s;
+}
+}  // namespace
+
+Scene parse_scene_json(const std::string& text, const std::string& source, bool require_world) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const std::exception&) {  // every nlohmann::json exception, std::bad_alloc
+    throw Error(world::detail::json_error(text, source));
+  }
+  try {
+    return read_scene(j, source, require_world);
+  } catch (const std::bad_alloc&) {
+    throw Error(source + ": out of memory reading the scene");
+  } catch (const json::exception& e) {  // not expected: every access above is checked
+    throw Error(source + ": " + e.what());
+  }
 }
 
 Scene load_scene(const std::string& name_or_path) {
@@ -480,7 +603,8 @@ Scene load_scene(const std::string& name_or_path) {
   }
   std::stringstream ss;
   ss << f.rdbuf();
-  return parse_scene_json(ss.str(), name_or_path);
+  if (f.bad()) throw Error(name_or_path + ": read error");
+  return parse_scene_json(ss.str(), name_or_path, true);
 }
 
 std::string to_scene_json(const Scene& s) {

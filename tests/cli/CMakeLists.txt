@@ -49,6 +49,69 @@ cli_test(control_json "\"missed\": [0-9]+.*\"planning_cycles\": [1-9]" control -
 cli_fails(control_bad_rate "--rate must be in" control --scene trap --rate 0)
 cli_fails(control_bad_device "--device must be" control --scene trap --device tpu)
 
+# Issue 24, hostile scene and world files: each ends with a message naming the field and exit
+# code 2 (before: std::terminate and 134, or an empty world planned as a success). The inputs are
+# written here, next to their tests.
+set(J ${CMAKE_CURRENT_BINARY_DIR}/json)
+set(NEAR ${CMAKE_CURRENT_SOURCE_DIR}/near_goal.json)
+file(WRITE ${J}/overflow_world.json "{\"spheres\": [[1e400, 0, 0, 0.1]]}\n")
+file(WRITE ${J}/overflow_start.json "{\"start\": {\"position\": [1e400, 0, 0]}, \"spheres\": []}\n")
+file(WRITE ${J}/huge_box.json "{\"boxes\": [{\"centre\": [0, 0, 0], \"size\": [1e6, 1, 1]}]}\n")
+file(WRITE ${J}/tiny_r_o.json "{\"name\": \"tiny_r_o\", \"r_o\": 1e-6, \"boxes\": [{\"centre\": [0, 0, 0], \"size\": [1, 1, 1]}]}\n")
+set(_boxes "")
+foreach(i RANGE 10)
+  math(EXPR _x "5 * ${i}")
+  string(APPEND _boxes "{\"centre\": [${_x}, 10, 0], \"size\": [4, 4, 4]}")
+  if(i LESS 10)
+    string(APPEND _boxes ", ")
+  endif()
+endforeach()
+file(WRITE ${J}/eleven_boxes.json "{\"name\": \"eleven_boxes\", \"boxes\": [${_boxes}]}\n")  # 11 x 100^3 spheres
+file(WRITE ${J}/empty_scene.json "{}\n")
+file(WRITE ${J}/misspelt_key.json "{\"sphere\": [[0, 0, 0, 0.1]], \"time_limit\": 1}\n")
+file(WRITE ${J}/misspelt_nested.json "{\"boxes\": [{\"center\": [0, 0, 0], \"size\": [1, 1, 1]}]}\n")
+file(WRITE ${J}/said_empty.json
+     "{\"spheres\": [], \"start\": {\"position\": [0, -0.3, 0]}, \"goal\": {\"position\": [0, 0.3, 0]}, \"time_limit\": 20}\n")
+file(WRITE ${J}/non_unit_quaternion.json
+     "{\"boxes\": [{\"centre\": [0, 0, 0], \"size\": [1, 1, 1], \"orientation\": [1, 1, 0, 0]}], \"time_limit\": 0.5}\n")
+file(WRITE ${J}/zero_radius.json "{\"balls\": [{\"centre\": [0, 0, 0], \"radius\": 0}]}\n")
+file(WRITE ${J}/huge_coordinate.json "{\"spheres\": [[20000, 0, 0, 0.1]]}\n")
+cli_fails(forces_number_overflow "overflow_world.json: spheres\\[0\\]\\[0\\]: the number 1e400 is outside float's range"
+          forces --world ${J}/overflow_world.json --heuristic apf --pose 0,0,0)
+cli_fails(plan_number_overflow "overflow_start.json: start.position\\[0\\]: the number 1e400 is outside float's range"
+          plan --scene ${J}/overflow_start.json --planner apf --device cpu)
+cli_fails(control_number_overflow "start.position\\[0\\]: the number 1e400"
+          control --scene ${J}/overflow_start.json --planner apf --ticks 10 --no-fifo)
+cli_fails(plan_huge_box "huge_box.json: boxes\\[0\\].size\\[0\\] = 1e\\+06 is beyond" plan --scene ${J}/huge_box.json --planner apf --device cpu)
+cli_fails(plan_tiny_r_o "scene 'tiny_r_o' would sample to about 1.25e\\+17 spheres \\(the largest, boxes\\[0\\]"
+          plan --scene ${J}/tiny_r_o.json --planner apf --device cpu)
+cli_fails(forces_sphere_budget "scene 'eleven_boxes' would sample to about 11000000 spheres.*more than its limit of 10000000"
+          forces --world ${J}/eleven_boxes.json --heuristic apf --pose 0,0,0)
+cli_fails(plan_max_spheres "scene 'trap' would sample to about 6250 spheres.*limit of 1000 "
+          plan --scene trap --planner apf --device cpu --max-spheres 1000)
+cli_fails(plan_empty_scene "empty_scene.json: the scene has no obstacles.*\"spheres\": \\[\\] for an empty world"
+          plan --scene ${J}/empty_scene.json --planner apf --device cpu)
+cli_fails(forces_empty_scene "the scene has no obstacles" forces --world ${J}/empty_scene.json --heuristic apf --pose 0,0,0)
+cli_fails(plan_misspelt_key "misspelt_key.json: unknown key \"sphere\" \\(did you mean \"spheres\"\\?\\)"
+          plan --scene ${J}/misspelt_key.json --planner apf --device cpu)
+cli_fails(forces_misspelt_nested "boxes\\[0\\]: unknown key \"center\" \\(did you mean \"centre\"\\?\\)"
+          forces --world ${J}/misspelt_nested.json --heuristic apf --pose 0,0,0)
+cli_test(plan_said_empty_world "\"success_rate\":1\\.0" plan --scene ${J}/said_empty.json --planner apf --device cpu --json)
+cli_fails(plan_non_unit_quaternion "boxes\\[0\\].orientation must be a unit quaternion"
+          plan --scene ${J}/non_unit_quaternion.json --planner apf --device cpu)
+cli_fails(forces_zero_radius "balls\\[0\\].radius must be in \\(0, 10000\\] m, got 0"
+          forces --world ${J}/zero_radius.json --heuristic apf --pose 0,0,0)
+cli_fails(forces_huge_coordinate "spheres\\[0\\]\\[0\\] = 20000 is beyond"
+          forces --world ${J}/huge_coordinate.json --heuristic apf --pose 0,0,0)
+# --agents 0 is not "all agents": the help says [1, N].
+cli_fails(plan_agents_zero "--agents must be in \\[1, 2\\] for planner apf, got 0"
+          plan --scene ${NEAR} --planner apf --device cpu --agents 0)
+# The parameters are checked together once all are set, in any order.
+cli_test(forces_params_any_order "\"eps\":0\\.5,.*\"r_d\":1\\.0,"
+         forces --world ${W} --heuristic apf --pose 0.2,0,0 --param eps=0.5 --param r_d=1 --json)
+cli_fails(forces_params_checked_together "parameter eps = 2.*in \\[1e-9, r_d\\)"
+          forces --world ${W} --heuristic apf --pose 0,0,0 --param eps=2 --param r_d=1)
+
 # gmapp perceive on a tiny hand-written ASCII PLY: 10 points, 2 invalid, 1 outside the crop box,
 # 7 left in 3 voxels of 0.1 m.
 set(PLY ${CMAKE_CURRENT_SOURCE_DIR}/tiny_cloud.ply)

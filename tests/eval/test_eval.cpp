@@ -1,7 +1,11 @@
 // Scenes (built-ins, sampling, true-geometry distances, JSON) and the closed-loop simulation.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <string>
 
 #include "gmapp/core/error.hpp"
 #include "gmapp/eval/simulate.hpp"
@@ -105,11 +109,167 @@ TEST(SceneJson, RoundTripsAndNamesBadFields) {
     sample_scene(huge, 0);
     ADD_FAILURE() << "a 1.25e11-sphere box was sampled";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("check its size and r_O"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("check the primitives' sizes and r_o"), std::string::npos) << e.what();
   }
   EXPECT_NE(err("{\"spheres\": [[0,0,0]]}").find("spheres[0] must be an array of 4"), std::string::npos);
   EXPECT_NE(err("{").find("not valid JSON at line 1"), std::string::npos);
   EXPECT_THROW(load_scene("/nonexistent/scene.json"), Error);
+}
+
+std::string scene_error(const std::string& text, bool require_world = false) {
+  try {
+    parse_scene_json(text, "s.json", require_world);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// Issue 24: 1e400 in a scene ended the process (json out_of_range.406); every nlohmann::json
+// exception is a gmapp::Error, and numbers beyond float's range or the file bounds are named.
+TEST(SceneJson, NumbersOutOfRangeNameTheirField) {
+  EXPECT_THROW(parse_scene_json("{\"start\": {\"position\": [0, 1e400, 0]}}"), Error);
+  EXPECT_EQ(scene_error("{\"spheres\": [], \"start\": {\"position\": [0, 1e400, 0]}}"),
+            "s.json: start.position[1]: the number 1e400 is outside float's range");
+  EXPECT_NE(scene_error(
+                "{\"boxes\": [{\"centre\": [0, 0, 0], \"size\": [1, 1, 1]}, {\"centre\": [0, 0, 0], \"size\": [1, -1e400, 1]}]}")
+                .find("s.json: boxes[1].size[1]: the number -1e400"),
+            std::string::npos);
+  EXPECT_NE(scene_error("{\"q_start\": [0, 0, 0, -1, 0, 1, 1e999]}").find("q_start[6]: the number 1e999"), std::string::npos);
+  EXPECT_NE(scene_error("{\"balls\": [{\"centre\": [0, 0, 0], \"radius\": 1e39}]}")
+                .find("balls[0].radius = 1e+39 is outside float's range"),
+            std::string::npos);
+  // Huge coordinates (float's spacing beyond 10 km would blur the lattice), speeds, a time limit.
+  EXPECT_NE(scene_error("{\"boxes\": [{\"centre\": [0, 0, 0], \"size\": [1e6, 1, 1]}]}")
+                .find("boxes[0].size[0] = 1e+06 is beyond ±10000 m"),
+            std::string::npos);
+  EXPECT_NE(scene_error("{\"goal\": {\"position\": [0, 0, -2e4]}}").find("goal.position[2] = -20000 is beyond ±10000 m"),
+            std::string::npos);
+  EXPECT_NE(scene_error("{\"spheres\": [[0, 0, 1e5, 0.1]]}").find("spheres[0][2] = 100000 is beyond"), std::string::npos);
+  EXPECT_NE(scene_error("{\"balls\": [{\"centre\": [0, 0, 0], \"radius\": 1, \"velocity\": [0, 2000, 0]}]}")
+                .find("balls[0].velocity[1] = 2000 is beyond ±1000 m/s"),
+            std::string::npos);
+  EXPECT_NE(scene_error("{\"time_limit\": 1e6}").find("scene.time_limit must be in (0, 3600] s, got 1e+06"), std::string::npos);
+}
+
+TEST(SceneJson, ZeroOrNegativeSizesAndBadQuaternionsAreNamed) {
+  EXPECT_NE(
+      scene_error("{\"balls\": [{\"centre\": [0, 0, 0], \"radius\": 0}]}").find("balls[0].radius must be in (0, 10000] m, got 0"),
+      std::string::npos);
+  EXPECT_NE(scene_error("{\"cylinders\": [{\"centre\": [0, 0, 0], \"radius\": 1, \"height\": -2}]}")
+                .find("cylinders[0].height must be in (0"),
+            std::string::npos);
+  EXPECT_NE(scene_error("{\"boxes\": [{\"centre\": [0, 0, 0], \"size\": [1, -1, 1]}]}")
+                .find("boxes[0].size must be > 0, got [1, -1, 1]"),
+            std::string::npos);
+  EXPECT_NE(scene_error("{\"spheres\": [[0, 0, 0, -0.1]]}").find("spheres[0]: radius must be > 0"), std::string::npos);
+  EXPECT_NE(scene_error("{\"r_o\": 0}").find("scene.r_o must be in (0"), std::string::npos);
+  EXPECT_NE(scene_error("{\"agent_radius\": -1}").find("scene.agent_radius must be in (0"), std::string::npos);
+  EXPECT_NE(scene_error("{\"start\": {\"position\": [0, 0, 0], \"orientation\": [0, 0, 0, 0]}}")
+                .find("start.orientation must not be zero"),
+            std::string::npos);
+  // A quaternion of another length is a mistake (an axis, degrees), not a rotation.
+  EXPECT_NE(scene_error("{\"boxes\": [{\"centre\": [0, 0, 0], \"size\": [1, 1, 1], \"orientation\": [1, 1, 0, 0]}]}")
+                .find("boxes[0].orientation must be a unit quaternion [qw, qx, qy, qz], its norm is 1.41421"),
+            std::string::npos);
+  EXPECT_NE(scene_error("{\"goal\": {\"position\": [0, 0, 0], \"orientation\": [0, 0, 0, 90]}}")
+                .find("goal.orientation[3] = 90 is beyond ±2"),
+            std::string::npos);
+  // One written with four digits is normalised.
+  const Scene q = parse_scene_json("{\"start\": {\"position\": [0, 0, 0], \"orientation\": [0.7071, 0, 0, 0.7071]}}");
+  EXPECT_NEAR(q.start.rotor.squared_norm(), 1.0f, 1e-6f);
+}
+
+// Issue 24: a scene {} or one with a misspelt key planned in an empty world and reported success.
+TEST(SceneJson, UnknownKeysAndUnsaidEmptyWorldsAreErrors) {
+  EXPECT_EQ(scene_error("{\"sphere\": [[0, 0, 0, 0.1]]}"), "s.json: unknown key \"sphere\" (did you mean \"spheres\"?)");
+  EXPECT_EQ(scene_error("{\"spheres\": [], \"goal\": {\"positon\": [0, 0, 0]}}"),
+            "s.json: goal: unknown key \"positon\" (did you mean \"position\"?)");
+  EXPECT_EQ(scene_error("{\"boxes\": [{\"center\": [0, 0, 0], \"size\": [1, 1, 1]}]}"),
+            "s.json: boxes[0]: unknown key \"center\" (did you mean \"centre\"?)");
+  EXPECT_NE(scene_error("{\"cylinders\": [{\"centre\": [0, 0, 0], \"radius\": 1, \"height\": 1, \"orientaton\": [1, 0, 0, 0]}]}")
+                .find("cylinders[0]: unknown key \"orientaton\" (did you mean \"orientation\"?)"),
+            std::string::npos);
+  EXPECT_NE(scene_error("{\"balls\": [{\"centre\": [0, 0, 0], \"radius\": 1, \"velocty\": [0, 0, 0]}]}")
+                .find("did you mean \"velocity\""),
+            std::string::npos);
+  EXPECT_NE(scene_error("{\"spheres\": [], \"xyzzy\": 1}").find("unknown key \"xyzzy\" (valid keys: name, robot,"),
+            std::string::npos);
+  // The file must say that its world is empty.
+  const std::string none = "s.json: the scene has no obstacles: give \"boxes\", \"balls\", \"cylinders\" or \"spheres\"";
+  EXPECT_NE(scene_error("{}", true).find(none), std::string::npos);
+  EXPECT_NE(scene_error("{\"name\": \"x\", \"goal\": {\"position\": [0, 1, 0]}}", true).find(none), std::string::npos);
+  EXPECT_EQ(scene_error("{\"spheres\": []}", true), "");
+  EXPECT_EQ(scene_error("{\"boxes\": []}", true), "");
+  EXPECT_EQ(sample_scene(parse_scene_json("{\"spheres\": []}", "s.json", true), 0).size(), 0u);
+  // load_scene requires it.
+  const std::string path = ::testing::TempDir() + "gmapp_empty_scene.json";
+  {
+    std::ofstream f(path);
+    f << "{}";
+  }
+  try {
+    load_scene(path);
+    ADD_FAILURE() << "{} loaded";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("the scene has no obstacles"), std::string::npos) << e.what();
+  }
+  std::remove(path.c_str());
+  // Every built-in scene's export reads back under the file rules.
+  for (const auto& n : builtin_scene_names()) {
+    const Scene s = builtin_scene(n);
+    const Scene r = parse_scene_json(to_scene_json(s), n + ".json", true);
+    EXPECT_EQ(sample_scene(r, 0).size(), sample_scene(s, 0).size()) << n;
+  }
+}
+
+// Issue 24: ten boxes sampled to 6e7 spheres (68 s, 8.8 GB, std::bad_alloc). The count is
+// estimated from the primitives and refused before any sampling.
+TEST(Scenes, SphereBudgetIsCheckedBeforeSampling) {
+  // Boxes are counted exactly, balls and cylinders by their volume fraction.
+  for (const auto& n : builtin_scene_names()) {
+    const Scene s = builtin_scene(n);
+    const double est = estimated_spheres(s), real = static_cast<double>(sample_scene(s, 0).size());
+    if (s.balls.empty() && s.cylinders.empty())
+      EXPECT_EQ(est, real) << n;
+    else
+      EXPECT_NEAR(est / real, 1.0, 0.25) << n;
+  }
+  Scene ten;
+  ten.name = "ten_boxes";
+  for (int i = 0; i < 10; ++i) {
+    world::Box b;
+    b.pose = Motorf::from_translation({8.0f * i, 10.0f, 0.0f});
+    b.size = {7, 7, 7};
+    ten.add(b);
+  }
+  EXPECT_EQ(estimated_spheres(ten), 10.0 * 175 * 175 * 175);
+  EXPECT_EQ(ten.max_spheres, kDefaultMaxSpheres);
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    sample_scene(ten, 0);
+    ADD_FAILURE() << "53.6 million spheres sampled";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("scene 'ten_boxes' would sample to about 53593750 spheres (the largest, boxes[0], "
+                                         "5359375), more than its limit of 10000000"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 0.1) << "refused before sampling";
+  // The limit is the scene's setting.
+  Scene trap = builtin_scene("trap");
+  trap.max_spheres = 6249;
+  EXPECT_THROW(sample_scene(trap, 0), Error);
+  trap.max_spheres = 6250;
+  EXPECT_EQ(sample_scene(trap, 0).size(), 6250u);
+  // A box of 1 m at r_o = 1 um: 1.25e17 spheres, refused the same way.
+  Scene tiny = parse_scene_json("{\"r_o\": 1e-6, \"boxes\": [{\"centre\": [0, 0, 0], \"size\": [1, 1, 1]}]}");
+  try {
+    sample_scene(tiny, 0);
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("would sample to about 1.25e+17 spheres"), std::string::npos) << e.what();
+  }
 }
 
 #if defined(GMAPP_WITH_FCL)

@@ -3,6 +3,7 @@
 // sphere world the planner sees. File format: docs/scenes.md.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -19,6 +20,11 @@ struct Motion {
   Vec3<float> angular;  ///< rad/s
   bool moving() const { return squared_norm(linear) > 0.0f || squared_norm(angular) > 0.0f; }
 };
+
+/// The spheres a scene may sample to unless its Scene::max_spheres says otherwise: 10^7 take about
+/// 2 s and 0.5 GB to sample and index (gmapp forces, 2-core VM); the largest built-in scene has
+/// 111 848.
+constexpr std::size_t kDefaultMaxSpheres = 10'000'000;
 
 struct Scene {
   std::string name;
@@ -40,6 +46,10 @@ struct Scene {
   /// Built-in Panda scenes set start to that same pose, so both robots start alike.
   Motorf robot_base;
   robot::JointVector q_start = robot::kPandaReady;
+  /// sample_scene refuses a scene whose estimate (estimated_spheres) exceeds this, before any
+  /// sampling. A setting of the reader, not a key of the file (gmapp plan/control/forces
+  /// --max-spheres).
+  std::size_t max_spheres = kDefaultMaxSpheres;
 
   void add(const world::Box& b, Motion m = {});
   void add(const world::Sphere& s, Motion m = {});
@@ -57,15 +67,26 @@ const std::vector<std::string>& builtin_scene_names();
 /// moves the goal by up to ±0.05 m in y and z. Throws gmapp::Error naming the valid scenes.
 Scene builtin_scene(const std::string& name, std::uint32_t variation = 0);
 
-/// The sphere world of the scene at time t (moving obstacles posed at t).
+/// The spheres sample_scene would give, estimated from the primitives' lattice counts (boxes
+/// exactly, balls and cylinders by their volume fraction) plus the raw spheres, without sampling.
+double estimated_spheres(const Scene& s);
+/// The sphere world of the scene at time t (moving obstacles posed at t). Throws gmapp::Error,
+/// naming the scene, the estimate and its largest primitive, when estimated_spheres(s) exceeds
+/// s.max_spheres, and when memory runs out.
 world::SphereWorld sample_scene(const Scene& s, float t);
 /// Signed distance (m) from p to the true geometry at time t (negative inside an obstacle;
 /// +inf when the scene has none). Raw spheres count as solid balls.
 float distance_to_scene(const Scene& s, float t, const Vec3<float>& p);
 
-/// JSON (docs/scenes.md). Errors name the source and the field.
-Scene parse_scene_json(const std::string& text, const std::string& source = "<string>");
-Scene load_scene(const std::string& name_or_path);  ///< a built-in name, else a JSON file
+/// JSON (docs/scenes.md). Throws gmapp::Error naming the source and the field: invalid JSON (line
+/// and column), a number beyond float's range or the file bounds (key and index), an unknown key
+/// (with the nearest valid one), a zero or non-unit quaternion, a size or radius <= 0, too little
+/// memory. With require_world, a scene that has none of "boxes", "balls", "cylinders", "spheres"
+/// is refused: an empty world must be said ("spheres": []). load_scene and the gmapp tool require
+/// it; the default keeps text from code (a scene of settings only) readable.
+Scene parse_scene_json(const std::string& text, const std::string& source = "<string>", bool require_world = false);
+/// A built-in name, else a JSON file, read with require_world.
+Scene load_scene(const std::string& name_or_path);
 std::string to_scene_json(const Scene& s);
 
 }  // namespace gmapp::eval
