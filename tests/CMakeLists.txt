@@ -16,6 +16,7 @@ add_executable(gmapp_tests
   robot/test_panda.cpp
   robot/test_arm_agent.cpp
   perception/test_io.cpp
+  perception/test_io_limits.cpp
   perception/test_pipeline.cpp
   perception/test_pipeline_data.cpp
 )

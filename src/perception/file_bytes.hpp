@@ -8,7 +8,11 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <exception>
+#include <filesystem>
 #include <fstream>
+#include <new>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -18,8 +22,20 @@
 
 namespace gmapp::perception::detail {
 
+/// Throws gmapp::Error when path exists but is not a regular file (a directory, whose size reads
+/// as 2^63 - 1 on ext4; a FIFO, whose opening would block; a device): nothing else is read.
+inline void require_regular_file(const std::string& path, const char* what) {
+  std::error_code ec;
+  const std::filesystem::file_status st = std::filesystem::status(path, ec);
+  if (ec || !std::filesystem::exists(st)) return;  // the open reports it, with errno's reason
+  if (!std::filesystem::is_regular_file(st))
+    throw Error(path + ": cannot read " + what + " file: not a regular file (" +
+                (std::filesystem::is_directory(st) ? "a directory" : "a device, pipe or socket") + ")");
+}
+
 /// The whole file; throws gmapp::Error naming it when it cannot be opened or read.
 inline std::string read_file_bytes(const std::string& path, const char* what) {
+  require_regular_file(path, what);
   std::ifstream f(path, std::ios::binary | std::ios::ate);
   if (!f) throw Error(path + ": cannot open " + what + " file (" + std::strerror(errno) + ")");
   const std::streamoff size = f.tellg();
@@ -28,6 +44,24 @@ inline std::string read_file_bytes(const std::string& path, const char* what) {
   f.seekg(0);
   if (size > 0 && !f.read(bytes.data(), size)) throw Error(path + ": cannot read " + what + " file");
   return bytes;
+}
+
+/// Runs a reader's body; every exception other than gmapp::Error (std::bad_alloc or
+/// std::length_error from a buffer the file's sizes asked for, anything else) leaves as gmapp::Error
+/// naming the file.
+template <class F>
+auto guard_reader(const std::string& path, const char* what, F&& body) -> decltype(body()) {
+  try {
+    return body();
+  } catch (const Error&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw Error(path + ": out of memory reading the " + what + " file (it, or what it declares, needs more than is available)");
+  } catch (const std::length_error& e) {
+    throw Error(path + ": " + what + " file needs a buffer larger than this machine can hold (" + e.what() + ")");
+  } catch (const std::exception& e) {
+    throw Error(path + ": cannot read " + what + " file: " + e.what());
+  }
 }
 
 /// Lower-case file extension without the dot ("" if none).

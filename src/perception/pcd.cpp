@@ -2,7 +2,8 @@
 // Only x, y, z are kept; the other fields are skipped whatever their SIZE, TYPE and COUNT.
 // binary is little-endian, point after point; binary_compressed is two little-endian uint32
 // (compressed size, uncompressed size) and an LZF block that holds the fields one after another
-// (all x, then all y, ...). Declared sizes are checked against the file before anything is allocated.
+// (all x, then all y, ...). Declared sizes are checked against the file, and POINTS against
+// ReadLimits::max_points, before anything is allocated.
 #if GMAPP_HAVE_LZF
 #include <lzf.h>
 #endif
@@ -186,9 +187,7 @@ double load_value(const unsigned char* p, const Field& f) {
   }
 }
 
-}  // namespace
-
-PointCloud read_pcd(const std::string& path) {
+PointCloud read_pcd_file(const std::string& path, const ReadLimits& limits) {
   const std::string bytes = detail::read_file_bytes(path, "PCD");
   const Header h = parse_header(path, bytes);
 
@@ -226,11 +225,19 @@ PointCloud read_pcd(const std::string& path) {
     if (!(qn > 1e-6)) throw Error(path + ": PCD VIEWPOINT quaternion (qw qx qy qz) is zero");
   }
   if (n64 == 0) return c;
+  // After the checks against the file's size (each format's below): a file that cannot hold its
+  // points says so first; one that can but has too many is refused by the limit.
+  auto check_limit = [&] {
+    if (n64 > limits.max_points)
+      throw Error(path + ": PCD declares " + std::to_string(n64) + " points, more than the " + std::to_string(limits.max_points) +
+                  " a cloud may have (ReadLimits::max_points)");
+  };
 
   if (h.data == Data::ascii) {
     if (n64 > (rest / 2 + 1) / values)
       throw Error(path + ": PCD declares " + std::to_string(n64) + " points of " + std::to_string(values) + " values but only " +
                   std::to_string(rest) + " bytes of ascii data follow");
+    check_limit();
     const std::size_t n = static_cast<std::size_t>(n64);
     c.x.resize(n);
     c.y.resize(n);
@@ -260,6 +267,7 @@ PointCloud read_pcd(const std::string& path) {
     if (n64 > rest / stride)
       throw Error(path + ": PCD declares " + std::to_string(n64) + " points of " + std::to_string(stride) + " bytes but only " +
                   std::to_string(rest) + " bytes follow the header (truncated payload)");
+    check_limit();
     const std::size_t n = static_cast<std::size_t>(n64);
     c.x.resize(n);
     c.y.resize(n);
@@ -288,6 +296,7 @@ PointCloud read_pcd(const std::string& path) {
   if (usize / 88 > static_cast<std::uint64_t>(csize) + 1)
     throw Error(path + ": PCD binary_compressed block declares " + std::to_string(usize) + " bytes from " +
                 std::to_string(csize) + " compressed bytes, more than LZF can produce");
+  check_limit();
   // Not value-initialised: lzf_decompress writes every byte it reports, and a shorter result is refused.
   const std::unique_ptr<unsigned char[]> raw(new unsigned char[usize]);
 #if GMAPP_HAVE_LZF
@@ -318,10 +327,16 @@ PointCloud read_pcd(const std::string& path) {
   return c;
 }
 
-PointCloud read_cloud(const std::string& path) {
+}  // namespace
+
+PointCloud read_pcd(const std::string& path, const ReadLimits& limits) {
+  return detail::guard_reader(path, "PCD", [&] { return read_pcd_file(path, limits); });
+}
+
+PointCloud read_cloud(const std::string& path, const ReadLimits& limits) {
   const std::string e = detail::extension_lower(path);
-  if (e == "ply") return read_ply(path);
-  if (e == "pcd") return read_pcd(path);
+  if (e == "ply") return read_ply(path, limits);
+  if (e == "pcd") return read_pcd(path, limits);
   throw Error(path + ": unknown point cloud extension \"" + e + "\" (expected .ply or .pcd)");
 }
 

@@ -1,7 +1,7 @@
 // PLY reader: ascii, binary_little_endian, binary_big_endian. Only the vertex element's x, y, z are
 // kept; every other element before it is skipped (list properties included), everything after it
 // is never read. Declared counts are checked against the bytes that follow the header before
-// anything is allocated.
+// anything is read or allocated (check_counts), and the vertices against ReadLimits::max_points.
 #include <cmath>
 #include <limits>
 #include <string>
@@ -197,6 +197,39 @@ Xyz find_xyz(const std::string& path, const Element& v) {
 
 std::string items(std::uint64_t n, const std::string& what) { return std::to_string(n) + " " + what; }
 
+// Every element up to the vertex element is walked item by item: before any of that, the counts
+// they declare must fit, together, in the bytes after the header. A binary item takes at least its
+// fewest bytes (a list property at least its count), an ascii item at least one value a property,
+// and a value at least 2 bytes (a character and a separator; the last one may end the file). Items
+// without properties take no bytes at all: an element of them may declare at most one item per
+// byte of the whole file (so a 67-byte file cannot have the reader count to 10^10).
+void check_counts(const std::string& path, const std::string& bytes, const Header& h, std::size_t vi) {
+  const bool ascii = h.format == Format::ascii;
+  const std::uint64_t rest = bytes.size() - h.payload;
+  std::uint64_t budget = ascii ? rest / 2 + 1 : rest;  // values (ascii) or bytes (binary) left
+  for (std::size_t ei = 0; ei <= vi; ++ei) {
+    const Element& e = h.elements[ei];
+    const std::string what = ei == vi ? "PLY declares " + items(e.count, "vertices")
+                                      : "PLY element \"" + e.name + "\" declares " + items(e.count, "items");
+    if (e.props.empty()) {
+      if (e.count > bytes.size())
+        throw Error(path + ": " + what + " without properties, more than a " + std::to_string(bytes.size()) +
+                    "-byte file may declare (one such item per byte of the file)");
+      continue;
+    }
+    const std::uint64_t per = ascii ? e.props.size() : e.min_bytes();
+    if (e.count > budget / per) {
+      if (ascii)
+        throw Error(path + ": " + what + " of " + std::to_string(per) + " values but the file holds only " +
+                    std::to_string(rest) + " bytes of ascii data" + (ei > 0 ? " for all its elements" : "") +
+                    " (truncated or wrong count)");
+      throw Error(path + ": " + what + " of at least " + std::to_string(per) + " bytes but only " + std::to_string(budget) +
+                  " bytes remain" + (ei > 0 ? " after the elements before it" : "") + " (truncated payload or wrong count)");
+    }
+    budget -= e.count * per;
+  }
+}
+
 // ---- binary ------------------------------------------------------------------------------------
 
 PointCloud read_binary(const std::string& path, const std::string& bytes, const Header& h, std::size_t vi) {
@@ -312,6 +345,7 @@ PointCloud read_ascii(const std::string& path, const std::string& bytes, const H
   };
   for (std::size_t ei = 0; ei < vi; ++ei) {
     const Element& e = h.elements[ei];
+    if (e.props.empty()) continue;  // nothing to read (check_counts bounded the count)
     for (std::uint64_t i = 0; i < e.count; ++i)
       for (const Property& p : e.props) {
         const std::uint64_t n = p.list ? list_len(e, i, p) : 1;
@@ -320,13 +354,7 @@ PointCloud read_ascii(const std::string& path, const std::string& bytes, const H
   }
   const Element& v = h.elements[vi];
   const Xyz xyz = find_xyz(path, v);
-  // Every value takes at least one character and one separator.
-  const std::size_t rest = bytes.size() - h.payload;
-  const std::uint64_t per = v.props.size();
-  if (v.count > (rest / 2 + 1) / per)
-    throw Error(path + ": PLY declares " + items(v.count, "vertices") + " of " + std::to_string(per) +
-                " values but the file holds only " + std::to_string(rest) + " bytes of ascii data");
-  PointCloud c;
+  PointCloud c;  // check_counts bounded v.count by the ascii data's size
   c.reserve(static_cast<std::size_t>(v.count));
   double val[3] = {0, 0, 0};
   for (std::uint64_t i = 0; i < v.count; ++i) {
@@ -354,19 +382,27 @@ PointCloud read_ascii(const std::string& path, const std::string& bytes, const H
 
 }  // namespace
 
-PointCloud read_ply(const std::string& path) {
-  const std::string bytes = detail::read_file_bytes(path, "PLY");
-  const Header h = parse_header(path, bytes);
-  std::size_t vi = h.elements.size();
-  for (std::size_t i = 0; i < h.elements.size(); ++i)
-    if (h.elements[i].name == "vertex") {
-      vi = i;
-      break;
-    }
-  if (vi == h.elements.size()) throw Error(path + ": PLY header declares no vertex element");
-  if (h.elements[vi].count > std::numeric_limits<std::uint32_t>::max())
-    throw Error(path + ": PLY declares " + std::to_string(h.elements[vi].count) + " vertices, more than 2^32 - 1");
-  return h.format == Format::ascii ? read_ascii(path, bytes, h, vi) : read_binary(path, bytes, h, vi);
+PointCloud read_ply(const std::string& path, const ReadLimits& limits) {
+  return detail::guard_reader(path, "PLY", [&] {
+    const std::string bytes = detail::read_file_bytes(path, "PLY");
+    const Header h = parse_header(path, bytes);
+    std::size_t vi = h.elements.size();
+    for (std::size_t i = 0; i < h.elements.size(); ++i)
+      if (h.elements[i].name == "vertex") {
+        vi = i;
+        break;
+      }
+    if (vi == h.elements.size()) throw Error(path + ": PLY header declares no vertex element");
+    const std::uint64_t n = h.elements[vi].count;
+    if (n > std::numeric_limits<std::uint32_t>::max())
+      throw Error(path + ": PLY declares " + std::to_string(n) + " vertices, more than 2^32 - 1");
+    find_xyz(path, h.elements[vi]);
+    check_counts(path, bytes, h, vi);
+    if (n > limits.max_points)
+      throw Error(path + ": PLY declares " + items(n, "vertices") + ", more than the " + std::to_string(limits.max_points) +
+                  " points a cloud may have (ReadLimits::max_points)");
+    return h.format == Format::ascii ? read_ascii(path, bytes, h, vi) : read_binary(path, bytes, h, vi);
+  });
 }
 
 }  // namespace gmapp::perception

@@ -22,6 +22,7 @@
 
 #include "gmapp/core/error.hpp"
 #include "gmapp/perception/io.hpp"
+#include "io_test_support.hpp"
 
 namespace gmapp::perception {
 namespace {
@@ -53,39 +54,9 @@ std::optional<std::string> data_file(const std::string& rel, std::string& why) {
     var = *p_;                            \
   }
 
-/// A fresh temporary folder, removed at the end of the test.
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("gmapp_io_" + std::string(info->test_suite_name()) + "_" + info->name() + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  std::string write(const std::string& name, const std::string& bytes) const {
-    const std::string p = (dir_ / name).string();
-    std::ofstream f(p, std::ios::binary);
-    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    return p;
-  }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-
- private:
-  fs::path dir_;
-};
-
-template <class T>
-void put(std::string& s, T v, bool big = false) {
-  unsigned char b[sizeof(T)];
-  std::memcpy(b, &v, sizeof(T));
-  if (big) std::reverse(b, b + sizeof(T));
-  s.append(reinterpret_cast<const char*>(b), sizeof(T));
-}
+using test::error_of;
+using test::put;
+using test::TempDir;
 
 /// LZF "compression" made of literal runs only (a valid LZF stream: control byte n < 32 = n+1 literals).
 std::string lzf_literals(const std::string& raw) {
@@ -97,26 +68,6 @@ std::string lzf_literals(const std::string& raw) {
   }
   return out;
 }
-
-/// The message of the gmapp::Error that f throws ("" if none; a different exception fails the test).
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "not a gmapp::Error: " << e.what();
-    return std::string("non-gmapp exception: ") + e.what();
-  }
-  return "";
-}
-#define EXPECT_IO_ERROR(call, file, words)                                                         \
-  do {                                                                                             \
-    const std::string m_ = error_of([&] { (void)(call); });                                        \
-    EXPECT_FALSE(m_.empty()) << "no error for " << (file);                                         \
-    EXPECT_NE(m_.find(file), std::string::npos) << "message does not name the file: " << m_;       \
-    EXPECT_NE(m_.find(words), std::string::npos) << "message lacks \"" << (words) << "\": " << m_; \
-  } while (0)
 
 struct Stats {
   std::size_t n = 0, nan = 0, nonfinite = 0;
