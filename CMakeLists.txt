@@ -37,6 +37,10 @@ option(GMAPP_BUILD_TESTS "Build the tests" ON)
 option(GMAPP_BUILD_BENCHMARKS "Build the benchmarks" ON)
 option(GMAPP_BUILD_EXAMPLES "Build the examples" ON)
 option(GMAPP_BUILD_TOOLS "Build the gmapp command-line tool" ON)
+option(GMAPP_BUILD_FUZZERS "Build the parsers' libFuzzer targets (clang; tests/fuzz, scripts/fuzz)" OFF)
+# Sanitizers for the host code (the library, tests, tools): address,undefined or thread, as for
+# -fsanitize (scripts/sanitize). The CUDA backend is left out of sanitized builds.
+set(GMAPP_SANITIZE "" CACHE STRING "Build the host code with these sanitizers (address,undefined | thread)")
 
 if(GMAPP_WITH_CUDA)
   if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES)
@@ -52,6 +56,26 @@ endif()
 find_package(Threads REQUIRED)
 
 set(GMAPP_WARNINGS -Wall -Wextra -Wpedantic)
+
+if(GMAPP_SANITIZE OR GMAPP_BUILD_FUZZERS)
+  if(GMAPP_WITH_CUDA)
+    message(FATAL_ERROR "gmapp: GMAPP_SANITIZE and GMAPP_BUILD_FUZZERS are for the host code: configure with -DGMAPP_WITH_CUDA=OFF")
+  endif()
+  set(_san ${GMAPP_SANITIZE})
+  if(GMAPP_BUILD_FUZZERS)
+    if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+      message(FATAL_ERROR "gmapp: GMAPP_BUILD_FUZZERS needs clang (libFuzzer): configure with CXX=clang++")
+    endif()
+    if(NOT _san)
+      set(_san address,undefined)
+    endif()
+    # Coverage for libFuzzer in every object; the fuzz targets link its main.
+    add_compile_options(-fsanitize=fuzzer-no-link)
+  endif()
+  # A finding stops the process (a test or a fuzz run fails), with frames to read.
+  add_compile_options(-fsanitize=${_san} -fno-omit-frame-pointer -fno-sanitize-recover=all -g)
+  add_link_options(-fsanitize=${_san})
+endif()
 
 # --- the library ----------------------------------------------------------------------------------
 add_library(gmapp
@@ -194,6 +218,10 @@ endif()
 if(GMAPP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(GMAPP_BUILD_TESTS OR GMAPP_BUILD_FUZZERS)
+  enable_testing()
+  add_subdirectory(tests/fuzz)  # the fuzz targets' replays (tests) and, with GMAPP_BUILD_FUZZERS, the fuzzers
 endif()
 if(GMAPP_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)

@@ -71,7 +71,10 @@ namespace {
 std::vector<std::size_t> by_loop(const RolloutTiming& t) {
   std::vector<std::size_t> o(t.agent.size());
   std::iota(o.begin(), o.end(), std::size_t{0});
-  std::stable_sort(o.begin(), o.end(), [&](std::size_t a, std::size_t b) { return t.agent[a] < t.agent[b]; });
+  // The order of a stable sort, by a total order (libstdc++ 12's stable_sort frees its buffer in a
+  // way AddressSanitizer reports as a new/free mismatch).
+  std::sort(o.begin(), o.end(),
+            [&](std::size_t a, std::size_t b) { return t.agent[a] < t.agent[b] || (t.agent[a] == t.agent[b] && a < b); });
   return o;
 }
 bool same(const RolloutConfig& a, const RolloutConfig& b) { return a.blocks == b.blocks && a.skin == b.skin && a.lead == b.lead; }
