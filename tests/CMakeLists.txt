@@ -12,6 +12,7 @@ add_executable(gmapp_tests
   exec/test_rollout_options.cpp
   planner/test_planner.cpp
   planner/test_realtime.cpp
+  planner/test_realtime_faults.cpp
   eval/test_eval.cpp
   robot/test_panda.cpp
   robot/test_arm_agent.cpp

@@ -127,6 +127,7 @@ class CudaRollouts final : public RolloutEngine {
     }
     clock.lap(host_times_.launch);
     GMAPP_CUDA(cudaStreamSynchronize(stream_));  // the kernels' writes to the pinned outputs are visible from here
+    if (take_injected_failure(options_)) GMAPP_CUDA(cudaErrorLaunchFailure);  // a test's fault, on the real error path
     clock.lap(host_times_.wait);
     if (options_.profiler) report_profile();
     const int bad = outputs_.first_bad();

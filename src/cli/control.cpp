@@ -36,6 +36,11 @@ int run_control(int argc, char** argv) {
   app.add_option("--spin-us", spin_us,
                  "spin this long before each deadline instead of sleeping, us (default 100; one period = never sleep)");
   app.add_flag("--no-fifo", no_fifo, "do not ask for SCHED_FIFO");
+  double max_plan_age = 0.5, plan_budget = 0.1, max_world_age = -1.0;
+  app.add_option("--max-plan-age", max_plan_age, "s: an older plan no longer steers, the robot brakes to a stop (default 0.5)");
+  app.add_option("--plan-budget", plan_budget, "s: a planning cycle running longer is reported (default 0.1)");
+  app.add_option("--max-world-age", max_world_age,
+                 "s: no new world for this long brakes the robot (default 0.25 for dynamic scenes, 0 = never for static ones)");
   app.add_flag("--json", json, "print one JSON object");
   std::size_t max_spheres = eval::kDefaultMaxSpheres;
   add_max_spheres_option(app, max_spheres);
@@ -72,6 +77,11 @@ int run_control(int argc, char** argv) {
     rs.control_cpu = cpu;
     rs.spin = spin_us * 1e-6;
     rs.max_recorded_ticks = static_cast<std::size_t>(ticks);
+    rs.max_plan_age = max_plan_age;
+    rs.plan_budget = plan_budget;
+    rs.max_world_age = max_world_age >= 0.0 ? max_world_age : (scene.dynamic() ? 0.25 : 0.0);
+    // A GPU that fails mid-run: after three failed cycles the planner goes on on the CPU.
+    if (exec::is_cuda(policy.backend)) rs.fallback = exec::cpu_grid.with_threads(1);
     const world::SnapshotPtr first = world::make_snapshot(eval::sample_scene(scene, 0.0f));
     planner::AgentState s;
     s.pose = scene.start;
@@ -88,7 +98,19 @@ int run_control(int argc, char** argv) {
     const auto t0 = std::chrono::steady_clock::now();
     loop.start(s, scene.goal);
     double next_sense = 1.0 / 30.0, next_report = 10.0;
+    std::size_t faults_shown = 0;
+    const auto show_faults = [&] {
+      if (json) return;
+      const std::vector<planner::FaultEvent> ev = loop.faults();
+      for (; faults_shown < ev.size(); ++faults_shown) {
+        const planner::FaultEvent& e = ev[faults_shown];
+        std::printf("  %.3f s: %s %s%s%s\n", e.t, planner::to_string(e.fault), e.raised ? "raised" : "ended",
+                    e.message.empty() ? "" : ": ", e.message.c_str());
+      }
+      std::fflush(stdout);
+    };
     while (loop.ticks() < static_cast<std::size_t>(ticks) && loop.error().empty()) {
+      show_faults();
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
       const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       if (scene.dynamic() && t >= next_sense) {  // a 30 FPS camera
@@ -102,6 +124,7 @@ int run_control(int argc, char** argv) {
       }
     }
     const planner::TickStats st = loop.stop();
+    show_faults();
     if (!loop.error().empty()) {
       std::cerr << "gmapp control: " << loop.error() << "\n";
       return 1;
@@ -126,6 +149,13 @@ int run_control(int argc, char** argv) {
       j["spin_us"] = spin_us;
       j["control_cpu"] = cpu;
       j["goal_distance_m"] = dist;
+      j["braked_ticks"] = st.braked;
+      j["failed_cycles"] = st.failed_cycles;
+      j["plan_age_max_ms"] = st.plan_age_max_ms;
+      nlohmann::json faults = nlohmann::json::array();
+      for (const planner::FaultEvent& e : loop.faults())
+        faults.push_back({{"fault", planner::to_string(e.fault)}, {"raised", e.raised}, {"t", e.t}, {"message", e.message}});
+      j["faults"] = faults;
       std::cout << j.dump(2) << "\n";
     } else {
       std::printf("ticks %zu, missed deadlines %zu, SCHED_FIFO %s\n", st.ticks, st.missed,
@@ -133,6 +163,8 @@ int run_control(int argc, char** argv) {
       std::printf("lateness  p50 %.1f us  p99 %.1f us  max %.1f us\n", st.late_p50_us, st.late_p99_us, st.late_max_us);
       std::printf("tick work p50 %.1f us  p99 %.1f us  max %.1f us\n", st.work_p50_us, st.work_p99_us, st.work_max_us);
       std::printf("planning cycles %zu, T_C mean %.2f ms; robot %.3f m from the goal\n", st.cycles, st.cycle_mean_ms, dist);
+      std::printf("faults %zu, failed cycles %zu, braked ticks %zu, oldest plan %.1f ms\n", st.faults, st.failed_cycles,
+                  st.braked, st.plan_age_max_ms);
     }
   } catch (const Error& e) {
     std::cerr << "gmapp control: " << e.what() << "\n";

@@ -31,9 +31,8 @@ std::unique_ptr<RolloutEngine> make_rollout_engine(const Policy& policy, const s
   if (policy.backend == Backend::cuda && !spec.robot.is_panda()) return make_cuda_rollouts(policy, agents, spec, gpu);
 #else
   (void)policy;
-  (void)gpu;
 #endif
-  return make_cpu_rollouts(agents, spec, forces);
+  return make_cpu_rollouts(agents, spec, forces, gpu);
 }
 
 }  // namespace gmapp::exec::detail

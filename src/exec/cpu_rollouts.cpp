@@ -13,8 +13,9 @@ namespace {
 
 class CpuRollouts final : public RolloutEngine {
  public:
-  CpuRollouts(const std::vector<planner::AgentConfig>& agents, const RolloutSpec& spec, ForceEngine& forces)
-      : agents_(agents), spec_(spec), forces_(forces), queries_(agents.size()), results_(agents.size()) {}
+  CpuRollouts(const std::vector<planner::AgentConfig>& agents, const RolloutSpec& spec, ForceEngine& forces,
+              const RolloutOptions& options)
+      : agents_(agents), spec_(spec), forces_(forces), options_(options), queries_(agents.size()), results_(agents.size()) {}
 
   bool on_gpu() const override { return false; }
   void set_world(const world::SnapshotPtr&) override {}  // the planner sets the force engine's
@@ -44,6 +45,7 @@ class CpuRollouts final : public RolloutEngine {
       for (int k = 0; k < steps; ++k) acc.add(r.pose(a, k).translation, c[k], goal.translation, spec_.cost);
       r.costs[a] = acc.finish(spec_.cost, spec_.weights, spec_.min_clearance);
     }
+    if (take_injected_failure(options_)) throw Error("CPU rollouts: injected failure (RolloutOptions::inject_failures)");
   }
 
  private:
@@ -66,6 +68,7 @@ class CpuRollouts final : public RolloutEngine {
   std::vector<planner::AgentConfig> agents_;
   RolloutSpec spec_;
   ForceEngine& forces_;
+  RolloutOptions options_;
   std::vector<planner::AgentState> states_;
   std::vector<robot::PandaState> arms_;
   std::vector<AgentQuery> queries_;
@@ -75,8 +78,8 @@ class CpuRollouts final : public RolloutEngine {
 }  // namespace
 
 std::unique_ptr<RolloutEngine> make_cpu_rollouts(const std::vector<planner::AgentConfig>& agents, const RolloutSpec& spec,
-                                                 ForceEngine& forces) {
-  return std::make_unique<CpuRollouts>(agents, spec, forces);
+                                                 ForceEngine& forces, const RolloutOptions& options) {
+  return std::make_unique<CpuRollouts>(agents, spec, forces, options);
 }
 
 }  // namespace gmapp::exec::detail

@@ -54,8 +54,9 @@ class RolloutEngine {
 std::unique_ptr<RolloutEngine> make_rollout_engine(const Policy& policy, const std::vector<planner::AgentConfig>& agents,
                                                    const RolloutSpec& spec, const RolloutOptions& gpu, ForceEngine& forces);
 
+/// `options`: only its test hooks that every engine honours (inject_failures).
 std::unique_ptr<RolloutEngine> make_cpu_rollouts(const std::vector<planner::AgentConfig>& agents, const RolloutSpec& spec,
-                                                 ForceEngine& forces);
+                                                 ForceEngine& forces, const RolloutOptions& options = {});
 /// Defined only in builds with GMAPP_WITH_CUDA (cuda/rollout/engine.cu).
 std::unique_ptr<RolloutEngine> make_cuda_rollouts(const Policy& policy, const std::vector<planner::AgentConfig>& agents,
                                                   const RolloutSpec& spec, const RolloutOptions& gpu);

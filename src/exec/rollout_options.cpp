@@ -34,4 +34,12 @@ void validate(const RolloutOptions& o, std::size_t agents) {
   if (o.walk_ranks > 0xffffu) throw Error(at + "walk_ranks must be a mask of ranks 0-15 (0 to 0xffff)");
 }
 
+bool detail::take_injected_failure(const RolloutOptions& o) {
+  if (!o.inject_failures) return false;
+  int n = o.inject_failures->load();
+  while (n > 0)
+    if (o.inject_failures->compare_exchange_weak(n, n - 1)) return true;
+  return false;
+}
+
 }  // namespace gmapp::exec

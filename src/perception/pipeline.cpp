@@ -339,8 +339,8 @@ void FrameSync::push(int sensor, std::shared_ptr<const PointCloud> cloud, const 
 void FrameSync::store(int sensor, std::shared_ptr<const PointCloud> cloud, const Motorf& extrinsics, double stamp) {
   Slot& s = slots_[static_cast<std::size_t>(sensor)];
   newest_ = std::max(newest_, stamp);
-  if ((s.cloud && stamp < s.stamp) || newest_ - stamp > timeout_) {
-    ++dropped_;  // out of order, or already too old on arrival
+  if (stamp < s.stamp || newest_ - stamp > timeout_) {
+    ++dropped_;  // out of order (older than the sensor's last frame, fused or not), or too old on arrival
   } else {
     if (s.cloud) ++replaced_;
     s.cloud = std::move(cloud);
@@ -366,7 +366,7 @@ bool FrameSync::pop(std::vector<SensorFrame>& out) {
   out.clear();
   for (Slot& s : slots_) {
     out.emplace_back(std::move(s.cloud), s.extrinsics, s.stamp);
-    s = Slot();
+    s.cloud.reset();  // the stamp stays: a later frame older than it is out of order
   }
   return true;
 }

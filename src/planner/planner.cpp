@@ -84,6 +84,11 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
   if (settings_.robot.is_panda()) r.joints.resize(n * k);
   r.costs.resize(n);
   r.stalled.assign(n, 0);
+  rollouts_ = make_rollouts(policy, *engine_);
+  tune_ = policy.tune && rollouts_->on_gpu();
+}
+
+std::unique_ptr<exec::detail::RolloutEngine> Planner::make_rollouts(const exec::Policy& policy, exec::ForceEngine& forces) const {
   exec::detail::RolloutSpec spec;
   spec.steps = settings_.steps;
   spec.dt = settings_.dt;
@@ -91,8 +96,25 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
   spec.weights = settings_.weights;
   spec.min_clearance = settings_.min_clearance;
   spec.robot = settings_.robot;
-  rollouts_ = exec::detail::make_rollout_engine(policy, agents_, spec, settings_.gpu, *engine_);
+  return exec::detail::make_rollout_engine(policy, agents_, spec, settings_.gpu, forces);
+}
+
+void Planner::set_policy(const exec::Policy& policy) {
+  // Everything new is built before anything old goes: a policy that cannot be had (no GPU) throws
+  // here and leaves the planner as it was.
+  const world::SnapshotPtr host = engine_->world();
+  auto forces = std::make_unique<exec::ForceEngine>(policy);
+  if (host) forces->set_world(host);
+  auto rollouts = make_rollouts(policy, *forces);
+  const bool keep_device = !host && device_world_ && rollouts->on_gpu();
+  if (host) rollouts->set_world(host);
+  if (keep_device) rollouts->set_world(device_world_);
+  rollouts_.reset();  // before the force engine it may query, and it unregisters result_'s arrays
+  rollouts_ = std::move(rollouts);
+  engine_ = std::move(forces);
+  if (!keep_device) device_world_.reset();
   tune_ = policy.tune && rollouts_->on_gpu();
+  tuning_.clear();
 }
 
 const PlanResult& Planner::plan(const AgentState& s, const Motorf& goal) {

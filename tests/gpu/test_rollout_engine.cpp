@@ -2,15 +2,19 @@
 // written in place or copied alike, launch options checked, empty worlds and bad states.
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "gmapp/core/error.hpp"
 #include "gmapp/eval/scene.hpp"
 #include "gmapp/planner/planner.hpp"
+#include "gmapp/planner/realtime.hpp"
 #include "gmapp/world/primitives.hpp"
 #include "gpu_support.hpp"
 #include "rollout_check.hpp"
@@ -201,6 +205,69 @@ TEST(Gpu, RolloutInEmptyWorldAndBadState) {
   EXPECT_GT(end_gpu.x, 0.05f);  // it moved towards the goal
   s.twist.linear.x = std::nanf("");
   EXPECT_THROW(gpu.plan(s, Motorf::from_translation({1, 0, 0})), Error);
+}
+
+// A GPU error mid-run (RolloutOptions::inject_failures raises cudaErrorLaunchFailure through the
+// engine's own CUDA check after the launch): plan() throws a gmapp::Error naming it, the engine
+// runs again at the next cycle with the same results as before the fault, and a real-time loop
+// over it survives a failing stretch by moving to its CPU fallback.
+TEST(Gpu, RolloutEngineRecoversFromALaunchFailureMidRun) {
+  GMAPP_NEED_GPU();
+  const eval::Scene scene = eval::builtin_scene("trap");
+  planner::PlannerSettings ps;
+  ps.gpu.inject_failures = std::make_shared<std::atomic<int>>(0);
+  planner::Planner p(planner::multi_ensemble(), ps, cuda);
+  ASSERT_TRUE(p.gpu_rollouts());
+  p.set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
+  planner::AgentState s;
+  s.pose = scene.start;
+  const planner::Rollouts before = p.plan(s, scene.goal).rollouts;
+  p.reset();
+  ps.gpu.inject_failures->store(1);
+  try {
+    p.plan(s, scene.goal);
+    ADD_FAILURE() << "the injected launch failure did not reach plan()";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("launch failure"), std::string::npos) << e.what();
+  }
+  p.reset();
+  const planner::Rollouts after = p.plan(s, scene.goal).rollouts;
+  ASSERT_EQ(after.poses.size(), before.poses.size());
+  EXPECT_EQ(std::memcmp(after.poses.data(), before.poses.data(), before.poses.size() * sizeof before.poses[0]), 0)
+      << "the engine after the fault computes what it did before it";
+  for (int a = 0; a < before.agents; ++a) EXPECT_EQ(after.costs[a].total, before.costs[a].total) << "agent " << a;
+
+  planner::RealtimeSettings rs;
+  rs.control_rate = 500.0f;
+  rs.realtime_priority = false;
+  rs.spin = 0.0;
+  rs.fallback = cpu_grid.with_threads(1);
+  planner::RealtimeLoop loop(p, rs);
+  loop.set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
+  loop.start(s, scene.goal);
+  while (loop.planning_cycles() < 5 && loop.error().empty()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  ps.gpu.inject_failures->store(3);  // fallback_after's default: the CPU takes over
+  // Until the fallback is reported and a cycle on the CPU succeeded (the planner itself is the
+  // planning thread's until stop()).
+  const auto recovered = [&] {
+    bool fell_back = false, cleared = false;
+    for (const planner::FaultEvent& e : loop.faults()) {
+      fell_back |= e.fault == planner::Fault::fallback;
+      cleared |= fell_back && e.fault == planner::Fault::plan_failed && !e.raised;
+    }
+    return cleared;
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!recovered() && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(10))
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  const planner::TickStats st = loop.stop();
+  EXPECT_TRUE(loop.error().empty()) << loop.error();
+  EXPECT_FALSE(p.gpu_rollouts()) << "the planner moved to the CPU fallback";
+  EXPECT_EQ(st.failed_cycles, 3u);
+  int fallbacks = 0;
+  for (const planner::FaultEvent& e : loop.faults()) fallbacks += e.fault == planner::Fault::fallback && e.raised;
+  EXPECT_EQ(fallbacks, 1);
+  EXPECT_GT(st.ticks, 0u);
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 // environment (benchmarks, scripts/gpu-check) do so themselves.
 #pragma once
 
+#include <atomic>
 #include <cstddef>
 #include <memory>
 #include <optional>
@@ -49,10 +50,22 @@ struct RolloutOptions {
   /// Tools only: every launch is the profile kernel of this profiler (phase cycles, ablations),
   /// which prints a line an agent after each cycle. Null in the library's own use.
   std::shared_ptr<detail::RolloutProfiler> profiler;
+  /// Tests: fault injection. While the counter is above zero, each run of the rollout engine (CPU
+  /// and GPU, whatever the policy) takes one from it and fails with gmapp::Error after its work: the
+  /// GPU engine raises cudaErrorLaunchFailure through its CUDA error check once the launch has
+  /// completed, so the error path and the recovery after it are the real ones. A test sets the
+  /// counter while a planner runs ("a GPU error mid-run") and the next runs succeed again. Null in
+  /// the library's own use.
+  std::shared_ptr<std::atomic<int>> inject_failures;
 };
 
 /// Throws gmapp::Error naming the field and the valid values. `agents`: the ensemble's size, which
 /// blocks_plan must match (0: not checked).
 void validate(const RolloutOptions& o, std::size_t agents = 0);
+
+namespace detail {
+/// RolloutOptions::inject_failures: true (and one taken) when this run is to fail.
+bool take_injected_failure(const RolloutOptions& o);
+}  // namespace detail
 
 }  // namespace gmapp::exec

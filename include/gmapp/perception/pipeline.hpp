@@ -10,6 +10,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <utility>
@@ -156,8 +157,9 @@ class Pipeline {
 /// any sensor) are dropped and counted: stored ones when a newer frame arrives, and new ones on
 /// arrival.
 ///
-/// A frame that arrives older than the sensor's stored one is dropped and counted; one that replaces
-/// a stored, not yet fused frame is counted in replaced().
+/// A frame that arrives older than the last frame of its sensor (stored, fused or timed out) is
+/// out of order: dropped and counted. One that replaces a stored, not yet fused frame is counted in
+/// replaced().
 class FrameSync {
  public:
   /// Throws gmapp::Error unless sensors >= 1, tolerance >= 0 and timeout > 0 (not NaN).
@@ -179,7 +181,7 @@ class FrameSync {
   struct Slot {
     std::shared_ptr<const PointCloud> cloud;  ///< null: no frame
     Motorf extrinsics;
-    double stamp = 0;
+    double stamp = -std::numeric_limits<double>::infinity();  ///< the sensor's last frame, kept after a pop
   };
   std::vector<Slot> slots_;
   void check(int sensor, double stamp) const;

@@ -109,6 +109,12 @@ class Planner {
   const std::string& tune(const AgentState& s, const Motorf& goal);
   /// True while exec::Policy::tune's tuning has not run (the next tune() or plan() runs it).
   bool tune_pending() const { return tune_; }
+  /// Runs the following cycles with another policy (for example exec::cpu_grid after the GPU
+  /// failed): new force and rollout engines, the host world kept; the agent in control and the
+  /// hysteresis are kept too. A world that lives only on the GPU is kept where the new policy runs
+  /// the rollouts on the GPU, else dropped (set a host snapshot).
+  /// Throws gmapp::Error, and leaves the planner as it was, where the policy cannot be had.
+  void set_policy(const exec::Policy& policy);
 
  private:
   std::vector<AgentConfig> agents_;
@@ -119,6 +125,7 @@ class Planner {
   std::unique_ptr<exec::detail::RolloutEngine> rollouts_;
   /// On the heap: the CPU rollout engine holds it, and its address must survive a move.
   std::unique_ptr<exec::ForceEngine> engine_;
+  std::unique_ptr<exec::detail::RolloutEngine> make_rollouts(const exec::Policy& policy, exec::ForceEngine& forces) const;
   PlanResult result_;
   std::vector<float> totals_;
   world::DeviceSnapshotPtr device_world_;  ///< the current world when it lives on the device

@@ -14,7 +14,15 @@
 // takes no lock, allocates nothing and does no I/O; a robot callback, if set, is called from it
 // (what it does is the caller's business). World updates are immutable snapshots: the planning
 // thread takes a new one between cycles and hands it to the control thread with its plan, so a
-// plan and the forces that execute it always come from the same world.
+// plan and the forces that execute it always come from the same world; the planning thread also
+// prepares the tick's force engine for each new world, so a world update costs the tick nothing.
+//
+// Faults (docs/reliability.md, "Faults"): a planning cycle that throws (a GPU error), overruns its
+// budget or leaves the plan in control too old, a world that is not renewed (a sensor that
+// stopped), a robot callback that throws. The control thread keeps its rate through all of them:
+// it follows the last good plan while it is younger than max_plan_age, and brakes the robot to a
+// stop when the plan or the world is too old. Each fault is reported once when it begins and once
+// when it ends (faults()); after repeated failed cycles the planner can move to a fallback policy.
 #pragma once
 
 #include <array>
@@ -23,6 +31,8 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -75,6 +85,42 @@ struct RealtimeSettings {
   bool realtime_priority = true;
   /// Pin the control thread to this CPU (-1 = no pinning).
   int control_cpu = -1;
+  /// The plan in control steers while it is younger than this (s since its planning cycle began);
+  /// older, the robot brakes to a stop (Fault::plan_stale) until a newer plan arrives. > 0.
+  double max_plan_age = 0.5;
+  /// A planning cycle still running after this long is reported while it runs (Fault::plan_overrun), s > 0.
+  double plan_budget = 0.1;
+  /// A world not renewed by set_world for this long brakes the robot to a stop (Fault::world_stale)
+  /// until the next one, s; 0 never (a static world set once).
+  double max_world_age = 0;
+  /// Braking to a stop: linear and angular deceleration, m/s² and rad/s², > 0.
+  float stop_decel = 2.0f, stop_angular_decel = 4.0f;
+  /// When set, the planner moves to this policy after `fallback_after` failed cycles in a row (for
+  /// example exec::cpu_grid behind exec::cuda); Fault::fallback is reported once.
+  std::optional<exec::Policy> fallback;
+  int fallback_after = 3;
+  /// Pause after a failed planning cycle before the next try, s, in [0, 1].
+  double retry_delay = 0.01;
+};
+
+/// What can go wrong while the loop runs.
+enum class Fault : std::uint8_t {
+  plan_failed,  ///< a planning cycle threw (a GPU error, say); the last good plan stays in control
+  plan_overrun,  ///< the running planning cycle has taken longer than plan_budget
+  plan_stale,  ///< the plan in control is older than max_plan_age: the robot brakes to a stop
+  world_stale,  ///< no new world for max_world_age (a sensor that stopped): the robot brakes to a stop
+  callback_failed,  ///< the robot callback threw; the ticks go on
+  fallback,  ///< the planner moved to RealtimeSettings::fallback (raised only, it stays)
+};
+constexpr int kFaultKinds = 6;
+const char* to_string(Fault f);
+
+/// One fault's beginning (raised) or end (recovered).
+struct FaultEvent {
+  Fault fault = Fault::plan_failed;
+  bool raised = true;  ///< false: the cause went away
+  double t = 0;  ///< s since start()
+  std::string message;  ///< what went wrong (raised only; at most ~150 characters from the tick)
 };
 
 /// Control-tick timing over the recorded ticks. Lateness = tick start − its deadline.
@@ -86,6 +132,12 @@ struct TickStats {
   std::size_t cycles = 0;  ///< planning cycles completed
   double cycle_mean_ms = 0;
   bool fifo = false;  ///< whether SCHED_FIFO was granted
+  std::size_t braked = 0;  ///< ticks spent braking (plan or world too old)
+  std::size_t failed_cycles = 0;  ///< planning cycles that threw
+  std::size_t callback_errors = 0;  ///< robot callback calls that threw
+  std::size_t faults = 0;  ///< fault events raised (each occurrence once)
+  double plan_age_max_ms = 0;  ///< the oldest plan a tick steered or braked with
+  std::size_t lost_fault_events = 0;  ///< tick events not logged: more than 256 between two drains
 };
 
 /// What the control thread sends a real robot each tick: the commanded state and the sim/robot time.
@@ -113,17 +165,45 @@ class RealtimeLoop {
   /// Agent in control (-1 before the first plan).
   int agent_in_control() const { return in_control_.load(); }
   std::size_t ticks() const { return ticks_.load(); }
-  /// An exception the planning thread stopped on (empty when none).
+  /// Planning cycles completed since start().
+  std::size_t planning_cycles() const { return cycles_.load(); }
+  /// An exception the loop stopped on (empty when none): only what it cannot survive, such as a
+  /// fallback policy that cannot be had. Faults it survives are in faults().
   std::string error() const;
+  /// Every fault event since start(), in order (thread-safe copy). What the control tick raises
+  /// is collected without a lock or an allocation in the tick and appears here at once.
+  std::vector<FaultEvent> faults() const;
+  /// The faults now active: bit (1 << Fault).
+  unsigned active_faults() const { return active_.load(); }
 
  private:
   struct PlanMsg {
     int agent = -1;
-    const world::WorldSnapshot* world = nullptr;
+    exec::ForceEngine* engine = nullptr;  ///< the tick's engine over the plan's world
+    std::int64_t cycle_start_ns = 0;  ///< when the cycle that made the plan began (steady clock)
     std::uint64_t seq = 0;
+  };
+  /// A world the control thread may still use, with the tick's engine over it, from plan `seq` on.
+  struct LiveWorld {
+    std::uint64_t seq = 0;
+    world::SnapshotPtr world;
+    std::unique_ptr<exec::ForceEngine> engine;
+  };
+  /// A fault event raised by the tick: fixed size, no allocation.
+  struct TickEvent {
+    Fault fault = Fault::plan_failed;
+    bool raised = true;
+    std::int64_t t_ns = 0;
+    char message[152] = {};
   };
   void plan_loop();
   void control_loop();
+  void take_world(std::uint64_t seq);
+  bool plan_once(AgentState& s, std::uint64_t seq, int& failures, bool& failing, bool& fell_back);
+  void log_fault(Fault f, bool raised, std::int64_t t_ns, std::string message);
+  void push_tick_event(Fault f, bool raised, std::int64_t t_ns, const char* message);
+  void drain_tick_events() const;  ///< under faults_mutex_
+  AgentState brake(const AgentState& s, float dt) const;
 
   Planner& planner_;
   RealtimeSettings settings_;
@@ -146,12 +226,28 @@ class RealtimeLoop {
   // control thread may still read are kept alive until it acknowledges a newer plan.
   std::mutex world_mutex_;
   world::SnapshotPtr pending_world_;
-  std::vector<std::pair<std::uint64_t, world::SnapshotPtr>> live_worlds_;
+  std::vector<LiveWorld> live_worlds_;
   std::atomic<std::uint64_t> control_seq_{0};
+  std::atomic<std::int64_t> world_ns_{0};  ///< when the newest world was handed in
+  std::atomic<std::int64_t> cycle_start_ns_{0};  ///< the running cycle's start; 0 between cycles
+  std::int64_t origin_ns_ = 0;  ///< start()
   std::vector<std::int64_t> late_ns_, work_ns_;
-  std::size_t missed_ = 0;
+  std::size_t missed_ = 0, braked_ = 0, callback_errors_ = 0;
+  std::int64_t plan_age_max_ns_ = 0;
+  std::atomic<std::size_t> failed_cycles_{0};
   mutable std::mutex error_mutex_;
   std::string error_;
+  // Fault events: the planning thread appends to the log under the mutex; the tick writes a
+  // single-producer ring that whoever holds the mutex drains into the log.
+  static constexpr std::size_t kRing = 256;
+  mutable std::mutex faults_mutex_;
+  mutable std::vector<FaultEvent> fault_log_;
+  std::array<TickEvent, kRing> ring_{};
+  std::atomic<std::size_t> ring_head_{0};
+  mutable std::atomic<std::size_t> ring_tail_{0};
+  std::size_t ring_lost_ = 0;  ///< tick events that found the ring full (control thread)
+  std::atomic<unsigned> active_{0};
+  std::atomic<std::size_t> raised_{0};
 };
 
 }  // namespace gmapp::planner
