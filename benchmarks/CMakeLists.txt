@@ -29,6 +29,15 @@ if(GMAPP_WITH_CUDA)
   target_compile_definitions(bench_cycle PRIVATE GMAPP_BENCH_ROLLOUT_PROFILER)
 endif()
 
+# The soak test (docs/reliability.md): a tool, not part of CI's default run; its simulated-clock
+# mode runs in ctest for its repeatability.
+find_package(CLI11 REQUIRED)
+add_executable(gmapp_soak soak.cpp)
+target_compile_options(gmapp_soak PRIVATE ${GMAPP_WARNINGS})
+target_link_libraries(gmapp_soak PRIVATE gmapp CLI11::CLI11 nlohmann_json::nlohmann_json)
+add_test(NAME soak_sim_repeatable COMMAND gmapp_soak --clock sim --ticks 5000 --steps 50 --repeat)
+set_tests_properties(soak_sim_repeatable PROPERTIES LABELS cpu TIMEOUT 300)
+
 add_executable(bench_perception bench_perception.cpp)
 target_include_directories(bench_perception PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_compile_options(bench_perception PRIVATE ${GMAPP_WARNINGS})

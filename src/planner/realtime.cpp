@@ -89,6 +89,14 @@ void RealtimeLoop::set_world(world::SnapshotPtr snapshot) {
   world_ns_.store(ns_of(clock::now()));
 }
 
+void RealtimeLoop::set_goal(const Motorf& goal) {
+  const float v[7] = {goal.rotor.w,       goal.rotor.x,       goal.rotor.y,      goal.rotor.z,
+                      goal.translation.x, goal.translation.y, goal.translation.z};
+  for (float x : v)
+    if (!std::isfinite(x)) throw Error("realtime loop: the goal is not finite");
+  goals_.write(goal);
+}
+
 void RealtimeLoop::set_robot_callback(RobotCallback cb) {
   if (running_) throw Error("realtime loop: set the robot callback before start()");
   callback_ = std::move(cb);
@@ -183,15 +191,17 @@ void RealtimeLoop::start(const AgentState& state, const Motorf& goal) {
     if (!std::isfinite(x)) throw Error("realtime loop: the start state or the goal is not finite");
   start_ = state;
   goal_ = goal;
+  start_goal_ = goal;
   observed_last_ = state;
   plans_.reset();
+  goals_.reset();
   states_.reset();
   observed_.reset();
   live_worlds_.clear();
   control_seq_ = 0;
   late_ns_.assign(settings_.max_recorded_ticks, 0);
   work_ns_.assign(settings_.max_recorded_ticks, 0);
-  missed_ = braked_ = callback_errors_ = ring_lost_ = 0;
+  missed_ = missed_late_ = braked_ = callback_errors_ = ring_lost_ = 0;
   plan_age_max_ns_ = 0;
   failed_cycles_ = 0;
   {
@@ -243,6 +253,7 @@ TickStats RealtimeLoop::stop() {
   const std::size_t n = std::min(ticks_.load(), late_ns_.size());
   st.ticks = ticks_.load();
   st.missed = missed_;
+  st.missed_late = missed_late_;
   std::vector<std::int64_t> late(late_ns_.begin(), late_ns_.begin() + static_cast<std::ptrdiff_t>(n));
   std::vector<std::int64_t> work(work_ns_.begin(), work_ns_.begin() + static_cast<std::ptrdiff_t>(n));
   st.late_p50_us = percentile_us(late, 0.5);
@@ -296,6 +307,7 @@ bool RealtimeLoop::plan_once(AgentState& s, std::uint64_t seq, int& failures, bo
   try {
     take_world(seq);
     states_.read(s);
+    goals_.read(goal_);
     best = planner_.plan(s, goal_).best;
   } catch (const std::exception& e) {
     what = e.what();
@@ -309,7 +321,7 @@ bool RealtimeLoop::plan_once(AgentState& s, std::uint64_t seq, int& failures, bo
     if (failing) log_fault(Fault::plan_failed, false, ns_of(clock::now()), {});
     failing = false;
     failures = 0;
-    plans_.write(PlanMsg{best, live_worlds_.back().engine.get(), t0_ns, seq + 1});
+    plans_.write(PlanMsg{best, live_worlds_.back().engine.get(), goal_, t0_ns, seq + 1});
     return true;
   }
   if (what.empty()) what = "the planner selected no agent";
@@ -360,6 +372,7 @@ void RealtimeLoop::control_loop() {
   int agent = -1;
   std::int64_t plan_ns = 0;
   AgentState s = start_;
+  Motorf goal = start_goal_;
   const double period = 1.0 / settings_.control_rate;
   const auto step = std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(period));
   const auto spin = std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(settings_.spin));
@@ -392,6 +405,7 @@ void RealtimeLoop::control_loop() {
       if (plans_.read(m)) {
         engine = m.engine;
         agent = m.agent;
+        goal = m.goal;
         plan_ns = m.cycle_start_ns;
         in_control_.store(agent, std::memory_order_relaxed);
         control_seq_.store(m.seq);
@@ -409,9 +423,9 @@ void RealtimeLoop::control_loop() {
         s = brake(s, static_cast<float>(period));
         ++braked_;
       } else if (agent >= 0) {
-        const exec::AgentQuery q = make_query(agents[agent], s, goal_);
+        const exec::AgentQuery q = make_query(agents[agent], s, goal);
         const exec::ForceResult f = engine->reduce_one(q);
-        s = step_point_mass(agents[agent], s, goal_, f.wrench, static_cast<float>(period));
+        s = step_point_mass(agents[agent], s, goal, f.wrench, static_cast<float>(period));
       }
       states_.write(s);
       observed_.write(s);
@@ -431,7 +445,12 @@ void RealtimeLoop::control_loop() {
       if (k < cap) {
         late_ns_[k] = std::chrono::duration_cast<std::chrono::nanoseconds>(t0 - deadline).count();
         work_ns_[k] = std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count();
-        if (t0 - deadline >= step || t1 > deadline + step) ++missed_;
+        if (t0 - deadline >= step) {
+          ++missed_;
+          ++missed_late_;
+        } else if (t1 > deadline + step) {
+          ++missed_;
+        }
       }
       ++k;
       ticks_.store(k, std::memory_order_relaxed);

@@ -103,6 +103,27 @@ TEST(Realtime, ControlTicksMoveTheRobotToTheGoalWithoutAllocating) {
   EXPECT_GT(st.work_p50_us, 0.0);
 }
 
+TEST(Realtime, ANewGoalWhileRunningIsPlannedAndSteeredTo) {
+  PlannerSettings ps;
+  ps.steps = 30;
+  Planner planner(multi_ensemble(), ps, exec::cpu_grid.with_threads(1));
+  RealtimeSettings rs;
+  rs.control_rate = 500.0f;
+  rs.realtime_priority = false;
+  RealtimeLoop loop(planner, rs);
+  loop.set_world(wall_snapshot(0.0f));
+  loop.start(AgentState{}, Motorf::from_translation({0.0f, 0.5f, 0.0f}));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_GT(loop.state().pose.translation.y, 0.0f);
+  const Motorf other = Motorf::from_translation({0.0f, -0.5f, 0.0f});
+  loop.set_goal(other);
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  EXPECT_THROW(loop.set_goal(Motorf::from_translation({std::nanf(""), 0.0f, 0.0f})), Error);
+  loop.stop();
+  EXPECT_TRUE(loop.error().empty()) << loop.error();
+  EXPECT_LT(loop.state().pose.translation.y, -0.2f) << "the robot turned to the new goal";
+}
+
 TEST(Realtime, BadInputIsRejected) {
   PlannerSettings ps;
   ps.steps = 10;

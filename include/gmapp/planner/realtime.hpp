@@ -127,6 +127,9 @@ struct FaultEvent {
 struct TickStats {
   std::size_t ticks = 0;
   std::size_t missed = 0;  ///< ticks that started a whole period or more late, or ran past the next deadline
+  /// Of those, the ticks that started a whole period or more late: the thread woke late (the OS),
+  /// not a tick whose work ran long (missed − missed_late).
+  std::size_t missed_late = 0;
   double late_p50_us = 0, late_p99_us = 0, late_max_us = 0;
   double work_p50_us = 0, work_p99_us = 0, work_max_us = 0;  ///< time inside the tick
   std::size_t cycles = 0;  ///< planning cycles completed
@@ -153,6 +156,9 @@ class RealtimeLoop {
 
   /// A new world; taken by the planning thread before its next cycle. Thread-safe.
   void set_world(world::SnapshotPtr snapshot);
+  /// A new goal while running (from one thread at a time); the next planning cycle plans towards
+  /// it and hands it to the tick with its plan. Throws gmapp::Error if not finite.
+  void set_goal(const Motorf& goal);
   /// Called from the control tick with each commanded state (set before start()).
   void set_robot_callback(RobotCallback cb);
   /// Starts both threads. Throws gmapp::Error if running, if no world was set, or on bad settings.
@@ -180,6 +186,7 @@ class RealtimeLoop {
   struct PlanMsg {
     int agent = -1;
     exec::ForceEngine* engine = nullptr;  ///< the tick's engine over the plan's world
+    Motorf goal;  ///< the goal the plan steers to
     std::int64_t cycle_start_ns = 0;  ///< when the cycle that made the plan began (steady clock)
     std::uint64_t seq = 0;
   };
@@ -208,7 +215,9 @@ class RealtimeLoop {
   Planner& planner_;
   RealtimeSettings settings_;
   RobotCallback callback_;
-  Motorf goal_;
+  Motorf goal_;  ///< planning thread's (start() sets it)
+  Motorf start_goal_;  ///< the control thread's until the first plan
+  TripleBuffer<Motorf> goals_;  ///< set_goal() to the planning thread
   std::thread plan_thread_, control_thread_;
   std::atomic<bool> running_{false}, stop_{false}, fifo_{false};
   std::atomic<int> in_control_{-1};
@@ -232,7 +241,7 @@ class RealtimeLoop {
   std::atomic<std::int64_t> cycle_start_ns_{0};  ///< the running cycle's start; 0 between cycles
   std::int64_t origin_ns_ = 0;  ///< start()
   std::vector<std::int64_t> late_ns_, work_ns_;
-  std::size_t missed_ = 0, braked_ = 0, callback_errors_ = 0;
+  std::size_t missed_ = 0, missed_late_ = 0, braked_ = 0, callback_errors_ = 0;
   std::int64_t plan_age_max_ns_ = 0;
   std::atomic<std::size_t> failed_cycles_{0};
   mutable std::mutex error_mutex_;
