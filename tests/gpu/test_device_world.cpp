@@ -69,12 +69,16 @@ TEST(DeviceSnapshot, EqualsTheHostSnapshotBitForBit) {
   }
 }
 
-TEST(DeviceSnapshot, PlannerReadsItAsTheHostSnapshot) {
-  GMAPP_NEED_GPU();
+// The planner over a world built on the device plans what it plans over the host's snapshot of
+// the same spheres, bit for bit, and back. `steps`: 200 (the planner's default) or a few, the
+// variant compute-sanitizer's racecheck can finish (the snapshot's build and the rollouts' reads
+// of it are the same; only the number of steps differs).
+void expect_device_world_plans_as_host(int steps) {
   for (const char* name : {"trap", "complex"}) {
     const eval::Scene scene = eval::builtin_scene(name);
     const SphereWorld w = eval::sample_scene(scene, 0.0f);
     planner::PlannerSettings ps;
+    ps.steps = steps;
     planner::Planner gpu(planner::multi_ensemble(), ps, exec::cuda);
     planner::AgentState s;
     s.pose = scene.start;
@@ -92,6 +96,16 @@ TEST(DeviceSnapshot, PlannerReadsItAsTheHostSnapshot) {
     const planner::PlanResult c = gpu.plan(s, scene.goal);
     EXPECT_EQ(std::memcmp(a.rollouts.poses.data(), c.rollouts.poses.data(), a.rollouts.poses.size() * sizeof(Motorf)), 0) << name;
   }
+}
+
+TEST(DeviceSnapshot, PlannerReadsItAsTheHostSnapshot) {
+  GMAPP_NEED_GPU();
+  expect_device_world_plans_as_host(200);
+}
+
+TEST(DeviceSnapshot, PlannerReadsItAsTheHostSnapshotInFewSteps) {
+  GMAPP_NEED_GPU();
+  expect_device_world_plans_as_host(4);
 }
 
 TEST(DeviceSnapshot, BadUseIsRejected) {
