@@ -229,10 +229,30 @@ nlohmann::json run_wall(const eval::Scene& scene, const std::vector<planner::Age
   }
   const double growth = late_max - warm_max;
   ok = loop.error().empty() && st.faults == 0 && growth <= 16.0;
+  // Stalls: ticks that woke 20 ms or more late (the control thread runs SCHED_FIFO where granted:
+  // only the machine under it delays it that much). Each fault is set beside the nearest stall.
+  const std::vector<std::int64_t> late = loop.lateness_ns();
+  nlohmann::json stalls = nlohmann::json::array();
+  std::vector<double> stall_t;
+  for (std::size_t k = 0; k < late.size(); ++k)
+    if (late[k] >= 20000000) {
+      stall_t.push_back(static_cast<double>(k) / rate);
+      if (stalls.size() < 100) stalls.push_back({{"t", stall_t.back()}, {"late_ms", static_cast<double>(late[k]) * 1e-6}});
+    }
   nlohmann::json faults = nlohmann::json::array();
-  for (const planner::FaultEvent& e : loop.faults())
-    faults.push_back({{"fault", planner::to_string(e.fault)}, {"raised", e.raised}, {"t", e.t}, {"message", e.message}});
+  for (const planner::FaultEvent& e : loop.faults()) {
+    nlohmann::json f = {{"fault", planner::to_string(e.fault)}, {"raised", e.raised}, {"t", e.t}, {"message", e.message}};
+    double nearest = 1e300;
+    for (double t : stall_t) nearest = std::min(nearest, std::fabs(t - e.t));
+    if (e.raised && !stall_t.empty()) f["nearest_stall_s"] = nearest;
+    faults.push_back(f);
+  }
+  std::size_t late_1ms = 0;
+  for (std::int64_t l : late) late_1ms += l >= 1000000;
   return {{"clock", "wall"},
+          {"stalls_20ms", stall_t.size()},
+          {"stall_list", stalls},
+          {"ticks_1ms_late", late_1ms},
           {"ticks", st.ticks},
           {"wall_s", wall},
           {"missed", st.missed},

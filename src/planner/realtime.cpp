@@ -113,6 +113,12 @@ std::string RealtimeLoop::error() const {
   return error_;
 }
 
+std::vector<std::int64_t> RealtimeLoop::lateness_ns() const {
+  if (running_) throw Error("realtime loop: lateness_ns() is read after stop()");
+  const std::size_t n = std::min(ticks_.load(), late_ns_.size());
+  return std::vector<std::int64_t>(late_ns_.begin(), late_ns_.begin() + static_cast<std::ptrdiff_t>(n));
+}
+
 std::vector<FaultEvent> RealtimeLoop::faults() const {
   std::lock_guard<std::mutex> lock(faults_mutex_);
   drain_tick_events();

@@ -173,6 +173,9 @@ class RealtimeLoop {
   std::size_t ticks() const { return ticks_.load(); }
   /// Planning cycles completed since start().
   std::size_t planning_cycles() const { return cycles_.load(); }
+  /// Each recorded tick's lateness against its deadline, ns (after stop(); the ticks of the last run
+  /// up to RealtimeSettings::max_recorded_ticks): where a long run's misses came from.
+  std::vector<std::int64_t> lateness_ns() const;
   /// An exception the loop stopped on (empty when none): only what it cannot survive, such as a
   /// fallback policy that cannot be had. Faults it survives are in faults().
   std::string error() const;
