@@ -10,7 +10,8 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+# Release by default for gmapp's own build only: a parent project (add_subdirectory) keeps its own.
+if(PROJECT_IS_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
@@ -33,10 +34,11 @@ if(fcl_FOUND)
 endif()
 option(GMAPP_WITH_CUDA "Build the CUDA backend" ${_cuda_default})
 option(GMAPP_WITH_FCL "Use FCL for collision validation" ${_fcl_default})
-option(GMAPP_BUILD_TESTS "Build the tests" ON)
-option(GMAPP_BUILD_BENCHMARKS "Build the benchmarks" ON)
-option(GMAPP_BUILD_EXAMPLES "Build the examples" ON)
-option(GMAPP_BUILD_TOOLS "Build the gmapp command-line tool" ON)
+# On for gmapp's own build, off under add_subdirectory (a parent builds the library only).
+option(GMAPP_BUILD_TESTS "Build the tests" ${PROJECT_IS_TOP_LEVEL})
+option(GMAPP_BUILD_BENCHMARKS "Build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
+option(GMAPP_BUILD_EXAMPLES "Build the examples" ${PROJECT_IS_TOP_LEVEL})
+option(GMAPP_BUILD_TOOLS "Build the gmapp command-line tool" ${PROJECT_IS_TOP_LEVEL})
 option(GMAPP_BUILD_FUZZERS "Build the parsers' libFuzzer targets (clang; tests/fuzz, scripts/fuzz)" OFF)
 # Sanitizers for the host code (the library, tests, tools): address,undefined or thread, as for
 # -fsanitize (scripts/sanitize). The CUDA backend is left out of sanitized builds.
@@ -218,6 +220,11 @@ endif()
 if(GMAPP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+  # A consumer project against the install tree, the build tree, add_subdirectory and pkg-config;
+  # not in sanitized builds, whose library a plain consumer cannot link.
+  if(NOT GMAPP_SANITIZE AND NOT GMAPP_BUILD_FUZZERS)
+    add_subdirectory(tests/package)
+  endif()
 endif()
 if(GMAPP_BUILD_TESTS OR GMAPP_BUILD_FUZZERS)
   enable_testing()
@@ -231,13 +238,23 @@ if(GMAPP_BUILD_EXAMPLES)
 endif()
 
 # --- install and export (gmapp::gmapp) ------------------------------------------------------------
+# Three ways to find the package besides add_subdirectory, each tested by tests/package: the install
+# tree (lib/cmake/gmapp), the build tree (-Dgmapp_DIR=<build>) and pkg-config (lib/pkgconfig/gmapp.pc).
+# gmapp is a static library by default: its PRIVATE dependencies are in the link interface
+# ($<LINK_ONLY:...>), so gmappConfig.cmake finds every one of them.
 install(TARGETS gmapp EXPORT gmappTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY include/gmapp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/gmapp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
 install(EXPORT gmappTargets NAMESPACE gmapp:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gmapp)
+export(EXPORT gmappTargets NAMESPACE gmapp:: FILE ${CMAKE_CURRENT_BINARY_DIR}/gmappTargets.cmake)
+if(GMAPP_WITH_LZF)
+  get_filename_component(GMAPP_LZF_DIR "${GMAPP_LZF}" DIRECTORY)  # a hint for gmappConfig.cmake
+endif()
 configure_package_config_file(src/cmake/gmappConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/gmappConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gmapp)
-write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/gmappConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/gmappConfigVersion.cmake COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/gmappConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/gmappConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gmapp)
+
+include(src/cmake/pkgconfig.cmake)  # gmapp.pc
