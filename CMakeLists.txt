@@ -209,13 +209,28 @@ if(GMAPP_WITH_FCL)
 endif()
 
 # --- tool, tests, benchmarks, examples --------------------------------------------------------------
-if(GMAPP_BUILD_TOOLS)
-  add_executable(gmapp_cli src/cli/main.cpp src/cli/forces.cpp src/cli/plan.cpp src/cli/control.cpp src/cli/perceive.cpp)
-  set_target_properties(gmapp_cli PROPERTIES OUTPUT_NAME gmapp)
-  target_compile_options(gmapp_cli PRIVATE ${GMAPP_WARNINGS})
-  find_package(CLI11 REQUIRED)
-  target_link_libraries(gmapp_cli PRIVATE gmapp nlohmann_json::nlohmann_json CLI11::CLI11)
-  install(TARGETS gmapp_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Python (python/, docs/python.md): on where Python 3 with numpy and pybind11 are found. PATH may
+# start with an interpreter that lacks numpy (pyenv, a virtualenv): the first python3 on it that
+# imports numpy is taken unless Python3_EXECUTABLE is given. Off in sanitized builds, whose library
+# an ordinary interpreter cannot load.
+set(_py_default OFF)
+if(PROJECT_IS_TOP_LEVEL AND NOT GMAPP_SANITIZE AND NOT GMAPP_BUILD_FUZZERS)
+  if(NOT DEFINED Python3_EXECUTABLE)
+    execute_process(COMMAND sh -c "for p in $(which -a python3 2>/dev/null); do \"$p\" -c 'import numpy' 2>/dev/null && { echo \"$p\"; exit; }; done"
+                    OUTPUT_VARIABLE _py_with_numpy OUTPUT_STRIP_TRAILING_WHITESPACE)
+    if(_py_with_numpy)
+      set(Python3_EXECUTABLE ${_py_with_numpy} CACHE FILEPATH "The Python interpreter the module is built for")
+    endif()
+  endif()
+  find_package(Python3 QUIET COMPONENTS Interpreter Development.Module NumPy)
+  find_package(pybind11 CONFIG QUIET)
+  if(Python3_FOUND AND pybind11_FOUND)
+    set(_py_default ON)
+  endif()
+endif()
+option(GMAPP_BUILD_PYTHON "Build the Python module (pybind11, numpy)" ${_py_default})
+if(GMAPP_BUILD_TOOLS OR GMAPP_BUILD_PYTHON)
+  add_subdirectory(src/cli)  # the command functions (gmapp_commands) and the gmapp tool
 endif()
 if(GMAPP_BUILD_TESTS)
   enable_testing()
@@ -235,6 +250,11 @@ if(GMAPP_BUILD_BENCHMARKS)
 endif()
 if(GMAPP_BUILD_EXAMPLES)
   add_subdirectory(examples)
+endif()
+if(GMAPP_BUILD_PYTHON)  # after enable_testing(): its tests register with ctest
+  find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module NumPy)
+  find_package(pybind11 CONFIG REQUIRED)
+  add_subdirectory(python)
 endif()
 
 # --- install and export (gmapp::gmapp) ------------------------------------------------------------

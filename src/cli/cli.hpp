@@ -5,8 +5,12 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
+#include "gmapp/eval/scene.hpp"
 #include "gmapp/exec/policy.hpp"
 #include "gmapp/math/motor.hpp"
+#include "gmapp/world/sphere_world.hpp"
 
 namespace CLI {
 class App;
@@ -36,6 +40,24 @@ void add_max_spheres_option(CLI::App& app, std::size_t& max_spheres);
 /// Parses argv into app. On --help prints the help; on a bad argument prints the error. Sets done
 /// and returns the exit code when the command should stop there (0 for help, 2 for an error).
 int parse_or_exit(CLI::App& app, int argc, char** argv, bool& done);
+
+/// Parses args (as on the command line, without the command's name) into app; throws gmapp::Error
+/// with CLI11's message (the Python module's way in: the same options, the same checks).
+void parse_args(CLI::App& app, std::vector<std::string> args);
+
+/// The commands as functions: each returns the object `gmapp <command> --json` prints, and throws
+/// gmapp::Error on bad input. The CLI prints them; the Python module returns them.
+struct ForcesArgs {
+  std::string world, heuristic, pose, twist = "0,0,0,0,0,0", goal, backend = "grid";
+  std::vector<std::string> params;
+  bool json = false;
+  std::size_t max_spheres = eval::kDefaultMaxSpheres;
+};
+void add_forces_options(CLI::App& app, ForcesArgs& a);
+/// `world`: spheres given directly (then --world must be empty), or null.
+nlohmann::json forces_result(const ForcesArgs& a, const world::SphereWorld* world);
+nlohmann::json heuristics_result();
+nlohmann::json scenes_result();
 
 int run_forces(int argc, char** argv);
 int run_heuristics(int argc, char** argv);

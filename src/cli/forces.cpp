@@ -154,99 +154,126 @@ int parse_or_exit(CLI::App& app, int argc, char** argv, bool& done) {
   return 0;
 }
 
-int run_forces(int argc, char** argv) {
-  CLI::App app("Repulsive force on one agent in a sphere world", "gmapp forces");
-  std::string world_path, heuristic, pose_s, twist_s = "0,0,0,0,0,0", goal_s, backend_s = "grid";
-  std::vector<std::string> params;
-  bool json = false;
-  app.add_option("--world", world_path,
-                 "world or scene file (JSON: {\"spheres\": [[x,y,z,r],...]}, boxes, ...) or a built-in scene name")
-      ->required();
-  app.add_option("--heuristic", heuristic, "heuristic name (gmapp heuristics lists them)")->required();
-  app.add_option("--param", params, "NAME=VALUE, repeatable (k_f, r_d, r_a, eps, f_max, seed, k_r)");
-  app.add_option("--pose", pose_s, "agent pose x,y,z[,qw,qx,qy,qz]")->required();
-  app.add_option("--twist", twist_s, "body twist wx,wy,wz,vx,vy,vz (default 0)");
-  app.add_option("--goal", goal_s, "goal pose x,y,z[,qw,qx,qy,qz] (default: the agent's pose)");
-  app.add_option("--backend", backend_s, "scalar | scalar_double | simd | grid | cuda (default grid)");
-  app.add_flag("--json", json, "print one JSON object");
-  std::size_t max_spheres = eval::kDefaultMaxSpheres;
-  add_max_spheres_option(app, max_spheres);
-  bool done = false;
-  const int rc = parse_or_exit(app, argc, argv, done);
-  if (done) return rc;
-
-  exec::AgentQuery q;
-  exec::Policy policy;
-  std::shared_ptr<const world::WorldSnapshot> snap;
+void parse_args(CLI::App& app, std::vector<std::string> args) {
+  std::reverse(args.begin(), args.end());  // CLI11 takes a vector in reverse order
   try {
-    q.heuristic = heuristic_from_name(heuristic);
-    q.params = apply_params(heuristic_info(q.heuristic).defaults, params);
-    q.pose = parse_pose("--pose", pose_s);
-    const auto tw = parse_numbers("--twist", twist_s, {6});
-    q.twist = Twist<float>(Vec3<float>(float(tw[0]), float(tw[1]), float(tw[2])),
-                           Vec3<float>(float(tw[3]), float(tw[4]), float(tw[5])));
-    q.goal = goal_s.empty() ? q.pose : parse_pose("--goal", goal_s);
-    policy.backend = exec::backend_from_name(backend_s);
+    app.parse(args);
+  } catch (const CLI::ParseError& e) {
+    throw Error(app.get_name() + ": " + e.what());
+  }
+}
+
+void add_forces_options(CLI::App& app, ForcesArgs& a) {
+  app.add_option("--world", a.world,
+                 "world or scene file (JSON: {\"spheres\": [[x,y,z,r],...]}, boxes, ...) or a built-in scene name (required)");
+  app.add_option("--heuristic", a.heuristic, "heuristic name (gmapp heuristics lists them)")->required();
+  app.add_option("--param", a.params, "NAME=VALUE, repeatable (k_f, r_d, r_a, eps, f_max, seed, k_r)");
+  app.add_option("--pose", a.pose, "agent pose x,y,z[,qw,qx,qy,qz]")->required();
+  app.add_option("--twist", a.twist, "body twist wx,wy,wz,vx,vy,vz (default 0)");
+  app.add_option("--goal", a.goal, "goal pose x,y,z[,qw,qx,qy,qz] (default: the agent's pose)");
+  app.add_option("--backend", a.backend, "scalar | scalar_double | simd | grid | cuda (default grid)");
+  app.add_flag("--json", a.json, "print one JSON object");
+  add_max_spheres_option(app, a.max_spheres);
+}
+
+nlohmann::json forces_result(const ForcesArgs& a, const world::SphereWorld* given) {
+  exec::AgentQuery q;
+  q.heuristic = heuristic_from_name(a.heuristic);
+  q.params = apply_params(heuristic_info(q.heuristic).defaults, a.params);
+  q.pose = parse_pose("--pose", a.pose);
+  const auto tw = parse_numbers("--twist", a.twist, {6});
+  q.twist =
+      Twist<float>(Vec3<float>(float(tw[0]), float(tw[1]), float(tw[2])), Vec3<float>(float(tw[3]), float(tw[4]), float(tw[5])));
+  q.goal = a.goal.empty() ? q.pose : parse_pose("--goal", a.goal);
+  exec::Policy policy;
+  policy.backend = exec::backend_from_name(a.backend);
+  world::SnapshotOptions opt;
+  opt.nearest_neighbours = heuristic_info(q.heuristic).uses_neighbour;
+  world::SnapshotPtr snap;
+  if (given) {
+    if (!a.world.empty()) throw Error("--world: give a world file or scene name, or the spheres, not both");
+    snap = world::make_snapshot(*given, opt);
+  } else {
+    if (a.world.empty()) throw Error("--world is required");
     // A world file, or any scene file (its primitives sampled at t = 0), or a built-in scene name.
     const auto& names = eval::builtin_scene_names();
     eval::Scene scene;
-    if (std::find(names.begin(), names.end(), world_path) != names.end()) {
-      scene = eval::builtin_scene(world_path);
+    if (std::find(names.begin(), names.end(), a.world) != names.end()) {
+      scene = eval::builtin_scene(a.world);
     } else {
-      std::ifstream f(world_path, std::ios::binary);
-      if (!f) throw Error(world_path + ": cannot open the world file");
+      std::ifstream f(a.world, std::ios::binary);
+      if (!f) throw Error(a.world + ": cannot open the world file");
       std::stringstream text;
       text << f.rdbuf();
-      if (f.bad()) throw Error(world_path + ": read error");
-      scene = eval::parse_scene_json(text.str(), world_path, true);
+      if (f.bad()) throw Error(a.world + ": read error");
+      scene = eval::parse_scene_json(text.str(), a.world, true);
     }
-    scene.max_spheres = max_spheres;
-    const world::SphereWorld w = eval::sample_scene(scene, 0.0f);
-    world::SnapshotOptions opt;
-    opt.nearest_neighbours = heuristic_info(q.heuristic).uses_neighbour;
-    snap = world::make_snapshot(w, opt);
-  } catch (const Error& e) {
-    std::cerr << "gmapp forces: " << e.what() << "\n";
-    return kExitUsage;
+    scene.max_spheres = a.max_spheres;
+    snap = world::make_snapshot(eval::sample_scene(scene, 0.0f), opt);
   }
+  exec::ForceEngine engine(policy);
+  engine.set_world(snap);
+  const auto t0 = std::chrono::steady_clock::now();
+  const exec::ForceResult r = engine.reduce_one(q);
+  const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+  const Vec3<float>& f = r.wrench.force;
+  const bool simd = policy.backend == exec::Backend::cpu_simd || policy.backend == exec::Backend::cpu_grid;
+  nlohmann::json j;
+  j["force"] = {shortest(f.x), shortest(f.y), shortest(f.z)};
+  j["min_distance"] = std::isfinite(r.min_distance) ? nlohmann::json(shortest(r.min_distance)) : nlohmann::json(nullptr);
+  j["contributing"] = r.contributing;
+  j["heuristic"] = heuristic_info(q.heuristic).name;
+  j["params"] = params_json(q.params);
+  j["backend"] = exec::to_string(policy.backend);
+  if (simd) j["simd_target"] = exec::to_string(engine.simd_target());
+  j["spheres"] = snap->size();
+  j["time_us"] = us;
+  return j;
+}
+
+int run_forces(int argc, char** argv) {
+  CLI::App app("Repulsive force on one agent in a sphere world", "gmapp forces");
+  ForcesArgs a;
+  add_forces_options(app, a);
+  bool done = false;
+  const int rc = parse_or_exit(app, argc, argv, done);
+  if (done) return rc;
+  nlohmann::json j;
   try {
-    exec::ForceEngine engine(policy);
-    engine.set_world(snap);
-    const auto t0 = std::chrono::steady_clock::now();
-    const exec::ForceResult r = engine.reduce_one(q);
-    const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
-    const Vec3<float>& f = r.wrench.force;
-    const bool simd = policy.backend == exec::Backend::cpu_simd || policy.backend == exec::Backend::cpu_grid;
-    if (json) {
-      nlohmann::json j;
-      j["force"] = {shortest(f.x), shortest(f.y), shortest(f.z)};
-      j["min_distance"] = std::isfinite(r.min_distance) ? nlohmann::json(shortest(r.min_distance)) : nlohmann::json(nullptr);
-      j["contributing"] = r.contributing;
-      j["heuristic"] = heuristic_info(q.heuristic).name;
-      j["params"] = params_json(q.params);
-      j["backend"] = exec::to_string(policy.backend);
-      if (simd) j["simd_target"] = exec::to_string(engine.simd_target());
-      j["spheres"] = snap->size();
-      j["time_us"] = us;
-      std::cout << j.dump() << "\n";
-    } else {
-      std::printf("heuristic     %s\n", heuristic_info(q.heuristic).name);
-      std::printf("backend       %s%s%s\n", exec::to_string(policy.backend), simd ? " / " : "",
-                  simd ? exec::to_string(engine.simd_target()) : "");
-      std::printf("spheres       %zu\n", snap->size());
-      std::printf("force         [%.9g, %.9g, %.9g] N\n", f.x, f.y, f.z);
-      if (std::isfinite(r.min_distance))
-        std::printf("min_distance  %.9g m\n", r.min_distance);
-      else
-        std::printf("min_distance  none within r_d = %g m\n", q.params.r_d);
-      std::printf("contributing  %u\n", r.contributing);
-      std::printf("time          %.1f us\n", us);
-    }
+    j = forces_result(a, nullptr);
   } catch (const Error& e) {
     std::cerr << "gmapp forces: " << e.what() << "\n";
     return kExitUsage;
   }
+  if (a.json) {
+    std::cout << j.dump() << "\n";
+    return 0;
+  }
+  const auto num = [](const nlohmann::json& v) { return v.get<double>(); };
+  std::printf("heuristic     %s\n", j["heuristic"].get<std::string>().c_str());
+  std::printf("backend       %s%s%s\n", j["backend"].get<std::string>().c_str(), j.contains("simd_target") ? " / " : "",
+              j.contains("simd_target") ? j["simd_target"].get<std::string>().c_str() : "");
+  std::printf("spheres       %zu\n", j["spheres"].get<std::size_t>());
+  std::printf("force         [%.9g, %.9g, %.9g] N\n", num(j["force"][0]), num(j["force"][1]), num(j["force"][2]));
+  if (!j["min_distance"].is_null())
+    std::printf("min_distance  %.9g m\n", num(j["min_distance"]));
+  else
+    std::printf("min_distance  none within r_d = %g m\n", num(j["params"]["r_d"]));
+  std::printf("contributing  %u\n", j["contributing"].get<unsigned>());
+  std::printf("time          %.1f us\n", num(j["time_us"]));
   return 0;
+}
+
+nlohmann::json heuristics_result() {
+  nlohmann::json j = nlohmann::json::array();
+  for (const auto& h : heuristic_infos()) {
+    j.push_back({{"name", h.name},
+                 {"summary", h.summary},
+                 {"defaults", params_json(h.defaults)},
+                 {"uses_neighbour", h.uses_neighbour},
+                 {"uses_seed", h.uses_seed}});
+  }
+  return j;
 }
 
 int run_heuristics(int argc, char** argv) {
@@ -257,15 +284,7 @@ int run_heuristics(int argc, char** argv) {
   const int rc = parse_or_exit(app, argc, argv, done);
   if (done) return rc;
   if (json) {
-    nlohmann::json j = nlohmann::json::array();
-    for (const auto& h : heuristic_infos()) {
-      j.push_back({{"name", h.name},
-                   {"summary", h.summary},
-                   {"defaults", params_json(h.defaults)},
-                   {"uses_neighbour", h.uses_neighbour},
-                   {"uses_seed", h.uses_seed}});
-    }
-    std::cout << j.dump(2) << "\n";
+    std::cout << heuristics_result().dump(2) << "\n";
     return 0;
   }
   for (const auto& h : heuristic_infos()) {

@@ -288,15 +288,40 @@ int run_plan(int argc, char** argv) {
   return 0;
 }
 
-int run_scenes(int argc, char** argv) {
-  (void)argc;
-  (void)argv;
-  std::printf("%-12s %9s %8s %-9s %s\n", "scene", "spheres", "dynamic", "robot", "start -> goal");
+nlohmann::json scenes_result() {
+  nlohmann::json j = nlohmann::json::array();
   for (const auto& n : eval::builtin_scene_names()) {
     const eval::Scene s = eval::builtin_scene(n);
-    std::printf("%-12s %9zu %8s %-9s (%.2f, %.2f, %.2f) -> (%.2f, %.2f, %.2f)\n", n.c_str(), eval::sample_scene(s, 0).size(),
-                s.dynamic() ? "yes" : "no", s.robot.c_str(), s.start.translation.x, s.start.translation.y, s.start.translation.z,
-                s.goal.translation.x, s.goal.translation.y, s.goal.translation.z);
+    const auto& a = s.start.translation;
+    const auto& b = s.goal.translation;
+    j.push_back({{"name", n},
+                 {"spheres", eval::sample_scene(s, 0).size()},
+                 {"dynamic", s.dynamic()},
+                 {"robot", s.robot},
+                 {"start", {a.x, a.y, a.z}},
+                 {"goal", {b.x, b.y, b.z}}});
+  }
+  return j;
+}
+
+int run_scenes(int argc, char** argv) {
+  CLI::App app("List the built-in scenes", "gmapp scenes");
+  bool json = false;
+  app.add_flag("--json", json, "print JSON");
+  bool done = false;
+  const int rc = parse_or_exit(app, argc, argv, done);
+  if (done) return rc;
+  const nlohmann::json j = scenes_result();
+  if (json) {
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  std::printf("%-12s %9s %8s %-9s %s\n", "scene", "spheres", "dynamic", "robot", "start -> goal");
+  for (const auto& s : j) {
+    const auto v = [&](const char* k, int i) { return s[k][i].get<double>(); };
+    std::printf("%-12s %9zu %8s %-9s (%.2f, %.2f, %.2f) -> (%.2f, %.2f, %.2f)\n", s["name"].get<std::string>().c_str(),
+                s["spheres"].get<std::size_t>(), s["dynamic"].get<bool>() ? "yes" : "no", s["robot"].get<std::string>().c_str(),
+                v("start", 0), v("start", 1), v("start", 2), v("goal", 0), v("goal", 1), v("goal", 2));
   }
   return 0;
 }
