@@ -13,7 +13,7 @@ import json as _json
 from ._gmapp import ForceEngine, Planner, SphereWorld, __version__, cuda_available
 from . import _gmapp
 
-__all__ = ["ForceEngine", "Planner", "SphereWorld", "cuda_available", "forces", "heuristics", "scenes", "__version__"]
+__all__ = ["ForceEngine", "Planner", "SphereWorld", "cuda_available", "forces", "heuristics", "plan", "scenes", "__version__"]
 
 
 def _np():
@@ -76,6 +76,16 @@ def forces(world, heuristic, pose, **options):
         options["world"] = str(world)
     options.update(heuristic=heuristic, pose=pose)
     return _arrays(_json.loads(_gmapp._command("forces", _args(options), spheres)))
+
+
+def plan(scene, **options):
+    """``gmapp plan``: closed-loop planning trials in a scene.
+
+    scene: a built-in scene name or a scene file; options: planner, robot, agents, steps, device,
+    fast_math, tune, trials, seed, rate, realtime, no_stall, max_spheres.
+    """
+    options["scene"] = str(scene)
+    return _arrays(_json.loads(_gmapp._command("plan", _args(options))))
 
 
 def heuristics():

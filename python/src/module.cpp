@@ -284,6 +284,14 @@ std::string command(const std::string& name, const std::vector<std::string>& arg
     cli::add_forces_options(app, a);
     cli::parse_args(app, args);
     j = cli::forces_result(a, w.get());
+  } else if (name == "plan") {
+    CLI::App app("Closed-loop planning trials in a scene", "gmapp.plan");
+    cli::PlanArgs a;
+    cli::add_plan_options(app, a);
+    cli::parse_args(app, args);
+    if (!a.trace_path.empty()) throw Error("gmapp.plan: trace is written by the command line (gmapp plan --trace FILE)");
+    if (w) throw Error("gmapp.plan: the scene names its world (a built-in scene or a scene file)");
+    j = cli::plan_result(a);
   } else if (name == "heuristics") {
     j = cli::heuristics_result();
   } else if (name == "scenes") {

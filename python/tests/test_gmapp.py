@@ -53,6 +53,20 @@ def test_forces_on_an_array_is_the_clis_on_the_same_file(tmp_path):
         assert without_time(py) == without_time(cl), heuristic
 
 
+def test_plan_is_the_clis():
+    py = gmapp.plan("trap", planner="apf", steps=40, device="cpu", trials=2, seed=3)
+    cl = cli_json("plan", "--scene", "trap", "--planner", "apf", "--steps", "40", "--device", "cpu", "--trials", "2",
+                  "--seed", "3", "--json")
+    assert py.keys() == cl.keys()
+    for k in ("scene", "planner", "agents", "steps", "device", "robot", "trials", "collision_checker"):
+        assert py[k] == cl[k], k
+    assert len(py["per_trial"]) == 2 and py["per_trial"][0].keys() == cl["per_trial"][0].keys()
+    with pytest.raises(ValueError, match="--trials"):
+        gmapp.plan("trap", trials=0)
+    with pytest.raises(ValueError, match="agents"):
+        gmapp.plan("trap", agents=0)
+
+
 def test_sphere_world_views_share_the_memory():
     w = gmapp.SphereWorld(wall())
     assert len(w) == 200

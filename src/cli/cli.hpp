@@ -14,7 +14,8 @@
 
 namespace CLI {
 class App;
-}
+class Option;
+}  // namespace CLI
 
 namespace gmapp::cli {
 
@@ -56,6 +57,19 @@ struct ForcesArgs {
 void add_forces_options(CLI::App& app, ForcesArgs& a);
 /// `world`: spheres given directly (then --world must be empty), or null.
 nlohmann::json forces_result(const ForcesArgs& a, const world::SphereWorld* world);
+/// gmapp plan's options.
+struct PlanArgs {
+  std::string scene_s, planner_s = "multi", robot = "pointmass", device = "auto", trace_path;
+  int agents = 0, steps = 200, trials = 1;
+  unsigned seed = 0;
+  float rate = 100.0f;
+  bool json = false, realtime = false, no_stall = false, fast_math = false, tune = false;
+  std::size_t max_spheres = eval::kDefaultMaxSpheres;
+  CLI::Option* o_agents = nullptr;  ///< whether --agents was given
+};
+void add_plan_options(CLI::App& app, PlanArgs& a);
+/// The trials, quietly; what `gmapp plan --json` prints (--trace is the CLI's).
+nlohmann::json plan_result(PlanArgs a);
 nlohmann::json heuristics_result();
 nlohmann::json scenes_result();
 

@@ -35,19 +35,6 @@ double mean(const std::vector<double>& v) {
 }
 }  // namespace
 
-namespace {
-
-/// gmapp plan's options.
-struct PlanArgs {
-  std::string scene_s, planner_s = "multi", robot = "pointmass", device = "auto", trace_path;
-  int agents = 0, steps = 200, trials = 1;
-  unsigned seed = 0;
-  float rate = 100.0f;
-  bool json = false, realtime = false, no_stall = false, fast_math = false, tune = false;
-  std::size_t max_spheres = eval::kDefaultMaxSpheres;
-  CLI::Option* o_agents = nullptr;
-};
-
 void add_plan_options(CLI::App& app, PlanArgs& a) {
   app.add_option("--scene", a.scene_s, "built-in scene name (gmapp scenes) or scene JSON file")->required();
   app.add_option("--planner", a.planner_s, "apf | mfi | multi (default multi)");
@@ -69,6 +56,8 @@ void add_plan_options(CLI::App& app, PlanArgs& a) {
   app.add_flag("--no-stall", a.no_stall, "disable the stall rule (PlannerSettings::stall_penalty = 0; docs/planner.md)");
   add_max_spheres_option(app, a.max_spheres);
 }
+
+namespace {
 
 /// What the options name, checked: the policy, the ensemble and the scene (throws gmapp::Error).
 struct PlanSetup {
@@ -158,7 +147,7 @@ double t_m_std(const std::vector<double>& t_m) {
   return t_m.size() > 1 ? std::sqrt(v / static_cast<double>(t_m.size() - 1)) : 0.0;
 }
 
-void print_plan_json(const PlanArgs& a, const PlanSetup& s, const planner::Planner& pl, const PlanSummary& sum) {
+nlohmann::json plan_json(const PlanArgs& a, const PlanSetup& s, const std::string& tuning, const PlanSummary& sum) {
   nlohmann::json j;
   j["scene"] = s.base.name;
   j["planner"] = a.planner_s;
@@ -167,7 +156,7 @@ void print_plan_json(const PlanArgs& a, const PlanSetup& s, const planner::Plann
   j["device"] = exec::is_cuda(s.policy.backend) ? "cuda" : "cpu";
   j["fast_math"] = s.policy.fast_math;
   j["tune"] = s.policy.tune;
-  if (!pl.tuning().empty()) j["tuning"] = pl.tuning();
+  if (!tuning.empty()) j["tuning"] = tuning;
   j["robot"] = a.robot;
   j["trials"] = a.trials;
   j["success_rate"] = static_cast<double>(sum.success) / a.trials;
@@ -183,7 +172,7 @@ void print_plan_json(const PlanArgs& a, const PlanSetup& s, const planner::Plann
     j["arm_contacts"] = sum.arm_contacts;
   }
   j["per_trial"] = sum.trials_json;
-  std::cout << j.dump() << "\n";
+  return j;
 }
 
 void print_plan_table(const PlanArgs& a, const PlanSummary& sum) {
@@ -232,23 +221,17 @@ bool write_plan_trace(const PlanArgs& a, const PlanSetup& s, const PlanSummary& 
   return true;
 }
 
-}  // namespace
-
-int run_plan(int argc, char** argv) {
-  CLI::App app("Closed-loop planning trials in a scene", "gmapp plan");
-  PlanArgs a;
-  add_plan_options(app, a);
-  bool done = false;
-  const int rc = parse_or_exit(app, argc, argv, done);
-  if (done) return rc;
-  PlanSetup s;
-  try {
-    s = check_plan_args(a);
-  } catch (const Error& e) {
-    std::cerr << "gmapp plan: " << e.what() << "\n";
-    return kExitUsage;
-  }
-
+/// The trials of `a`: the setup, every trial's result and the tuning line. Prints the header and a
+/// line a trial unless a.json. Throws gmapp::Error (a trial's with its number).
+struct PlanRun {
+  PlanSetup setup;
+  PlanSummary sum;
+  std::string tuning;
+};
+PlanRun run_trials(const PlanArgs& a) {
+  PlanRun run;
+  PlanSetup& s = run.setup;
+  s = check_plan_args(a);
   planner::PlannerSettings ps;
   ps.steps = a.steps;
   ps.gpu = s.gpu;
@@ -263,25 +246,49 @@ int run_plan(int argc, char** argv) {
         "scene %s (%zu spheres%s), robot %s, planner %s (%zu agents), N_k %d, device %s, control %.0f Hz, collisions: %s\n",
         s.base.name.c_str(), s.spheres, s.base.dynamic() ? ", dynamic" : "", a.robot.c_str(), a.planner_s.c_str(),
         s.ensemble.size(), a.steps, exec::is_cuda(s.policy.backend) ? "cuda" : "cpu", a.rate, eval::collision_checker());
-  PlanSummary sum;
   for (int k = 0; k < a.trials; ++k) {
     const std::uint32_t var = a.seed + static_cast<std::uint32_t>(k);
     eval::Scene sc = s.builtin ? eval::builtin_scene(a.scene_s, var) : s.base;
     sc.max_spheres = a.max_spheres;
     eval::TrialResult r;
     try {
-      r = eval::simulate(sc, pl, ss, (k == 0 && !a.trace_path.empty()) ? &sum.trace : nullptr);
+      r = eval::simulate(sc, pl, ss, (k == 0 && !a.trace_path.empty()) ? &run.sum.trace : nullptr);
     } catch (const Error& e) {
-      std::cerr << "gmapp plan: trial " << k << ": " << e.what() << "\n";
-      return kExitUsage;
+      throw Error("trial " + std::to_string(k) + ": " + e.what());
     }
-    add_trial(a, pl, k, std::move(r), sum);
+    add_trial(a, pl, k, std::move(r), run.sum);
+  }
+  run.tuning = pl.tuning();
+  return run;
+}
+
+}  // namespace
+
+nlohmann::json plan_result(PlanArgs a) {
+  a.json = true;  // no lines on stdout
+  const PlanRun run = run_trials(a);
+  return plan_json(a, run.setup, run.tuning, run.sum);
+}
+
+int run_plan(int argc, char** argv) {
+  CLI::App app("Closed-loop planning trials in a scene", "gmapp plan");
+  PlanArgs a;
+  add_plan_options(app, a);
+  bool done = false;
+  const int rc = parse_or_exit(app, argc, argv, done);
+  if (done) return rc;
+  PlanRun run;
+  try {
+    run = run_trials(a);
+  } catch (const Error& e) {
+    std::cerr << "gmapp plan: " << e.what() << "\n";
+    return kExitUsage;
   }
   if (a.json)
-    print_plan_json(a, s, pl, sum);
+    std::cout << plan_json(a, run.setup, run.tuning, run.sum).dump() << "\n";
   else
-    print_plan_table(a, sum);
-  if (!a.trace_path.empty() && !write_plan_trace(a, s, sum)) {
+    print_plan_table(a, run.sum);
+  if (!a.trace_path.empty() && !write_plan_trace(a, run.setup, run.sum)) {
     std::cerr << "gmapp plan: cannot write the trace to " << a.trace_path << "\n";
     return kExitUsage;
   }
