@@ -266,7 +266,10 @@ TEST(RealtimeFaults, WorldUpdatesDuringCyclesAreTakenBetweenThem) {
     ++updates;
     std::this_thread::sleep_for(1ms);
   }
-  ASSERT_TRUE(wait_for([&] { return loop.planning_cycles() >= 2; }));
+  // The cycle running at the last update may still end on the world before; the one after it
+  // starts from the newest.
+  const std::size_t cycles_at_last_update = loop.planning_cycles();
+  ASSERT_TRUE(wait_for([&] { return loop.planning_cycles() >= cycles_at_last_update + 2; }));
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const TickStats st = loop.stop();
   EXPECT_TRUE(loop.error().empty()) << loop.error();
