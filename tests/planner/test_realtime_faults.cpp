@@ -280,7 +280,7 @@ TEST(RealtimeFaults, WorldUpdatesDuringCyclesAreTakenBetweenThem) {
 }
 
 // A cycle that takes far longer than its budget (a world of 200k spheres under the brute-force
-// scalar policy): reported while it runs; the plan in control grows too old and the robot brakes;
+// scalar policy, against 50 before and after): reported while it runs; the plan in control grows too old and the robot brakes;
 // a small world again and both faults end.
 TEST(RealtimeFaults, AnOverrunningCycleIsReportedAndTheRobotBrakes) {
   PlannerSettings ps;
@@ -290,7 +290,11 @@ TEST(RealtimeFaults, AnOverrunningCycleIsReportedAndTheRobotBrakes) {
   rs.plan_budget = 0.05;
   rs.max_plan_age = 0.15;
   RealtimeLoop loop(planner, rs);
-  const world::SnapshotPtr small = side_wall();
+  // The small world: 50 spheres off to the side, a cycle far inside the budget even under the
+  // sanitizers (the scalar policy sums every sphere: its cost is the world's size).
+  world::SphereWorld few;
+  for (int i = 0; i < 50; ++i) few.add(3.0f, -0.5f + 0.02f * static_cast<float>(i), 0.0f, 0.02f);
+  const world::SnapshotPtr small = world::make_snapshot(std::move(few));
   world::SphereWorld big_world;
   big_world.reserve(200000);
   for (int i = 0; i < 200000; ++i) big_world.add(5.0f + 0.001f * static_cast<float>(i % 1000), 5.0f, 0.002f * (i / 1000), 0.01f);
