@@ -37,7 +37,9 @@ def _option(key, value):
         for name, v in value.items():
             out += ["--param", "%s=%r" % (name, float(v))]
         return out
-    if isinstance(value, (list, tuple)) or type(value).__name__ == "ndarray":
+    if isinstance(value, (list, tuple)):
+        return [flag, ",".join(repr(float(v)) for v in value)]
+    if type(value).__name__ == "ndarray":
         return [flag, ",".join(repr(float(v)) for v in _np().asarray(value, dtype=float).ravel())]
     if isinstance(value, float):
         return [flag, repr(value)]
