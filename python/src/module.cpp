@@ -243,33 +243,32 @@ py::dict plan(planner::Planner& pl, const py::handle& position, const py::handle
 // The overhead benchmark's C++ side (python/benchmarks/overhead.py): the same call as
 // ForceEngine.reduce / Planner.plan, its inputs converted once, timed in C++ `repeats` times; the
 // seconds of each call.
+// The seconds of each of `repeats` calls of f, the GIL released.
+template <class F>
+std::vector<double> seconds_of(int repeats, F&& f) {
+  std::vector<double> t;
+  py::gil_scoped_release unlocked;
+  for (int i = 0; i < repeats; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return t;
+}
+
 std::vector<double> cpp_reduce_seconds(exec::ForceEngine& engine, const py::handle& positions, const std::string& heuristic,
                                        int repeats) {
   const std::vector<exec::AgentQuery> qs =
       queries(engine, positions, heuristic, py::dict(), py::none(), py::none(), py::none(), 0.0f);
   std::vector<exec::ForceResult> out(qs.size());
-  std::vector<double> t;
-  py::gil_scoped_release unlocked;
-  for (int i = 0; i < repeats; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    engine.reduce(qs, out);
-    t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  }
-  return t;
+  return seconds_of(repeats, [&] { engine.reduce(qs, out); });
 }
 
 std::vector<double> cpp_plan_seconds(planner::Planner& pl, const py::handle& position, const py::handle& goal, int repeats) {
   const std::vector<float> identity{1, 0, 0, 0}, zero{0, 0, 0};
   const planner::AgentState s = state_from(position, py::cast(identity), py::cast(zero), py::cast(zero));
   const Motorf g = pose_from(goal, py::cast(identity), "goal");
-  std::vector<double> t;
-  py::gil_scoped_release unlocked;
-  for (int i = 0; i < repeats; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    pl.plan(s, g);
-    t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  }
-  return t;
+  return seconds_of(repeats, [&] { pl.plan(s, g); });
 }
 
 // The commands: the CLI's options parsed by the CLI's own definitions, the CLI's JSON.
