@@ -4,16 +4,46 @@ The command line and Python are one surface: every function below has the name o
 subcommand, takes that command's options as keyword arguments (``--max-spheres`` is
 ``max_spheres``; a flag is ``True``; a pose or a list of numbers is a sequence; ``params`` is a
 dict of ``--param NAME=VALUE``) and returns the dict the command prints with ``--json``, with
-numpy arrays where the JSON has long lists. The objects (SphereWorld, ForceEngine, Planner) are for
-loops that must not re-parse. Errors in the input raise ValueError with the library's message.
+numpy arrays where the JSON has long lists. The objects (SphereWorld, ForceEngine, Planner, Pipeline, Scene and
+simulate) are for loops that must not re-parse. Errors in the input raise ValueError with the library's message.
 """
 
 import json as _json
 
-from ._gmapp import ForceEngine, Planner, SphereWorld, __version__, cuda_available
+from ._gmapp import (
+    ForceEngine,
+    Pipeline,
+    Planner,
+    Scene,
+    SphereWorld,
+    __version__,
+    cuda_available,
+    read_cloud,
+    read_depth,
+    simulate,
+)
 from . import _gmapp
 
-__all__ = ["ForceEngine", "Planner", "SphereWorld", "cuda_available", "forces", "heuristics", "plan", "scenes", "__version__"]
+__all__ = [
+    "ForceEngine",
+    "Pipeline",
+    "Planner",
+    "Scene",
+    "SphereWorld",
+    "control",
+    "cuda_available",
+    "forces",
+    "heuristics",
+    "perceive",
+    "plan",
+    "read_cloud",
+    "read_depth",
+    "scene",
+    "scenes",
+    "simulate",
+    "version",
+    "__version__",
+]
 
 
 def _np():
@@ -98,3 +128,80 @@ def heuristics():
 def scenes():
     """``gmapp scenes --json``: the built-in scenes."""
     return _json.loads(_gmapp._command("scenes", []))
+
+
+def _many(value):
+    """One input or a list of them as a list (a 2-D array is one image, not a list of rows)."""
+    if value is None:
+        return []
+    if isinstance(value, (list, tuple)):
+        return list(value)
+    return [value]
+
+
+def _poses(value, name):
+    """One pose (a flat sequence of numbers) or a list of them as the command line's words."""
+    if value is None:
+        return []
+    items = list(value) if not type(value).__name__ == "ndarray" else list(_np().asarray(value, dtype=float))
+    if items and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in items):
+        items = [items]
+    out = []
+    for p in items:
+        out += _option(name, p)
+    return out
+
+
+def perceive(depth=None, cloud=None, intrinsics=None, depth_scale=None, extrinsics=None, **options):
+    """``gmapp perceive``: depth images and point clouds to the sphere world.
+
+    depth: an (H, W) integer array of raw depth (e.g. uint16) or a 16-bit PNG/TIFF path, or a list
+    of them; cloud: an (M, 3) or (H, W, 3) array (NaN = invalid point) or a .ply/.pcd path, or a
+    list; intrinsics: (fx, fy, cx, cy), one for all depth images or a list with one each;
+    depth_scale: metres per raw unit (default 0.001), one or a list; extrinsics: a pose (x, y, z[,
+    qw, qx, qy, qz]) per input, depth images first, then clouds. options: crop, voxel, min_points,
+    threads, self_margin, robot ("none" | "panda"), joints, device, out, start, goal.
+    Returns the command's JSON with ``spheres`` as an (N, 4) array (x, y, z, r) and ``world`` the
+    same spheres as a SphereWorld.
+    """
+    depths, clouds = _many(depth), _many(cloud)
+    args = _poses(intrinsics, "intrinsics")
+    if depth_scale is not None:
+        for v in _many(depth_scale):
+            args += _option("depth_scale", float(v))
+    args += _poses(extrinsics, "extrinsics")
+    args += _args(options)
+    text, world = _gmapp._perceive(args, depths, clouds)
+    out = _arrays(_json.loads(text))
+    out["spheres"] = world.spheres()
+    out["world"] = world
+    return out
+
+
+def control(scene, **options):
+    """``gmapp control``: the planning and control threads in real time, with tick statistics.
+
+    options: planner, rate, ticks, steps, device, fast_math, tune, cpu, spin_us, no_fifo,
+    max_plan_age, plan_budget, max_world_age, max_spheres.
+    """
+    options["scene"] = str(scene)
+    return _arrays(_json.loads(_gmapp._command("control", _args(options))))
+
+
+def scene(action, name, out=None):
+    """``gmapp scene export NAME [--out FILE]``: a built-in scene as its JSON (a dict), also
+    written to ``out`` when given."""
+    if action != "export":
+        raise ValueError("scene: the only action is 'export'")
+    if name not in [s["name"] for s in scenes()]:
+        raise ValueError("scene export: '%s' is not a built-in scene" % name)
+    text = Scene(name).to_json()
+    if out is not None:
+        with open(out, "w") as f:
+            f.write(text)
+    return _json.loads(text)
+
+
+def version():
+    """``gmapp version``: the library's version."""
+    return __version__

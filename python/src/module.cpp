@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "cli.hpp"
+#include "convert.hpp"
 #include "gmapp/core/config.hpp"
 #include "gmapp/core/error.hpp"
 #include "gmapp/exec/force_engine.hpp"
@@ -25,61 +26,9 @@
 
 namespace py = pybind11;
 using namespace gmapp;
+using namespace gmapp::python;
 
 namespace {
-
-using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
-
-// A (rows, cols) float32 view of `a` (converted where it is another dtype or layout), with its
-// shape and finiteness checked; `name` names the argument in the error.
-FloatArray matrix(const py::handle& a, py::ssize_t cols, const char* name, bool allow_empty = true) {
-  FloatArray m;
-  try {
-    m = FloatArray::ensure(a);
-  } catch (const py::error_already_set&) {
-    m = FloatArray();
-  }
-  if (!m) throw Error(std::string(name) + ": expected an array of numbers");
-  if (m.ndim() == 1 && m.shape(0) == cols) m = m.reshape({py::ssize_t(1), cols});
-  if (m.ndim() != 2 || m.shape(1) != cols)
-    throw Error(std::string(name) + ": expected shape (N, " + std::to_string(cols) + "), got " + std::to_string(m.ndim()) +
-                " dimensions" + (m.ndim() >= 2 ? " (…, " + std::to_string(m.shape(m.ndim() - 1)) + ")" : ""));
-  if (!allow_empty && m.shape(0) == 0) throw Error(std::string(name) + ": is empty");
-  const float* p = m.data();
-  for (py::ssize_t i = 0, n = m.size(); i < n; ++i)
-    if (!std::isfinite(p[i]))
-      throw Error(std::string(name) + "[" + std::to_string(i / cols) + "][" + std::to_string(i % cols) + "] is not finite");
-  return m;
-}
-
-world::SphereWorld world_from_array(const py::handle& a) {
-  const FloatArray m = matrix(a, 4, "spheres");
-  const py::ssize_t n = m.shape(0);
-  std::vector<float> x(n), y(n), z(n), r(n);
-  const auto v = m.unchecked<2>();
-  for (py::ssize_t i = 0; i < n; ++i) {
-    x[i] = v(i, 0);
-    y[i] = v(i, 1);
-    z[i] = v(i, 2);
-    r[i] = v(i, 3);
-    if (!(r[i] > 0.0f)) throw Error("spheres[" + std::to_string(i) + "][3]: the radius must be > 0");
-  }
-  return world::SphereWorld(std::move(x), std::move(y), std::move(z), std::move(r));
-}
-
-// A SphereWorld, or anything world_from_array takes.
-std::shared_ptr<world::SphereWorld> as_world(const py::handle& w) {
-  if (py::isinstance<world::SphereWorld>(w)) return w.cast<std::shared_ptr<world::SphereWorld>>();
-  return std::make_shared<world::SphereWorld>(world_from_array(w));
-}
-
-// A read-only numpy view of v, kept alive by `owner` (no copy).
-py::array view(const std::vector<float>& v, const py::object& owner) {
-  py::array a(py::dtype::of<float>(), {static_cast<py::ssize_t>(v.size())}, {static_cast<py::ssize_t>(sizeof(float))}, v.data(),
-              owner);
-  py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
-  return a;
-}
 
 exec::Policy policy_from(const std::string& name, int threads) {
   if (threads < 0) throw Error("threads must be >= 0 (0 = all hardware threads)");
@@ -291,6 +240,13 @@ std::string command(const std::string& name, const std::vector<std::string>& arg
     if (!a.trace_path.empty()) throw Error("gmapp.plan: trace is written by the command line (gmapp plan --trace FILE)");
     if (w) throw Error("gmapp.plan: the scene names its world (a built-in scene or a scene file)");
     j = cli::plan_result(a);
+  } else if (name == "control") {
+    CLI::App app("Planning and control threads in real time", "gmapp.control");
+    cli::ControlArgs a;
+    cli::add_control_options(app, a);
+    cli::parse_args(app, args);
+    if (w) throw Error("gmapp.control: the scene names its world (a built-in scene or a scene file)");
+    j = cli::control_result(a, true);
   } else if (name == "heuristics") {
     j = cli::heuristics_result();
   } else if (name == "scenes") {
@@ -399,6 +355,9 @@ rollouts on the GPU).)doc")
       .def("reset", &planner::Planner::reset)
       .def_property_readonly("agents", [](const planner::Planner& p) { return p.agents().size(); })
       .def_property_readonly("gpu_rollouts", &planner::Planner::gpu_rollouts);
+
+  bind_perception(m);
+  bind_scenes(m);
 
   m.def("_command", &command, py::arg("name"), py::arg("args"), py::arg("world") = py::none());
   m.def("cuda_available", &exec::cuda_available);

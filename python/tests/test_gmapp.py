@@ -129,3 +129,182 @@ def test_bad_input_is_a_value_error_with_the_message(call):
     with pytest.raises(ValueError) as e:
         call()
     assert str(e.value)
+
+
+DATA = os.environ.get("GMAPP_DATA_DIR", "")
+KITCHEN = os.path.join(DATA, "real", "7scenes_redkitchen_frame-000150.depth.png")
+KITCHEN_K = (585.0, 585.0, 320.0, 240.0)
+
+
+def real_file(path):
+    if not DATA:
+        pytest.skip("GMAPP_DATA_DIR is not set (it names the folder holding real/); real-data test skipped")
+    if not os.path.exists(path):
+        pytest.skip("real-data file %s is missing" % path)
+    return path
+
+
+def without_timings(d):
+    return {k: v for k, v in d.items() if k not in ("timings_ms", "inputs", "spheres", "world")}
+
+
+def test_perceive_a_real_depth_image_from_its_file_and_as_an_array_is_the_clis():
+    f = real_file(KITCHEN)
+    depth = gmapp.read_depth(f)
+    assert depth.dtype == np.uint16 and depth.shape == (480, 640)
+    assert int((depth > 0).sum()) == 270326  # the file's README: valid pixels
+    opts = dict(intrinsics=KITCHEN_K, depth_scale=0.001, voxel=0.05, crop=(-2, -2, 0, 2, 2, 3), device="cpu")
+    from_file = gmapp.perceive(depth=f, **opts)
+    from_array = gmapp.perceive(depth=depth, **opts)
+    cl = cli_json("perceive", "--depth", f, "--intrinsics", "585,585,320,240", "--depth-scale", "0.001", "--voxel", "0.05",
+                  "--crop", "-2,-2,0,2,2,3", "--device", "cpu", "--json")
+    assert without_timings(from_file) == without_timings(cl) == without_timings(from_array)
+    assert from_file["inputs"] == [f] and from_array["inputs"] == ["depth[0]"]
+    n = cl["spheres"]
+    assert n > 1000
+    assert from_array["spheres"].shape == (n, 4) and len(from_array["world"]) == n
+    np.testing.assert_array_equal(from_file["spheres"], from_array["spheres"])
+    np.testing.assert_allclose(from_array["spheres"][:, 3], 0.025)
+    # Every sphere centre lies where the camera saw depth: 0.9 m to 2.9 m in front of it.
+    assert from_array["spheres"][:, 2].min() > 0.9 and from_array["spheres"][:, 2].max() < 2.9
+    assert set(from_file["timings_ms"]) == set(cl["timings_ms"])
+
+
+def test_perceive_clouds_with_extrinsics_and_the_panda_self_filter():
+    rng = np.random.default_rng(4)
+    cloud = rng.uniform(-1, 1, (5000, 3)).astype(np.float32)
+    cloud[:10] = np.nan  # invalid points are counted, not refused
+    r = gmapp.perceive(cloud=[cloud, cloud], extrinsics=[(0, 0, 0), (0, 0, 0.5, 1, 0, 0, 0)], voxel=0.1, robot="panda",
+                       device="cpu")
+    assert r["points_in"] == 10000 and r["invalid"] == 20 and r["self_filtered"] > 0
+    # The same as a Pipeline loop with the same frames.
+    pipe = gmapp.Pipeline(voxel=0.1, device="cpu").set_panda()
+    out = pipe.run([{"cloud": cloud}, {"cloud": cloud, "extrinsics": (0, 0, 0.5)}])
+    assert out["counts"]["spheres"] == r["spheres"].shape[0] == len(out["world"])
+    assert out["counts"]["self_filtered"] == r["self_filtered"]
+    np.testing.assert_array_equal(out["world"].spheres(), r["spheres"])
+    # A cloud read from a file is the same array the pipeline reads.
+    f = real_file(os.path.join(DATA, "real", "stanford_bunny_bun000.ply"))
+    pts = gmapp.read_cloud(f)
+    assert pts.ndim == 2 and pts.shape[1] == 3 and pts.shape[0] > 1000
+    a, b = gmapp.perceive(cloud=f, voxel=0.01), gmapp.perceive(cloud=pts, voxel=0.01)
+    assert without_timings(a) == without_timings(b)
+
+
+def test_pipeline_runs_depth_frames_and_plans_in_the_result():
+    f = real_file(KITCHEN)
+    depth = gmapp.read_depth(f)
+    pipe = gmapp.Pipeline(voxel=0.05, crop=(-2, -2, 0, 2, 2, 3), min_points=2)
+    out = pipe.run([{"depth": depth, "intrinsics": KITCHEN_K, "depth_scale": 0.001}])
+    ref = gmapp.perceive(depth=depth, intrinsics=KITCHEN_K, voxel=0.05, crop=(-2, -2, 0, 2, 2, 3), min_points=2, device="cpu")
+    np.testing.assert_array_equal(out["world"].spheres(), ref["spheres"])
+    p = gmapp.Planner("multi", steps=40).set_world(out["world"])
+    r = p.plan(position=(0.0, 0.0, 0.3), goal=(0.0, 0.0, 0.8))
+    assert r["positions"].shape == (p.agents, 40, 3) and np.isfinite(r["positions"]).all()
+
+
+def test_scene_and_simulate_repeat_bit_for_bit_with_a_fixed_plan_time():
+    s = gmapp.Scene("trap")
+    assert s.name == "trap" and not s.dynamic and s.robot == "pointmass"
+    np.testing.assert_allclose(s.start, [0, -2, 0, 1, 0, 0, 0])
+    np.testing.assert_array_equal(s.sample().spheres(), gmapp.SphereWorld.from_scene("trap").spheres())
+    assert gmapp.Scene("trap", variation=1).start[0] != 0.0
+    d = s.distance(np.array([[0.0, -2.0, 0.0], [0.0, 0.0, 0.0]]))
+    assert d.shape == (2,) and d[0] > 0.5
+    assert gmapp.Scene.from_json(s.to_json()).name == "trap"
+    runs = []
+    for _ in range(2):
+        p = gmapp.Planner("multi", steps=200, threads=1)
+        runs.append(gmapp.simulate(s, p, fixed_plan_time=0.005))
+    a, b = runs
+    assert a["success"] and not a["collided"]
+    assert a["path"].shape[1] == 3 and a["agent"].shape == (a["path"].shape[0],)
+    np.testing.assert_array_equal(a["path"], b["path"])
+    np.testing.assert_array_equal(a["agent"], b["agent"])
+    assert a["t_m_s"] == b["t_m_s"] and a["switches"] == b["switches"]
+    assert np.linalg.norm(a["path"][-1] - s.goal[:3]) <= 0.1 + 1e-6
+
+
+def test_control_and_scene_export_are_the_clis(tmp_path):
+    py = gmapp.control("trap", ticks=300, rate=1000, steps=20, no_fifo=True)
+    cl = cli_json("control", "--scene", "trap", "--ticks", "300", "--rate", "1000", "--steps", "20", "--no-fifo", "--json")
+    assert py.keys() == cl.keys()
+    assert py["ticks"] >= 300 and cl["ticks"] >= 300 and py["scene"] == cl["scene"] == "trap"
+    out = tmp_path / "opening.json"
+    d = gmapp.scene("export", "opening", out=str(out))
+    cl_text = subprocess.run([CLI, "scene", "export", "opening"], check=True, capture_output=True, text=True).stdout
+    assert d == json.loads(cl_text) == json.loads(out.read_text())
+    assert gmapp.version() == gmapp.__version__
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: gmapp.perceive(),  # no input
+        lambda: gmapp.perceive(depth=np.zeros((4, 4), np.float32), intrinsics=(1, 1, 2, 2)),  # metres, not raw
+        lambda: gmapp.perceive(depth=np.zeros((4, 4), np.uint16)),  # no intrinsics
+        lambda: gmapp.perceive(depth=np.full((4, 4), 70000), intrinsics=(1, 1, 2, 2)),  # beyond 16 bits
+        lambda: gmapp.perceive(depth=np.zeros(4, np.uint16), intrinsics=(1, 1, 2, 2)),  # 1-D
+        lambda: gmapp.perceive(depth=[np.zeros((4, 4), np.uint16)] * 3, intrinsics=[(1, 1, 2, 2)] * 2),
+        lambda: gmapp.perceive(cloud=np.zeros((4, 2))),
+        lambda: gmapp.perceive(cloud=np.zeros((4, 3)), voxel=-1),
+        lambda: gmapp.perceive(cloud=np.zeros((4, 3)), extrinsics=[(0, 0, 0), (0, 0, 0)]),
+        lambda: gmapp.perceive(cloud=np.zeros((4, 3)), extrinsics=(0, 0, 0, 0, 0, 0, 0)),  # zero quaternion
+        lambda: gmapp.perceive(cloud="no-such-file.ply"),
+        lambda: gmapp.perceive(cloud=np.zeros((4, 3)), joints=[0] * 7),  # joints without the Panda
+        lambda: gmapp.read_depth("no-such-file.png"),
+        lambda: gmapp.Pipeline(voxel=0),
+        lambda: gmapp.Pipeline(device="tpu"),
+        lambda: gmapp.Pipeline().run([{"cloud": np.zeros((2, 3)), "depth": np.zeros((2, 2), np.uint16)}]),
+        lambda: gmapp.Pipeline().run([{"depth": np.zeros((2, 2), np.uint16)}]),  # no intrinsics
+        lambda: gmapp.Pipeline().run([{"cloud": np.zeros((2, 3)), "extrinsic": (0, 0, 0)}]),  # misspelt key
+        lambda: gmapp.Pipeline().run([np.zeros((2, 3))]),  # not a dict
+        lambda: gmapp.Pipeline().set_panda([0.0] * 6),
+        lambda: gmapp.Scene("no-such-scene"),
+        lambda: gmapp.Scene("trap", variation=-1),
+        lambda: gmapp.Scene("trap").sample(float("nan")),
+        lambda: gmapp.Scene.from_json("{"),
+        lambda: gmapp.simulate(gmapp.Scene("trap"), gmapp.Planner("apf", steps=20), fixed_plan_time=-1),
+        lambda: gmapp.control("trap", ticks=0),
+        lambda: gmapp.scene("export", "no-such-scene"),
+    ],
+)
+def test_bad_perception_and_scene_input_is_a_value_error(call):
+    with pytest.raises(ValueError) as e:
+        call()
+    assert str(e.value)
+
+
+def runs_without_the_gil(work):
+    """Whether this thread runs Python code in the middle of `work` running on another thread. A
+    call that holds the GIL lets this thread run only at its ends (a thread switch may fall just
+    before or just after it), never in the middle third."""
+    import threading
+    import time
+
+    span = []
+    t = threading.Thread(target=lambda: (span.append(time.perf_counter()), work(), span.append(time.perf_counter())))
+    seen = []
+    t.start()
+    while len(span) < 2:
+        seen.append(time.perf_counter())
+    t.join()
+    t0, t1 = span
+    assert t1 - t0 > 0.05, "the work is too short to tell (%.3f s)" % (t1 - t0)
+    return any(t0 + (t1 - t0) / 3 < s < t1 - (t1 - t0) / 3 for s in seen)
+
+
+def test_the_gil_is_released_in_reductions_plans_and_pipeline_runs():
+    rng = np.random.default_rng(2)
+    spheres = np.column_stack([rng.uniform(-1, 1, (20000, 3)), np.full(20000, 0.02)])
+    eng = gmapp.ForceEngine("scalar", threads=1).set_world(spheres)
+    agents = rng.uniform(-1, 1, (20000, 3))
+    assert runs_without_the_gil(lambda: eng.reduce(agents, heuristic="apf", params={"r_d": 0.5}))
+    p = gmapp.Planner("multi", steps=2000, threads=1).set_world(spheres)
+    assert runs_without_the_gil(lambda: p.plan(position=(0, 0, 2), goal=(0, 0, -2)))
+    cloud = rng.uniform(-1, 1, (2000000, 3)).astype(np.float32)
+    pipe = gmapp.Pipeline(voxel=0.01)
+    assert runs_without_the_gil(lambda: pipe.run([{"cloud": cloud}]))
+    # The check itself: a call that keeps the GIL (numpy's sort of a large array does) is caught.
+    big = rng.uniform(size=20000000)
+    assert not runs_without_the_gil(lambda: big.tolist())

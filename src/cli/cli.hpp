@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstddef>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -10,6 +11,7 @@
 #include "gmapp/eval/scene.hpp"
 #include "gmapp/exec/policy.hpp"
 #include "gmapp/math/motor.hpp"
+#include "gmapp/perception/pipeline.hpp"
 #include "gmapp/world/sphere_world.hpp"
 
 namespace CLI {
@@ -70,6 +72,44 @@ struct PlanArgs {
 void add_plan_options(CLI::App& app, PlanArgs& a);
 /// The trials, quietly; what `gmapp plan --json` prints (--trace is the CLI's).
 nlohmann::json plan_result(PlanArgs a);
+/// gmapp perceive's options.
+struct PerceiveArgs {
+  std::vector<std::string> depth_files, cloud_files, intrinsics_s, scale_s, extrinsics_s;
+  std::string crop_s, robot = "none", joints_s, device = "auto", out_path, start_s, goal_s;
+  float voxel = 0.04f, margin = 0.02f;
+  int min_points = 1, threads = 1;
+  bool json = false;
+};
+void add_perceive_options(CLI::App& app, PerceiveArgs& a);
+/// One input of the pipeline, read from a file or given in memory: exactly one of depth and cloud.
+struct PerceiveInput {
+  std::string name;  ///< the file, or how the caller names it
+  std::shared_ptr<const perception::DepthImage> depth;
+  std::shared_ptr<const perception::PointCloud> cloud;
+};
+struct PerceiveRun {
+  nlohmann::json json;  ///< what `gmapp perceive --json` prints
+  perception::PipelineSettings settings;
+  perception::PipelineResult result;  ///< the world and the counts
+};
+/// The pipeline over `inputs` in order (a's depth and cloud files are not read: the caller read
+/// them into inputs, read_ms long); the i-th depth input takes the i-th --intrinsics and
+/// --depth-scale, the i-th input the i-th --extrinsics. Writes --out. Throws gmapp::Error.
+PerceiveRun perceive_result(const PerceiveArgs& a, const std::vector<PerceiveInput>& inputs, double read_ms, bool quiet);
+/// gmapp control's options.
+struct ControlArgs {
+  std::string scene_s, planner_s = "multi", device = "cpu";
+  float rate = 1000.0f;
+  long ticks = 100000;
+  int steps = 200, cpu = -1;
+  double spin_us = 100.0, max_plan_age = 0.5, plan_budget = 0.1, max_world_age = -1.0;
+  bool json = false, no_fifo = false, fast_math = false, tune = false;
+  std::size_t max_spheres = eval::kDefaultMaxSpheres;
+};
+void add_control_options(CLI::App& app, ControlArgs& a);
+/// The real-time loop's run; progress on stdout unless quiet. Throws gmapp::Error on bad input,
+/// std::runtime_error when the loop itself fails.
+nlohmann::json control_result(const ControlArgs& a, bool quiet);
 nlohmann::json heuristics_result();
 nlohmann::json scenes_result();
 
