@@ -308,3 +308,22 @@ def test_the_gil_is_released_in_reductions_plans_and_pipeline_runs():
     # The check itself: a call that keeps the GIL (numpy's sort of a large array does) is caught.
     big = rng.uniform(size=20000000)
     assert not runs_without_the_gil(lambda: big.tolist())
+
+
+@pytest.mark.skipif(not gmapp.cuda_available(), reason="no usable GPU (the CUDA half runs on the GPU machine)")
+def test_cuda_reductions_and_rollouts_agree_with_the_cpu():
+    rng = np.random.default_rng(5)
+    spheres = np.column_stack([rng.uniform(-1, 1, (50000, 3)), np.full(50000, 0.02)])
+    pos = rng.uniform(-1, 1, (1000, 3))
+    ref = gmapp.ForceEngine("scalar").set_world(spheres).reduce(pos, heuristic="apf", params={"r_d": 0.3})
+    for policy in ("cuda", "cuda_grid", "cuda_brute"):
+        r = gmapp.ForceEngine(policy).set_world(spheres).reduce(pos, heuristic="apf", params={"r_d": 0.3})
+        np.testing.assert_allclose(r["force"], ref["force"], rtol=1e-3, atol=1e-3, err_msg=policy)
+        np.testing.assert_array_equal(r["contributing"], ref["contributing"], err_msg=policy)
+    w = gmapp.SphereWorld.from_scene("trap")
+    gpu = gmapp.Planner("multi", steps=100, policy="cuda").set_world(w)
+    cpu = gmapp.Planner("multi", steps=100, policy="grid").set_world(w)
+    assert gpu.gpu_rollouts
+    a, b = gpu.plan(position=(0, -2, 0), goal=(0, 2, 0)), cpu.plan(position=(0, -2, 0), goal=(0, 2, 0))
+    np.testing.assert_allclose(a["positions"], b["positions"], atol=1e-3)
+    assert a["best"] == b["best"]
