@@ -213,15 +213,16 @@ endif()
 # start with an interpreter that lacks numpy (pyenv, a virtualenv): the first python3 on it that
 # imports numpy is taken unless Python3_EXECUTABLE is given. Off in sanitized builds, whose library
 # an ordinary interpreter cannot load.
+# The tool's tests (tests/cli) use the same interpreter in every configuration.
 set(_py_default OFF)
-if(PROJECT_IS_TOP_LEVEL AND NOT GMAPP_SANITIZE AND NOT GMAPP_BUILD_FUZZERS)
-  if(NOT DEFINED Python3_EXECUTABLE)
-    execute_process(COMMAND sh -c "for p in $(which -a python3 2>/dev/null); do \"$p\" -c 'import numpy' 2>/dev/null && { echo \"$p\"; exit; }; done"
-                    OUTPUT_VARIABLE _py_with_numpy OUTPUT_STRIP_TRAILING_WHITESPACE)
-    if(_py_with_numpy)
-      set(Python3_EXECUTABLE ${_py_with_numpy} CACHE FILEPATH "The Python interpreter the module is built for")
-    endif()
+if(PROJECT_IS_TOP_LEVEL AND NOT DEFINED Python3_EXECUTABLE)
+  execute_process(COMMAND sh -c "for p in $(which -a python3 2>/dev/null); do \"$p\" -c 'import numpy' 2>/dev/null && { echo \"$p\"; exit; }; done"
+                  OUTPUT_VARIABLE _py_with_numpy OUTPUT_STRIP_TRAILING_WHITESPACE)
+  if(_py_with_numpy)
+    set(Python3_EXECUTABLE ${_py_with_numpy} CACHE FILEPATH "The Python interpreter the module is built for")
   endif()
+endif()
+if(PROJECT_IS_TOP_LEVEL AND NOT GMAPP_SANITIZE AND NOT GMAPP_BUILD_FUZZERS)
   find_package(Python3 QUIET COMPONENTS Interpreter Development.Module NumPy)
   find_package(pybind11 CONFIG QUIET)
   if(Python3_FOUND AND pybind11_FOUND)

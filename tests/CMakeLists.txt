@@ -63,6 +63,10 @@ target_compile_options(gmapp_header_check PRIVATE ${GMAPP_WARNINGS})
 # The command-line tool: exit codes and output.
 if(GMAPP_BUILD_TOOLS)
   add_subdirectory(cli)
+  # The HTML report in headless Chromium, where this build has the report (src/cli/CMakeLists.txt).
+  if(GMAPP_THREE_JS AND GMAPP_CHART_JS AND Python3_EXECUTABLE AND NOT GMAPP_SANITIZE)
+    add_subdirectory(report)
+  endif()
 endif()
 
 # One binary for every x86-64: no code built for one SIMD target may be shared with another.

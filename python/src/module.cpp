@@ -237,7 +237,6 @@ std::string command(const std::string& name, const std::vector<std::string>& arg
     cli::PlanArgs a;
     cli::add_plan_options(app, a);
     cli::parse_args(app, args);
-    if (!a.trace_path.empty()) throw Error("gmapp.plan: trace is written by the command line (gmapp plan --trace FILE)");
     if (w) throw Error("gmapp.plan: the scene names its world (a built-in scene or a scene file)");
     j = cli::plan_result(a);
   } else if (name == "control") {

@@ -19,17 +19,9 @@ namespace gmapp::python {
 
 namespace {
 
-bool is_builtin(const std::string& name) {
-  for (const std::string& n : eval::builtin_scene_names())
-    if (n == name) return true;
-  return false;
-}
-
 eval::Scene scene_of(const std::string& name_or_path, int variation) {
   if (variation < 0) throw Error("variation must be >= 0");
-  if (is_builtin(name_or_path)) return eval::builtin_scene(name_or_path, static_cast<std::uint32_t>(variation));
-  if (variation != 0) throw Error("variation: only built-in scenes have variations, '" + name_or_path + "' is a file");
-  return eval::load_scene(name_or_path);
+  return eval::varied_scene(eval::load_scene(name_or_path), static_cast<std::uint32_t>(variation));
 }
 
 void check_time(float t) {
@@ -84,8 +76,8 @@ py::dict simulate(const eval::Scene& scene, planner::Planner& planner, float con
 
 void bind_scenes(py::module_& m) {
   py::class_<eval::Scene>(m, "Scene", R"doc(
-An evaluation scene (docs/scenes.md). Scene(name_or_path, variation=0): a built-in scene (variation
-k > 0 moves start and goal, seeded by k) or a scene file. start, goal: (x, y, z, qw, qx, qy, qz).
+An evaluation scene (docs/scenes.md). Scene(name_or_path, variation=0): a built-in scene or a scene
+file; variation k > 0 moves start and goal (seeded by k, kept clear of the obstacles). start, goal: (x, y, z, qw, qx, qy, qz).
 sample(t): the sphere world at time t; distance(points, t): signed distances to the true geometry.)doc")
       .def(py::init(&scene_of), py::arg("scene"), py::arg("variation") = 0)
       .def_static(

@@ -61,17 +61,21 @@ void add_forces_options(CLI::App& app, ForcesArgs& a);
 nlohmann::json forces_result(const ForcesArgs& a, const world::SphereWorld* world);
 /// gmapp plan's options.
 struct PlanArgs {
-  std::string scene_s, planner_s = "multi", robot = "pointmass", device = "auto", trace_path;
-  int agents = 0, steps = 200, trials = 1;
+  std::string scene_s, planner_s = "multi", robot = "pointmass", device = "auto", trace_path, report_path;
+  std::string plan_time = "measured";
+  int agents = 0, steps = 200, trials = 1, trace_trial = -1, trace_stride = 0;
   unsigned seed = 0;
   float rate = 100.0f;
-  bool json = false, realtime = false, no_stall = false, fast_math = false, tune = false;
+  bool json = false, realtime = false, no_stall = false, fast_math = false, tune = false, quiet = false;
   std::size_t max_spheres = eval::kDefaultMaxSpheres;
   CLI::Option* o_agents = nullptr;  ///< whether --agents was given
 };
 void add_plan_options(CLI::App& app, PlanArgs& a);
-/// The trials, quietly; what `gmapp plan --json` prints (--trace is the CLI's).
+/// The trials; what `gmapp plan --json` prints (progress on stderr unless a.quiet; --trace and
+/// --report written).
 nlohmann::json plan_result(PlanArgs a);
+/// --plan-time measured | fixed:MS: -1 for measured, else the fixed time in s. Throws gmapp::Error.
+float parse_plan_time(const std::string& text);
 /// gmapp perceive's options.
 struct PerceiveArgs {
   std::vector<std::string> depth_files, cloud_files, intrinsics_s, scale_s, extrinsics_s;
@@ -120,5 +124,6 @@ int run_scenes(int argc, char** argv);
 int run_scene(int argc, char** argv);
 int run_control(int argc, char** argv);
 int run_perceive(int argc, char** argv);
+int run_bench(int argc, char** argv);
 
 }  // namespace gmapp::cli

@@ -1,4 +1,4 @@
-// gmapp — the command-line tool. Subcommands: forces, heuristics, plan, scenes, control, scene, perceive.
+// gmapp — the command-line tool. Subcommands: forces, heuristics, plan, scenes, control, scene, perceive, bench.
 #include <cstdio>
 #include <cstring>
 #include <exception>
@@ -21,6 +21,7 @@ void usage(std::FILE* f) {
                "  control      planning + control threads in real time, tick jitter (gmapp control --help)\n"
                "  scene        scene files: gmapp scene export NAME [--out FILE]\n"
                "  perceive     depth images / point clouds to a sphere world (gmapp perceive --help)\n"
+               "  bench        the paper's Table I, Table II and Fig. 6 beside gmapp's (gmapp bench --help)\n"
                "  version      print the version\n");
 }
 
@@ -32,6 +33,7 @@ int dispatch(const std::string& cmd, int argc, char** argv) {
   if (cmd == "scenes") return gmapp::cli::run_scenes(argc - 1, argv + 1);
   if (cmd == "scene") return gmapp::cli::run_scene(argc - 1, argv + 1);
   if (cmd == "perceive") return gmapp::cli::run_perceive(argc - 1, argv + 1);
+  if (cmd == "bench") return gmapp::cli::run_bench(argc - 1, argv + 1);
   if (cmd == "version" || cmd == "--version") {
     std::printf("gmapp %d.%d.%d\n", GMAPP_VERSION_MAJOR, GMAPP_VERSION_MINOR, GMAPP_VERSION_PATCH);
     return 0;

@@ -17,7 +17,10 @@
 #include "gmapp/core/error.hpp"
 #include "gmapp/eval/simulate.hpp"
 #include "gmapp/exec/policy.hpp"
+#include "progress.hpp"
+#include "report.hpp"
 #include "rollout_env.hpp"
+#include "trace.hpp"
 
 namespace gmapp::cli {
 
@@ -50,7 +53,16 @@ void add_plan_options(CLI::App& app, PlanArgs& a) {
   app.add_option("--trials", a.trials, "seeded trials; trial 0 is the scene's own start and goal (default 1)");
   app.add_option("--seed", a.seed, "first variation seed (default 0)");
   app.add_option("--rate", a.rate, "control rate, Hz (default 100)");
-  app.add_option("--trace", a.trace_path, "write every cycle's rollouts, costs, choice and the executed path (JSON)");
+  app.add_option("--plan-time", a.plan_time,
+                 "measured (default: each cycle is charged its wall time) | fixed:MS (charged MS ms: trials repeat bit for "
+                 "bit; the JSON then leaves the wall times out)");
+  app.add_option("--trace", a.trace_path,
+                 "write every trial's cycles (rollouts, costs, choice), executed path and the scene's geometry (JSON, "
+                 "docs/trace.md)");
+  app.add_option("--trace-trial", a.trace_trial, "trace only trial K (default: every trial)");
+  app.add_option("--trace-stride", a.trace_stride, "keep every K-th rollout step in the trace (default: at most 26 points)");
+  app.add_option("--report", a.report_path, "write a self-contained HTML report of the trials (3D view, docs/report.md)");
+  app.add_flag("--quiet", a.quiet, "no progress lines on stderr");
   app.add_flag("--realtime", a.realtime, "pace the simulation to wall time");
   app.add_flag("--json", a.json, "print one JSON object");
   app.add_flag("--no-stall", a.no_stall, "disable the stall rule (PlannerSettings::stall_penalty = 0; docs/planner.md)");
@@ -65,8 +77,8 @@ struct PlanSetup {
   exec::RolloutOptions gpu;  ///< the GPU rollouts' launch options (GMAPP_CUDA_* variables)
   std::vector<planner::AgentConfig> ensemble;
   eval::Scene base;
-  bool builtin = false;
   std::size_t spheres = 0;  ///< the base scene's world at t = 0
+  float fixed_plan_time = -1.0f;  ///< s, or -1 for the measured time (--plan-time)
 };
 PlanSetup check_plan_args(const PlanArgs& a) {
   PlanSetup s;
@@ -74,6 +86,12 @@ PlanSetup check_plan_args(const PlanArgs& a) {
   if (a.steps < 2 || a.steps > 100000) throw Error("--steps must be in [2, 100000]");
   if (!(a.rate >= 1.0f && a.rate <= 100000.0f)) throw Error("--rate must be in [1, 100000] Hz");
   if (a.robot != "pointmass" && a.robot != "panda") throw Error("--robot must be pointmass or panda");
+  s.fixed_plan_time = parse_plan_time(a.plan_time);
+  if (a.trace_trial < -1 || a.trace_trial >= a.trials)
+    throw Error("--trace-trial must be in [0, " + std::to_string(a.trials - 1) + "] (the trials run), got " +
+                std::to_string(a.trace_trial));
+  if (a.trace_trial >= 0 && a.trace_path.empty() && a.report_path.empty()) throw Error("--trace-trial needs --trace or --report");
+  if (a.trace_stride < 0 || a.trace_stride > 100000) throw Error("--trace-stride must be in [1, 100000] (0 = default)");
   s.policy = planner_policy(a.device, a.fast_math, a.tune, a.json, exec::cpu_grid);
   if (s.policy.backend == exec::Backend::cuda) s.gpu = tools::rollout_options_from_env(s.policy);
   s.ensemble = planner::ensemble(a.planner_s);
@@ -84,7 +102,6 @@ PlanSetup check_plan_args(const PlanArgs& a) {
                 std::to_string(a.agents));
   if (agents_given) s.ensemble.resize(static_cast<std::size_t>(a.agents));
   const auto& names = eval::builtin_scene_names();
-  s.builtin = std::find(names.begin(), names.end(), a.scene_s) != names.end();
   s.base = eval::load_scene(a.scene_s);
   s.base.max_spheres = a.max_spheres;
   s.spheres = eval::sample_scene(s.base, 0).size();  // refuses a scene too large, before the planner is built
@@ -107,12 +124,32 @@ struct PlanSummary {
   int success = 0, collisions = 0, arm_contacts = 0;
   float l_min = std::numeric_limits<float>::infinity(), arm_l_min = std::numeric_limits<float>::infinity();
   nlohmann::json trials_json = nlohmann::json::array();
-  std::vector<eval::CycleTrace> trace;  ///< trial 0's cycles, with --trace
-  eval::TrialResult first;  ///< trial 0's result
 };
 
+const char* outcome(const eval::TrialResult& r) { return r.success ? "success" : (r.collided ? "collision" : "timeout"); }
+
+/// Trial k's line of the JSON's per_trial.
+nlohmann::json trial_json(const PlanArgs& a, const eval::Scene& sc, std::uint32_t variation, const eval::TrialResult& r) {
+  const auto& p = sc.start.translation;
+  const auto& g = sc.goal.translation;
+  nlohmann::json tj = {{"variation", variation},
+                       {"start", {p.x, p.y, p.z}},
+                       {"goal", {g.x, g.y, g.z}},
+                       {"success", r.success},
+                       {"collided", r.collided},
+                       {"t_m_s", r.t_m},
+                       {"l_min_m", finite_or_null(r.l_min)},
+                       {"switches", r.switches},
+                       {"cycles", r.cycles}};
+  if (a.robot == "panda") {
+    tj["arm_l_min_m"] = finite_or_null(r.arm_clearance);
+    tj["arm_contact"] = r.arm_contact;
+  }
+  return tj;
+}
+
 /// Adds trial k's result to the summary and prints its line.
-void add_trial(const PlanArgs& a, planner::Planner& pl, int k, eval::TrialResult r, PlanSummary& sum) {
+void add_trial(const PlanArgs& a, planner::Planner& pl, int k, const eval::TrialResult& r, nlohmann::json tj, PlanSummary& sum) {
   const bool panda = a.robot == "panda";
   sum.success += r.success;
   sum.collisions += r.collided;
@@ -125,20 +162,13 @@ void add_trial(const PlanArgs& a, planner::Planner& pl, int k, eval::TrialResult
   if (!a.json && k == 0 && !pl.tuning().empty())
     std::printf("%s (before trial 0's first cycle, not timed)\n", pl.tuning().c_str());
   if (!a.json) {
-    std::printf("trial %3d: %-9s t_m %6.2f s  L_min %7.4f m  switches %3d  cycles %5d  T_C mean %.2f ms", k,
-                r.success ? "success" : (r.collided ? "collision" : "timeout"), r.t_m, r.l_min, r.switches, r.cycles,
-                mean(r.t_c_ms));
+    std::printf("trial %3d: %-9s t_m %6.2f s  L_min %7.4f m  switches %3d  cycles %5d  T_C mean %.2f ms", k, outcome(r), r.t_m,
+                r.l_min, r.switches, r.cycles, mean(r.t_c_ms));
     if (panda) std::printf("  arm L_min %7.4f m%s", r.arm_clearance, r.arm_contact ? " (arm contact)" : "");
     std::printf("\n");
+    std::fflush(stdout);
   }
-  nlohmann::json tj = {{"success", r.success},   {"collided", r.collided}, {"t_m_s", r.t_m}, {"l_min_m", finite_or_null(r.l_min)},
-                       {"switches", r.switches}, {"cycles", r.cycles}};
-  if (panda) {
-    tj["arm_l_min_m"] = finite_or_null(r.arm_clearance);
-    tj["arm_contact"] = r.arm_contact;
-  }
-  sum.trials_json.push_back(tj);
-  if (k == 0) sum.first = std::move(r);
+  sum.trials_json.push_back(std::move(tj));
 }
 
 double t_m_std(const std::vector<double>& t_m) {
@@ -148,6 +178,7 @@ double t_m_std(const std::vector<double>& t_m) {
 }
 
 nlohmann::json plan_json(const PlanArgs& a, const PlanSetup& s, const std::string& tuning, const PlanSummary& sum) {
+  const bool measured = s.fixed_plan_time < 0.0f;
   nlohmann::json j;
   j["scene"] = s.base.name;
   j["planner"] = a.planner_s;
@@ -156,14 +187,20 @@ nlohmann::json plan_json(const PlanArgs& a, const PlanSetup& s, const std::strin
   j["device"] = exec::is_cuda(s.policy.backend) ? "cuda" : "cpu";
   j["fast_math"] = s.policy.fast_math;
   j["tune"] = s.policy.tune;
-  if (!tuning.empty()) j["tuning"] = tuning;
+  if (!tuning.empty() && measured) j["tuning"] = tuning;
   j["robot"] = a.robot;
   j["trials"] = a.trials;
+  j["seed"] = a.seed;
+  j["plan_time"] = a.plan_time;
   j["success_rate"] = static_cast<double>(sum.success) / a.trials;
   j["collisions"] = sum.collisions;
   j["collision_checker"] = eval::collision_checker();
-  j["t_c_ms"] = {{"mean", mean(sum.t_c)}, {"p50", percentile(sum.t_c, 0.5)}, {"p99", percentile(sum.t_c, 0.99)}};
-  j["t_c_per_step_us"] = a.steps > 0 ? 1e3 * mean(sum.t_c) / a.steps : 0.0;
+  // Wall times only where they steer the trials: with a fixed plan time the JSON is the same on
+  // every run.
+  if (measured) {
+    j["t_c_ms"] = {{"mean", mean(sum.t_c)}, {"p50", percentile(sum.t_c, 0.5)}, {"p99", percentile(sum.t_c, 0.99)}};
+    j["t_c_per_step_us"] = a.steps > 0 ? 1e3 * mean(sum.t_c) / a.steps : 0.0;
+  }
   j["t_m_s"] = {{"mean", mean(sum.t_m)}, {"std", t_m_std(sum.t_m)}};
   j["l_min_m"] = std::isfinite(sum.l_min) ? nlohmann::json(sum.l_min) : nlohmann::json(nullptr);
   j["switches"] = {{"mean", mean(sum.switches)}};
@@ -172,6 +209,8 @@ nlohmann::json plan_json(const PlanArgs& a, const PlanSetup& s, const std::strin
     j["arm_contacts"] = sum.arm_contacts;
   }
   j["per_trial"] = sum.trials_json;
+  if (!a.trace_path.empty()) j["trace"] = a.trace_path;
+  if (!a.report_path.empty()) j["report"] = a.report_path;
   return j;
 }
 
@@ -186,43 +225,17 @@ void print_plan_table(const PlanArgs& a, const PlanSummary& sum) {
                 sum.arm_l_min, sum.arm_contacts, a.trials);
 }
 
-/// --trace: trial 0's cycles and executed path. False where the file cannot be written.
-bool write_plan_trace(const PlanArgs& a, const PlanSetup& s, const PlanSummary& sum) {
-  nlohmann::json tj;
-  tj["scene"] = s.base.name;
-  tj["agents"] = nlohmann::json::array();
-  for (const auto& ag : s.ensemble) tj["agents"].push_back(ag.name);
-  tj["cycles"] = nlohmann::json::array();
-  for (const auto& c : sum.trace) {
-    nlohmann::json cj;
-    cj["t"] = c.t;
-    cj["wall_ms"] = c.wall_ms;
-    cj["best"] = c.best;
-    cj["costs"] = nlohmann::json::array();
-    for (const auto& co : c.costs)
-      cj["costs"].push_back({{"goal", co.goal}, {"obs", co.obs}, {"path", co.path}, {"smooth", co.smooth}, {"total", co.total}});
-    cj["rollouts"] = nlohmann::json::array();
-    for (const auto& r : c.rollouts) {
-      nlohmann::json pts = nlohmann::json::array();
-      for (const auto& p : r) pts.push_back({p.x, p.y, p.z});
-      cj["rollouts"].push_back(pts);
-    }
-    tj["cycles"].push_back(cj);
-  }
-  const eval::TrialResult& last = sum.first;
-  nlohmann::json path = nlohmann::json::array();
-  for (std::size_t i = 0; i < last.path.size(); ++i)
-    path.push_back({last.path[i].x, last.path[i].y, last.path[i].z, last.agent[i]});
-  tj["path"] = path;
-  if (a.robot == "panda") tj["joints"] = last.joints;
-  std::ofstream f(a.trace_path);
-  if (!f) return false;
-  f << tj.dump() << "\n";
-  return true;
+/// A file opened before the first trial, so that a path that cannot be written is refused before
+/// minutes of trials; written at the end.
+std::ofstream open_output(const std::string& option, const std::string& path) {
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  if (!f) throw Error(option + ": cannot write " + path);
+  return f;
 }
 
 /// The trials of `a`: the setup, every trial's result and the tuning line. Prints the header and a
-/// line a trial unless a.json. Throws gmapp::Error (a trial's with its number).
+/// line a trial unless a.json, progress on stderr unless a.quiet. Writes --trace and --report.
+/// Throws gmapp::Error (a trial's with its number).
 struct PlanRun {
   PlanSetup setup;
   PlanSummary sum;
@@ -232,6 +245,13 @@ PlanRun run_trials(const PlanArgs& a) {
   PlanRun run;
   PlanSetup& s = run.setup;
   s = check_plan_args(a);
+  std::ofstream trace_file, report_file;
+  if (!a.trace_path.empty()) trace_file = open_output("--trace", a.trace_path);
+  if (!a.report_path.empty()) {
+    check_report_available();
+    report_file = open_output("--report", a.report_path);
+  }
+  const bool tracing = trace_file.is_open() || report_file.is_open();
   planner::PlannerSettings ps;
   ps.steps = a.steps;
   ps.gpu = s.gpu;
@@ -240,29 +260,84 @@ PlanRun run_trials(const PlanArgs& a) {
   eval::SimSettings ss;
   ss.control_rate = a.rate;
   ss.realtime = a.realtime;
+  ss.fixed_plan_time = s.fixed_plan_time;
   planner::Planner pl(s.ensemble, ps, s.policy);
   if (!a.json)
     std::printf(
-        "scene %s (%zu spheres%s), robot %s, planner %s (%zu agents), N_k %d, device %s, control %.0f Hz, collisions: %s\n",
+        "scene %s (%zu spheres%s), robot %s, planner %s (%zu agents), N_k %d, device %s, control %.0f Hz, plan time %s, "
+        "collisions: %s\n",
         s.base.name.c_str(), s.spheres, s.base.dynamic() ? ", dynamic" : "", a.robot.c_str(), a.planner_s.c_str(),
-        s.ensemble.size(), a.steps, exec::is_cuda(s.policy.backend) ? "cuda" : "cpu", a.rate, eval::collision_checker());
+        s.ensemble.size(), a.steps, exec::is_cuda(s.policy.backend) ? "cuda" : "cpu", a.rate, a.plan_time.c_str(),
+        eval::collision_checker());
+  // On a terminal the text lines are the progress; elsewhere (and with --json) stderr has it.
+  Progress progress("gmapp plan: trial", a.trials, !a.quiet && (a.json || !isatty(STDOUT_FILENO)), !a.quiet);
+  TraceRecorder rec(a.steps, a.trace_stride > 0 ? a.trace_stride : default_stride(a.steps));
   for (int k = 0; k < a.trials; ++k) {
     const std::uint32_t var = a.seed + static_cast<std::uint32_t>(k);
-    eval::Scene sc = s.builtin ? eval::builtin_scene(a.scene_s, var) : s.base;
-    sc.max_spheres = a.max_spheres;
+    const bool traced = tracing && (a.trace_trial < 0 || a.trace_trial == k);
     eval::TrialResult r;
+    eval::Scene sc;
     try {
-      r = eval::simulate(sc, pl, ss, (k == 0 && !a.trace_path.empty()) ? &run.sum.trace : nullptr);
+      sc = eval::varied_scene(s.base, var);
+      sc.max_spheres = a.max_spheres;
+      if (traced) rec.begin(k, var, sc);
+      int cycles = 0;
+      ss.on_cycle = [&](const planner::PlanResult& plan, float t, double wall_ms) {
+        if (traced) rec.on_cycle(plan, t, wall_ms);
+        char b[96];
+        std::snprintf(b, sizeof b, "t = %.1f s simulated, %d cycles", static_cast<double>(t), ++cycles);
+        progress.live(k, b);
+      };
+      r = eval::simulate(sc, pl, ss);
     } catch (const Error& e) {
       throw Error("trial " + std::to_string(k) + ": " + e.what());
     }
-    add_trial(a, pl, k, std::move(r), run.sum);
+    nlohmann::json tj = trial_json(a, sc, var, r);
+    if (traced) rec.end(r, tj);
+    add_trial(a, pl, k, r, tj, run.sum);
+    progress.done(k, std::string(outcome(r)) + " (variation " + std::to_string(var) + ")");
   }
   run.tuning = pl.tuning();
+  if (tracing) {
+    TraceHeader h;
+    h.scene = &s.base;
+    const world::SphereWorld w0 = eval::sample_scene(s.base, 0.0f);
+    h.world = &w0;
+    h.agents = s.ensemble;
+    h.steps = a.steps;
+    h.dt = ps.dt;
+    h.control_dt = 1.0f / a.rate;
+    h.plan_time = a.plan_time;
+    h.wall_times = s.fixed_plan_time < 0.0f;
+    nlohmann::json trace = trace_json(h, rec);
+    if (trace_file.is_open()) {
+      trace_file << trace.dump() << "\n";
+      if (!trace_file) throw Error("--trace: writing " + a.trace_path + " failed");
+    }
+    if (report_file.is_open()) {
+      nlohmann::json data;
+      data["kind"] = "plan";
+      data["title"] = "gmapp plan: " + s.base.name + ", " + a.planner_s + ", N_k " + std::to_string(a.steps);
+      data["summary"] = plan_json(a, s, run.tuning, run.sum);
+      data["trace"] = std::move(trace);
+      report_file << report_html(data);
+      if (!report_file) throw Error("--report: writing " + a.report_path + " failed");
+    }
+  }
   return run;
 }
 
 }  // namespace
+
+float parse_plan_time(const std::string& text) {
+  if (text == "measured") return -1.0f;
+  if (text.rfind("fixed:", 0) == 0) {
+    const double ms = parse_numbers("--plan-time", text.substr(6), {1})[0];
+    if (!(ms >= 0.0 && ms <= 10000.0)) throw Error("--plan-time fixed:MS: MS must be in [0, 10000] ms, got " + text.substr(6));
+    return static_cast<float>(ms * 1e-3);
+  }
+  throw Error("--plan-time must be measured or fixed:MS (e.g. fixed:5), got '" + text + "'");
+}
 
 nlohmann::json plan_result(PlanArgs a) {
   a.json = true;  // no lines on stdout
@@ -288,10 +363,8 @@ int run_plan(int argc, char** argv) {
     std::cout << plan_json(a, run.setup, run.tuning, run.sum).dump() << "\n";
   else
     print_plan_table(a, run.sum);
-  if (!a.trace_path.empty() && !write_plan_trace(a, run.setup, run.sum)) {
-    std::cerr << "gmapp plan: cannot write the trace to " << a.trace_path << "\n";
-    return kExitUsage;
-  }
+  if (!a.json && !a.trace_path.empty()) std::printf("wrote the trace %s\n", a.trace_path.c_str());
+  if (!a.json && !a.report_path.empty()) std::printf("wrote the report %s\n", a.report_path.c_str());
   return 0;
 }
 

@@ -250,26 +250,43 @@ Scene builtin_scene(const std::string& name, std::uint32_t variation) {
     for (const auto& n : builtin_scene_names()) valid += (valid.empty() ? "" : ", ") + n;
     throw Error("unknown scene '" + name + "' (built-in: " + valid + "; or a .json scene file)");
   }
-  if (variation > 0 && s.robot == "pointmass") {
-    std::mt19937 rng(variation * 7919u + 17u);
-    std::uniform_real_distribution<float> u(-0.5f, 0.5f);
-    s.start.translation.x += u(rng);
-    s.start.translation.z += u(rng);
-    s.goal.translation.x += u(rng);
-    s.goal.translation.z += u(rng);
-  } else if (variation > 0) {
-    // Panda scenes: another start configuration near q_start, the goal moved a little within its
-    // free space.
-    std::mt19937 rng(variation * 7919u + 17u);
-    std::uniform_real_distribution<double> dq(-0.15, 0.15);
-    std::uniform_real_distribution<float> u(-0.05f, 0.05f);
-    for (int i = 0; i < robot::kPandaJoints; ++i)
-      s.q_start[i] = std::clamp(s.q_start[i] + dq(rng), robot::PandaModel::q_min[i] + 0.01, robot::PandaModel::q_max[i] - 0.01);
-    s.start = s.robot_base * robot::panda_fk(s.q_start);
-    s.goal.translation.y += u(rng);
-    s.goal.translation.z += u(rng);
+  return varied_scene(s, variation);
+}
+
+Scene varied_scene(const Scene& base, std::uint32_t variation) {
+  if (variation == 0) return base;
+  // Draws from one seeded stream until start and goal are clear of the obstacles at t = 0 (the
+  // agent's radius plus 5 cm, or as clear as the scene's own pose where that is closer), so that
+  // a trial never starts or ends inside one.
+  std::mt19937 rng(variation * 7919u + 17u);
+  const float clear = base.agent_radius + 0.05f;
+  const float clear_start = std::min(clear, distance_to_scene(base, 0.0f, base.start.translation));
+  const float clear_goal = std::min(clear, distance_to_scene(base, 0.0f, base.goal.translation));
+  const auto free = [&](const Vec3<float>& p, float c) { return distance_to_scene(base, 0.0f, p) >= c; };
+  constexpr int kTries = 100;
+  for (int attempt = 0; attempt < kTries; ++attempt) {
+    Scene s = base;
+    if (s.robot == "pointmass") {
+      std::uniform_real_distribution<float> u(-0.5f, 0.5f);
+      s.start.translation.x += u(rng);
+      s.start.translation.z += u(rng);
+      s.goal.translation.x += u(rng);
+      s.goal.translation.z += u(rng);
+    } else {
+      // Panda scenes: another start configuration near q_start, the goal moved a little within
+      // its free space.
+      std::uniform_real_distribution<double> dq(-0.15, 0.15);
+      std::uniform_real_distribution<float> u(-0.05f, 0.05f);
+      for (int i = 0; i < robot::kPandaJoints; ++i)
+        s.q_start[i] = std::clamp(s.q_start[i] + dq(rng), robot::PandaModel::q_min[i] + 0.01, robot::PandaModel::q_max[i] - 0.01);
+      s.start = s.robot_base * robot::panda_fk(s.q_start);
+      s.goal.translation.y += u(rng);
+      s.goal.translation.z += u(rng);
+    }
+    if (free(s.start.translation, clear_start) && free(s.goal.translation, clear_goal)) return s;
   }
-  return s;
+  throw Error("scene '" + base.name + "': variation " + std::to_string(variation) +
+              " found no start and goal clear of the obstacles in " + std::to_string(kTries) + " draws");
 }
 
 namespace {

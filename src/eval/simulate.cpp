@@ -123,6 +123,7 @@ TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSet
     const double wall = std::chrono::duration<double>(clock::now() - w0).count();
     res.t_c_ms.push_back(wall * 1e3);
     ++res.cycles;
+    if (cfg.on_cycle) cfg.on_cycle(plan, t_start, wall * 1e3);
     if (trace) {
       CycleTrace c;
       c.t = t_start;

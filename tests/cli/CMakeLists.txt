@@ -42,9 +42,13 @@ cli_fails(plan_cuda "--device cuda" plan --scene trap --device cuda)
 cli_fails(scene_export_unknown "unknown scene 'nope'" scene export nope)
 cli_test(forces_scene_name "\"spheres\":6250" forces --world trap --heuristic apf --pose 0,-0.65,0 --json)
 cli_test(forces_scene_file "\"contributing\":[1-9]" forces --world ${CMAKE_CURRENT_SOURCE_DIR}/near_goal.json --heuristic apf --pose 0.45,0,0 --json)
-add_test(NAME cli.plan_trace COMMAND ${CMAKE_COMMAND} -DCMD=${G} -DSCENE=${CMAKE_CURRENT_SOURCE_DIR}/near_goal.json
-         -DTRACE=${CMAKE_CURRENT_BINARY_DIR}/trace.json -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_trace.cmake)
-set_tests_properties(cli.plan_trace PROPERTIES LABELS cpu)
+# Reproducible trials, variations of scene files, traces, progress and gmapp bench (pytest, the
+# test_*.py here; numpy decodes the trace's arrays).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_FOUND)
+  add_test(NAME cli.pytest COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(cli.pytest PROPERTIES LABELS cpu TIMEOUT 900 ENVIRONMENT "GMAPP_CLI=${G}")
+endif()
 cli_test(control_json "\"missed\": [0-9]+.*\"planning_cycles\": [1-9]" control --scene ${CMAKE_CURRENT_SOURCE_DIR}/near_goal.json --planner apf --rate 1000 --ticks 500 --steps 50 --no-fifo --json)
 cli_fails(control_bad_rate "--rate must be in" control --scene trap --rate 0)
 cli_fails(control_bad_device "--device must be" control --scene trap --device tpu)

@@ -46,6 +46,53 @@ TEST(Scenes, VariationsMoveStartAndGoalWithinHalfAMetre) {
   EXPECT_NE(builtin_scene("opening", 1).start.translation.x, builtin_scene("opening", 2).start.translation.x);
 }
 
+TEST(Scenes, VariationsOfAnySceneStayClearOfItsObstacles) {
+  // A scene file's scene: a ball beside the straight line; every variation keeps start and goal
+  // agent_radius + 5 cm away from it, and the built-in scenes vary by the same draws.
+  Scene s;
+  s.name = "ball";
+  s.start = Motorf::from_translation({0.0f, -0.3f, 0.0f});
+  s.goal = Motorf::from_translation({0.0f, 0.3f, 0.0f});
+  s.add(world::Sphere{{0.4f, -0.3f, 0.0f}, 0.25f});
+  EXPECT_EQ(varied_scene(s, 0).start.translation.x, 0.0f);
+  int moved_again = 0;
+  for (std::uint32_t v = 1; v < 200; ++v) {
+    const Scene b = varied_scene(s, v);
+    EXPECT_GE(distance_to_scene(s, 0.0f, b.start.translation), s.agent_radius + 0.05f) << v;
+    EXPECT_GE(distance_to_scene(s, 0.0f, b.goal.translation), s.agent_radius + 0.05f) << v;
+    EXPECT_LE(std::fabs(b.start.translation.x), 0.5f);
+    // Without the ball, the first draw stands: a redrawn variation differs from it.
+    Scene free = s;
+    free.balls.clear();
+    free.ball_motion.clear();
+    moved_again += varied_scene(free, v).start.translation.x != b.start.translation.x;
+  }
+  EXPECT_GT(moved_again, 0) << "some first draws fell inside the ball and were drawn again";
+  Scene opening = builtin_scene("opening");
+  EXPECT_EQ(varied_scene(opening, 3).start.translation.x, builtin_scene("opening", 3).start.translation.x);
+}
+
+TEST(Scenes, AVariationWithNoClearDrawIsAnError) {
+  // The start sits in a 14.1 cm hole of a wall that fills the ±0.5 m square around it: no draw
+  // keeps 7 cm of clearance.
+  Scene s;
+  s.name = "hole";
+  const float h = 0.0705f, y = -2.0f;
+  s.add(world::Box{Motorf::from_translation({-0.4f - h / 2, y, 0.0f}), {0.8f - h, 0.2f, 1.6f}});
+  s.add(world::Box{Motorf::from_translation({0.4f + h / 2, y, 0.0f}), {0.8f - h, 0.2f, 1.6f}});
+  s.add(world::Box{Motorf::from_translation({0.0f, y, 0.4f + h / 2}), {2 * h, 0.2f, 0.8f - h}});
+  s.add(world::Box{Motorf::from_translation({0.0f, y, -0.4f - h / 2}), {2 * h, 0.2f, 0.8f - h}});
+  ASSERT_GT(distance_to_scene(s, 0.0f, s.start.translation), s.agent_radius + 0.05f);
+  try {
+    varied_scene(s, 1);
+    FAIL() << "expected gmapp::Error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("scene 'hole': variation 1 found no start and goal clear of the obstacles"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(Scenes, SampledSpheresLieInsideTheTrueGeometry) {
   for (const char* n : {"trap", "cluttered", "complex"}) {
     const Scene s = builtin_scene(n);

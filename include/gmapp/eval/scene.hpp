@@ -66,6 +66,11 @@ const std::vector<std::string>& builtin_scene_names();
 /// tabletop) turns every joint of q_start by up to ±0.15 rad (start = base · FK(q_start)) and
 /// moves the goal by up to ±0.05 m in y and z. Throws gmapp::Error naming the valid scenes.
 Scene builtin_scene(const std::string& name, std::uint32_t variation = 0);
+/// Variation k of any scene (a built-in one or a file), as builtin_scene describes: k = 0 is the
+/// scene itself; k > 0 moves start and goal (point mass) or q_start and the goal (Panda), drawn
+/// again (from the same seeded stream) until both are more than agent_radius + 5 cm from the
+/// obstacles at t = 0. Throws gmapp::Error when 100 draws find none.
+Scene varied_scene(const Scene& base, std::uint32_t variation);
 
 /// The spheres sample_scene would give, estimated from the primitives' lattice counts (boxes
 /// exactly, balls and cylinders by their volume fraction) plus the raw spheres, without sampling.

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -27,6 +28,9 @@ struct SimSettings {
   /// When >= 0, charge this planning time (s) to the clock instead of the measured wall time, so a
   /// trial is reproducible bit for bit (tests, comparisons across machines).
   float fixed_plan_time = -1.0f;
+  /// Called after every planning cycle (when set) with its plan, the simulated time it started at
+  /// and its wall time, ms: for progress lines and traces that keep only part of each cycle.
+  std::function<void(const planner::PlanResult& plan, float t, double wall_ms)> on_cycle;
 };
 
 struct TrialResult {
