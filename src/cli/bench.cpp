@@ -367,6 +367,32 @@ nlohmann::json trial_json(const eval::TrialResult& r, std::uint32_t variation, b
   return j;
 }
 
+/// The cases as JSON, those from `ran` on as pending (a run cut short keeps what it measured).
+nlohmann::json cases_json(const std::vector<Case>& cases, std::size_t ran, bool wall_times) {
+  nlohmann::json out = nlohmann::json::array();
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const Case& c = cases[i];
+    nlohmann::json cj = {{"table", c.table}, {"scene", c.scene}, {"planner", c.planner}, {"device", c.device},
+                         {"robot", c.robot}, {"steps", c.steps}, {"agents", c.agents}};
+    if (c.skipped) {
+      cj["skipped"] = c.skip_reason;
+    } else if (i >= ran) {
+      cj["pending"] = true;
+    } else {
+      const CaseStats s = case_stats(c);
+      cj["success_rate"] = s.success / 100.0;
+      cj["collisions"] = s.collisions;
+      if (wall_times) cj["t_c_ms"] = {{"mean", s.t_c.mean}, {"sd", s.t_c.sd}};
+      cj["t_m_s"] = {{"mean", s.t_m.mean}, {"sd", s.t_m.sd}};
+      cj["trials"] = nlohmann::json::array();
+      for (std::size_t k = 0; k < c.results.size(); ++k)
+        cj["trials"].push_back(trial_json(c.results[k], c.variations[k], wall_times));
+    }
+    out.push_back(cj);
+  }
+  return out;
+}
+
 }  // namespace
 
 int run_bench(int argc, char** argv) {
@@ -541,6 +567,15 @@ int run_bench(int argc, char** argv) {
       }
       if (!failure.empty())
         throw Error(c.scene + " (" + c.planner + ", " + c.device + ", N_k " + std::to_string(c.steps) + "): " + failure);
+      if (json_file.is_open()) {  // what is measured so far, rewritten after every case
+        std::ofstream partial(a.json_path, std::ios::trunc);
+        partial << nlohmann::json{{"what", a.what},
+                                  {"plan_time", a.plan_time},
+                                  {"complete", false},
+                                  {"cases", cases_json(cases, ci + 1, fixed < 0.0f)}}
+                       .dump(1)
+                << "\n";
+      }
       if (trace_this) {
         TraceHeader h;
         h.scene = &base;
@@ -584,26 +619,12 @@ int run_bench(int argc, char** argv) {
   out["tables"] = nlohmann::json::array();
   for (const Table& t : tables) out["tables"].push_back(table_json(t));
   if (f6) out["fig6"] = fig;
-  out["cases"] = nlohmann::json::array();
-  for (const Case& c : cases) {
-    nlohmann::json cj = {{"table", c.table}, {"scene", c.scene}, {"planner", c.planner}, {"device", c.device},
-                         {"robot", c.robot}, {"steps", c.steps}, {"agents", c.agents}};
-    if (c.skipped) {
-      cj["skipped"] = c.skip_reason;
-    } else {
-      const CaseStats s = case_stats(c);
-      cj["success_rate"] = s.success / 100.0;
-      cj["collisions"] = s.collisions;
-      if (fixed < 0.0f) cj["t_c_ms"] = {{"mean", s.t_c.mean}, {"sd", s.t_c.sd}};
-      cj["t_m_s"] = {{"mean", s.t_m.mean}, {"sd", s.t_m.sd}};
-      cj["trials"] = nlohmann::json::array();
-      for (std::size_t k = 0; k < c.results.size(); ++k)
-        cj["trials"].push_back(trial_json(c.results[k], c.variations[k], fixed < 0.0f));
-    }
-    out["cases"].push_back(cj);
-  }
+  out["cases"] = cases_json(cases, cases.size(), fixed < 0.0f);
+  out["complete"] = true;
   try {
     if (json_file.is_open()) {
+      json_file.close();
+      json_file.open(a.json_path, std::ios::trunc);
       json_file << out.dump(1) << "\n";
       if (!json_file) throw Error("--json: writing " + a.json_path + " failed");
       std::printf("\nwrote %s\n", a.json_path.c_str());

@@ -8,6 +8,7 @@
 
 #include "fcl_check.hpp"
 #include "gmapp/core/error.hpp"
+#include "gmapp/heuristics/registry.hpp"
 
 namespace gmapp::eval {
 
@@ -31,7 +32,13 @@ TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSet
   TrialResult res;
   res.l_min = std::numeric_limits<float>::infinity();
   planner.reset();
-  world::SnapshotPtr snap = world::make_snapshot(sample_scene(scene, 0.0f));
+  // The nearest-neighbour offsets only where an agent reads them (the obstacle heuristics): for a
+  // dynamic scene they are most of a sense's cost (26 of 31 ms for Complex's 112k spheres).
+  world::SnapshotOptions sense;
+  sense.nearest_neighbours = false;
+  for (const auto& a : agents) sense.nearest_neighbours = sense.nearest_neighbours || heuristic_info(a.heuristic).uses_neighbour;
+  sense.threads = 0;  // between planning cycles: every core is free
+  world::SnapshotPtr snap = world::make_snapshot(sample_scene(scene, 0.0f), sense);
   planner.set_world(snap);
   exec::ForceEngine control(exec::cpu_grid.with_threads(1));
   control.set_world(snap);
@@ -112,7 +119,7 @@ TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSet
 
   while (t < scene.time_limit && !res.collided && !res.success) {
     if (dynamic && t - last_sense >= cfg.sense_period) {
-      snap = world::make_snapshot(sample_scene(scene, t));
+      snap = world::make_snapshot(sample_scene(scene, t), sense);
       planner.set_world(snap);
       control.set_world(snap);
       last_sense = t;

@@ -25,6 +25,7 @@ def test_table1_prints_the_paper_beside_gmapp_and_writes_every_trial(tmp_path):
     rows = [l for l in p.stdout.splitlines() if l.startswith("| trap |")]
     assert len(rows) == 2 and "| 2 | cpu | 20 |" in rows[0]
     j = json.loads(f.read_text())
+    assert j["complete"] is True
     cases = j["cases"]
     assert [(c["scene"], c["device"], c["steps"], c["agents"]) for c in cases] == [("trap", "cpu", 20, 2), ("trap", "cpu", 40, 2)]
     for c in cases:

@@ -199,6 +199,21 @@ TEST(Snapshot, NearestNeighbourOffsetsEqualBruteForce) {
   }
 }
 
+TEST(Snapshot, NearestNeighbourThreadsGiveTheSameOffsets) {
+  const SphereWorld w = test::random_world(20000, 5);
+  SnapshotOptions one{0.08f, true, 1}, three{0.08f, true, 3}, all{0.08f, true, 0};
+  const WorldSnapshot a(w, one), b(w, three), c(w, all);
+  ASSERT_TRUE(a.has_neighbours());
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    ASSERT_EQ(a.nn_x()[k], b.nn_x()[k]) << k;
+    ASSERT_EQ(a.nn_y()[k], b.nn_y()[k]) << k;
+    ASSERT_EQ(a.nn_z()[k], c.nn_z()[k]) << k;
+  }
+  SnapshotOptions bad;
+  bad.threads = -1;
+  EXPECT_THROW(WorldSnapshot(w, bad), Error);
+}
+
 TEST(Snapshot, IdsAreUnique) {
   const SphereWorld w = test::random_world(10, 1);
   EXPECT_NE(make_snapshot(w)->id(), make_snapshot(w)->id());

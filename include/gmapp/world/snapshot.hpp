@@ -18,6 +18,9 @@ namespace gmapp::world {
 struct SnapshotOptions {
   float cell_size = 0.14f;  ///< grid cell edge, m
   bool nearest_neighbours = true;  ///< compute p_nn − p_O (needed by obstacle, goal_obstacle)
+  /// Threads for the nearest-neighbour search (1 = the caller's only, 0 = one a hardware thread);
+  /// every count gives the same offsets.
+  int threads = 1;
 };
 
 class WorldSnapshot {
