@@ -30,6 +30,7 @@ __all__ = [
     "Planner",
     "Scene",
     "SphereWorld",
+    "bench",
     "control",
     "cuda_available",
     "forces",
@@ -205,3 +206,20 @@ def scene(action, name, out=None):
 def version():
     """``gmapp version``: the library's version."""
     return __version__
+
+
+def bench(what, **options):
+    """``gmapp bench WHAT``: the paper's Table I, Table II or Fig. 6 (``what``: table1, table2, fig6
+    or all) beside gmapp's; prints the tables like the command line and returns its JSON (the
+    tables, every trial's result).
+
+    options: scenes, devices, steps, planners (lists or comma-separated strings), agents, trials,
+    seed, plan_time, jobs, json (a file, as the command line), report, quiet.
+    """
+    for key in ("scenes", "devices", "planners", "steps"):
+        if isinstance(options.get(key), (list, tuple)):
+            options[key] = ",".join(str(v) for v in options[key])
+    import sys
+
+    sys.stdout.flush()
+    return _json.loads(_gmapp._bench([str(what)] + _args(options)))

@@ -358,6 +358,18 @@ rollouts on the GPU).)doc")
   bind_perception(m);
   bind_scenes(m);
 
+  // gmapp bench: its tables on stdout and progress on stderr as the command line's; the JSON back.
+  m.def(
+      "_bench",
+      [](const std::vector<std::string>& args) {
+        CLI::App app("The paper's evaluation", "gmapp.bench");
+        cli::BenchArgs a;
+        cli::add_bench_options(app, a);
+        cli::parse_args(app, args);
+        py::gil_scoped_release unlocked;
+        return cli::bench_result(a).dump();
+      },
+      py::arg("args"));
   m.def("_command", &command, py::arg("name"), py::arg("args"), py::arg("world") = py::none());
   m.def("cuda_available", &exec::cuda_available);
   m.def("_cpp_reduce_seconds", &cpp_reduce_seconds, py::arg("engine"), py::arg("positions"), py::arg("heuristic"),

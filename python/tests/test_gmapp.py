@@ -327,3 +327,14 @@ def test_cuda_reductions_and_rollouts_agree_with_the_cpu():
     a, b = gpu.plan(position=(0, -2, 0), goal=(0, 2, 0)), cpu.plan(position=(0, -2, 0), goal=(0, 2, 0))
     np.testing.assert_allclose(a["positions"], b["positions"], atol=1e-3)
     assert a["best"] == b["best"]
+
+
+def test_bench_is_the_clis(tmp_path):
+    py = gmapp.bench("table1", scenes=["cluttered"], devices="cpu", steps=[20], trials=2, plan_time="fixed:5", quiet=True)
+    f = tmp_path / "b.json"
+    subprocess.run([CLI, "bench", "table1", "--scenes", "cluttered", "--devices", "cpu", "--steps", "20", "--trials", "2",
+                    "--plan-time", "fixed:5", "--quiet", "--json", str(f)], check=True, capture_output=True)
+    assert py == json.loads(f.read_text())
+    assert py["cases"][0]["trials"][1]["variation"] == 1
+    with pytest.raises(ValueError, match="--devices: 'tpu'"):
+        gmapp.bench("table1", devices="tpu")

@@ -100,15 +100,6 @@ const Paper2* paper2(const std::string& scene, const std::string& planner) {
 
 // ---------------------------------------------------------------------------------------------
 
-struct BenchArgs {
-  std::string what, scenes_s, devices_s = "cpu,cuda", steps_s = "50,100,200", planners_s = "apf,mfi,multi", json_path,
-                              report_path, plan_time = "measured";
-  int agents = 0, trials = 0, jobs = 1;
-  unsigned seed = 0;
-  bool quiet = false;
-  CLI::Option* o_agents = nullptr;
-};
-
 std::vector<std::string> split(const std::string& s) {
   std::vector<std::string> out;
   std::stringstream in(s);
@@ -234,9 +225,13 @@ std::string ratio(double paper, double ours) {
   return num(paper / ours, paper / ours >= 100 ? 0 : 1) + "×";
 }
 
+// T_C with a fixed plan time: wall times stay out of the tables (and the JSON), so that two runs
+// print the same; --plan-time measured measures them.
+const char* kNotMeasured = "fixed plan time";
+
 const char* kPaperMachine = "the paper's figures were measured on an RTX 3070 (GPU) / i7-8565U (CPU) with ROS 2";
 
-Table table1(const std::vector<Case>& cases) {
+Table table1(const std::vector<Case>& cases, bool wall) {
   Table t;
   t.title = "Table I: CPU and GPU, N_k 50 / 100 / 200";
   t.columns = {"scene",   "N_a",           "device",         "N_k",           "success",        "T_C (ms)",
@@ -249,11 +244,11 @@ Table table1(const std::vector<Case>& cases) {
       r.insert(r.end(), {"not run: " + c.skip_reason, "", ""});
     } else {
       const CaseStats s = case_stats(c);
-      r.insert(r.end(), {num(s.success, 0) + " %", pm(s.t_c, 3), pm(s.t_m, 2)});
+      r.insert(r.end(), {num(s.success, 0) + " %", wall ? pm(s.t_c, 3) : kNotMeasured, pm(s.t_m, 2)});
     }
     if (p) {
       r.insert(r.end(), {num(p->success, 0) + " %", pm(p->t_c, p->t_c_sd, 2), pm(p->t_m, p->t_m_sd, 2)});
-      r.push_back(c.skipped ? "–" : ratio(p->t_c, case_stats(c).t_c.mean));
+      r.push_back(c.skipped || !wall ? "–" : ratio(p->t_c, case_stats(c).t_c.mean));
     } else {
       r.insert(r.end(), {"–", "–", "–", "–"});
     }
@@ -266,7 +261,7 @@ Table table1(const std::vector<Case>& cases) {
   return t;
 }
 
-Table table2(const std::vector<Case>& cases) {
+Table table2(const std::vector<Case>& cases, bool wall) {
   Table t;
   t.title = "Table II: APF, MFI and MULTI";
   t.columns = {"scene",         "method",          "device",     "N_k",          "N_a",       "T_C (ms)",
@@ -279,7 +274,8 @@ Table table2(const std::vector<Case>& cases) {
       r.insert(r.end(), {"not run: " + c.skip_reason, "", "", "", ""});
     } else {
       const CaseStats s = case_stats(c);
-      r.insert(r.end(), {pm(s.t_c, 3), pm(s.t_m, 2), pm(s.l_min, 3), pm(s.n_sw, 2), num(s.success, 1) + " %"});
+      r.insert(r.end(),
+               {wall ? pm(s.t_c, 3) : kNotMeasured, pm(s.t_m, 2), pm(s.l_min, 3), pm(s.n_sw, 2), num(s.success, 1) + " %"});
     }
     if (const Paper2* p = paper2(c.scene, c.planner))
       r.insert(r.end(), {std::to_string(p->agents), pm(p->t_c, p->t_c_sd, 2), pm(p->t_m, p->t_m_sd, 2),
@@ -298,7 +294,8 @@ Table table2(const std::vector<Case>& cases) {
 
 // Fig. 6: T_C against N_k per device, pooled over Table I's scenes (pooled SD: every cycle of
 // every scene); the paper's from its Table I (the scenes' means and SDs pooled, equal weights).
-nlohmann::json fig6(const std::vector<Case>& cases, const std::vector<int>& steps, const std::vector<std::string>& devices) {
+nlohmann::json fig6(const std::vector<Case>& cases, const std::vector<int>& steps, const std::vector<std::string>& devices,
+                    bool wall) {
   nlohmann::json series = nlohmann::json::array();
   for (const std::string& d : devices) {
     nlohmann::json ours = {{"label", std::string("gmapp ") + (d == "cuda" ? "GPU" : "CPU")},
@@ -314,7 +311,7 @@ nlohmann::json fig6(const std::vector<Case>& cases, const std::vector<int>& step
       for (const Case& c : cases)
         if (c.table == "table1" && c.device == d && c.steps == k && !c.skipped)
           for (const auto& r : c.results) all.insert(all.end(), r.t_c_ms.begin(), r.t_c_ms.end());
-      if (!all.empty()) {
+      if (!all.empty() && wall) {
         const Stat s = stat(all);
         ours["x"].push_back(k);
         ours["mean"].push_back(s.mean);
@@ -395,9 +392,7 @@ nlohmann::json cases_json(const std::vector<Case>& cases, std::size_t ran, bool 
 
 }  // namespace
 
-int run_bench(int argc, char** argv) {
-  CLI::App app("The paper's evaluation: Table I, Table II and Fig. 6 with the paper's figures beside gmapp's", "gmapp bench");
-  BenchArgs a;
+void add_bench_options(CLI::App& app, BenchArgs& a) {
   app.add_option("what", a.what, "table1 | table2 | fig6 | all")->required();
   app.add_option("--scenes", a.scenes_s,
                  "scenes (default: table1/fig6 trap,opening,cluttered,passage; table2 opening2,mobile_trap,bookshelf,complex)");
@@ -413,16 +408,15 @@ int run_bench(int argc, char** argv) {
   app.add_option("--json", a.json_path, "write every trial's result and the tables (JSON)");
   app.add_option("--report", a.report_path, "write a self-contained HTML report (tables, Fig. 6, one traced trial)");
   app.add_flag("--quiet", a.quiet, "no progress lines on stderr");
-  bool done = false;
-  const int rc = parse_or_exit(app, argc, argv, done);
-  if (done) return rc;
+}
 
+nlohmann::json bench_result(const BenchArgs& a) {
   std::vector<Case> cases;
   std::vector<int> steps;
   std::vector<std::string> devices;
   float fixed = -1.0f;
   std::ofstream json_file, report_file;
-  try {
+  {
     if (a.what != "table1" && a.what != "table2" && a.what != "fig6" && a.what != "all")
       throw Error("what must be table1, table2, fig6 or all, got '" + a.what + "'");
     fixed = parse_plan_time(a.plan_time);
@@ -450,7 +444,7 @@ int run_bench(int argc, char** argv) {
             c.device = d;
             c.steps = k;
             const Paper1* p = paper1(sc, d, 50);
-            c.agents = a.o_agents->count() > 0 ? a.agents : (p ? p->agents : 2);
+            c.agents = a.o_agents != nullptr && a.o_agents->count() > 0 ? a.agents : (p ? p->agents : 2);
             cases.push_back(c);
           }
     if (t2)
@@ -492,9 +486,6 @@ int run_bench(int argc, char** argv) {
       report_file.open(a.report_path, std::ios::binary | std::ios::trunc);
       if (!report_file) throw Error("--report: cannot write " + a.report_path);
     }
-  } catch (const Error& e) {
-    std::cerr << "gmapp bench: " << e.what() << "\n";
-    return kExitUsage;
   }
 
   // The case the report draws: the first MULTI case of Table II, else the first case run.
@@ -511,7 +502,7 @@ int run_bench(int argc, char** argv) {
   int finished = 0;
   std::mutex mu;
   nlohmann::json trace;
-  try {
+  {
     for (std::size_t ci = 0; ci < cases.size(); ++ci) {
       Case& c = cases[ci];
       if (c.skipped) continue;
@@ -591,23 +582,20 @@ int run_bench(int argc, char** argv) {
         trace = trace_json(h, case_rec);
       }
     }
-  } catch (const Error& e) {
-    std::cerr << "gmapp bench: " << e.what() << "\n";
-    return kExitUsage;
   }
 
   // The tables.
   std::vector<Table> tables;
   const bool t1 = a.what == "table1" || a.what == "all", t2 = a.what == "table2" || a.what == "all";
   const bool f6 = a.what == "fig6" || a.what == "all";
-  if (t1) tables.push_back(table1(cases));
-  if (t2) tables.push_back(table2(cases));
+  if (t1) tables.push_back(table1(cases, fixed < 0.0f));
+  if (t2) tables.push_back(table2(cases, fixed < 0.0f));
   std::printf("gmapp bench %s: plan time %s, jobs %d, collisions: %s\n", a.what.c_str(), a.plan_time.c_str(), a.jobs,
               eval::collision_checker());
   for (const Table& t : tables) print_markdown(t);
   nlohmann::json fig;
   if (f6) {
-    fig = fig6(cases, steps, devices);
+    fig = fig6(cases, steps, devices, fixed < 0.0f);
     print_fig6(fig);
   }
   std::fflush(stdout);
@@ -621,7 +609,7 @@ int run_bench(int argc, char** argv) {
   if (f6) out["fig6"] = fig;
   out["cases"] = cases_json(cases, cases.size(), fixed < 0.0f);
   out["complete"] = true;
-  try {
+  {
     if (json_file.is_open()) {
       json_file.close();
       json_file.open(a.json_path, std::ios::trunc);
@@ -640,6 +628,19 @@ int run_bench(int argc, char** argv) {
       if (!report_file) throw Error("--report: writing " + a.report_path + " failed");
       std::printf("wrote the report %s\n", a.report_path.c_str());
     }
+  }
+  return out;
+}
+
+int run_bench(int argc, char** argv) {
+  CLI::App app("The paper's evaluation: Table I, Table II and Fig. 6 with the paper's figures beside gmapp's", "gmapp bench");
+  BenchArgs a;
+  add_bench_options(app, a);
+  bool done = false;
+  const int rc = parse_or_exit(app, argc, argv, done);
+  if (done) return rc;
+  try {
+    bench_result(a);
   } catch (const Error& e) {
     std::cerr << "gmapp bench: " << e.what() << "\n";
     return kExitUsage;

@@ -82,7 +82,7 @@ struct PerceiveArgs {
   std::string crop_s, robot = "none", joints_s, device = "auto", out_path, start_s, goal_s;
   float voxel = 0.04f, margin = 0.02f;
   int min_points = 1, threads = 1;
-  bool json = false;
+  bool json = false, quiet = false;
 };
 void add_perceive_options(CLI::App& app, PerceiveArgs& a);
 /// One input of the pipeline, read from a file or given in memory: exactly one of depth and cloud.
@@ -107,13 +107,26 @@ struct ControlArgs {
   long ticks = 100000;
   int steps = 200, cpu = -1;
   double spin_us = 100.0, max_plan_age = 0.5, plan_budget = 0.1, max_world_age = -1.0;
-  bool json = false, no_fifo = false, fast_math = false, tune = false;
+  bool json = false, no_fifo = false, fast_math = false, tune = false, quiet = false;
   std::size_t max_spheres = eval::kDefaultMaxSpheres;
 };
 void add_control_options(CLI::App& app, ControlArgs& a);
 /// The real-time loop's run; progress on stdout unless quiet. Throws gmapp::Error on bad input,
 /// std::runtime_error when the loop itself fails.
 nlohmann::json control_result(const ControlArgs& a, bool quiet);
+/// gmapp bench's options.
+struct BenchArgs {
+  std::string what, scenes_s, devices_s = "cpu,cuda", steps_s = "50,100,200", planners_s = "apf,mfi,multi", json_path,
+                              report_path, plan_time = "measured";
+  int agents = 0, trials = 0, jobs = 1;
+  unsigned seed = 0;
+  bool quiet = false;
+  CLI::Option* o_agents = nullptr;
+};
+void add_bench_options(CLI::App& app, BenchArgs& a);
+/// The bench: prints its tables on stdout and progress on stderr (unless a.quiet), writes --json
+/// and --report; returns the JSON. Throws gmapp::Error on bad options or a failed trial.
+nlohmann::json bench_result(const BenchArgs& a);
 nlohmann::json heuristics_result();
 nlohmann::json scenes_result();
 

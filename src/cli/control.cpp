@@ -36,6 +36,7 @@ void add_control_options(CLI::App& app, ControlArgs& a) {
   app.add_option("--max-world-age", a.max_world_age,
                  "s: no new world for this long brakes the robot (default 0.25 for dynamic scenes, 0 = never for static ones)");
   app.add_flag("--json", a.json, "print one JSON object");
+  app.add_flag("--quiet", a.quiet, "no progress lines on stderr (one every 10 s)");
   add_max_spheres_option(app, a.max_spheres);
 }
 
@@ -102,9 +103,11 @@ nlohmann::json control_result(const ControlArgs& a, bool quiet) {
       loop.set_world(world::make_snapshot(eval::sample_scene(scene, static_cast<float>(t))));
       next_sense += 1.0 / 30.0;
     }
-    if (!quiet && t >= next_report) {
-      std::printf("  %.0f s: %zu ticks\n", t, loop.ticks());
-      std::fflush(stdout);
+    if (!a.quiet && t >= next_report) {  // progress on stderr, also with --json
+      const double done = static_cast<double>(loop.ticks()) / static_cast<double>(a.ticks);
+      std::fprintf(stderr, "gmapp control: %zu/%ld ticks, %.0f s elapsed, about %.0f s left\n", loop.ticks(), a.ticks, t,
+                   done > 0 ? t / done - t : 0.0);
+      std::fflush(stderr);
       next_report += 10.0;
     }
   }

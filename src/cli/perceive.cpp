@@ -19,6 +19,7 @@
 #include "gmapp/perception/io.hpp"
 #include "gmapp/perception/pipeline.hpp"
 #include "gmapp/robot/panda.hpp"
+#include "progress.hpp"
 
 namespace gmapp::cli {
 
@@ -44,6 +45,7 @@ void add_perceive_options(CLI::App& app, PerceiveArgs& a) {
   app.add_option("--goal", a.goal_s,
                  "the scene's goal pose x,y,z[,qw,qx,qy,qz] (default: the start with --robot panda, else 0,2,0)");
   app.add_flag("--json", a.json, "print one JSON object");
+  app.add_flag("--quiet", a.quiet, "no progress lines on stderr (a line a file where there are more than 4)");
 }
 
 namespace {
@@ -118,6 +120,8 @@ std::vector<PerceiveInput> read_inputs(const CLI::App& app, const PerceiveArgs& 
   const CLI::Option* o_cloud = app.get_option("--cloud");
   std::vector<PerceiveInput> in;
   std::size_t di = 0, ci = 0;
+  const int files = static_cast<int>(a.depth_files.size() + a.cloud_files.size());
+  Progress progress("gmapp perceive: read", files, !a.quiet && files > 4, false);
   const auto t_read = Clock::now();
   for (const CLI::Option* o : app.parse_order()) {
     if (o == o_depth) {
@@ -126,7 +130,10 @@ std::vector<PerceiveInput> read_inputs(const CLI::App& app, const PerceiveArgs& 
     } else if (o == o_cloud) {
       const std::string& f = a.cloud_files[ci++];
       in.push_back({f, nullptr, std::make_shared<const perception::PointCloud>(perception::read_cloud(f))});
+    } else {
+      continue;
     }
+    progress.done(static_cast<int>(in.size()) - 1, in.back().name);
   }
   read_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_read).count();
   return in;

@@ -125,6 +125,9 @@ cli_test(perceive_text "device: auto -> cpu.*transform +8 +2.*crop +7 +1.*filter
          perceive --cloud ${PLY} --voxel 0.1 --crop -1,-1,-1,1,1,1 --min-points 2 --robot panda --extrinsics 0,0,0.2)
 # The CLI tests run where there is no GPU (CI): --device cuda fails with the reason.
 cli_fails(perceive_cuda "--device cuda: " perceive --cloud ${PLY} --device cuda)
+# More than four files: a progress line a file on stderr, with the time left.
+cli_test(perceive_progress "gmapp perceive: read 5/5 .*elapsed, about 0.0 s left"
+         perceive --cloud ${PLY} --cloud ${PLY} --cloud ${PLY} --cloud ${PLY} --cloud ${PLY} --voxel 0.1 --json)
 cli_test(perceive_threads "\"cropped\":1,.*\"invalid\":2,.*\"points_in\":10,\"self_filtered\":0,\"spheres\":3"
          perceive --cloud ${PLY} --voxel 0.1 --crop -1,-1,-1,1,1,1 --threads 3 --json)
 cli_fails(perceive_bad_threads "threads must be in \\[0, 256\\]" perceive --cloud ${PLY} --threads -2)

@@ -2,19 +2,11 @@
 of its options. Run by ctest (cli.pytest) with GMAPP_CLI=<the gmapp executable>."""
 
 import json
-import os
-import subprocess
 
 import pytest
 
-CLI = os.environ.get("GMAPP_CLI", "gmapp")
+from gmapp_cli import run
 
-
-def run(*args, check=True):
-    p = subprocess.run([CLI, *args], capture_output=True, text=True)
-    if check:
-        assert p.returncode == 0, p.stderr
-    return p
 
 
 def test_table1_prints_the_paper_beside_gmapp_and_writes_every_trial(tmp_path):
@@ -46,7 +38,11 @@ def test_a_fixed_plan_time_repeats_and_jobs_give_the_same_trials(tmp_path):
     run(*args, "--json", str(one))
     run(*args, "--jobs", "2", "--json", str(two))
     a, b = json.loads(one.read_text()), json.loads(two.read_text())
-    assert a["cases"][0]["trials"] == b["cases"][0]["trials"]
+    assert a["cases"] == b["cases"] and a["tables"] == b["tables"]
+    again = tmp_path / "3.json"
+    run(*args, "--json", str(again))
+    assert json.loads(again.read_text()) == a, "the same command prints the same JSON"
+    assert "fixed plan time" in a["tables"][0]["rows"][0][5]
 
 
 def test_the_paper_columns_and_the_ratio_for_the_papers_n_k():

@@ -1,25 +1,18 @@
 """gmapp plan's reproducible trials, variations of scene files, traces and progress, run as a user
-runs the tool. Run by ctest (cli.plan_outputs) with GMAPP_CLI=<the gmapp executable>."""
+runs the tool. Run by ctest (cli.pytest) with GMAPP_CLI=<the gmapp executable>."""
 
 import base64
 import json
 import os
-import subprocess
 import time
 
 import numpy as np
 import pytest
 
-CLI = os.environ.get("GMAPP_CLI", "gmapp")
+from gmapp_cli import run
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 NEAR = os.path.join(HERE, "near_goal.json")  # a ball of radius 0.1 at (0.6, 0, 0); start (0, -0.3, 0)
-
-
-def run(*args, check=True):
-    p = subprocess.run([CLI, *args], capture_output=True, text=True)
-    if check:
-        assert p.returncode == 0, p.stderr
-    return p
 
 
 def arr(x):
