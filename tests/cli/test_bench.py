@@ -2,37 +2,41 @@
 of its options. Run by ctest (cli.pytest) with GMAPP_CLI=<the gmapp executable>."""
 
 import json
+import os
 
 import pytest
 
 from gmapp_cli import run
 
+# A ball beside a 0.6 m line, 20 s time limit: trials end in about a second even under ASan.
+NEAR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "near_goal.json")
+
 
 
 def test_table1_prints_the_paper_beside_gmapp_and_writes_every_trial(tmp_path):
     f = tmp_path / "b.json"
-    p = run("bench", "table1", "--scenes", "trap", "--devices", "cpu", "--steps", "20,40", "--trials", "2",
+    p = run("bench", "table1", "--scenes", NEAR, "--devices", "cpu", "--steps", "20,40", "--trials", "2",
             "--plan-time", "fixed:5", "--json", str(f))
     assert "### Table I" in p.stdout
-    rows = [l for l in p.stdout.splitlines() if l.startswith("| trap |")]
+    rows = [l for l in p.stdout.splitlines() if l.startswith("| " + NEAR + " |")]
     assert len(rows) == 2 and "| 2 | cpu | 20 |" in rows[0]
     j = json.loads(f.read_text())
     assert j["complete"] is True
     cases = j["cases"]
-    assert [(c["scene"], c["device"], c["steps"], c["agents"]) for c in cases] == [("trap", "cpu", 20, 2), ("trap", "cpu", 40, 2)]
+    assert [(c["scene"], c["device"], c["steps"], c["agents"]) for c in cases] == [(NEAR, "cpu", 20, 2), (NEAR, "cpu", 40, 2)]
     for c in cases:
         assert [t["variation"] for t in c["trials"]] == [0, 1]
         assert "t_c_ms" not in c, "a fixed plan time keeps the wall times out of the JSON"
     table = j["tables"][0]
     assert table["columns"][:4] == ["scene", "N_a", "device", "N_k"] and len(table["rows"]) == 2
-    # N_k 20 and 40 are not in the paper: its columns say so rather than borrowing another N_k.
+    # Neither the scene nor N_k 20 and 40 are in the paper: its columns say so.
     assert table["rows"][0][table["columns"].index("paper T_C (ms)")] == "–"
     lines = [l for l in p.stderr.splitlines() if l.startswith("gmapp bench: trial")]
     assert len(lines) == 4 and lines[-1].endswith("about 0.0 s left")
 
 
 def test_a_fixed_plan_time_repeats_and_jobs_give_the_same_trials(tmp_path):
-    args = ["bench", "table1", "--scenes", "opening", "--devices", "cpu", "--steps", "50", "--trials", "3", "--plan-time",
+    args = ["bench", "table1", "--scenes", NEAR, "--devices", "cpu", "--steps", "50", "--trials", "3", "--plan-time",
             "fixed:5", "--quiet"]
     one, two = tmp_path / "1.json", tmp_path / "2.json"
     run(*args, "--json", str(one))
@@ -46,9 +50,9 @@ def test_a_fixed_plan_time_repeats_and_jobs_give_the_same_trials(tmp_path):
 
 
 def test_the_paper_columns_and_the_ratio_for_the_papers_n_k():
-    p = run("bench", "table1", "--scenes", "opening", "--devices", "cpu", "--steps", "50", "--trials", "1", "--quiet")
-    row = [l for l in p.stdout.splitlines() if l.startswith("| opening |")][0].split("|")
-    assert "249.80 ± 14.06" in row[9]  # the paper's CPU T_C for Opening, N_k 50
+    p = run("bench", "table1", "--scenes", "cluttered", "--devices", "cpu", "--steps", "50", "--trials", "1", "--quiet")
+    row = [l for l in p.stdout.splitlines() if l.startswith("| cluttered |")][0].split("|")
+    assert "401.98 ± 21.81" in row[9]  # the paper's CPU T_C for Cluttered, N_k 50
     assert row[11].strip().endswith("×")
 
 

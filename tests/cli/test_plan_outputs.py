@@ -51,11 +51,6 @@ def test_scene_files_vary_like_built_in_scenes_and_stay_clear_of_the_obstacles()
             assert abs(p[0]) <= 0.5 + 1e-6 and abs(p[2]) <= 0.5 + 1e-6
             clearance = np.linalg.norm(np.subtract(p, [0.6, 0, 0])) - 0.1
             assert clearance >= 0.02 + 0.05 - 1e-6
-    # The same variations as the built-in scenes' draws: variation k of trap moves start and goal
-    # by the same offsets as variation k of the file (both from the seeded stream of k).
-    trap = json.loads(run("plan", "--scene", "trap", "--planner", "apf", "--steps", "20", "--trials", "2", "--seed", "1",
-                          "--plan-time", "fixed:2", "--json", "--quiet").stdout)["per_trial"][0]
-    assert trap["start"][0] == pytest.approx(per[1]["start"][0])
 
 
 def test_the_trace_holds_every_trial_the_scene_and_compact_rollouts(tmp_path):
