@@ -23,7 +23,8 @@ def arr(x):
 
 
 def test_a_fixed_plan_time_prints_the_same_json_twice():
-    args = ("plan", "--scene", NEAR, "--trials", "2", "--seed", "3", "--plan-time", "fixed:5", "--json", "--quiet")
+    args = ("plan", "--scene", NEAR, "--steps", "100", "--trials", "2", "--seed", "3", "--plan-time", "fixed:5", "--json",
+            "--quiet")
     a, b = run(*args).stdout, run(*args).stdout
     assert a == b
     j = json.loads(a)
