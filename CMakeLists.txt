@@ -98,6 +98,7 @@ add_library(gmapp
   src/io/world_json.cpp
   src/planner/costs.cpp
   src/planner/planner.cpp
+  src/planner/ensemble.cpp
   src/planner/realtime.cpp
   src/planner/arm_agent.cpp
   src/robot/panda.cpp

@@ -13,6 +13,7 @@
 #include "gmapp/planner/agent.hpp"
 #include "gmapp/planner/arm_agent.hpp"
 #include "gmapp/planner/costs.hpp"
+#include "gmapp/planner/ensemble.hpp"
 #include "gmapp/planner/rollouts.hpp"
 #include "gmapp/world/device_snapshot.hpp"
 
@@ -132,15 +133,5 @@ class Planner {
   bool tune_ = false;  ///< exec::Policy::tune, not yet done
   std::string tuning_;  ///< what the tuning chose
 };
-
-/// The MULTI ensemble, 16 agents: each of the paper's heuristics (apf, mfi, goal, obstacle,
-/// goal_obstacle, random) with a large and a small detection radius (the paper's 12), then four
-/// fixed-current agents of different seeds (docs/planner.md gives the values and why).
-std::vector<AgentConfig> multi_ensemble();
-/// Twin-agent planners: one heuristic with a large and a small detection radius.
-std::vector<AgentConfig> apf_pair();
-std::vector<AgentConfig> mfi_pair();
-/// By name: "multi", "apf", "mfi". Throws gmapp::Error naming the valid ones.
-std::vector<AgentConfig> ensemble(const std::string& name);
 
 }  // namespace gmapp::planner
