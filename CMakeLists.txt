@@ -104,6 +104,7 @@ add_library(gmapp
   src/robot/panda.cpp
   src/eval/scene.cpp
   src/eval/simulate.cpp
+  src/eval/stats.cpp
   src/perception/ply.cpp
   src/perception/pcd.cpp
   src/perception/depth.cpp

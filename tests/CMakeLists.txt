@@ -11,9 +11,11 @@ add_executable(gmapp_tests
   exec/test_cluster_plan.cpp
   exec/test_rollout_options.cpp
   planner/test_planner.cpp
+  planner/test_ensemble.cpp
   planner/test_realtime.cpp
   planner/test_realtime_faults.cpp
   eval/test_eval.cpp
+  eval/test_stats.cpp
   robot/test_panda.cpp
   robot/test_arm_agent.cpp
   perception/test_io.cpp

@@ -182,7 +182,7 @@ def perceive(depth=None, cloud=None, intrinsics=None, depth_scale=None, extrinsi
 def control(scene, **options):
     """``gmapp control``: the planning and control threads in real time, with tick statistics.
 
-    options: planner, rate, ticks, steps, device, fast_math, tune, cpu, spin_us, no_fifo,
+    options: planner, agents, rate, ticks, steps, device, fast_math, tune, cpu, spin_us, no_fifo,
     max_plan_age, plan_budget, max_world_age, max_spheres.
     """
     options["scene"] = str(scene)

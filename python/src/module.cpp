@@ -327,17 +327,18 @@ The batched force computation. ForceEngine(policy="grid", threads=0): policy is 
       .def_property_readonly("policy", [](const exec::ForceEngine& e) { return exec::to_string(e.policy().backend); });
 
   py::class_<planner::Planner>(m, "Planner", R"doc(
-The multi-agent planner. Planner(planner="multi", steps=200, dt=0.02, policy="grid", threads=0):
-planner is apf, mfi or multi; policy a backend name as for ForceEngine ("cuda": the whole
-rollouts on the GPU).)doc")
-      .def(py::init([](const std::string& name, int steps, float dt, const std::string& policy, int threads) {
+The multi-agent planner. Planner(planner="multi", steps=200, dt=0.02, policy="grid", threads=0,
+agents=0): planner is apf, mfi or multi; agents the first N of its ensemble (multi 1 to 4096, the
+first 16 its default set, then generated agents; apf and mfi 1 or 2; 0: the default, multi 16);
+policy a backend name as for ForceEngine ("cuda": the whole rollouts on the GPU).)doc")
+      .def(py::init([](const std::string& name, int steps, float dt, const std::string& policy, int threads, int agents) {
              planner::PlannerSettings ps;
              ps.steps = steps;
              ps.dt = dt;
-             return planner::Planner(planner::ensemble(name), ps, policy_from(policy, threads));
+             return planner::Planner(planner::ensemble(name, agents), ps, policy_from(policy, threads));
            }),
            py::arg("planner") = "multi", py::arg("steps") = 200, py::arg("dt") = 0.02f, py::arg("policy") = "grid",
-           py::arg("threads") = 0)
+           py::arg("threads") = 0, py::arg("agents") = 0)
       .def(
           "set_world",
           [](planner::Planner& p, const py::handle& w) -> planner::Planner& {

@@ -105,6 +105,17 @@ def test_planner_plans_trap():
     np.testing.assert_allclose(r["positions"][:, 0], np.tile([0.0, -2.0, 0.0], (p.agents, 1)))
 
 
+def test_planner_takes_any_number_of_agents():
+    assert gmapp.Planner("multi").agents == 16 and gmapp.Planner("apf", agents=1).agents == 1
+    p = gmapp.Planner("multi", steps=20, agents=40).set_world(gmapp.SphereWorld.from_scene("trap"))
+    r = p.plan(position=(0.0, -2.0, 0.0), goal=(0.0, 2.0, 0.0))
+    assert p.agents == 40 and r["positions"].shape == (40, 20, 3)
+    with pytest.raises(ValueError, match=r"\[1, 4096\]"):
+        gmapp.Planner("multi", agents=5000)
+    with pytest.raises(ValueError, match=r"\[1, 2\]"):
+        gmapp.Planner("mfi", agents=3)
+
+
 @pytest.mark.parametrize(
     "call",
     [

@@ -19,6 +19,7 @@
 #include "cli.hpp"
 #include "gmapp/core/error.hpp"
 #include "gmapp/eval/simulate.hpp"
+#include "gmapp/eval/stats.hpp"
 #include "gmapp/exec/policy.hpp"
 #include "progress.hpp"
 #include "report.hpp"
@@ -135,6 +136,7 @@ Stat stat(const std::vector<double>& v) {
 
 struct CaseStats {
   double success = 0;  ///< %
+  eval::Interval success_ci;  ///< its 95 % Wilson score interval, as fractions
   Stat t_c, t_m, l_min, n_sw;
   int collisions = 0, cycles = 0;
 };
@@ -152,6 +154,7 @@ CaseStats case_stats(const Case& c) {
     n_sw.push_back(r.switches);
   }
   s.success = c.results.empty() ? 0.0 : 100.0 * ok / static_cast<double>(c.results.size());
+  s.success_ci = eval::wilson_interval(ok, static_cast<long>(c.results.size()));
   s.t_c = stat(t_c);
   s.t_m = stat(t_m);
   s.l_min = stat(l_min);
@@ -171,6 +174,11 @@ std::string num(double v, int digits) {
   return b;
 }
 std::string pm(double m, double sd, int digits) { return num(m, digits) + " ± " + num(sd, digits); }
+/// A success rate with its 95 % Wilson score interval: "80 % (38–96 %)".
+std::string success_text(const CaseStats& s, int digits) {
+  return num(s.success, digits) + " % (" + num(100.0 * s.success_ci.lo, digits) + "–" + num(100.0 * s.success_ci.hi, digits) +
+         " %)";
+}
 
 /// The planner a case runs, built once a worker.
 struct Runner {
@@ -180,8 +188,7 @@ struct Runner {
 
 Runner make_runner(const Case& c, const exec::Policy& policy, const exec::RolloutOptions& gpu, float fixed_plan_time,
                    const eval::Scene& base) {
-  std::vector<planner::AgentConfig> ens = planner::ensemble(c.planner);
-  if (c.agents > 0) ens.resize(std::min(ens.size(), static_cast<std::size_t>(c.agents)));
+  const std::vector<planner::AgentConfig> ens = planner::ensemble(c.planner, c.agents);
   planner::PlannerSettings ps;
   ps.steps = c.steps;
   ps.gpu = gpu;
@@ -244,7 +251,7 @@ Table table1(const std::vector<Case>& cases, bool wall) {
       r.insert(r.end(), {"not run: " + c.skip_reason, "", ""});
     } else {
       const CaseStats s = case_stats(c);
-      r.insert(r.end(), {num(s.success, 0) + " %", wall ? pm(s.t_c, 3) : kNotMeasured, pm(s.t_m, 2)});
+      r.insert(r.end(), {success_text(s, 0), wall ? pm(s.t_c, 3) : kNotMeasured, pm(s.t_m, 2)});
     }
     if (p) {
       r.insert(r.end(), {num(p->success, 0) + " %", pm(p->t_c, p->t_c_sd, 2), pm(p->t_m, p->t_m_sd, 2)});
@@ -255,8 +262,9 @@ Table table1(const std::vector<Case>& cases, bool wall) {
     t.rows.push_back(r);
   }
   t.note = std::string(
-               "T_C: wall time of a planning cycle, mean ± SD over every cycle of every trial; T_M: motion time of the "
-               "successful trials. N_a: the first N_a agents of the MULTI ensemble (docs/planner.md); ") +
+               "success: the rate, in brackets its 95 % Wilson score interval; T_C: wall time of a planning cycle, mean "
+               "± SD over every cycle of every trial; T_M: motion time of the successful trials. N_a: the first N_a "
+               "agents of the MULTI ensemble (docs/planner.md); ") +
            kPaperMachine + ", T_C including ROS 2 communication.";
   return t;
 }
@@ -274,8 +282,7 @@ Table table2(const std::vector<Case>& cases, bool wall) {
       r.insert(r.end(), {"not run: " + c.skip_reason, "", "", "", ""});
     } else {
       const CaseStats s = case_stats(c);
-      r.insert(r.end(),
-               {wall ? pm(s.t_c, 3) : kNotMeasured, pm(s.t_m, 2), pm(s.l_min, 3), pm(s.n_sw, 2), num(s.success, 1) + " %"});
+      r.insert(r.end(), {wall ? pm(s.t_c, 3) : kNotMeasured, pm(s.t_m, 2), pm(s.l_min, 3), pm(s.n_sw, 2), success_text(s, 1)});
     }
     if (const Paper2* p = paper2(c.scene, c.planner))
       r.insert(r.end(), {std::to_string(p->agents), pm(p->t_c, p->t_c_sd, 2), pm(p->t_m, p->t_m_sd, 2),
@@ -286,8 +293,8 @@ Table table2(const std::vector<Case>& cases, bool wall) {
   }
   t.note = std::string(
                "Each case: the trials' T_C (every cycle), T_M (successful trials), L_min and N_sw (a trial each), mean "
-               "± SD. MULTI is gmapp's 16-agent ensemble; bookshelf runs the Panda. The paper's Table II ran on the "
-               "GPU; ") +
+               "± SD; success with its 95 % Wilson score interval in brackets. MULTI is gmapp's 16-agent ensemble; "
+               "bookshelf runs the Panda. The paper's Table II ran on the GPU; ") +
            kPaperMachine + ".";
   return t;
 }
@@ -378,6 +385,7 @@ nlohmann::json cases_json(const std::vector<Case>& cases, std::size_t ran, bool 
     } else {
       const CaseStats s = case_stats(c);
       cj["success_rate"] = s.success / 100.0;
+      cj["success_ci95"] = {s.success_ci.lo, s.success_ci.hi};
       cj["collisions"] = s.collisions;
       if (wall_times) cj["t_c_ms"] = {{"mean", s.t_c.mean}, {"sd", s.t_c.sd}};
       cj["t_m_s"] = {{"mean", s.t_m.mean}, {"sd", s.t_m.sd}};
@@ -399,7 +407,9 @@ void add_bench_options(CLI::App& app, BenchArgs& a) {
   app.add_option("--devices", a.devices_s, "table1/fig6: cpu,cuda (default both; cuda is skipped, saying so, without a GPU)");
   app.add_option("--steps", a.steps_s, "table1/fig6: N_k values (default 50,100,200)");
   app.add_option("--planners", a.planners_s, "table2: apf,mfi,multi (default all three)");
-  a.o_agents = app.add_option("--agents", a.agents, "table1: N_a for every scene (default: the paper's N_a a scene)");
+  a.o_agents = app.add_option("--agents", a.agents,
+                              "table1: N_a for every scene, the first N_a agents of MULTI, in [1, " +
+                                  std::to_string(planner::kMaxMultiAgents) + "] (default: the paper's N_a a scene)");
   app.add_option("--trials", a.trials, "trials a case (default: the paper's, 10 in Table I, 15 in Table II)");
   app.add_option("--seed", a.seed, "first variation (default 0: trial k runs variation k)");
   app.add_option("--plan-time", a.plan_time, "measured (default) | fixed:MS (as gmapp plan)");
@@ -422,6 +432,10 @@ nlohmann::json bench_result(const BenchArgs& a) {
     fixed = parse_plan_time(a.plan_time);
     if (a.trials < 0 || a.trials > 1000) throw Error("--trials must be in [1, 1000]");
     if (a.jobs < 1 || a.jobs > 256) throw Error("--jobs must be in [1, 256]");
+    // Table I's N_a: of planner multi; given, in [1, its most] (0 is not "all").
+    if (a.o_agents != nullptr && a.o_agents->count() > 0 && (a.agents < 1 || a.agents > planner::kMaxMultiAgents))
+      throw Error("--agents must be in [1, " + std::to_string(planner::kMaxMultiAgents) +
+                  "] (table1's N_a, agents of planner multi), got " + std::to_string(a.agents));
     for (const std::string& d : split(a.devices_s)) {
       if (d != "cpu" && d != "cuda") throw Error("--devices: '" + d + "' is not cpu or cuda");
       devices.push_back(d);
@@ -472,9 +486,7 @@ nlohmann::json bench_result(const BenchArgs& a) {
         throw Error("--jobs " + std::to_string(a.jobs) +
                     " runs CPU trials side by side, which would charge each other's load to the measured plan time: add "
                     "--plan-time fixed:MS");
-      if (c.agents > 0 && c.agents > static_cast<int>(planner::ensemble(c.planner).size()))
-        throw Error("--agents " + std::to_string(c.agents) + ": the " + c.planner + " ensemble has " +
-                    std::to_string(planner::ensemble(c.planner).size()));
+      (void)planner::max_agents(c.planner);  // an unknown planner: the error names the valid ones
       if (c.agents == 0) c.agents = static_cast<int>(planner::ensemble(c.planner).size());
     }
     if (!a.json_path.empty()) {
@@ -572,8 +584,7 @@ nlohmann::json bench_result(const BenchArgs& a) {
         h.scene = &base;
         const world::SphereWorld w0 = eval::sample_scene(base, 0.0f);
         h.world = &w0;
-        h.agents = planner::ensemble(c.planner);
-        h.agents.resize(static_cast<std::size_t>(c.agents));
+        h.agents = planner::ensemble(c.planner, c.agents);
         h.steps = c.steps;
         h.dt = planner::PlannerSettings{}.dt;
         h.control_dt = 1.0f / eval::SimSettings{}.control_rate;

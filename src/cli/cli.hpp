@@ -12,6 +12,7 @@
 #include "gmapp/exec/policy.hpp"
 #include "gmapp/math/motor.hpp"
 #include "gmapp/perception/pipeline.hpp"
+#include "gmapp/planner/ensemble.hpp"
 #include "gmapp/world/sphere_world.hpp"
 
 namespace CLI {
@@ -39,6 +40,15 @@ exec::Policy planner_policy(const std::string& device, bool fast_math, bool tune
 
 /// --max-spheres N: the spheres a scene may sample to (eval::Scene::max_spheres), N >= 1.
 void add_max_spheres_option(CLI::App& app, std::size_t& max_spheres);
+
+/// --agents N (plan, control): the first N agents of --planner's ensemble; returns the option (its
+/// count says whether it was given).
+CLI::Option* add_agents_option(CLI::App& app, int& agents);
+/// The ensemble --planner and --agents name: planner `name`'s default where --agents was not given
+/// (`given` null or not counted), else planner::ensemble(name, n) for n in [1,
+/// planner::max_agents(name)] (0 is not "all"). Throws gmapp::Error naming the range, or the
+/// valid planners.
+std::vector<planner::AgentConfig> ensemble_of(const std::string& name, const CLI::Option* given, int n);
 
 /// Parses argv into app. On --help prints the help; on a bad argument prints the error. Sets done
 /// and returns the exit code when the command should stop there (0 for help, 2 for an error).
@@ -105,10 +115,11 @@ struct ControlArgs {
   std::string scene_s, planner_s = "multi", device = "cpu";
   float rate = 1000.0f;
   long ticks = 100000;
-  int steps = 200, cpu = -1;
+  int steps = 200, cpu = -1, agents = 0;
   double spin_us = 100.0, max_plan_age = 0.5, plan_budget = 0.1, max_world_age = -1.0;
   bool json = false, no_fifo = false, fast_math = false, tune = false, quiet = false;
   std::size_t max_spheres = eval::kDefaultMaxSpheres;
+  CLI::Option* o_agents = nullptr;  ///< whether --agents was given
 };
 void add_control_options(CLI::App& app, ControlArgs& a);
 /// The real-time loop's run; progress on stdout unless quiet. Throws gmapp::Error on bad input,

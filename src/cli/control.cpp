@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <iostream>
 #include <stdexcept>
+#include <string>
 #include <thread>
 
 #include <CLI/CLI.hpp>
@@ -19,6 +20,7 @@ namespace gmapp::cli {
 void add_control_options(CLI::App& app, ControlArgs& a) {
   app.add_option("--scene", a.scene_s, "built-in scene name or scene JSON file")->required();
   app.add_option("--planner", a.planner_s, "apf | mfi | multi (default multi)");
+  a.o_agents = add_agents_option(app, a.agents);
   app.add_option("--rate", a.rate, "control rate, Hz (default 1000)");
   app.add_option("--ticks", a.ticks, "control ticks to run (default 100000)");
   app.add_option("--steps", a.steps, "rollout steps N_k (default 200)");
@@ -49,7 +51,7 @@ nlohmann::json control_result(const ControlArgs& a, bool quiet) {
   exec::Policy policy = planner_policy(a.device, a.fast_math, a.tune, quiet, exec::cpu_grid.with_threads(1));
   exec::RolloutOptions gpu;  // the GPU rollouts' launch options (GMAPP_CUDA_*)
   if (policy.backend == exec::Backend::cuda) gpu = tools::rollout_options_from_env(policy);
-  const std::vector<planner::AgentConfig> ens = planner::ensemble(a.planner_s);
+  const std::vector<planner::AgentConfig> ens = ensemble_of(a.planner_s, a.o_agents, a.agents);
   eval::Scene scene = eval::load_scene(a.scene_s);
   scene.max_spheres = a.max_spheres;
 
@@ -117,6 +119,7 @@ nlohmann::json control_result(const ControlArgs& a, bool quiet) {
   nlohmann::json j;
   j["scene"] = scene.name;
   j["planner"] = a.planner_s;
+  j["agents"] = ens.size();
   j["device"] = exec::is_cuda(policy.backend) ? "cuda" : "cpu";
   j["fast_math"] = policy.fast_math;
   j["tune"] = policy.tune;

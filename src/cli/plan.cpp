@@ -16,6 +16,7 @@
 #include "cli.hpp"
 #include "gmapp/core/error.hpp"
 #include "gmapp/eval/simulate.hpp"
+#include "gmapp/eval/stats.hpp"
 #include "gmapp/exec/policy.hpp"
 #include "progress.hpp"
 #include "report.hpp"
@@ -42,8 +43,7 @@ void add_plan_options(CLI::App& app, PlanArgs& a) {
   app.add_option("--scene", a.scene_s, "built-in scene name (gmapp scenes) or scene JSON file")->required();
   app.add_option("--planner", a.planner_s, "apf | mfi | multi (default multi)");
   app.add_option("--robot", a.robot, "pointmass | panda (default pointmass)");
-  a.o_agents =
-      app.add_option("--agents", a.agents, "use the first N agents of the planner's ensemble, N in [1, its size] (default all)");
+  a.o_agents = add_agents_option(app, a.agents);
   app.add_option("--steps", a.steps, "rollout steps N_k (default 200)");
   app.add_option("--device", a.device, "cpu | cuda | auto (default auto)");
   app.add_flag("--fast-math", a.fast_math,
@@ -94,13 +94,7 @@ PlanSetup check_plan_args(const PlanArgs& a) {
   if (a.trace_stride < 0 || a.trace_stride > 100000) throw Error("--trace-stride must be in [1, 100000] (0 = default)");
   s.policy = planner_policy(a.device, a.fast_math, a.tune, a.json, exec::cpu_grid);
   if (s.policy.backend == exec::Backend::cuda) s.gpu = tools::rollout_options_from_env(s.policy);
-  s.ensemble = planner::ensemble(a.planner_s);
-  // Not given: all agents. Given: in [1, N], as the help says (0 is not "all").
-  const bool agents_given = a.o_agents != nullptr && a.o_agents->count() > 0;
-  if (agents_given && (a.agents < 1 || a.agents > static_cast<int>(s.ensemble.size())))
-    throw Error("--agents must be in [1, " + std::to_string(s.ensemble.size()) + "] for planner " + a.planner_s + ", got " +
-                std::to_string(a.agents));
-  if (agents_given) s.ensemble.resize(static_cast<std::size_t>(a.agents));
+  s.ensemble = ensemble_of(a.planner_s, a.o_agents, a.agents);
   const auto& names = eval::builtin_scene_names();
   s.base = eval::load_scene(a.scene_s);
   s.base.max_spheres = a.max_spheres;
@@ -193,6 +187,8 @@ nlohmann::json plan_json(const PlanArgs& a, const PlanSetup& s, const std::strin
   j["seed"] = a.seed;
   j["plan_time"] = a.plan_time;
   j["success_rate"] = static_cast<double>(sum.success) / a.trials;
+  const eval::Interval ci = eval::wilson_interval(sum.success, a.trials);
+  j["success_ci95"] = {ci.lo, ci.hi};
   j["collisions"] = sum.collisions;
   j["collision_checker"] = eval::collision_checker();
   // Wall times only where they steer the trials: with a fixed plan time the JSON is the same on
@@ -215,11 +211,13 @@ nlohmann::json plan_json(const PlanArgs& a, const PlanSetup& s, const std::strin
 }
 
 void print_plan_table(const PlanArgs& a, const PlanSummary& sum) {
+  const eval::Interval ci = eval::wilson_interval(sum.success, a.trials);
   std::printf(
-      "success %d/%d (%.0f%%), collisions %d, T_C mean %.2f ms p50 %.2f p99 %.2f (%.1f us/step), T_M %.2f ± %.2f s, L_min %.4f "
-      "m, switches %.1f\n",
-      sum.success, a.trials, 100.0 * sum.success / a.trials, sum.collisions, mean(sum.t_c), percentile(sum.t_c, 0.5),
-      percentile(sum.t_c, 0.99), 1e3 * mean(sum.t_c) / a.steps, mean(sum.t_m), t_m_std(sum.t_m), sum.l_min, mean(sum.switches));
+      "success %d/%d (%.0f%%, 95%% CI %.0f–%.0f%%), collisions %d, T_C mean %.2f ms p50 %.2f p99 %.2f (%.1f us/step), T_M %.2f "
+      "± %.2f s, L_min %.4f m, switches %.1f\n",
+      sum.success, a.trials, 100.0 * sum.success / a.trials, 100.0 * ci.lo, 100.0 * ci.hi, sum.collisions, mean(sum.t_c),
+      percentile(sum.t_c, 0.5), percentile(sum.t_c, 0.99), 1e3 * mean(sum.t_c) / a.steps, mean(sum.t_m), t_m_std(sum.t_m),
+      sum.l_min, mean(sum.switches));
   if (a.robot == "panda")
     std::printf("whole arm (collision spheres, reported, not judged): L_min %.4f m, trials with arm contact %d/%d\n",
                 sum.arm_l_min, sum.arm_contacts, a.trials);
@@ -328,6 +326,22 @@ PlanRun run_trials(const PlanArgs& a) {
 }
 
 }  // namespace
+
+CLI::Option* add_agents_option(CLI::App& app, int& agents) {
+  return app.add_option("--agents", agents,
+                        "the first N agents of the planner's ensemble: multi N in [1, " +
+                            std::to_string(planner::kMaxMultiAgents) +
+                            "] (the first 16 its default set, then generated agents, docs/planner.md), apf and mfi N in [1, "
+                            "2] (default: multi 16, apf and mfi 2)");
+}
+
+std::vector<planner::AgentConfig> ensemble_of(const std::string& name, const CLI::Option* given, int n) {
+  const int most = planner::max_agents(name);  // names the valid planners
+  if (given == nullptr || given->count() == 0) return planner::ensemble(name);
+  if (n < 1 || n > most)
+    throw Error("--agents must be in [1, " + std::to_string(most) + "] for planner " + name + ", got " + std::to_string(n));
+  return planner::ensemble(name, n);
+}
 
 float parse_plan_time(const std::string& text) {
   if (text == "measured") return -1.0f;

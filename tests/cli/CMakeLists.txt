@@ -36,7 +36,7 @@ cli_test(plan_json "\"success_rate\":1\\.0.*" plan --scene ${CMAKE_CURRENT_SOURC
 cli_fails(plan_unknown_scene "neither a built-in scene" plan --scene nope)
 cli_fails(plan_panda_pointmass_scene "scene 'trap' is set up for the point mass.*Panda scenes: bookshelf, tabletop" plan --scene trap --robot panda)
 cli_test(plan_panda_json "\"arm_contacts\":0.*\"robot\":\"panda\".*\"success_rate\":1\\.0" plan --scene ${CMAKE_CURRENT_SOURCE_DIR}/panda_near_goal.json --robot panda --planner mfi --trials 2 --json)
-cli_fails(plan_bad_agents "--agents must be in" plan --scene trap --agents 99)
+cli_fails(plan_bad_agents "--agents must be in \\[1, 4096\\] for planner multi, got 5000" plan --scene trap --agents 5000)
 cli_fails(plan_bad_planner "unknown planner 'x'" plan --scene trap --planner x)
 cli_fails(plan_cuda "--device cuda" plan --scene trap --device cuda)
 cli_fails(scene_export_unknown "unknown scene 'nope'" scene export nope)

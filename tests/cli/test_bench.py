@@ -27,7 +27,13 @@ def test_table1_prints_the_paper_beside_gmapp_and_writes_every_trial(tmp_path):
     for c in cases:
         assert [t["variation"] for t in c["trials"]] == [0, 1]
         assert "t_c_ms" not in c, "a fixed plan time keeps the wall times out of the JSON"
+        lo, hi = c["success_ci95"]
+        assert 0 <= lo <= c["success_rate"] <= hi <= 1
     table = j["tables"][0]
+    # The success column: the rate and its 95 % Wilson score interval.
+    success = table["rows"][0][table["columns"].index("success")]
+    lo, hi = cases[0]["success_ci95"]
+    assert success == "%.0f %% (%.0f–%.0f %%)" % (100 * cases[0]["success_rate"], 100 * lo, 100 * hi)
     assert table["columns"][:4] == ["scene", "N_a", "device", "N_k"] and len(table["rows"]) == 2
     # Neither the scene nor N_k 20 and 40 are in the paper: its columns say so.
     assert table["rows"][0][table["columns"].index("paper T_C (ms)")] == "–"
@@ -66,7 +72,8 @@ def test_the_paper_columns_and_the_ratio_for_the_papers_n_k():
         (["table1", "--scenes", "nope"], "scene 'nope' is neither a built-in scene"),
         (["table2", "--planners", "x", "--scenes", "complex"], "unknown planner 'x'"),
         (["table1", "--json", "/nonexistent-dir/b.json"], "--json: cannot write"),
-        (["table1", "--agents", "99"], "--agents 99"),
+        (["table1", "--agents", "5000"], "--agents must be in [1, 4096] (table1's N_a, agents of planner multi), got 5000"),
+        (["table1", "--agents", "0"], "--agents must be in [1, 4096]"),
     ],
 )
 def test_bad_options_are_refused_before_any_trial(args, message):

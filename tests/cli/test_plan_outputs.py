@@ -99,3 +99,39 @@ def test_progress_lines_on_stderr_with_the_time_left_unless_quiet():
     assert lines[0].startswith("gmapp plan: trial 1/3 success (variation 0)") and "elapsed, about" in lines[0]
     assert lines[2].endswith("about 0.0 s left")
     assert "gmapp plan: trial" not in run("plan", "--scene", NEAR, "--planner", "apf", "--json", "--quiet").stderr
+
+
+def test_more_agents_than_the_default_sixteen_and_the_success_interval():
+    # N_k 20 and a fixed plan time: two trials of 32 agents end within a second.
+    args = ("plan", "--scene", NEAR, "--agents", "32", "--steps", "20", "--trials", "2", "--plan-time", "fixed:5",
+            "--device", "cpu", "--quiet")
+    j = json.loads(run(*args, "--json").stdout)
+    assert j["agents"] == 32 and len(j["per_trial"]) == 2
+    lo, hi = j["success_ci95"]
+    assert 0 <= lo <= j["success_rate"] <= hi <= 1
+    k = sum(t["success"] for t in j["per_trial"])
+    # The Wilson score interval of k of 2 (z = 1.96): the bounds of |k/2 - p| = z sqrt(p(1 - p)/2).
+    z2 = 1.96 ** 2
+    for p in (lo, hi):
+        if 0 < p < 1:
+            assert (k / 2 - p) ** 2 == pytest.approx(z2 * p * (1 - p) / 2, rel=1e-9)
+    text = run(*args).stdout
+    line = [l for l in text.splitlines() if l.startswith("success ")][0]
+    assert line.startswith("success %d/2 (%.0f%%, 95%% CI %.0f–%.0f%%)" % (k, 50 * k, 100 * lo, 100 * hi)), line
+    assert "planner multi (32 agents)" in text
+
+
+@pytest.mark.parametrize(
+    "command, args, message",
+    [
+        ("plan", ["--agents", "0"], "--agents must be in [1, 4096] for planner multi, got 0"),
+        ("plan", ["--agents", "5000"], "--agents must be in [1, 4096] for planner multi, got 5000"),
+        ("plan", ["--planner", "apf", "--agents", "3"], "--agents must be in [1, 2] for planner apf, got 3"),
+        ("control", ["--agents", "5000"], "--agents must be in [1, 4096] for planner multi, got 5000"),
+        ("control", ["--planner", "mfi", "--agents", "0"], "--agents must be in [1, 2] for planner mfi, got 0"),
+    ],
+)
+def test_agents_outside_the_planners_range_are_refused_naming_it(command, args, message):
+    p = run(command, "--scene", "trap", "--device", "cpu", *args, check=False)
+    assert p.returncode == 2 and message in p.stderr, p.stderr
+    assert "trial" not in p.stdout
