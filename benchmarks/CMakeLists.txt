@@ -74,3 +74,8 @@ if(GMAPP_WITH_CUDA)
     target_compile_options(bench_step_sync PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:-lineinfo>)
   endif()
 endif()
+
+# Closed-loop ablations of the planner's ensembles and settings (docs/planner.md): a tool.
+add_executable(gmapp_ablate ablate.cpp)
+target_compile_options(gmapp_ablate PRIVATE ${GMAPP_WARNINGS})
+target_link_libraries(gmapp_ablate PRIVATE gmapp CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads)

@@ -145,7 +145,7 @@ nlohmann::json run_sim(const eval::Scene& scene, const std::vector<planner::Agen
     }
     if (ready < 0.0 && t >= next_plan) {
       if (seen != pl.world()) pl.set_world(seen);
-      pending = pl.plan(s, patrol.goal()).best;
+      pending = pl.plan(s, patrol.goal(), t).best;
       pending_world = seen;
       d.add(&pending, sizeof pending);
       ++plans;

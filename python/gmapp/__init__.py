@@ -115,7 +115,7 @@ def plan(scene, **options):
     """``gmapp plan``: closed-loop planning trials in a scene.
 
     scene: a built-in scene name or a scene file; options: planner, robot, agents, steps, device,
-    fast_math, tune, trials, seed, rate, realtime, no_stall, max_spheres.
+    fast_math, tune, trials, seed, rate, realtime, no_stall, no_memory, max_spheres.
     """
     options["scene"] = str(scene)
     return _arrays(_json.loads(_gmapp._command("plan", _args(options))))

@@ -76,7 +76,7 @@ struct PlanArgs {
   int agents = 0, steps = 200, trials = 1, trace_trial = -1, trace_stride = 0;
   unsigned seed = 0;
   float rate = 100.0f;
-  bool json = false, realtime = false, no_stall = false, fast_math = false, tune = false, quiet = false;
+  bool json = false, realtime = false, no_stall = false, no_memory = false, fast_math = false, tune = false, quiet = false;
   std::size_t max_spheres = eval::kDefaultMaxSpheres;
   CLI::Option* o_agents = nullptr;  ///< whether --agents was given
 };

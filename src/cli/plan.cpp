@@ -66,6 +66,8 @@ void add_plan_options(CLI::App& app, PlanArgs& a) {
   app.add_flag("--realtime", a.realtime, "pace the simulation to wall time");
   app.add_flag("--json", a.json, "print one JSON object");
   app.add_flag("--no-stall", a.no_stall, "disable the stall rule (PlannerSettings::stall_penalty = 0; docs/planner.md)");
+  app.add_flag("--no-memory", a.no_memory,
+               "disable the memory of visited places (PlannerSettings::memory_weight = 0; docs/planner.md)");
   add_max_spheres_option(app, a.max_spheres);
 }
 
@@ -255,6 +257,7 @@ PlanRun run_trials(const PlanArgs& a) {
   ps.gpu = s.gpu;
   if (a.robot == "panda") ps.robot = planner::RobotModel::panda_at(s.base.robot_base);
   if (a.no_stall) ps.stall_penalty = 0.0f;
+  if (a.no_memory) ps.memory_weight = 0.0f;
   eval::SimSettings ss;
   ss.control_rate = a.rate;
   ss.realtime = a.realtime;

@@ -126,7 +126,7 @@ TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSet
     }
     const float t_start = t;
     const auto w0 = clock::now();
-    const planner::PlanResult& plan = planner.plan(robot, scene.goal);
+    const planner::PlanResult& plan = planner.plan(robot, scene.goal, t_start);
     const double wall = std::chrono::duration<double>(clock::now() - w0).count();
     res.t_c_ms.push_back(wall * 1e3);
     ++res.cycles;

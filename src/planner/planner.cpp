@@ -1,6 +1,7 @@
 #include "gmapp/planner/planner.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <string>
 
@@ -53,6 +54,10 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
   if (!(settings_.stall_penalty >= 0.0f) || !std::isfinite(settings_.stall_penalty) || !(settings_.stall_window > 0.0f) ||
       !std::isfinite(settings_.stall_window) || !(settings_.stall_speed >= 0.0f) || !std::isfinite(settings_.stall_speed))
     throw Error("planner: stall_penalty and stall_speed must be finite and >= 0, stall_window finite and > 0");
+  if (!(settings_.memory_weight >= 0.0f) || !std::isfinite(settings_.memory_weight) || !(settings_.memory_cell > 0.0f) ||
+      !std::isfinite(settings_.memory_cell) || !(settings_.memory_dwell > 0.0f) || !std::isfinite(settings_.memory_dwell) ||
+      !(settings_.memory_decay > 0.0f) || !std::isfinite(settings_.memory_decay))
+    throw Error("planner: memory_weight must be finite and >= 0, memory_cell, memory_dwell and memory_decay finite and > 0");
   settings_.cost.dt = settings_.dt;
   if (settings_.robot.is_panda()) {
     const robot::PandaArm& arm = settings_.robot.panda;
@@ -117,12 +122,65 @@ void Planner::set_policy(const exec::Policy& policy) {
   tuning_.clear();
 }
 
-const PlanResult& Planner::plan(const AgentState& s, const Motorf& goal) {
+namespace {
+double steady_now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+}  // namespace
+
+const PlanResult& Planner::plan(const AgentState& s, const Motorf& goal) { return plan(s, goal, steady_now()); }
+const PlanResult& Planner::plan(const RobotState& rs, const Motorf& goal) { return plan(rs, goal, steady_now()); }
+
+const PlanResult& Planner::plan(const AgentState& s, const Motorf& goal, double t) {
   if (settings_.robot.is_panda())
     throw Error("planner: the Panda robot model plans from its joint state: call plan(RobotState, goal)");
   RobotState rs;
   rs.agent = s;
-  return plan(rs, goal);
+  return plan(rs, goal, t);
+}
+
+void Planner::reset() {
+  result_.best = -1;
+  visits_.clear();
+  last_t_ = -1.0;
+}
+
+std::uint64_t Planner::cell_key(const Vec3<float>& p) const {
+  // 21 bits an axis (±10⁶ cells), which covers ±10 km (world::kMaxFileCoordinate) at cells ≥ 1 cm.
+  const float inv = 1.0f / settings_.memory_cell;
+  const auto axis = [inv](float x) {
+    const double c = std::clamp(std::floor(static_cast<double>(x) * inv), -1048575.0, 1048575.0);
+    return static_cast<std::uint64_t>(static_cast<std::int64_t>(c) + 1048576) & 0x1FFFFFu;
+  };
+  return axis(p.x) | (axis(p.y) << 21) | (axis(p.z) << 42);
+}
+
+float Planner::visited(const Vec3<float>& p, double t) const {
+  if (settings_.memory_weight <= 0.0f) return 0.0f;
+  const auto it = visits_.find(cell_key(p));
+  if (it == visits_.end()) return 0.0f;
+  const double age = std::max(0.0, t - it->second.t);
+  return it->second.dwell * static_cast<float>(std::exp(-age / settings_.memory_decay));
+}
+
+void Planner::remember(const Vec3<float>& p, const Motorf& goal, double t) {
+  if (norm(goal.translation - memory_goal_) > settings_.cost.r_goal) {
+    visits_.clear();
+    last_t_ = -1.0;
+    memory_goal_ = goal.translation;
+  }
+  // The robot stayed at p since the previous cycle (at most a second counts: a pause in planning is
+  // not a stay).
+  const double dt = last_t_ < 0.0 ? 0.0 : std::clamp(t - last_t_, 0.0, 1.0);
+  last_t_ = std::max(last_t_, t);
+  if (dt <= 0.0) return;
+  Visit& v = visits_[cell_key(p)];
+  const double age = std::max(0.0, t - v.t);
+  v.dwell = v.dwell * static_cast<float>(std::exp(-age / settings_.memory_decay)) + static_cast<float>(dt);
+  v.t = t;
+  // Forget cells that have decayed to nothing, so the map stays as small as the places visited lately.
+  if (visits_.size() > 4096) {
+    for (auto it = visits_.begin(); it != visits_.end();)
+      it = (it->second.dwell * std::exp(-(t - it->second.t) / settings_.memory_decay) < 1e-3) ? visits_.erase(it) : std::next(it);
+  }
 }
 
 const std::string& Planner::tune(const AgentState& s, const Motorf& goal) {
@@ -140,10 +198,11 @@ const std::string& Planner::tune(const RobotState& rs, const Motorf& goal) {
   return tuning_;
 }
 
-const PlanResult& Planner::plan(const RobotState& rs, const Motorf& goal) {
+const PlanResult& Planner::plan(const RobotState& rs, const Motorf& goal, double t) {
   if (!engine_->world() && !device_world_) throw Error("planner: no world set");
   const AgentState& s = rs.agent;
   if (!finite_state(s)) throw Error("planner: the robot state is not finite");
+  if (!std::isfinite(t)) throw Error("planner: the state's time is not finite");
   const bool panda = settings_.robot.is_panda();
   if (panda) robot::validate_joints(rs.joints.q, "planner: the Panda's joint state");
   Rollouts& r = result_.rollouts;
@@ -159,6 +218,20 @@ const PlanResult& Planner::plan(const RobotState& rs, const Motorf& goal) {
                         settings_.stall_speed)) {
       r.stalled[a] = 1;
       r.costs[a].total += settings_.stall_penalty;
+      totals_[a] = r.costs[a].total;
+    }
+  }
+  // The memory of visited places (host side too): the robot's stay since the last cycle, then each
+  // rollout's share of samples in cells where it has stayed.
+  if (settings_.memory_weight > 0.0f) {
+    remember(s.pose.translation, goal, t);
+    const int stride = std::max(1, steps / 50);
+    for (int a = 0; a < n; ++a) {
+      float sum = 0.0f;
+      int count = 0;
+      for (int k = 0; k < steps; k += stride, ++count)
+        sum += std::min(1.0f, visited(r.pose(a, k).translation, t) / settings_.memory_dwell);
+      r.costs[a].total += settings_.memory_weight * sum / static_cast<float>(count);
       totals_[a] = r.costs[a].total;
     }
   }

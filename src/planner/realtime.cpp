@@ -314,7 +314,7 @@ bool RealtimeLoop::plan_once(AgentState& s, std::uint64_t seq, int& failures, bo
     take_world(seq);
     states_.read(s);
     goals_.read(goal_);
-    best = planner_.plan(s, goal_).best;
+    best = planner_.plan(s, goal_, static_cast<double>(t0_ns) * 1e-9).best;
   } catch (const std::exception& e) {
     what = e.what();
   } catch (...) {

@@ -314,6 +314,69 @@ TEST(Planner, StallRulePenalisesTheTrappedAgentAndAFixedCurrentSlides) {
   for (int k = 0; k < on.steps; ++k) EXPECT_GT(a.rollouts.clearance[2 * on.steps + k], on.min_clearance);
 }
 
+// The memory of visited places: a robot that stays fills its cell; a rollout that stays there costs
+// memory_weight more than one that leaves; reset() and a new goal forget; the time decays it.
+TEST(Planner, MemoryOfVisitedPlacesPenalisesRolloutsThatStay) {
+  world::Box wall;
+  wall.size = {4.0f, 0.08f, 2.0f};
+  const auto world = world::make_snapshot(world::sample(wall, 0.02f));
+  std::vector<AgentConfig> agents = apf_pair();
+  for (const AgentConfig& a : multi_ensemble())
+    if (a.name == "fixed_px") agents.push_back(a);
+  ASSERT_EQ(agents.size(), 3u);
+  AgentState s;
+  s.pose = Motorf::from_translation({0.2f, -0.5f, 0.5f});  // inside the cell [0, 1) × [−1, 0) × [0, 1)
+  const Motorf goal = Motorf::from_translation({0, 2, 0});
+  PlannerSettings on;
+  on.memory_weight = 1.0f;
+  on.memory_dwell = 2.0f;
+  on.memory_cell = 1.0f;  // APF's rollout, which stops in front of the wall, stays in the robot's cell
+  PlannerSettings off = on;
+  off.memory_weight = 0.0f;
+  Planner p_on(agents, on), p_off(agents, off);
+  p_on.set_world(world);
+  p_off.set_world(world);
+  // The robot stays at s for 10 s of cycles 0.1 s apart.
+  for (int c = 0; c <= 100; ++c) p_on.plan(s, goal, 100.0 + 0.1 * c);
+  const double t = 110.0;
+  EXPECT_NEAR(p_on.visited(s.pose.translation, t), 10.0f * (1.0f - 10.0f / 60.0f), 0.6f) << "10 s, decayed with τ = 30 s";
+  EXPECT_EQ(p_on.visited({1.5f, -0.5f, 0.5f}, t), 0.0f) << "a cell the robot never was in";
+  EXPECT_EQ(p_off.visited(s.pose.translation, t), 0.0f) << "no memory where it is off";
+  const PlanResult& a = p_on.plan(s, goal, t);
+  std::vector<Costs> with(a.rollouts.costs);
+  const PlanResult& b = p_off.plan(s, goal, t);
+  // apf_large stays in front of the wall, within the robot's cell: nearly the whole weight.
+  const float stay = with[0].total - b.rollouts.costs[0].total;
+  const float leave = with[2].total - b.rollouts.costs[2].total;
+  EXPECT_GT(stay, 0.8f * on.memory_weight);
+  EXPECT_LE(stay, on.memory_weight + 1e-5f);
+  EXPECT_GE(leave, 0.0f);
+  EXPECT_LT(leave, stay) << "fixed_px slides away along the wall";
+  // The memory decays: 300 s later it is all but gone.
+  EXPECT_LT(p_on.visited(s.pose.translation, t + 300.0), 1e-3f);
+  // A new goal (farther than r_goal) forgets it, and so does reset().
+  p_on.plan(s, Motorf::from_translation({0, 2, 1}), t + 0.1);
+  EXPECT_EQ(p_on.visited(s.pose.translation, t + 0.1), 0.0f);
+  for (int c = 1; c <= 20; ++c) p_on.plan(s, goal, t + 0.1 + 0.1 * c);
+  EXPECT_GT(p_on.visited(s.pose.translation, t + 2.1), 1.5f);
+  p_on.reset();
+  EXPECT_EQ(p_on.visited(s.pose.translation, t + 2.1), 0.0f);
+  // A pause in planning is not a stay: at most a second counts.
+  p_on.plan(s, goal, 1000.0);
+  p_on.plan(s, goal, 2000.0);
+  EXPECT_NEAR(p_on.visited(s.pose.translation, 2000.0), 1.0f, 1e-5f);
+  // Identical inputs give identical costs (the memory is deterministic given the times).
+  Planner q1(agents, on), q2(agents, on);
+  q1.set_world(world);
+  q2.set_world(world);
+  for (int c = 0; c < 30; ++c) {
+    const auto& r1 = q1.plan(s, goal, 0.05 * c);
+    const std::vector<Costs> c1(r1.rollouts.costs);
+    const auto& r2 = q2.plan(s, goal, 0.05 * c);
+    for (std::size_t i = 0; i < c1.size(); ++i) EXPECT_EQ(c1[i].total, r2.rollouts.costs[i].total);
+  }
+}
+
 TEST(Planner, SettingsAndInputsAreValidated) {
   EXPECT_THROW(Planner({}, PlannerSettings{}), Error);
   PlannerSettings bad;
@@ -345,6 +408,18 @@ TEST(Planner, SettingsAndInputsAreValidated) {
   bad_stall = PlannerSettings{};
   bad_stall.stall_penalty = -1.0f;
   EXPECT_THROW(Planner(apf_pair(), bad_stall), Error);
+  for (int field = 0; field < 5; ++field) {
+    PlannerSettings m;
+    if (field == 0) m.memory_weight = -1.0f;
+    if (field == 1) m.memory_cell = 0.0f;
+    if (field == 2) m.memory_dwell = std::nanf("");
+    if (field == 3) m.memory_decay = -2.0f;
+    if (field == 4) m.memory_weight = std::numeric_limits<float>::infinity();
+    EXPECT_THROW(Planner(apf_pair(), m), Error) << "memory field " << field;
+  }
+  Planner pt(apf_pair(), PlannerSettings{});
+  pt.set_world(wall_world());
+  EXPECT_THROW(pt.plan(AgentState{}, Motorf::from_translation({0, 2, 0}), std::nan("")), Error) << "a time that is not finite";
 }
 
 }  // namespace

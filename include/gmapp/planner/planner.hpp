@@ -5,7 +5,9 @@
 #pragma once
 
 #include <memory>
+#include <cstdint>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "gmapp/exec/force_engine.hpp"
@@ -45,6 +47,17 @@ struct PlannerSettings {
   float stall_penalty = 10.0f;
   float stall_window = 2.0f;  ///< s, clamped to the rollout's length
   float stall_speed = 0.125f;  ///< m/s
+  /// Memory of visited places, a deviation from the paper (docs/planner.md, "Memory of visited
+  /// places"): the planner keeps how long the robot has stayed in each cell of `memory_cell` (m),
+  /// forgetting with the time constant `memory_decay` (s), and adds to each rollout's cost
+  /// memory_weight · the mean over its samples of min(1, dwell of the sample's cell / memory_dwell).
+  /// A robot held in a local minimum fills its cell, so rollouts that leave it beat those that stay
+  /// or come back. memory_weight = 0 disables it. The memory is cleared by reset() and when the
+  /// goal moves by more than cost.r_goal.
+  float memory_weight = 1.0f;
+  float memory_cell = 0.15f;  ///< m
+  float memory_dwell = 2.0f;  ///< s
+  float memory_decay = 30.0f;  ///< s
   /// exec::cuda with the point mass: how the whole-rollout kernel is launched (threads a block,
   /// Verlet skins, list leads, blocks an agent, test hooks). Read by no other policy; validated by
   /// the constructor with every policy.
@@ -86,15 +99,22 @@ class Planner {
   /// joints are outside their limits. Where it throws after the rollouts began (a force that
   /// overflowed), the rollouts' samples may hold part of the failed cycle; best, previous and the
   /// costs are still the last successful cycle's.
+  /// `t` is the state's time (s, any epoch, not decreasing between calls), read by the memory of
+  /// visited places only; without it the steady clock's now.
   const PlanResult& plan(const RobotState& s, const Motorf& goal);
+  const PlanResult& plan(const RobotState& s, const Motorf& goal, double t);
   /// The point mass's cycle from its pose and twist (throws for the Panda, which needs its joints).
   const PlanResult& plan(const AgentState& s, const Motorf& goal);
+  const PlanResult& plan(const AgentState& s, const Motorf& goal, double t);
 
   const std::vector<AgentConfig>& agents() const { return agents_; }
   const PlannerSettings& settings() const { return settings_; }
   int best() const { return result_.best; }
-  /// Forget the agent in control (the next cycle selects by plain argmin).
-  void reset() { result_.best = -1; }
+  /// Forget the agent in control (the next cycle selects by plain argmin) and the visited places.
+  void reset();
+  /// The memory of visited places at time t: how long (s, decayed) the robot has stayed in the cell
+  /// of p. 0 where the memory is off.
+  float visited(const Vec3<float>& p, double t) const;
   exec::ForceEngine& engine() { return *engine_; }
   /// True when plan() runs the rollouts on the GPU (exec::cuda).
   bool gpu_rollouts() const;
@@ -130,6 +150,16 @@ class Planner {
   PlanResult result_;
   std::vector<float> totals_;
   world::DeviceSnapshotPtr device_world_;  ///< the current world when it lives on the device
+  /// The memory of visited places: decayed dwell (s) and the time it was last updated, per cell.
+  struct Visit {
+    float dwell = 0.0f;
+    double t = 0.0;
+  };
+  std::unordered_map<std::uint64_t, Visit> visits_;
+  double last_t_ = -1.0;  ///< the previous cycle's time (< 0: none)
+  Vec3<float> memory_goal_;
+  std::uint64_t cell_key(const Vec3<float>& p) const;
+  void remember(const Vec3<float>& p, const Motorf& goal, double t);
   bool tune_ = false;  ///< exec::Policy::tune, not yet done
   std::string tuning_;  ///< what the tuning chose
 };
