@@ -41,8 +41,7 @@ const world::SnapshotPtr& world_of(std::size_t n) {
 }
 
 void cycle(benchmark::State& state, const std::string& path, exec::Policy policy, std::size_t n, int agents, int steps) {
-  auto ens = planner::multi_ensemble();
-  ens.resize(static_cast<std::size_t>(agents));
+  const auto ens = planner::multi_ensemble(agents);
   planner::PlannerSettings ps;
   ps.steps = steps;
   std::unique_ptr<planner::Planner> p;
@@ -157,6 +156,21 @@ int main(int argc, char** argv) {
               ->Unit(benchmark::kMicrosecond)
               ->UseRealTime();
         }
+  // Larger ensembles (multi_ensemble(N), docs/planner.md): N × 200 at 100k and 1M spheres, for the
+  // CPU grid and the rollout kernel.
+  for (std::size_t n : {std::size_t{100000}, std::size_t{1000000}})
+    for (int na : {32, 64, 128, 256})
+      for (const auto& [name, policy] : paths) {
+        const std::string nm(name);
+        if (nm != "cpu_grid" && nm != "cuda_rollout" && nm != "cuda_rollout_tuned") continue;
+        if (exec::is_cuda(policy.backend) && !exec::cuda_available()) continue;
+        const std::string b = nm + "/" + std::to_string(n) + "/" + std::to_string(na) + "x200";
+        g_names[b] = Key{name, n, na, 200};
+        benchmark::RegisterBenchmark(
+            b.c_str(), [name = nm, policy = policy, n, na](benchmark::State& s) { cycle(s, name, policy, n, na, 200); })
+            ->Unit(benchmark::kMicrosecond)
+            ->UseRealTime();
+      }
   // The same neighbourhood with N_O growing elsewhere, 11 × 200, for the CPU grid and the rollout kernel.
   for (std::size_t n : sizes)
     for (const auto& [name, policy] : paths) {
