@@ -140,13 +140,16 @@ planner::AgentState state_from(const py::handle& position, const py::handle& ori
 
 // Planner.plan: one cycle from (position, orientation, velocity, angular velocity) towards goal.
 py::dict plan(planner::Planner& pl, const py::handle& position, const py::handle& goal, const py::handle& orientation,
-              const py::handle& velocity, const py::handle& angular_velocity, const py::handle& goal_orientation) {
+              const py::handle& velocity, const py::handle& angular_velocity, const py::handle& goal_orientation,
+              const py::object& time) {
   const planner::AgentState s = state_from(position, orientation, velocity, angular_velocity);
   const Motorf g = pose_from(goal, goal_orientation, "goal");
+  const bool timed = !time.is_none();
+  const double t = timed ? time.cast<double>() : 0.0;
   const planner::PlanResult* r = nullptr;
   {
     py::gil_scoped_release unlocked;
-    r = &pl.plan(s, g);
+    r = timed ? &pl.plan(s, g, t) : &pl.plan(s, g);
   }
   const planner::Rollouts& ro = r->rollouts;
   const py::ssize_t a = ro.agents, k = ro.steps;
@@ -328,17 +331,20 @@ The batched force computation. ForceEngine(policy="grid", threads=0): policy is 
 
   py::class_<planner::Planner>(m, "Planner", R"doc(
 The multi-agent planner. Planner(planner="multi", steps=200, dt=0.02, policy="grid", threads=0,
-agents=0): planner is apf, mfi or multi; agents the first N of its ensemble (multi 1 to 4096, the
-first 16 its default set, then generated agents; apf and mfi 1 or 2; 0: the default, multi 16);
-policy a backend name as for ForceEngine ("cuda": the whole rollouts on the GPU).)doc")
-      .def(py::init([](const std::string& name, int steps, float dt, const std::string& policy, int threads, int agents) {
-             planner::PlannerSettings ps;
-             ps.steps = steps;
-             ps.dt = dt;
-             return planner::Planner(planner::ensemble(name, agents), ps, policy_from(policy, threads));
-           }),
+agents=0, memory=True): planner is apf, mfi or multi; agents the first N of its ensemble (multi 1 to
+4096, the first 16 its default set, then generated agents; apf and mfi 1 or 2; 0: the default,
+multi 16); policy a backend name as for ForceEngine ("cuda": the whole rollouts on the GPU);
+memory the memory of visited places (docs/planner.md; False: memory_weight 0).)doc")
+      .def(py::init(
+               [](const std::string& name, int steps, float dt, const std::string& policy, int threads, int agents, bool memory) {
+                 planner::PlannerSettings ps;
+                 ps.steps = steps;
+                 ps.dt = dt;
+                 if (!memory) ps.memory_weight = 0.0f;
+                 return planner::Planner(planner::ensemble(name, agents), ps, policy_from(policy, threads));
+               }),
            py::arg("planner") = "multi", py::arg("steps") = 200, py::arg("dt") = 0.02f, py::arg("policy") = "grid",
-           py::arg("threads") = 0, py::arg("agents") = 0)
+           py::arg("threads") = 0, py::arg("agents") = 0, py::arg("memory") = true)
       .def(
           "set_world",
           [](planner::Planner& p, const py::handle& w) -> planner::Planner& {
@@ -350,8 +356,9 @@ policy a backend name as for ForceEngine ("cuda": the whole rollouts on the GPU)
           py::arg("world"), py::return_value_policy::reference_internal)
       .def("plan", &plan, py::arg("position"), py::arg("goal"), py::arg("orientation") = std::vector<float>{1, 0, 0, 0},
            py::arg("velocity") = std::vector<float>{0, 0, 0}, py::arg("angular_velocity") = std::vector<float>{0, 0, 0},
-           py::arg("goal_orientation") = std::vector<float>{1, 0, 0, 0},
-           "One planning cycle; returns {best, previous, switched, positions (agents, steps, 3), clearance, costs, stalled}.")
+           py::arg("goal_orientation") = std::vector<float>{1, 0, 0, 0}, py::arg("time") = py::none(),
+           "One planning cycle; returns {best, previous, switched, positions (agents, steps, 3), clearance, costs, stalled}. "
+           "time: the state's time, s (the memory of visited places reads it; default the steady clock).")
       .def("reset", &planner::Planner::reset)
       .def_property_readonly("agents", [](const planner::Planner& p) { return p.agents().size(); })
       .def_property_readonly("gpu_rollouts", &planner::Planner::gpu_rollouts);

@@ -105,6 +105,23 @@ def test_planner_plans_trap():
     np.testing.assert_allclose(r["positions"][:, 0], np.tile([0.0, -2.0, 0.0], (p.agents, 1)))
 
 
+def test_planner_remembers_where_the_robot_stayed():
+    # A robot that stays 10 s in front of a wall: with the memory the rollouts that stay there cost
+    # more than without it; timed cycles are reproducible, and reset() forgets.
+    world = gmapp.SphereWorld.from_scene("trap")
+    on = gmapp.Planner("multi", steps=50).set_world(world)
+    off = gmapp.Planner("multi", steps=50, memory=False).set_world(world)
+    here, goal = (0.0, -1.3, 0.0), (0.0, 2.0, 0.0)
+    for k in range(101):
+        r_on = on.plan(position=here, goal=goal, time=0.1 * k)
+        r_off = off.plan(position=here, goal=goal, time=0.1 * k)
+    extra = r_on["costs"]["total"] - r_off["costs"]["total"]
+    assert (extra >= 0).all() and extra.max() > 0.05
+    on.reset()
+    again = on.plan(position=here, goal=goal, time=0.0)
+    np.testing.assert_array_equal(again["costs"]["total"], off.plan(position=here, goal=goal, time=0.0)["costs"]["total"])
+
+
 def test_planner_takes_any_number_of_agents():
     assert gmapp.Planner("multi").agents == 16 and gmapp.Planner("apf", agents=1).agents == 1
     p = gmapp.Planner("multi", steps=20, agents=40).set_world(gmapp.SphereWorld.from_scene("trap"))
