@@ -102,6 +102,8 @@ add_library(gmapp
   src/planner/realtime.cpp
   src/planner/arm_agent.cpp
   src/robot/panda.cpp
+  src/robot/sphere_cover.cpp
+  src/robot/urdf_robot.cpp
   src/eval/scene.cpp
   src/eval/simulate.cpp
   src/eval/stats.cpp
@@ -155,6 +157,36 @@ if(GMAPP_WITH_LZF)
   endif()
   target_link_libraries(gmapp PRIVATE gmapp::lzf)
   target_compile_definitions(gmapp PRIVATE GMAPP_HAVE_LZF=1)
+endif()
+
+# Robots from URDF (src/robot, docs/robot.md): urdfdom parses the URDF, yaml-cpp reads cuRobo's sphere
+# files, assimp the collision meshes (docs/dependencies.md). Off where they are missing (the GPU
+# machine has none): load_urdf then says that this build has no URDF support.
+option(GMAPP_WITH_URDF "Read robots from URDF (urdfdom, yaml-cpp, assimp)" ON)
+if(GMAPP_WITH_URDF)
+  find_package(urdfdom QUIET)
+  find_package(yaml-cpp QUIET)
+  find_package(assimp QUIET)
+  set(_urdf_missing)
+  if(NOT urdfdom_FOUND)
+    list(APPEND _urdf_missing "urdfdom (liburdfdom-dev)")
+  endif()
+  if(NOT yaml-cpp_FOUND)
+    list(APPEND _urdf_missing "yaml-cpp (libyaml-cpp-dev)")
+  endif()
+  if(NOT assimp_FOUND)
+    list(APPEND _urdf_missing "assimp (libassimp-dev)")
+  endif()
+  if(_urdf_missing)
+    list(JOIN _urdf_missing ", " _urdf_missing)
+    message(FATAL_ERROR "gmapp: GMAPP_WITH_URDF needs ${_urdf_missing}: install them (scripts/deps) "
+                        "or configure with -DGMAPP_WITH_URDF=OFF")
+  endif()
+  target_sources(gmapp PRIVATE src/robot/urdf.cpp src/robot/sphere_file.cpp src/robot/mesh_file.cpp)
+  target_link_libraries(gmapp PRIVATE urdfdom::urdfdom_model yaml-cpp assimp::assimp)
+  target_compile_definitions(gmapp PRIVATE GMAPP_HAVE_URDF=1)
+else()
+  target_sources(gmapp PRIVATE src/robot/urdf_stub.cpp)
 endif()
 
 # SIMD loops: one object library per instruction set, flags private to these files; the best one

@@ -18,6 +18,7 @@ add_executable(gmapp_tests
   eval/test_stats.cpp
   robot/test_panda.cpp
   robot/test_arm_agent.cpp
+  robot/test_chain.cpp
   perception/test_io.cpp
   perception/test_io_limits.cpp
   perception/test_pipeline.cpp
@@ -35,6 +36,20 @@ if(GMAPP_WITH_TIFF)
 endif()
 if(GMAPP_WITH_LZF)
   target_compile_definitions(gmapp_tests PRIVATE GMAPP_HAVE_LZF=1)
+endif()
+# Robots from URDF: the real descriptions in ../shared/data/real/robots ($GMAPP_DATA_DIR/real/robots
+# where set), KDL as the independent FK and urdfdom to read the shapes the covers must hold.
+if(GMAPP_WITH_URDF)
+  find_path(GMAPP_KDL_INCLUDE_DIR kdl/chain.hpp)
+  find_library(GMAPP_KDL orocos-kdl)
+  if(NOT GMAPP_KDL OR NOT GMAPP_KDL_INCLUDE_DIR)
+    message(FATAL_ERROR "gmapp: the URDF tests need KDL (liborocos-kdl-dev, scripts/deps), or configure with -DGMAPP_WITH_URDF=OFF")
+  endif()
+  target_sources(gmapp_tests PRIVATE robot/test_urdf.cpp)
+  target_include_directories(gmapp_tests PRIVATE ${GMAPP_KDL_INCLUDE_DIR})
+  target_link_libraries(gmapp_tests PRIVATE ${GMAPP_KDL} urdfdom::urdfdom_model)
+  target_compile_definitions(gmapp_tests PRIVATE GMAPP_HAVE_URDF=1
+                             GMAPP_TEST_ROBOTS_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real/robots")
 endif()
 include(GoogleTest)
 gtest_discover_tests(gmapp_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cpu)

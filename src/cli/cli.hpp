@@ -76,6 +76,7 @@ struct PlanArgs {
   int agents = 0, steps = 200, trials = 1, trace_trial = -1, trace_stride = 0;
   unsigned seed = 0;
   float rate = 100.0f;
+  float far_field = 0.0f;  ///< --far-field THETA (exec::Policy::far_theta; 0: exact)
   bool json = false, realtime = false, no_stall = false, no_memory = false, fast_math = false, tune = false, quiet = false;
   std::size_t max_spheres = eval::kDefaultMaxSpheres;
   CLI::Option* o_agents = nullptr;  ///< whether --agents was given
@@ -138,6 +139,16 @@ void add_bench_options(CLI::App& app, BenchArgs& a);
 /// The bench: prints its tables on stdout and progress on stderr (unless a.quiet), writes --json
 /// and --report; returns the JSON. Throws gmapp::Error on bad options or a failed trial.
 nlohmann::json bench_result(const BenchArgs& a);
+/// gmapp robot's options.
+struct RobotArgs {
+  std::string urdf, tip, base, spheres, joints;
+  std::vector<std::string> package_paths;  ///< --package-path, then (the tool only) ROS_PACKAGE_PATH's entries
+  double max_bulge = 0.02;
+  bool json = false;
+};
+void add_robot_options(CLI::App& app, RobotArgs& a);
+/// The robot at --joints: what `gmapp robot --json` prints. Throws gmapp::Error.
+nlohmann::json robot_result(const RobotArgs& a);
 nlohmann::json heuristics_result();
 nlohmann::json scenes_result();
 
@@ -149,5 +160,6 @@ int run_scene(int argc, char** argv);
 int run_control(int argc, char** argv);
 int run_perceive(int argc, char** argv);
 int run_bench(int argc, char** argv);
+int run_robot(int argc, char** argv);
 
 }  // namespace gmapp::cli

@@ -1,4 +1,5 @@
-// gmapp — the command-line tool. Subcommands: forces, heuristics, plan, scenes, control, scene, perceive, bench.
+// gmapp — the command-line tool. Subcommands: forces, heuristics, plan, scenes, control, scene, perceive, bench,
+// robot.
 #include <cstdio>
 #include <cstring>
 #include <exception>
@@ -22,6 +23,7 @@ void usage(std::FILE* f) {
                "  scene        scene files: gmapp scene export NAME [--out FILE]\n"
                "  perceive     depth images / point clouds to a sphere world (gmapp perceive --help)\n"
                "  bench        the paper's Table I, Table II and Fig. 6 beside gmapp's (gmapp bench --help)\n"
+               "  robot        a robot from its URDF: chain, frames, collision spheres (gmapp robot --help)\n"
                "  version      print the version\n");
 }
 
@@ -34,6 +36,7 @@ int dispatch(const std::string& cmd, int argc, char** argv) {
   if (cmd == "scene") return gmapp::cli::run_scene(argc - 1, argv + 1);
   if (cmd == "perceive") return gmapp::cli::run_perceive(argc - 1, argv + 1);
   if (cmd == "bench") return gmapp::cli::run_bench(argc - 1, argv + 1);
+  if (cmd == "robot") return gmapp::cli::run_robot(argc - 1, argv + 1);
   if (cmd == "version" || cmd == "--version") {
     std::printf("gmapp %d.%d.%d\n", GMAPP_VERSION_MAJOR, GMAPP_VERSION_MINOR, GMAPP_VERSION_PATCH);
     return 0;

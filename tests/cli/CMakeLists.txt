@@ -40,6 +40,8 @@ cli_fails(plan_bad_agents "--agents must be in \\[1, 4096\\] for planner multi, 
 cli_fails(plan_bad_planner "unknown planner 'x'" plan --scene trap --planner x)
 cli_fails(plan_cuda "--device cuda" plan --scene trap --device cuda)
 cli_fails(scene_export_unknown "unknown scene 'nope'" scene export nope)
+# gmapp robot (tests/cli/test_robot.py has the rest): with or without URDF support, a clear refusal.
+cli_fails(robot_missing_urdf "cannot (open|read) .*/nonexistent.urdf" robot --urdf /nonexistent.urdf --tip a)
 cli_test(forces_scene_name "\"spheres\":6250" forces --world trap --heuristic apf --pose 0,-0.65,0 --json)
 cli_test(forces_scene_file "\"contributing\":[1-9]" forces --world ${CMAKE_CURRENT_SOURCE_DIR}/near_goal.json --heuristic apf --pose 0.45,0,0 --json)
 # Reproducible trials, variations of scene files, traces, progress and gmapp bench (pytest, the

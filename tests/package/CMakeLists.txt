@@ -22,6 +22,7 @@ set(_pkg_args
   -DWITH_FCL=${GMAPP_WITH_FCL}
   -DWITH_TIFF=${GMAPP_WITH_TIFF}
   -DWITH_LZF=${GMAPP_WITH_LZF}
+  -DWITH_URDF=${GMAPP_WITH_URDF}
   -DVERSION=${PROJECT_VERSION})
 foreach(way readme install find_package build_tree add_subdirectory pkg_config)
   add_test(NAME package_${way} COMMAND ${CMAKE_COMMAND} ${_pkg_args} -DWAY=${way} -P ${CMAKE_CURRENT_SOURCE_DIR}/run.cmake)

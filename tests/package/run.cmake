@@ -153,7 +153,8 @@ elseif(WAY STREQUAL "build_tree")
 elseif(WAY STREQUAL "add_subdirectory")
   # gmapp's options as this build has them, so that the library compiles alike (and hits ccache).
   set(options -DGMAPP_CONSUMER_ADD_SUBDIRECTORY=${SOURCE_DIR} -DGMAPP_WITH_CUDA=${WITH_CUDA}
-              -DGMAPP_WITH_FCL=${WITH_FCL} -DGMAPP_WITH_TIFF=${WITH_TIFF} -DGMAPP_WITH_LZF=${WITH_LZF})
+              -DGMAPP_WITH_FCL=${WITH_FCL} -DGMAPP_WITH_TIFF=${WITH_TIFF} -DGMAPP_WITH_LZF=${WITH_LZF}
+              -DGMAPP_WITH_URDF=${WITH_URDF})
   if(WITH_CUDA)
     list(APPEND options -DCMAKE_CUDA_COMPILER=${CUDA_COMPILER} -DCMAKE_CUDA_ARCHITECTURES=${CUDA_ARCHITECTURES})
   endif()

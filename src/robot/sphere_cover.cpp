@@ -1,0 +1,213 @@
+// Sphere covers of solids (urdf.hpp): boxes, cylinders and closed meshes by an adaptive k-d
+// subdivision on their signed distance; capsules by spheres along the axis.
+//
+// The k-d cover: a cell with centre m and half-diagonal ρ whose solid points are all within ρ of m
+// gets the sphere (m, ρ), which therefore holds every point of the solid in the cell. Every point x
+// of that sphere lies within ρ + sd(m) of the solid (sd: signed distance, negative inside): inside,
+// the ball of radius −sd(m) about m lies in the solid, so x is at most |x − m| + sd(m) from it;
+// outside, x is at most |x − m| + sd(m) from the solid's nearest point to m. A cell is kept when
+// ρ + sd(m) <= max_bulge, dropped when sd(m) > ρ (no solid point in it), and otherwise split in two
+// across its longest edge; the cells partition the solid's bounding box, so the kept spheres cover
+// the solid, and the bound is the largest ρ + sd(m) kept.
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "gmapp/core/error.hpp"
+#include "gmapp/robot/urdf.hpp"
+
+namespace gmapp::robot {
+namespace {
+
+using V = Vec3<double>;
+
+struct Cell {
+  V lo, hi;
+};
+
+void check_positive(const char* what, double v) {
+  if (!(v > 0) || !std::isfinite(v))
+    throw Error(std::string(what) + " must be a positive finite number, got " + std::to_string(v));
+}
+
+void check_cover_args(double max_bulge, int max_spheres) {
+  check_positive("the cover's max_bulge", max_bulge);
+  if (max_spheres < 1) throw Error("the cover's max_spheres must be >= 1, got " + std::to_string(max_spheres));
+}
+
+/// Drops every sphere that lies inside another one (the rest still cover what they covered).
+std::vector<CoverSphere> drop_contained(std::vector<CoverSphere> s) {
+  std::sort(s.begin(), s.end(), [](const CoverSphere& a, const CoverSphere& b) { return a.radius > b.radius; });
+  std::vector<CoverSphere> kept;
+  for (const CoverSphere& c : s) {
+    bool inside = false;
+    for (const CoverSphere& k : kept)
+      if (norm(c.centre - k.centre) + c.radius <= k.radius) {
+        inside = true;
+        break;
+      }
+    if (!inside) kept.push_back(c);
+  }
+  return kept;
+}
+
+template <class SignedDistance>
+std::vector<CoverSphere> cover_solid(const SignedDistance& sd, const Cell& box, double max_bulge, int max_spheres, double& bulge,
+                                     const char* what) {
+  std::vector<CoverSphere> out;
+  std::vector<Cell> stack = {box};
+  bulge = 0;
+  // Splitting a cell never makes its sphere larger, so the work is bounded; the budget only
+  // guards against max_bulge tiny beside the shape.
+  long budget = 64L * max_spheres + 1024;
+  while (!stack.empty()) {
+    if (--budget < 0 || static_cast<int>(out.size()) > max_spheres)
+      throw Error(std::string("covering the ") + what + " within " + std::to_string(max_bulge) + " m needs more than " +
+                  std::to_string(max_spheres) + " spheres: give a larger max_bulge");
+    const Cell c = stack.back();
+    stack.pop_back();
+    const V half = (c.hi - c.lo) * 0.5;
+    const V m = c.lo + half;
+    const double rho = norm(half);
+    const double d = sd(m);
+    if (d > rho * (1 + 1e-12)) continue;  // no point of the solid in the cell
+    if (rho + d <= max_bulge) {
+      out.push_back({m, rho});
+      bulge = std::max(bulge, rho + d);
+      continue;
+    }
+    Cell a = c, b = c;
+    if (half.x >= half.y && half.x >= half.z) {
+      a.hi.x = b.lo.x = m.x;
+    } else if (half.y >= half.z) {
+      a.hi.y = b.lo.y = m.y;
+    } else {
+      a.hi.z = b.lo.z = m.z;
+    }
+    stack.push_back(a);
+    stack.push_back(b);
+  }
+  return drop_contained(std::move(out));
+}
+
+double length_of_positive(double x, double y, double z) {
+  return std::sqrt(std::max(x, 0.0) * std::max(x, 0.0) + std::max(y, 0.0) * std::max(y, 0.0) +
+                   std::max(z, 0.0) * std::max(z, 0.0));
+}
+
+// The closest point of triangle abc to p (the Voronoi-region walk over vertices, edges, face).
+V closest_on_triangle(const V& p, const V& a, const V& b, const V& c) {
+  const V ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = dot(ab, ap), d2 = dot(ac, ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const V bp = p - b;
+  const double d3 = dot(ab, bp), d4 = dot(ac, bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + ab * (d1 / (d1 - d3));
+  const V cp = p - c;
+  const double d5 = dot(ab, cp), d6 = dot(ac, cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + ac * (d2 / (d2 - d6));
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+  const double denom = va + vb + vc;
+  if (!(denom > 0)) return a;  // a degenerate triangle: its vertices' nearest is close enough
+  return a + ab * (vb / denom) + ac * (vc / denom);
+}
+
+// The solid angle of triangle abc seen from p, signed by its orientation (the formula of Van
+// Oosterom and Strackee); a closed, outward-oriented mesh sums to 4π inside and 0 outside.
+double solid_angle(const V& p, const V& a, const V& b, const V& c) {
+  const V x = a - p, y = b - p, z = c - p;
+  const double lx = norm(x), ly = norm(y), lz = norm(z);
+  const double num = dot(x, cross(y, z));
+  const double den = lx * ly * lz + dot(x, y) * lz + dot(y, z) * lx + dot(z, x) * ly;
+  return 2 * std::atan2(num, den);
+}
+
+}  // namespace
+
+std::vector<CoverSphere> cover_box(const V& size, double max_bulge, int max_spheres, double& bulge) {
+  check_positive("a box's size x", size.x);
+  check_positive("a box's size y", size.y);
+  check_positive("a box's size z", size.z);
+  check_cover_args(max_bulge, max_spheres);
+  const V h = size * 0.5;
+  const auto sd = [h](const V& p) {
+    const double qx = std::abs(p.x) - h.x, qy = std::abs(p.y) - h.y, qz = std::abs(p.z) - h.z;
+    return length_of_positive(qx, qy, qz) + std::min(std::max(qx, std::max(qy, qz)), 0.0);
+  };
+  return cover_solid(sd, {-h, h}, max_bulge, max_spheres, bulge, "box");
+}
+
+std::vector<CoverSphere> cover_cylinder(double radius, double length, double max_bulge, int max_spheres, double& bulge) {
+  check_positive("a cylinder's radius", radius);
+  check_positive("a cylinder's length", length);
+  check_cover_args(max_bulge, max_spheres);
+  const double l = length / 2;
+  const auto sd = [radius, l](const V& p) {
+    const double dr = std::sqrt(p.x * p.x + p.y * p.y) - radius, dz = std::abs(p.z) - l;
+    return length_of_positive(dr, dz, 0) + std::min(std::max(dr, dz), 0.0);
+  };
+  return cover_solid(sd, {V(-radius, -radius, -l), V(radius, radius, l)}, max_bulge, max_spheres, bulge, "cylinder");
+}
+
+std::vector<CoverSphere> cover_capsule(double radius, double length, double max_bulge, int max_spheres, double& bulge) {
+  check_positive("a capsule's radius", radius);
+  if (!(length >= 0) || !std::isfinite(length))
+    throw Error("a capsule's length must be a finite number >= 0, got " + std::to_string(length));
+  check_cover_args(max_bulge, max_spheres);
+  // n spheres at spacing s along the axis, radius √(R² + (s/2)²): a point within R of the axis
+  // between two centres is within that of the nearer one, the end caps lie in the end spheres,
+  // and no sphere reaches more than √(R² + (s/2)²) − R beyond the capsule.
+  const double reach = std::sqrt(max_bulge * max_bulge + 2 * radius * max_bulge);  // the largest s/2
+  const double gaps = std::max(1.0, std::ceil(length / (2 * reach)));
+  if (gaps + 1 > max_spheres)
+    throw Error("covering the capsule within " + std::to_string(max_bulge) + " m needs more than " + std::to_string(max_spheres) +
+                " spheres: give a larger max_bulge");
+  const int n = length > 0 ? static_cast<int>(gaps) + 1 : 1;
+  const double s = n > 1 ? length / (n - 1) : 0;
+  const double r = std::sqrt(radius * radius + s * s / 4);
+  bulge = r - radius;
+  std::vector<CoverSphere> out;
+  for (int i = 0; i < n; ++i) out.push_back({V(0, 0, -length / 2 + s * i), r});
+  return out;
+}
+
+std::vector<CoverSphere> cover_mesh(const std::vector<V>& vertices, const std::vector<int>& triangles, double max_bulge,
+                                    int max_spheres, double& bulge) {
+  check_cover_args(max_bulge, max_spheres);
+  if (vertices.empty() || triangles.empty() || triangles.size() % 3 != 0)
+    throw Error("a mesh to cover needs vertices and a whole number of triangles, got " + std::to_string(vertices.size()) +
+                " vertices and " + std::to_string(triangles.size()) + " indices");
+  V lo = vertices[0], hi = vertices[0];
+  for (const V& v : vertices) {
+    if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) throw Error("a mesh vertex is not finite");
+    lo = V(std::min(lo.x, v.x), std::min(lo.y, v.y), std::min(lo.z, v.z));
+    hi = V(std::max(hi.x, v.x), std::max(hi.y, v.y), std::max(hi.z, v.z));
+  }
+  for (int i : triangles)
+    if (i < 0 || i >= static_cast<int>(vertices.size())) throw Error("a mesh triangle index is out of range");
+  const std::size_t nt = triangles.size() / 3;
+  const auto sd = [&](const V& p) {
+    double best = INFINITY, angle = 0;
+    for (std::size_t t = 0; t < nt; ++t) {
+      const V& a = vertices[triangles[3 * t]];
+      const V& b = vertices[triangles[3 * t + 1]];
+      const V& c = vertices[triangles[3 * t + 2]];
+      best = std::min(best, squared_norm(p - closest_on_triangle(p, a, b, c)));
+      angle += solid_angle(p, a, b, c);
+    }
+    const double d = std::sqrt(best);
+    // Winding number |angle / 4π| above one half: inside (either orientation of the triangles).
+    return std::abs(angle) > 2 * 3.141592653589793 ? -d : d;
+  };
+  // A flat mesh has a zero-width box: give every side some width so that its cells have a centre.
+  const double pad = 1e-9 + 1e-9 * norm(hi - lo);
+  return cover_solid(sd, {lo - V(pad, pad, pad), hi + V(pad, pad, pad)}, max_bulge, max_spheres, bulge, "mesh");
+}
+
+}  // namespace gmapp::robot

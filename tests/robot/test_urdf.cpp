@@ -1,0 +1,538 @@
+// Robots from URDF (robot/urdf.hpp) on the real robot descriptions in ../shared/data/real/robots
+// ($GMAPP_DATA_DIR/real/robots where set): FK equal to the built-in Panda's DH model and to KDL
+// (a KDL::Chain built here from urdfdom's model), Jacobians against finite differences, the sphere
+// covers against the URDF's shapes and the STL meshes' vertices, the sphere file, and every error.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <kdl/chain.hpp>
+#include <kdl/chainfksolverpos_recursive.hpp>
+#include <urdf_parser/urdf_parser.h>
+
+#include "gmapp/core/error.hpp"
+#include "gmapp/robot/panda.hpp"
+#include "gmapp/robot/urdf.hpp"
+
+namespace gmapp::robot {
+namespace {
+
+namespace fs = std::filesystem;
+using V = Vec3<double>;
+constexpr double kPi = 3.14159265358979323846;
+
+fs::path robots_dir() {
+  const char* env = std::getenv("GMAPP_DATA_DIR");
+  if (env != nullptr && *env != '\0') return fs::path(env) / "real" / "robots";
+  return fs::path(GMAPP_TEST_ROBOTS_DIR);
+}
+#define REQUIRE_ROBOTS()                                      \
+  if (!fs::is_directory(robots_dir() / "example-robot-data")) \
+  GTEST_SKIP() << "no robot descriptions in " << robots_dir() << " (../shared/data/real/robots, or set GMAPP_DATA_DIR)"
+
+fs::path erd() { return robots_dir() / "example-robot-data" / "robots"; }
+std::string panda_collision() { return (erd() / "panda_description/urdf/panda_collision.urdf").string(); }
+std::string panda_meshes() { return (erd() / "panda_description/urdf/panda.urdf").string(); }
+std::string ur5() { return (erd() / "ur_description/urdf/ur5_robot.urdf").string(); }
+
+UrdfOptions options(const std::string& base, const std::string& tip, bool spheres = true) {
+  UrdfOptions o;
+  o.base = base;
+  o.tip = tip;
+  o.spheres = spheres;
+  o.package_paths = {robots_dir().string()};
+  return o;
+}
+
+std::vector<double> random_q(const UrdfRobot& r, std::mt19937& rng) {
+  std::vector<double> q;
+  for (const UrdfJoint& j : r.joints) {
+    const double lo = std::isfinite(j.lower) ? j.lower : -kPi, hi = std::isfinite(j.upper) ? j.upper : kPi;
+    q.push_back(std::uniform_real_distribution<double>(lo, hi)(rng));
+  }
+  return q;
+}
+
+void expect_same_pose(const Motord& a, const Motord& b, double tol, const std::string& what) {
+  double ma[16], mb[16];
+  a.to_matrix(ma);
+  b.to_matrix(mb);
+  for (int k = 0; k < 12; ++k) ASSERT_NEAR(ma[k], mb[k], tol) << what << " entry " << k;
+}
+
+// A folder of small files for the error cases, removed at the end.
+class TempDir {
+ public:
+  TempDir() : dir_(fs::temp_directory_path() / ("gmapp_urdf_" + std::to_string(::getpid()))) { fs::create_directories(dir_); }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  std::string write(const std::string& name, const std::string& text) const {
+    std::ofstream(dir_ / name) << text;
+    return (dir_ / name).string();
+  }
+  const fs::path& path() const { return dir_; }
+
+ private:
+  fs::path dir_;
+};
+
+// --- kinematics ------------------------------------------------------------------------------------
+
+TEST(Urdf, PandaEqualsTheBuiltInDhModel) {
+  REQUIRE_ROBOTS();
+  const UrdfRobot r = load_urdf(panda_collision(), options("panda_link0", "panda_hand_tcp"));
+  ASSERT_EQ(r.joints.size(), 7u);
+  const std::vector<std::string> links = {"panda_link0", "panda_link1", "panda_link2",   "panda_link3",
+                                          "panda_link4", "panda_link5", "panda_link6",   "panda_link7",
+                                          "panda_link8", "panda_hand",  "panda_hand_tcp"};
+  EXPECT_EQ(r.links, links);
+  for (int i = 0; i < 7; ++i) {
+    EXPECT_EQ(r.joints[i].name, "panda_joint" + std::to_string(i + 1));
+    EXPECT_EQ(r.joints[i].lower, PandaModel::q_min[i]);
+    EXPECT_EQ(r.joints[i].upper, PandaModel::q_max[i]);
+    EXPECT_EQ(r.joints[i].velocity, PandaModel::dq_max[i]);
+  }
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 200; ++trial) {
+    const std::vector<double> q = random_q(r, rng);
+    JointVector qp;
+    for (int i = 0; i < 7; ++i) qp[i] = q[static_cast<std::size_t>(i)];
+    const std::vector<Motord> f = r.frames(q);
+    const auto dh = panda_link_frames(qp);
+    for (int i = 0; i <= 8; ++i) expect_same_pose(f[static_cast<std::size_t>(i)], dh[i], 1e-12, links[i]);
+    expect_same_pose(f[10], panda_tcp(qp), 1e-12, "panda_hand_tcp");
+  }
+}
+
+KDL::Frame kdl_frame(const urdf::Pose& p) {
+  return KDL::Frame(KDL::Rotation::Quaternion(p.rotation.x, p.rotation.y, p.rotation.z, p.rotation.w),
+                    KDL::Vector(p.position.x, p.position.y, p.position.z));
+}
+
+// The KDL chain from base to tip: one segment a joint, the joint's axis in the parent's frame.
+KDL::Chain kdl_chain(const urdf::ModelInterface& m, const std::string& base, const std::string& tip) {
+  std::vector<urdf::LinkConstSharedPtr> path;
+  for (urdf::LinkConstSharedPtr l = m.getLink(tip); l && l->name != base; l = l->getParent()) path.insert(path.begin(), l);
+  KDL::Chain chain;
+  for (const auto& l : path) {
+    const urdf::Joint& j = *l->parent_joint;
+    const KDL::Frame f = kdl_frame(j.parent_to_joint_origin_transform);
+    KDL::Vector axis = f.M * KDL::Vector(j.axis.x, j.axis.y, j.axis.z);
+    axis.Normalize();
+    KDL::Joint kj(j.name, KDL::Joint::None);
+    if (j.type == urdf::Joint::PRISMATIC) kj = KDL::Joint(j.name, f.p, axis, KDL::Joint::TransAxis);
+    if (j.type == urdf::Joint::REVOLUTE || j.type == urdf::Joint::CONTINUOUS)
+      kj = KDL::Joint(j.name, f.p, axis, KDL::Joint::RotAxis);
+    chain.addSegment(KDL::Segment(l->name, kj, f));
+  }
+  return chain;
+}
+
+struct ChainCase {
+  std::string file, base, tip;
+};
+
+TEST(Urdf, FramesEqualKdlOnEveryRobot) {
+  REQUIRE_ROBOTS();
+  // Every robot, both Panda files, and chains through a prismatic joint (a finger) and from the
+  // UR5's 'world' root.
+  const std::vector<ChainCase> cases = {{panda_collision(), "panda_link0", "panda_hand_tcp"},
+                                        {panda_collision(), "panda_link0", "panda_leftfinger"},
+                                        {panda_collision(), "panda_link3", "panda_leftfinger"},
+                                        {panda_meshes(), "panda_link0", "panda_hand_tcp"},
+                                        {panda_meshes(), "", "panda_leftfinger"},
+                                        {ur5(), "base_link", "tool0"},
+                                        {ur5(), "", "ee_link"},
+                                        {ur5(), "shoulder_link", "wrist_2_link"}};
+  std::mt19937 rng(7);
+  for (const ChainCase& c : cases) {
+    SCOPED_TRACE(c.file + " " + c.base + " → " + c.tip);
+    const UrdfRobot r = load_urdf(c.file, options(c.base, c.tip, false));
+    const urdf::ModelInterfaceSharedPtr m = urdf::parseURDFFile(c.file);
+    ASSERT_TRUE(m);
+    const KDL::Chain kc = kdl_chain(*m, r.base, c.tip);
+    ASSERT_EQ(static_cast<int>(kc.getNrOfSegments()), r.chain.num_links - 1);
+    ASSERT_EQ(kc.getNrOfJoints(), r.joints.size());
+    KDL::ChainFkSolverPos_recursive fk(kc);
+    double worst = 0;
+    for (int trial = 0; trial < 100; ++trial) {
+      const std::vector<double> q = random_q(r, rng);
+      KDL::JntArray kq(static_cast<unsigned>(q.size()));
+      for (std::size_t i = 0; i < q.size(); ++i) kq(static_cast<unsigned>(i)) = q[i];
+      const std::vector<Motord> f = r.frames(q);
+      for (int i = 1; i < r.chain.num_links; ++i) {
+        KDL::Frame kf;
+        ASSERT_GE(fk.JntToCart(kq, kf, i), 0);
+        const Motord& g = f[static_cast<std::size_t>(i)];
+        const V p = g.translation;
+        worst = std::max({worst, std::abs(p.x - kf.p.x()), std::abs(p.y - kf.p.y()), std::abs(p.z - kf.p.z())});
+        double mg[16];
+        g.to_matrix(mg);
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) ASSERT_NEAR(mg[4 * a + b], kf.M(a, b), 1e-12) << r.links[static_cast<std::size_t>(i)];
+      }
+    }
+    EXPECT_LE(worst, 1e-9);
+  }
+}
+
+template <class T>
+void jacobian_against_differences(const UrdfRobot& r, T h, T tol) {
+  const Chain<T> c = r.chain.cast<T>();
+  std::mt19937 rng(13);
+  for (int trial = 0; trial < 10; ++trial) {
+    const std::vector<double> qd = random_q(r, rng);
+    std::vector<T> q(qd.begin(), qd.end());
+    Motor<T> f[kMaxChainLinks];
+    link_frames(c, q.data(), f);
+    for (const UrdfSphere& s : r.spheres) {
+      const Vec3<T> local(T(s.centre.x), T(s.centre.y), T(s.centre.z));
+      const ChainJacobian<T> jac = point_jacobian(c, f, s.link, f[s.link].act(local));
+      for (int j = 0; j < c.num_joints; ++j) {
+        std::vector<T> qp = q, qm = q;
+        qp[static_cast<std::size_t>(j)] += h;
+        qm[static_cast<std::size_t>(j)] -= h;
+        Motor<T> fp[kMaxChainLinks], fm[kMaxChainLinks];
+        link_frames(c, qp.data(), fp);
+        link_frames(c, qm.data(), fm);
+        const Vec3<T> v = (fp[s.link].act(local) - fm[s.link].act(local)) * (T(1) / (T(2) * h));
+        const Vec3<T> w = (fp[s.link].rotor * fm[s.link].rotor.reverse()).to_rotation_vector() * (T(1) / (T(2) * h));
+        const T num[6] = {w.x, w.y, w.z, v.x, v.y, v.z};
+        for (int row = 0; row < 6; ++row) ASSERT_NEAR(jac(row, j), num[row], tol) << "link " << s.link << " joint " << j;
+      }
+    }
+  }
+}
+
+TEST(Urdf, JacobiansOfEverySphereMatchFiniteDifferences) {
+  REQUIRE_ROBOTS();
+  for (const ChainCase& c :
+       {ChainCase{panda_collision(), "panda_link0", "panda_hand_tcp"}, ChainCase{ur5(), "base_link", "tool0"}}) {
+    SCOPED_TRACE(c.file);
+    UrdfOptions o = options(c.base, c.tip);
+    o.max_bulge = 0.04;  // fewer spheres: the points, not the cover, are under test here
+    const UrdfRobot r = load_urdf(c.file, o);
+    ASSERT_FALSE(r.spheres.empty());
+    jacobian_against_differences<double>(r, 1e-6, 1e-8);
+    jacobian_against_differences<float>(r, 1e-2f, 3e-3f);
+  }
+}
+
+// --- spheres ---------------------------------------------------------------------------------------
+
+bool inside_any(const UrdfRobot& r, int link, const V& p) {
+  for (const UrdfSphere& s : r.spheres)
+    if (s.link == link && norm(p - s.centre) <= s.radius * (1 + 1e-12) + 1e-12) return true;
+  return false;
+}
+
+Motord to_motor(const urdf::Pose& p) {
+  return Motord(Rotor<double>(p.rotation.w, p.rotation.x, p.rotation.y, p.rotation.z).normalized(),
+                V(p.position.x, p.position.y, p.position.z));
+}
+
+// Points of a shape in its own frame: the ball, a grid through the box, the cylinder's discs.
+std::vector<V> shape_points(const urdf::Geometry& g) {
+  std::vector<V> pts;
+  const int n = 16;
+  if (g.type == urdf::Geometry::BOX) {
+    const auto& d = static_cast<const urdf::Box&>(g).dim;
+    for (int i = 0; i <= n; ++i)
+      for (int j = 0; j <= n; ++j)
+        for (int k = 0; k <= n; ++k)
+          pts.emplace_back(d.x * (i / double(n) - 0.5), d.y * (j / double(n) - 0.5), d.z * (k / double(n) - 0.5));
+  } else if (g.type == urdf::Geometry::CYLINDER || g.type == urdf::Geometry::SPHERE) {
+    const bool cyl = g.type == urdf::Geometry::CYLINDER;
+    const double r = cyl ? static_cast<const urdf::Cylinder&>(g).radius : static_cast<const urdf::Sphere&>(g).radius;
+    const double l = cyl ? static_cast<const urdf::Cylinder&>(g).length : 2 * r;
+    for (int i = 0; i <= n; ++i)
+      for (int k = 0; k <= n; ++k)
+        for (int a = 0; a < 48; ++a) {
+          const double z = -l / 2 + l * i / n;
+          const double rr = (cyl ? r : std::sqrt(std::max(r * r - z * z, 0.0))) * k / n, ang = 2 * kPi * a / 48;
+          pts.emplace_back(rr * std::cos(ang), rr * std::sin(ang), z);
+        }
+  }
+  return pts;
+}
+
+TEST(Urdf, PandaSpheresCoverEveryPrimitive) {
+  REQUIRE_ROBOTS();
+  UrdfOptions o = options("panda_link0", "panda_hand_tcp");
+  o.max_bulge = 0.01;
+  const UrdfRobot r = load_urdf(panda_collision(), o);
+  EXPECT_EQ(r.sphere_source, SphereSource::primitives);
+  EXPECT_GT(r.cover_bulge, 0);
+  EXPECT_LE(r.cover_bulge, 0.01);
+  const urdf::ModelInterfaceSharedPtr m = urdf::parseURDFFile(panda_collision());
+  int shapes = 0;
+  for (std::size_t i = 0; i < r.links.size(); ++i) {
+    for (const auto& c : m->getLink(r.links[i])->collision_array) {
+      const Motord pose = to_motor(c->origin);
+      for (const V& p : shape_points(*c->geometry))
+        ASSERT_TRUE(inside_any(r, static_cast<int>(i), pose.act(p))) << r.links[i] << " shape " << c->geometry->type;
+      ++shapes;
+    }
+  }
+  EXPECT_GE(shapes, 24);
+  std::cout << "[ numbers  ] panda_collision.urdf, max_bulge 0.01: " << r.spheres.size() << " spheres, bulge bound "
+            << r.cover_bulge << " m\n";
+  // The fingers hang from the hand by prismatic joints: off the chain, said so.
+  bool finger_note = false, mimic_note = false;
+  for (const std::string& n : r.notes) {
+    finger_note |= n.find("panda_finger_joint1") != std::string::npos;
+    mimic_note |= n.find("panda_finger_joint2") != std::string::npos && n.find("mimics") != std::string::npos;
+  }
+  EXPECT_TRUE(finger_note);
+  EXPECT_TRUE(mimic_note);
+}
+
+// Binary STL, read here without assimp: the vertices the library's cover must hold.
+std::vector<V> stl_vertices(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  char header[80];
+  f.read(header, 80);
+  std::uint32_t n = 0;
+  f.read(reinterpret_cast<char*>(&n), 4);
+  std::vector<V> v;
+  for (std::uint32_t t = 0; t < n && f; ++t) {
+    float d[12];
+    std::uint16_t attr;
+    f.read(reinterpret_cast<char*>(d), 48);
+    f.read(reinterpret_cast<char*>(&attr), 2);
+    for (int k = 1; k <= 3; ++k) v.emplace_back(d[3 * k], d[3 * k + 1], d[3 * k + 2]);
+  }
+  return v;
+}
+
+TEST(Urdf, Ur5MeshCoversHoldEveryVertex) {
+  REQUIRE_ROBOTS();
+  UrdfOptions o = options("base_link", "tool0");
+  const UrdfRobot r = load_urdf(ur5(), o);
+  EXPECT_EQ(r.sphere_source, SphereSource::mixed);  // the meshes and ee_link's box
+  EXPECT_LE(r.cover_bulge, o.max_bulge);
+  const urdf::ModelInterfaceSharedPtr m = urdf::parseURDFFile(ur5());
+  int meshes = 0;
+  std::size_t vertices = 0;
+  for (std::size_t i = 0; i < r.links.size(); ++i)
+    for (const auto& c : m->getLink(r.links[i])->collision_array) {
+      if (c->geometry->type != urdf::Geometry::MESH) continue;
+      const std::string uri = static_cast<const urdf::Mesh&>(*c->geometry).filename;
+      const fs::path file = robots_dir() / uri.substr(std::string("package://").size());
+      const std::vector<V> v = stl_vertices(file);
+      ASSERT_GT(v.size(), 100u) << file;
+      const Motord pose = to_motor(c->origin);
+      for (const V& p : v)
+        ASSERT_TRUE(inside_any(r, static_cast<int>(i), pose.act(p))) << file << " " << p.x << " " << p.y << " " << p.z;
+      ++meshes;
+      vertices += v.size();
+    }
+  EXPECT_EQ(meshes, 7);
+  std::cout << "[ numbers  ] ur5_robot.urdf, max_bulge " << o.max_bulge << ": " << r.spheres.size() << " spheres, bulge bound "
+            << r.cover_bulge << " m, " << vertices << " vertices inside\n";
+}
+
+TEST(Urdf, PosedSpheresMoveWithTheirLinks) {
+  REQUIRE_ROBOTS();
+  const UrdfRobot r = load_urdf(ur5(), options("base_link", "tool0"));
+  const std::vector<double> q = {0.3, -1.0, 1.2, -0.4, 0.8, 2.0};
+  const std::vector<Motord> f = r.frames(q);
+  const std::vector<UrdfSphere> posed = r.posed_spheres(q);
+  ASSERT_EQ(posed.size(), r.spheres.size());
+  for (std::size_t i = 0; i < posed.size(); ++i) {
+    const V want = f[static_cast<std::size_t>(r.spheres[i].link)].act(r.spheres[i].centre);
+    EXPECT_NEAR(norm(posed[i].centre - want), 0, 1e-15);
+    EXPECT_EQ(posed[i].radius, r.spheres[i].radius);
+  }
+  EXPECT_THROW(r.frames({0, 0}), Error);
+  EXPECT_THROW(r.frames({0, 0, 0, 0, 0, NAN}), Error);
+}
+
+TEST(Urdf, SphereFileInCuroboLayout) {
+  REQUIRE_ROBOTS();
+  TempDir tmp;
+  const std::string yml = tmp.write("spheres.yml",
+                                    "collision_spheres:\n"
+                                    "  panda_link1:\n"
+                                    "    - center: [0.0, -0.08, 0.0]\n"
+                                    "      radius: 0.06\n"
+                                    "    - {center: [0.0, -0.03, 0.0], radius: 0.06}\n"
+                                    "  panda_hand:\n"
+                                    "    - center: [0.0, 0.0, 0.02]\n"
+                                    "      radius: 0.05\n"
+                                    "  panda_leftfinger:\n"
+                                    "    - center: [0.0, 0.01, 0.043]\n"
+                                    "      radius: 0.011\n"
+                                    "  panda_link8: []\n");
+  UrdfOptions o = options("panda_link0", "panda_hand_tcp");
+  o.sphere_file = yml;
+  const UrdfRobot r = load_urdf(panda_collision(), o);
+  EXPECT_EQ(r.sphere_source, SphereSource::sphere_file);
+  EXPECT_EQ(r.cover_bulge, 0);
+  ASSERT_EQ(r.spheres.size(), 3u);
+  EXPECT_EQ(r.spheres[0].link, 1);
+  EXPECT_EQ(r.spheres[0].centre.y, -0.08);
+  EXPECT_EQ(r.spheres[1].radius, 0.06);
+  EXPECT_EQ(r.spheres[2].link, r.link_index("panda_hand"));
+  bool noted = false;
+  for (const std::string& n : r.notes)
+    noted |= n.find("panda_leftfinger") != std::string::npos && n.find(yml) != std::string::npos;
+  EXPECT_TRUE(noted);
+
+  const auto fails = [&](const std::string& text, const std::string& expect) {
+    UrdfOptions bad = o;
+    bad.sphere_file = tmp.write("bad.yml", text);
+    try {
+      load_urdf(panda_collision(), bad);
+      ADD_FAILURE() << "no error for: " << text;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(expect), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(bad.sphere_file), std::string::npos) << e.what();
+    }
+  };
+  fails("collision_spheres:\n  no_such_link:\n    - {center: [0, 0, 0], radius: 0.1}\n", "link 'no_such_link' is not in");
+  fails("collision_spheres:\n  panda_link1:\n    - {center: [0, 0], radius: 0.1}\n",
+        "collision_spheres.panda_link1[0].center is not [x, y, z]");
+  fails("collision_spheres:\n  panda_link1:\n    - {center: [0, 0, 0], radius: big}\n", "'big' is not a number");
+  fails("collision_spheres:\n  panda_link1:\n    - {center: [0, 0, 0], radius: -0.1}\n", "radius must be > 0");
+  fails("spheres: {}\n", "no map 'collision_spheres");
+  fails("collision_spheres: [unclosed\n", "is not YAML");
+  o.sphere_file = (tmp.path() / "missing.yml").string();
+  EXPECT_THROW(load_urdf(panda_collision(), o), Error);
+}
+
+// --- errors ----------------------------------------------------------------------------------------
+
+std::string two_links(const std::string& joint) {
+  return "<robot name='r'><link name='a'/><link name='b'/>" + joint + "</robot>";
+}
+
+void expect_error(const std::string& file, const UrdfOptions& o, const std::vector<std::string>& parts) {
+  try {
+    load_urdf(file, o);
+    ADD_FAILURE() << "no error for " << file;
+  } catch (const Error& e) {
+    for (const std::string& p : parts)
+      EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << "'" << p << "' not in: " << e.what();
+  }
+}
+
+TEST(Urdf, ErrorsNameTheFileAndTheElement) {
+  TempDir tmp;
+  const UrdfOptions ab = [] {
+    UrdfOptions o;
+    o.tip = "b";
+    return o;
+  }();
+  const std::string missing = (tmp.path() / "none.urdf").string();
+  expect_error(missing, ab, {"cannot open the URDF file", missing});
+  const std::string garbage = tmp.write("garbage.urdf", "this is <not xml");
+  expect_error(garbage, ab, {"is not a valid URDF", garbage});
+  const std::string rev = "<joint name='j' type='revolute'><parent link='a'/><child link='b'/><axis xyz='0 0 1'/>";
+  const std::string ok = tmp.write("ok.urdf", two_links(rev + "<limit lower='-1' upper='1' velocity='2' effort='1'/></joint>"));
+  EXPECT_EQ(load_urdf(ok, ab).joints.size(), 1u);
+  UrdfOptions o = ab;
+  o.tip = "c";
+  expect_error(ok, o, {ok, "no link 'c' (the tip)"});
+  o = ab;
+  o.base = "x";
+  expect_error(ok, o, {ok, "no link 'x' (the base)"});
+  o.base = "b";
+  o.tip = "a";
+  expect_error(ok, o, {ok, "the tip link 'a' is not below the base link 'b'"});
+  o = ab;
+  o.tip = "";
+  expect_error(ok, o, {ok, "no tip link"});
+
+  const std::string no_limit = tmp.write("no_limit.urdf", two_links(rev + "</joint>"));
+  expect_error(no_limit, ab, {no_limit, "j"});  // urdfdom's own message names the joint
+  const std::string cont =
+      tmp.write("cont.urdf", two_links("<joint name='c1' type='continuous'><parent link='a'/><child link='b'/></joint>"));
+  expect_error(cont, ab, {cont, "joint 'c1'", "continuous joint needs <limit velocity"});
+  const std::string cont_ok = tmp.write(
+      "cont_ok.urdf",
+      two_links(
+          "<joint name='c1' type='continuous'><parent link='a'/><child link='b'/><limit velocity='3' effort='1'/></joint>"));
+  const UrdfRobot rc = load_urdf(cont_ok, ab);
+  EXPECT_EQ(rc.joints[0].type, JointType::continuous);
+  EXPECT_TRUE(std::isinf(rc.joints[0].upper));
+  const std::string empty_range = tmp.write("range.urdf", two_links(rev + "<limit velocity='2' effort='1'/></joint>"));
+  expect_error(empty_range, ab, {empty_range, "joint 'j'", "lower < upper"});
+  const std::string floating =
+      tmp.write("floating.urdf", two_links("<joint name='f' type='floating'><parent link='a'/><child link='b'/></joint>"));
+  expect_error(floating, ab, {floating, "joint 'f'", "floating or planar"});
+  const std::string mimic =
+      tmp.write("mimic.urdf", "<robot name='r'><link name='a'/><link name='b'/><link name='c'/>" + rev +
+                                  "<limit lower='-1' upper='1' velocity='2' effort='1'/></joint>"
+                                  "<joint name='m' type='revolute'><parent link='b'/><child link='c'/><mimic joint='j'/>"
+                                  "<limit lower='-1' upper='1' velocity='2' effort='1'/></joint></robot>");
+  o = ab;
+  o.tip = "c";
+  expect_error(mimic, o, {mimic, "joint 'm'", "mimic joint on the chain"});
+  const std::string loop =
+      tmp.write("loop.urdf", "<robot name='r'><link name='a'/><link name='b'/>" + rev +
+                                 "<limit lower='-1' upper='1' velocity='2' effort='1'/></joint>"
+                                 "<joint name='back' type='fixed'><parent link='b'/><child link='a'/></joint></robot>");
+  expect_error(loop, ab, {loop, "is not a valid URDF"});
+
+  // Meshes: a missing file, a package nobody provides, a relative path resolved beside the URDF.
+  const std::string mesh_link = "<link name='b'><collision><geometry><mesh filename='%'/></geometry></collision></link>";
+  const auto with_mesh = [&](const std::string& name, const std::string& uri) {
+    std::string l = mesh_link;
+    l.replace(l.find('%'), 1, uri);
+    return tmp.write(name, "<robot name='r'><link name='a'/>" + l + rev +
+                               "<limit lower='-1' upper='1' velocity='2' effort='1'/></joint></robot>");
+  };
+  const std::string gone = with_mesh("gone.urdf", "meshes/gone.stl");
+  expect_error(gone, ab, {gone, "link 'b'", "meshes/gone.stl", "does not exist"});
+  const std::string pkg = with_mesh("pkg.urdf", "package://nopkg/m.stl");
+  expect_error(pkg, ab, {pkg, "link 'b'", "package://nopkg/m.stl", "no package path"});
+  o = ab;
+  o.package_paths = {tmp.path().string()};
+  expect_error(pkg, o, {pkg, "not found in the package paths", (tmp.path() / "nopkg/m.stl").string()});
+  const std::string bad_mesh = with_mesh("badmesh.urdf", "bad.stl");
+  tmp.write("bad.stl", "solid nothing\nendsolid\n");
+  expect_error(bad_mesh, ab, {bad_mesh, "link 'b'", "bad.stl"});
+  o = ab;
+  o.spheres = false;  // the kinematics alone never read the meshes
+  EXPECT_EQ(load_urdf(gone, o).joints.size(), 1u);
+}
+
+TEST(Urdf, PandaMeshUrdfWithoutItsMeshes) {
+  REQUIRE_ROBOTS();
+  // panda.urdf's collision meshes are not in the data set: a clear error with the spheres, the
+  // kinematics without them.
+  expect_error(
+      panda_meshes(), options("panda_link0", "panda_hand_tcp"),
+      {panda_meshes(), "link 'panda_link0'", "package://example-robot-data/robots/panda_description/meshes/collision/link0.stl"});
+  EXPECT_EQ(load_urdf(panda_meshes(), options("panda_link0", "panda_hand_tcp", false)).joints.size(), 7u);
+}
+
+TEST(Urdf, Ur5NotesAndPackagePaths) {
+  REQUIRE_ROBOTS();
+  const UrdfRobot r = load_urdf(ur5(), options("base_link", "tool0"));
+  EXPECT_EQ(r.name, "ur5");
+  EXPECT_EQ(r.joints.size(), 6u);
+  std::string all;
+  for (const std::string& n : r.notes) all += n + "\n";
+  EXPECT_NE(all.find("link 'ee_link' is fixed to chain link 'wrist_3_link'"), std::string::npos) << all;
+  EXPECT_NE(all.find("link(s) 'world': above the base or on another branch"), std::string::npos) << all;
+  // A package path that names the package folder itself resolves too.
+  UrdfOptions o = options("base_link", "tool0");
+  o.package_paths = {(robots_dir() / "example-robot-data").string()};
+  EXPECT_EQ(load_urdf(ur5(), o).spheres.size(), r.spheres.size());
+}
+
+}  // namespace
+}  // namespace gmapp::robot
