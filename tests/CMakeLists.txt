@@ -46,10 +46,14 @@ if(GMAPP_WITH_URDF)
     message(FATAL_ERROR "gmapp: the URDF tests need KDL (liborocos-kdl-dev, scripts/deps), or configure with -DGMAPP_WITH_URDF=OFF")
   endif()
   target_sources(gmapp_tests PRIVATE robot/test_urdf.cpp)
-  target_include_directories(gmapp_tests PRIVATE ${GMAPP_KDL_INCLUDE_DIR})
   target_link_libraries(gmapp_tests PRIVATE ${GMAPP_KDL} urdfdom::urdfdom_model)
-  target_compile_definitions(gmapp_tests PRIVATE GMAPP_HAVE_URDF=1
-                             GMAPP_TEST_ROBOTS_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real/robots")
+  # On these two files only, so that the other tests compile alike with and without URDF (ccache).
+  set_source_files_properties(robot/test_urdf.cpp PROPERTIES COMPILE_DEFINITIONS
+                              "GMAPP_TEST_ROBOTS_DIR=\"${PROJECT_SOURCE_DIR}/../shared/data/real/robots\"")
+  if(NOT GMAPP_KDL_INCLUDE_DIR IN_LIST CMAKE_CXX_IMPLICIT_INCLUDE_DIRECTORIES)  # -I/usr/include breaks <cstdlib>
+    set_property(SOURCE robot/test_urdf.cpp APPEND PROPERTY INCLUDE_DIRECTORIES ${GMAPP_KDL_INCLUDE_DIR})
+  endif()
+  set_source_files_properties(robot/test_chain.cpp PROPERTIES COMPILE_DEFINITIONS GMAPP_HAVE_URDF=1)
 endif()
 include(GoogleTest)
 gtest_discover_tests(gmapp_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cpu)

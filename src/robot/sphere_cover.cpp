@@ -1,14 +1,21 @@
-// Sphere covers of solids (urdf.hpp): boxes, cylinders and closed meshes by an adaptive k-d
-// subdivision on their signed distance; capsules by spheres along the axis.
+// Sphere covers of solids (urdf.hpp): boxes, cylinders and closed meshes from an adaptive k-d
+// subdivision on their signed distance, thinned by a greedy set cover; capsules by spheres along
+// the axis.
 //
-// The k-d cover: a cell with centre m and half-diagonal ρ whose solid points are all within ρ of m
-// gets the sphere (m, ρ), which therefore holds every point of the solid in the cell. Every point x
-// of that sphere lies within ρ + sd(m) of the solid (sd: signed distance, negative inside): inside,
-// the ball of radius −sd(m) about m lies in the solid, so x is at most |x − m| + sd(m) from it;
-// outside, x is at most |x − m| + sd(m) from the solid's nearest point to m. A cell is kept when
-// ρ + sd(m) <= max_bulge, dropped when sd(m) > ρ (no solid point in it), and otherwise split in two
-// across its longest edge; the cells partition the solid's bounding box, so the kept spheres cover
-// the solid, and the bound is the largest ρ + sd(m) kept.
+// The bound: a sphere (c, r) reaches at most r + sd(c) beyond the solid (sd: signed distance,
+// negative inside). Inside, the ball of radius −sd(c) about c lies in the solid, so a point x of
+// the sphere is at most |x − c| + sd(c) from it; outside, x is at most |x − c| + sd(c) from the
+// solid's nearest point to c.
+//
+// 1. Cells: the solid's bounding box is split in two across the longest edge until each cell with
+//    centre m and half-diagonal ρ either holds no solid point (sd(m) > ρ: dropped) or has
+//    ρ + sd(m) <= max_bulge / 2 (kept). The kept cells hold every point of the solid.
+// 2. Spheres: each kept cell's centre m is a candidate sphere of radius max_bulge − sd(m), which
+//    holds the cell itself (the radius exceeds ρ). A cell counts as covered by a candidate that
+//    holds its 8 corners, hence all of it (a ball is convex). Greedily, the candidate covering the
+//    most cells not yet covered is taken, its radius cut to the farthest corner of the cells it
+//    takes, until every cell is covered. Each sphere's r + sd(c) is at most max_bulge; the cover's
+//    bound is the largest one taken.
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -36,35 +43,29 @@ void check_cover_args(double max_bulge, int max_spheres) {
   if (max_spheres < 1) throw Error("the cover's max_spheres must be >= 1, got " + std::to_string(max_spheres));
 }
 
-/// Drops every sphere that lies inside another one (the rest still cover what they covered).
-std::vector<CoverSphere> drop_contained(std::vector<CoverSphere> s) {
-  std::sort(s.begin(), s.end(), [](const CoverSphere& a, const CoverSphere& b) { return a.radius > b.radius; });
-  std::vector<CoverSphere> kept;
-  for (const CoverSphere& c : s) {
-    bool inside = false;
-    for (const CoverSphere& k : kept)
-      if (norm(c.centre - k.centre) + c.radius <= k.radius) {
-        inside = true;
-        break;
-      }
-    if (!inside) kept.push_back(c);
-  }
-  return kept;
+/// The farthest point of cell c from p.
+double farthest(const Cell& c, const V& p) {
+  const double x = std::max(std::abs(p.x - c.lo.x), std::abs(p.x - c.hi.x));
+  const double y = std::max(std::abs(p.y - c.lo.y), std::abs(p.y - c.hi.y));
+  const double z = std::max(std::abs(p.z - c.lo.z), std::abs(p.z - c.hi.z));
+  return std::sqrt(x * x + y * y + z * z);
 }
 
+constexpr long kMaxCells = 1L << 18;
+
+[[noreturn]] void too_many(const char* what, double max_bulge, const std::string& count) {
+  throw Error(std::string("covering the ") + what + " within " + std::to_string(max_bulge) + " m needs more than " + count +
+              ": give a larger max_bulge");
+}
+
+/// Step 1: the cells, with their centres' signed distances.
 template <class SignedDistance>
-std::vector<CoverSphere> cover_solid(const SignedDistance& sd, const Cell& box, double max_bulge, int max_spheres, double& bulge,
-                                     const char* what) {
-  std::vector<CoverSphere> out;
+void split_cells(const SignedDistance& sd, const Cell& box, double accept, double max_bulge, const char* what,
+                 std::vector<Cell>& cells, std::vector<double>& dist) {
   std::vector<Cell> stack = {box};
-  bulge = 0;
-  // Splitting a cell never makes its sphere larger, so the work is bounded; the budget only
-  // guards against max_bulge tiny beside the shape.
-  long budget = 64L * max_spheres + 1024;
+  long visited = 0;
   while (!stack.empty()) {
-    if (--budget < 0 || static_cast<int>(out.size()) > max_spheres)
-      throw Error(std::string("covering the ") + what + " within " + std::to_string(max_bulge) + " m needs more than " +
-                  std::to_string(max_spheres) + " spheres: give a larger max_bulge");
+    if (++visited > 4 * kMaxCells) too_many(what, max_bulge, std::to_string(kMaxCells) + " cells");
     const Cell c = stack.back();
     stack.pop_back();
     const V half = (c.hi - c.lo) * 0.5;
@@ -72,9 +73,10 @@ std::vector<CoverSphere> cover_solid(const SignedDistance& sd, const Cell& box, 
     const double rho = norm(half);
     const double d = sd(m);
     if (d > rho * (1 + 1e-12)) continue;  // no point of the solid in the cell
-    if (rho + d <= max_bulge) {
-      out.push_back({m, rho});
-      bulge = std::max(bulge, rho + d);
+    if (rho + d <= accept) {
+      cells.push_back(c);
+      dist.push_back(d);
+      if (static_cast<long>(cells.size()) > kMaxCells) too_many(what, max_bulge, std::to_string(kMaxCells) + " cells");
       continue;
     }
     Cell a = c, b = c;
@@ -88,7 +90,63 @@ std::vector<CoverSphere> cover_solid(const SignedDistance& sd, const Cell& box, 
     stack.push_back(a);
     stack.push_back(b);
   }
-  return drop_contained(std::move(out));
+}
+
+template <class SignedDistance>
+std::vector<CoverSphere> cover_solid(const SignedDistance& sd, const Cell& box, double max_bulge, int max_spheres, double& bulge,
+                                     const char* what) {
+  std::vector<Cell> cells;
+  std::vector<double> dist;
+  split_cells(sd, box, max_bulge / 2, max_bulge, what, cells, dist);
+  const std::size_t n = cells.size();
+  // Step 2. Cells sorted by centre x, so that a candidate looks only at those within its radius.
+  std::vector<std::size_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = i;
+  const auto cx = [&](std::size_t i) { return 0.5 * (cells[i].lo.x + cells[i].hi.x); };
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return cx(a) < cx(b); });
+  std::vector<double> xs(n);
+  for (std::size_t k = 0; k < n; ++k) xs[k] = cx(order[k]);
+  std::vector<std::vector<std::size_t>> covers(n);  // candidate i → the cells it holds whole
+  for (std::size_t i = 0; i < n; ++i) {
+    const V c = (cells[i].lo + cells[i].hi) * 0.5;
+    const double r = max_bulge - dist[i];
+    const std::size_t first = static_cast<std::size_t>(std::lower_bound(xs.begin(), xs.end(), c.x - r) - xs.begin());
+    for (std::size_t k = first; k < n && xs[k] <= c.x + r; ++k)
+      if (farthest(cells[order[k]], c) <= r) covers[i].push_back(order[k]);
+  }
+  // Lazy greedy: a candidate's gain only falls as cells get covered.
+  std::vector<bool> covered(n, false);
+  std::vector<std::pair<std::size_t, std::size_t>> heap;  // (gain, candidate)
+  for (std::size_t i = 0; i < n; ++i) heap.push_back({covers[i].size(), i});
+  std::make_heap(heap.begin(), heap.end());
+  std::vector<CoverSphere> out;
+  bulge = 0;
+  std::size_t left = n;
+  while (left > 0) {
+    std::pop_heap(heap.begin(), heap.end());
+    const std::size_t i = heap.back().second;
+    heap.pop_back();
+    std::size_t gain = 0;
+    for (std::size_t j : covers[i]) gain += covered[j] ? 0 : 1;
+    if (gain == 0) continue;
+    if (!heap.empty() && gain < heap.front().first) {
+      heap.push_back({gain, i});
+      std::push_heap(heap.begin(), heap.end());
+      continue;
+    }
+    const V c = (cells[i].lo + cells[i].hi) * 0.5;
+    double r = 0;
+    for (std::size_t j : covers[i])
+      if (!covered[j]) {
+        covered[j] = true;
+        --left;
+        r = std::max(r, farthest(cells[j], c));
+      }
+    out.push_back({c, r});
+    bulge = std::max(bulge, r + dist[i]);
+    if (static_cast<int>(out.size()) > max_spheres) too_many(what, max_bulge, std::to_string(max_spheres) + " spheres");
+  }
+  return out;
 }
 
 double length_of_positive(double x, double y, double z) {

@@ -303,9 +303,9 @@ TEST(SphereCover, BadArgumentsAreErrors) {
   EXPECT_THROW(cover_capsule(0.1, 1, 0, 100, b), Error);
   try {
     cover_box(V(1, 1, 1), 1e-4, 50, b);
-    FAIL() << "a cover over max_spheres";
+    FAIL() << "a cover over its limits";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("more than 50 spheres"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("give a larger max_bulge"), std::string::npos) << e.what();
   }
 }
 

@@ -335,12 +335,19 @@ TEST(Urdf, Ur5MeshCoversHoldEveryVertex) {
       const Motord pose = to_motor(c->origin);
       for (const V& p : v)
         ASSERT_TRUE(inside_any(r, static_cast<int>(i), pose.act(p))) << file << " " << p.x << " " << p.y << " " << p.z;
+      // Points across every triangle's surface, not only its corners.
+      const std::vector<std::pair<double, double>> bary = {{1 / 3., 1 / 3.}, {0.5, 0.5}, {0.5, 0}, {0, 0.5}, {0.2, 0.7}};
+      for (std::size_t t = 0; t + 2 < v.size(); t += 3)
+        for (const auto& [a, b] : bary) {
+          const V p = v[t] + (v[t + 1] - v[t]) * a + (v[t + 2] - v[t]) * b;
+          ASSERT_TRUE(inside_any(r, static_cast<int>(i), pose.act(p))) << file << " triangle " << t / 3;
+        }
       ++meshes;
       vertices += v.size();
     }
   EXPECT_EQ(meshes, 7);
   std::cout << "[ numbers  ] ur5_robot.urdf, max_bulge " << o.max_bulge << ": " << r.spheres.size() << " spheres, bulge bound "
-            << r.cover_bulge << " m, " << vertices << " vertices inside\n";
+            << r.cover_bulge << " m, " << vertices << " vertices and 5 points a triangle inside\n";
 }
 
 TEST(Urdf, PosedSpheresMoveWithTheirLinks) {
