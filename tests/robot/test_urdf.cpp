@@ -6,11 +6,13 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <random>
 #include <string>
 #include <vector>
@@ -104,6 +106,7 @@ TEST(Urdf, PandaEqualsTheBuiltInDhModel) {
     EXPECT_EQ(r.joints[i].velocity, PandaModel::dq_max[i]);
   }
   std::mt19937 rng(11);
+  double worst = 0;
   for (int trial = 0; trial < 200; ++trial) {
     const std::vector<double> q = random_q(r, rng);
     JointVector qp;
@@ -112,7 +115,9 @@ TEST(Urdf, PandaEqualsTheBuiltInDhModel) {
     const auto dh = panda_link_frames(qp);
     for (int i = 0; i <= 8; ++i) expect_same_pose(f[static_cast<std::size_t>(i)], dh[i], 1e-12, links[i]);
     expect_same_pose(f[10], panda_tcp(qp), 1e-12, "panda_hand_tcp");
+    worst = std::max(worst, norm(f[10].translation - panda_tcp(qp).translation));
   }
+  std::cout << "[ numbers  ] panda_hand_tcp against panda_tcp: largest |p - p_DH| " << worst << " m over 200 configurations\n";
 }
 
 KDL::Frame kdl_frame(const urdf::Pose& p) {
@@ -184,6 +189,8 @@ TEST(Urdf, FramesEqualKdlOnEveryRobot) {
       }
     }
     EXPECT_LE(worst, 1e-9);
+    std::cout << "[ numbers  ] " << fs::path(c.file).filename().string() << " " << r.base << " -> " << c.tip
+              << ": largest |p - p_KDL| " << worst << " m over 100 configurations\n";
   }
 }
 
