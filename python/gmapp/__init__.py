@@ -39,6 +39,7 @@ __all__ = [
     "plan",
     "read_cloud",
     "read_depth",
+    "robot",
     "scene",
     "scenes",
     "simulate",
@@ -201,6 +202,20 @@ def scene(action, name, out=None):
         with open(out, "w") as f:
             f.write(text)
     return _json.loads(text)
+
+
+def robot(urdf, tip, package_path=(), **options):
+    """``gmapp robot --json``: a robot from its URDF as gmapp sees it (docs/robot.md): its joints,
+    every chain link's frame and the collision spheres at ``joints``.
+
+    urdf: the URDF file; tip: the chain's last link; package_path: a folder or a list of folders
+    that ``package://NAME/...`` resolves in (ROS_PACKAGE_PATH is not read here; pass it); options:
+    base, spheres (a cuRobo sphere file), joints (a sequence), max_bulge.
+    """
+    args = ["--urdf", str(urdf), "--tip", str(tip)]
+    for d in [package_path] if isinstance(package_path, str) else package_path:
+        args += ["--package-path", str(d)]
+    return _json.loads(_gmapp._command("robot", args + _args(options)))
 
 
 def version():

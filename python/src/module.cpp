@@ -249,6 +249,13 @@ std::string command(const std::string& name, const std::vector<std::string>& arg
     cli::parse_args(app, args);
     if (w) throw Error("gmapp.control: the scene names its world (a built-in scene or a scene file)");
     j = cli::control_result(a, true);
+  } else if (name == "robot") {
+    CLI::App app("A robot from its URDF", "gmapp.robot");
+    cli::RobotArgs a;
+    cli::add_robot_options(app, a);
+    cli::parse_args(app, args);
+    if (w) throw Error("gmapp.robot: takes no world");
+    j = cli::robot_result(a);
   } else if (name == "heuristics") {
     j = cli::heuristics_result();
   } else if (name == "scenes") {

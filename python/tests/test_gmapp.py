@@ -366,3 +366,25 @@ def test_bench_is_the_clis(tmp_path):
     assert py["cases"][0]["trials"][1]["variation"] == 1
     with pytest.raises(ValueError, match="--devices: 'tpu'"):
         gmapp.bench("table1", devices="tpu")
+
+
+ROBOTS = os.path.join(DATA, "real", "robots") if DATA else os.path.normpath(
+    os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "shared", "data", "real", "robots"))
+PANDA_URDF = os.path.join(ROBOTS, "example-robot-data", "robots", "panda_description", "urdf", "panda_collision.urdf")
+
+
+@pytest.mark.skipif(not os.path.isfile(PANDA_URDF), reason="no robot descriptions in " + ROBOTS)
+def test_robot_is_the_command_line_s_json():
+    try:
+        j = gmapp.robot(PANDA_URDF, "panda_hand_tcp", joints=[0, -0.7853981633974483, 0, -2.356194490192345, 0,
+                                                              1.5707963267948966, 0.7853981633974483])
+    except ValueError as e:
+        if "without URDF support" in str(e):
+            pytest.skip("gmapp built without URDF support")
+        raise
+    assert j["frames"]["panda_hand_tcp"]["position"] == pytest.approx([0.30689, 0, 0.48688], abs=1e-5)
+    assert len(j["joints"]) == 7 and j["spheres"]
+    ur5 = os.path.join(ROBOTS, "example-robot-data", "robots", "ur_description", "urdf", "ur5_robot.urdf")
+    assert len(gmapp.robot(ur5, "tool0", base="base_link", package_path=ROBOTS, max_bulge=0.05)["joints"]) == 6
+    with pytest.raises(ValueError, match="outside its limits"):
+        gmapp.robot(PANDA_URDF, "panda_hand_tcp", joints=[0] * 7)
