@@ -1,6 +1,11 @@
 // cuRobo's collision-sphere file through yaml-cpp.
+#include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -24,13 +29,49 @@ double number(const YAML::Node& n, const std::string& where) {
   return v;
 }
 
+/// An upper bound on the nesting of flow collections ([ and {): yaml-cpp parses them recursively,
+/// so a hostile file nested thousands deep would overflow the stack. Every opening bracket counts
+/// (comments aside), a closing one only outside quotes: a misread quote can only make the bound
+/// larger, never hide a level.
+int flow_depth(const std::string& s) {
+  int depth = 0, deepest = 0;
+  char quote = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const char c = s[i];
+    if (c == '[' || c == '{') deepest = std::max(deepest, ++depth);
+    if (quote != 0) {
+      if (quote == '"' && c == '\\')
+        ++i;  // an escaped character, a quote included
+      else if (c == quote)
+        quote = 0;
+    } else if (c == '"' || c == '\'') {
+      quote = c;
+    } else if (c == '#' && (i == 0 || std::isspace(static_cast<unsigned char>(s[i - 1])))) {
+      while (i < s.size() && s[i] != '\n') ++i;
+    } else if (c == ']' || c == '}') {
+      depth = std::max(depth - 1, 0);
+    }
+  }
+  return deepest;
+}
+
+constexpr std::uintmax_t kMaxSphereFileBytes = 64u << 20;
+constexpr int kMaxFlowDepth = 64;
+
 }  // namespace
 
 std::vector<NamedSphere> read_sphere_file(const std::string& path) {
-  if (!std::filesystem::is_regular_file(path)) throw Error("cannot open the sphere file '" + path + "'");
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw Error("cannot open the sphere file '" + path + "'");
+  if (std::filesystem::file_size(path, ec) > kMaxSphereFileBytes || ec)
+    throw Error("the sphere file '" + path + "' is larger than " + std::to_string(kMaxSphereFileBytes >> 20) + " MiB");
+  std::ifstream in(path, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (flow_depth(text) > kMaxFlowDepth)
+    throw Error("the sphere file '" + path + "' nests [ ] or { } deeper than " + std::to_string(kMaxFlowDepth));
   YAML::Node root;
   try {
-    root = YAML::LoadFile(path);
+    root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw Error("the sphere file '" + path + "' is not YAML: " + e.what());
   }

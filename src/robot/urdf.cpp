@@ -2,7 +2,10 @@
 // spheres (a sphere file, or covers of the URDF's collision shapes and meshes).
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <mutex>
@@ -36,9 +39,60 @@ class Capture : public console_bridge::OutputHandler {
   }
 };
 
+/// The deepest element nesting of an XML text (comments, CDATA, declarations skipped; quotes in
+/// tags respected). urdfdom's TinyXML parses recursively: a hostile file nested thousands deep would
+/// overflow the stack, so it is refused before parsing.
+int xml_depth(const std::string& s) {
+  int depth = 0, deepest = 0;
+  const auto skip_to = [&](std::size_t& i, const char* end) {
+    i = s.find(end, i);
+    if (i != std::string::npos) i += std::char_traits<char>::length(end) - 1;
+  };
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (s[i] != '<') continue;
+    if (s.compare(i, 4, "<!--") == 0) {
+      skip_to(i, "-->");
+    } else if (s.compare(i, 9, "<![CDATA[") == 0) {
+      skip_to(i, "]]>");
+    } else if (i + 1 < s.size() && (s[i + 1] == '?' || s[i + 1] == '!')) {
+      skip_to(i, ">");
+    } else {
+      std::size_t j = i + 1;
+      for (char quote = 0; j < s.size(); ++j) {
+        if (quote != 0) {
+          if (s[j] == quote) quote = 0;
+        } else if (s[j] == '"' || s[j] == '\'') {
+          quote = s[j];
+        } else if (s[j] == '>') {
+          break;
+        }
+      }
+      if (j >= s.size()) break;
+      if (s[i + 1] == '/')
+        depth = std::max(depth - 1, 0);
+      else if (s[j - 1] != '/')
+        deepest = std::max(deepest, ++depth);
+      i = j;
+    }
+    if (i == std::string::npos) break;
+  }
+  return deepest;
+}
+
+constexpr std::uintmax_t kMaxUrdfBytes = 64u << 20;
+constexpr int kMaxUrdfDepth = 100;
+
 urdf::ModelInterfaceSharedPtr parse(const std::string& path, std::vector<std::string>& notes) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw Error("cannot open the URDF file '" + path + "'");
+  const std::uintmax_t bytes = fs::file_size(path, ec);
+  if (ec || bytes > kMaxUrdfBytes)
+    throw Error("'" + path + "' is larger than " + std::to_string(kMaxUrdfBytes >> 20) + " MiB: not a URDF");
+  std::ifstream in(path, std::ios::binary);
+  const std::string xml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (!in && !in.eof()) throw Error("cannot read the URDF file '" + path + "'");
+  if (xml_depth(xml) > kMaxUrdfDepth)
+    throw Error("'" + path + "' nests its elements deeper than " + std::to_string(kMaxUrdfDepth) + ": not a URDF");
   static std::mutex m;  // console_bridge's handler is global
   std::lock_guard<std::mutex> lock(m);
   Capture capture;
@@ -47,7 +101,7 @@ urdf::ModelInterfaceSharedPtr parse(const std::string& path, std::vector<std::st
   console_bridge::useOutputHandler(&capture);
   urdf::ModelInterfaceSharedPtr model;
   try {
-    model = urdf::parseURDFFile(path);
+    model = urdf::parseURDF(xml);
   } catch (const std::exception& e) {
     capture.errors += (capture.errors.empty() ? "" : "; ") + std::string(e.what());
   }
@@ -61,6 +115,25 @@ urdf::ModelInterfaceSharedPtr parse(const std::string& path, std::vector<std::st
 Motord to_motor(const urdf::Pose& p) {
   const Rotor<double> r = Rotor<double>(p.rotation.w, p.rotation.x, p.rotation.y, p.rotation.z).normalized();
   return Motord(r, V(p.position.x, p.position.y, p.position.z));
+}
+
+bool finite(const urdf::Pose& p) {
+  const double v[7] = {p.position.x, p.position.y, p.position.z, p.rotation.x, p.rotation.y, p.rotation.z, p.rotation.w};
+  for (double x : v)
+    if (!std::isfinite(x)) return false;
+  return true;
+}
+
+/// Every <origin> the chain or a cover may use is finite (urdfdom 3.0 refuses "nan" and "1e999" itself;
+/// this holds whatever the parser lets through).
+void check_origins(const urdf::ModelInterface& m, const std::string& path) {
+  for (const auto& kv : m.joints_)
+    if (kv.second && !finite(kv.second->parent_to_joint_origin_transform))
+      throw Error(path + ": joint '" + kv.first + "': the <origin> is not finite");
+  for (const auto& kv : m.links_)
+    for (std::size_t i = 0; kv.second && i < kv.second->collision_array.size(); ++i)
+      if (kv.second->collision_array[i] && !finite(kv.second->collision_array[i]->origin))
+        throw Error(path + ": link '" + kv.first + "', <collision> " + std::to_string(i + 1) + ": the <origin> is not finite");
 }
 
 /// The joint that moves `link`, checked and turned into chain data; `where` names file and joint.
@@ -247,6 +320,7 @@ UrdfRobot load_urdf(const std::string& path, const UrdfOptions& o) {
   if (o.tip.empty()) throw Error(path + ": no tip link given");
   const urdf::ModelInterfaceSharedPtr model = parse(path, r.notes);
   r.name = model->getName();
+  check_origins(*model, path);
   const urdf::LinkConstSharedPtr root = model->getRoot();
   r.base = o.base.empty() ? (root ? root->name : std::string()) : o.base;
   r.tip = o.tip;

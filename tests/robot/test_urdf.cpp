@@ -422,6 +422,7 @@ TEST(Urdf, SphereFileInCuroboLayout) {
   fails("collision_spheres:\n  panda_link1:\n    - {center: [0, 0, 0], radius: -0.1}\n", "radius must be > 0");
   fails("spheres: {}\n", "no map 'collision_spheres");
   fails("collision_spheres: [unclosed\n", "is not YAML");
+  fails("collision_spheres: " + std::string(10000, '[') + "\n", "nests [ ] or { } deeper than 64");
   o.sphere_file = (tmp.path() / "missing.yml").string();
   EXPECT_THROW(load_urdf(panda_collision(), o), Error);
 }
@@ -483,6 +484,13 @@ TEST(Urdf, ErrorsNameTheFileAndTheElement) {
   EXPECT_TRUE(std::isinf(rc.joints[0].upper));
   const std::string empty_range = tmp.write("range.urdf", two_links(rev + "<limit velocity='2' effort='1'/></joint>"));
   expect_error(empty_range, ab, {empty_range, "joint 'j'", "lower < upper"});
+  std::string deep = "<robot name='r'><link name='a'/><link name='b'/>";
+  for (int i = 0; i < 5000; ++i) deep += "<x>";
+  const std::string deep_file = tmp.write("deep.urdf", deep);
+  expect_error(deep_file, ab, {deep_file, "nests its elements deeper than 100"});
+  const std::string nan_origin = tmp.write(
+      "nan.urdf", two_links(rev + "<origin xyz='0 1e999 0'/><limit lower='-1' upper='1' velocity='2' effort='1'/></joint>"));
+  expect_error(nan_origin, ab, {nan_origin, "[1e999]", "joint [j]"});  // urdfdom's own refusal
   const std::string floating =
       tmp.write("floating.urdf", two_links("<joint name='f' type='floating'><parent link='a'/><child link='b'/></joint>"));
   expect_error(floating, ab, {floating, "joint 'f'", "floating or planar"});
