@@ -85,6 +85,7 @@ add_library(gmapp
   src/world/primitives.cpp
   src/world/grid_index.cpp
   src/world/snapshot.cpp
+  src/world/far_field.cpp
   src/heuristics/registry.cpp
   src/exec/policy.cpp
   src/exec/cpu_scalar.cpp

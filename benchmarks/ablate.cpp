@@ -12,11 +12,16 @@
 //   ps.FIELD=V    a PlannerSettings field: alpha, min_clearance, stall_penalty, stall_window,
 //                 stall_speed, memory_weight, memory_cell, memory_dwell, memory_decay
 //   agents=N      the ensemble multi_ensemble(N)
+//   far=THETA     the CPU's far field with opening ratio THETA (exec::Policy::far_theta); also
+//                 far_cell=M, far_exact=M, far_list=M (far_cell, far_exact, far_list_cell)
+// Each line also gives the mean over trials of each trial's median cycle wall time (T_C p50): run
+// with --jobs 1 on a quiet machine where it matters.
 //   add=H:seeds=S1,S2,...[:FIELD=V]...  one more agent per seed, a copy of the ensemble's first
 //                 agent of heuristic H with that seed and those fields
 // Plan time is fixed (a trial is reproducible): --plan-time-ms.
 // A tool for experiments, not part of the library.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -120,6 +125,8 @@ struct Variant {
   std::string name, spec;
   std::vector<planner::AgentConfig> agents;
   planner::PlannerSettings settings;
+  float far = 0.0f;  ///< exec::Policy::far_theta
+  exec::Policy far_policy = exec::Policy{}.with_far_field(0.0f);  ///< its other far-field fields
 };
 
 Variant make_variant(const std::string& arg, int steps) {
@@ -133,7 +140,15 @@ Variant make_variant(const std::string& arg, int steps) {
     const std::size_t e = tok.find('=');
     if (e == std::string::npos) throw Error("variant " + v.name + ": '" + tok + "' needs '='");
     const std::string key = tok.substr(0, e), val = tok.substr(e + 1);
-    if (key == "agents") {
+    if (key == "far") {
+      v.far = number(val, tok);
+    } else if (key == "far_cell") {
+      v.far_policy.far_cell = number(val, tok);
+    } else if (key == "far_exact") {
+      v.far_policy.far_exact = number(val, tok);
+    } else if (key == "far_list") {
+      v.far_policy.far_list_cell = number(val, tok);
+    } else if (key == "agents") {
       v.agents = planner::multi_ensemble(static_cast<int>(number(val, tok)));
     } else if (key == "add") {
       const std::vector<std::string> parts = split(val, ':');
@@ -180,6 +195,7 @@ struct Outcome {
   bool success = false, collided = false;
   float t_m = 0, l_min = 0;
   int switches = 0;
+  double t_c50 = 0;  ///< median cycle wall time, ms
 };
 
 }  // namespace
@@ -218,13 +234,19 @@ int main(int argc, char** argv) {
         const auto t0 = std::chrono::steady_clock::now();
         auto work = [&] {
           try {
-            planner::Planner pl(v.agents, v.settings, policy);
+            const exec::Policy pol = v.far > 0 ? policy.with_far_field(v.far, v.far_policy.far_cell, v.far_policy.far_exact,
+                                                                       v.far_policy.far_list_cell)
+                                               : policy;
+            planner::Planner pl(v.agents, v.settings, pol);
             eval::SimSettings ss;
             ss.fixed_plan_time = plan_ms * 1e-3f;
             for (int k; (k = next++) < trials;) {
               const eval::Scene sc = eval::varied_scene(base, static_cast<std::uint32_t>(seed + k));
               const eval::TrialResult r = eval::simulate(sc, pl, ss);
-              res[static_cast<std::size_t>(k)] = Outcome{r.success, r.collided, r.t_m, r.l_min, r.switches};
+              std::vector<double> tc = r.t_c_ms;
+              std::sort(tc.begin(), tc.end());
+              res[static_cast<std::size_t>(k)] =
+                  Outcome{r.success, r.collided, r.t_m, r.l_min, r.switches, tc.empty() ? 0.0 : tc[tc.size() / 2]};
             }
           } catch (const std::exception& e) {
             std::lock_guard<std::mutex> lock(err_mu);
@@ -236,7 +258,7 @@ int main(int argc, char** argv) {
         for (auto& t : pool) t.join();
         if (!err.empty()) throw Error(v.name + " on " + name + ": " + err);
         int ok = 0, coll = 0, sw = 0;
-        double tm = 0;
+        double tm = 0, tc = 0;
         float lmin = 1e9f;
         std::string fails;
         for (int k = 0; k < trials; ++k) {
@@ -244,6 +266,7 @@ int main(int argc, char** argv) {
           ok += o.success;
           coll += o.collided;
           sw += o.switches;
+          tc += o.t_c50;
           if (o.success) tm += o.t_m;
           lmin = std::min(lmin, o.l_min);
           if (!o.success) fails += (fails.empty() ? "" : ",") + std::to_string(seed + k) + (o.collided ? "c" : "t");
@@ -255,12 +278,14 @@ int main(int argc, char** argv) {
                          {"collided", o.collided},
                          {"t_m", o.t_m},
                          {"l_min", o.l_min},
-                         {"switches", o.switches}});
+                         {"switches", o.switches},
+                         {"t_c_p50_ms", o.t_c50}});
         }
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        std::printf("%-14s %-12s %2d/%-2d coll %d  T_M %6.2f  L_min %7.4f  N_sw %5.1f  (%zu agents, %.0f s) fails [%s]\n",
-                    v.name.c_str(), name.c_str(), ok, trials, coll, ok ? tm / ok : 0.0, lmin, static_cast<double>(sw) / trials,
-                    v.agents.size(), wall, fails.c_str());
+        std::printf(
+            "%-14s %-12s %2d/%-2d coll %d  T_M %6.2f  L_min %7.4f  N_sw %5.1f  T_C50 %6.2f ms  (%zu agents, %.0f s) fails [%s]\n",
+            v.name.c_str(), name.c_str(), ok, trials, coll, ok ? tm / ok : 0.0, lmin, static_cast<double>(sw) / trials,
+            tc / trials, v.agents.size(), wall, fails.c_str());
         std::fflush(stdout);
         if (!json_path.empty()) {
           std::ofstream f(json_path);

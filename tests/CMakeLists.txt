@@ -5,6 +5,7 @@ add_executable(gmapp_tests
   math/test_motor.cpp
   world/test_world.cpp
   world/test_world_json.cpp
+  world/test_far_field.cpp
   heuristics/test_heuristics.cpp
   exec/test_force_engine.cpp
   exec/test_worker_pool.cpp

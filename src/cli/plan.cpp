@@ -68,6 +68,9 @@ void add_plan_options(CLI::App& app, PlanArgs& a) {
   app.add_flag("--no-stall", a.no_stall, "disable the stall rule (PlannerSettings::stall_penalty = 0; docs/planner.md)");
   app.add_flag("--no-memory", a.no_memory,
                "disable the memory of visited places (PlannerSettings::memory_weight = 0; docs/planner.md)");
+  app.add_option("--far-field", a.far_field,
+                 "CPU: distant groups of spheres act through one aggregate, opening ratio THETA in (0, 1) (dense worlds; "
+                 "exec::Policy::far_theta, docs/world.md; default 0: the exact sum)");
   add_max_spheres_option(app, a.max_spheres);
 }
 
@@ -96,6 +99,12 @@ PlanSetup check_plan_args(const PlanArgs& a) {
   if (a.trace_stride < 0 || a.trace_stride > 100000) throw Error("--trace-stride must be in [1, 100000] (0 = default)");
   s.policy = planner_policy(a.device, a.fast_math, a.tune, a.json, exec::cpu_grid);
   if (s.policy.backend == exec::Backend::cuda) s.gpu = tools::rollout_options_from_env(s.policy);
+  if (!(a.far_field >= 0.0f && a.far_field < 1.0f))
+    throw Error("--far-field must be in [0, 1), got " + std::to_string(a.far_field));
+  if (a.far_field > 0.0f) {
+    if (s.policy.backend != exec::Backend::cpu_grid) throw Error("--far-field is a CPU option: use it with --device cpu");
+    s.policy = s.policy.with_far_field(a.far_field);
+  }
   s.ensemble = ensemble_of(a.planner_s, a.o_agents, a.agents);
   const auto& names = eval::builtin_scene_names();
   s.base = eval::load_scene(a.scene_s);
@@ -182,6 +191,7 @@ nlohmann::json plan_json(const PlanArgs& a, const PlanSetup& s, const std::strin
   j["steps"] = a.steps;
   j["device"] = exec::is_cuda(s.policy.backend) ? "cuda" : "cpu";
   j["fast_math"] = s.policy.fast_math;
+  j["far_field"] = s.policy.far_theta;
   j["tune"] = s.policy.tune;
   if (!tuning.empty() && measured) j["tuning"] = tuning;
   j["robot"] = a.robot;

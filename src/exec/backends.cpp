@@ -6,6 +6,7 @@
 
 #include "force_backend.hpp"
 #include "gmapp/core/error.hpp"
+#include "gmapp/world/far_field.hpp"
 #include "rollout_engine.hpp"
 
 namespace gmapp::exec::detail {
@@ -20,7 +21,16 @@ std::unique_ptr<ForceBackend> make_force_backend(const Policy& policy, SimdTarge
   }
   const unsigned hw = std::thread::hardware_concurrency();
   const int threads = policy.threads > 0 ? policy.threads : std::max(1, static_cast<int>(hw));
-  return make_cpu_forces(policy.backend, simd, threads);
+  world::FarFieldOptions far;
+  far.theta = policy.far_theta;
+  far.cell = policy.far_cell;
+  far.exact_radius = policy.far_exact;
+  far.list_cell = policy.far_list_cell;
+  world::validate(far);
+  if (far.theta > 0.0f && policy.backend != Backend::cpu_grid)
+    throw Error(std::string("exec policy: the far field (far_theta > 0) needs the grid backend, not '") +
+                to_string(policy.backend) + "'");
+  return make_cpu_forces(policy.backend, simd, threads, far);
 }
 
 std::unique_ptr<RolloutEngine> make_rollout_engine(const Policy& policy, const std::vector<planner::AgentConfig>& agents,

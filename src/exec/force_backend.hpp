@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "gmapp/exec/policy.hpp"
+#include "gmapp/world/far_field.hpp"
 #include "gmapp/world/snapshot.hpp"
 #include "kernels.hpp"
 
@@ -27,8 +28,10 @@ class ForceBackend {
 /// gmapp::Error where this build or machine cannot run it.
 std::unique_ptr<ForceBackend> make_force_backend(const Policy& policy, SimdTarget simd);
 
-/// cpu_scalar, cpu_scalar_double, cpu_simd or cpu_grid; threads: the worker pool's size (>= 1).
-std::unique_ptr<ForceBackend> make_cpu_forces(Backend backend, SimdTarget simd, int threads);
+/// cpu_scalar, cpu_scalar_double, cpu_simd or cpu_grid; threads: the worker pool's size (>= 1);
+/// far: the grid backend's far field (theta 0: exact; validated by the caller).
+std::unique_ptr<ForceBackend> make_cpu_forces(Backend backend, SimdTarget simd, int threads,
+                                              const world::FarFieldOptions& far = {0.0f});
 /// cuda_alg1, cuda_brute, cuda_grid or cuda (= cuda_grid); stream: the policy's, or null.
 /// Defined only in builds with GMAPP_WITH_CUDA (cuda/forces.cu).
 std::unique_ptr<ForceBackend> make_cuda_forces(Backend backend, CudaStream stream);

@@ -18,6 +18,7 @@ struct PreparedQuery {
   float gx, gy, gz;  ///< goal position
   float k_f, r_d, r_a, eps, f_max, k_r;
   float reach;  ///< max(r_d, distance_cutoff): the surface distance min_clearance looks over
+  float cutoff;  ///< distance_cutoff as given (0: none)
   std::uint32_t seed;
   HeuristicId heuristic;
 };
@@ -46,6 +47,7 @@ GMAPP_HD inline void set_agent(PreparedQuery& p, HeuristicId h, const HeuristicP
   p.f_max = params.f_max;
   p.k_r = params.k_r;
   p.reach = params.r_d > distance_cutoff ? params.r_d : distance_cutoff;
+  p.cutoff = distance_cutoff;
   p.seed = params.seed;
   p.heuristic = h;
 }
@@ -176,6 +178,10 @@ struct SimdKernels {
   /// Over runs of sorted spheres (the whole world in chunks, or the grid's runs): packs with no
   /// sphere in range are skipped by a cheap squared-distance pre-test.
   void (*reduce_runs)(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs, Partial& out);
+  /// Over w's first n entries (n a multiple of lanes), each standing for weight[i] spheres: the
+  /// far field's aggregates (world/far_field.hpp). Each adds weight × its contribution and its
+  /// weight to the count where within r_d; none changes the minimum clearance (the caller bounds it).
+  void (*reduce_weighted)(const PreparedQuery& q, const WorldView& w, const float* weight, std::size_t n, Partial& out);
 };
 
 #define GMAPP_DECLARE_SIMD_TARGET(ns) \

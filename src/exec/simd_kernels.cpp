@@ -27,8 +27,9 @@ constexpr std::uint32_t kFlush = 2048;
 
 V load(const float* p) { return V(p, stdx::element_aligned); }
 
-template <class H, bool kPrefilter>
-void reduce_runs_impl(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs, Partial& out) {
+template <class H, bool kPrefilter, bool kWeighted = false>
+void reduce_runs_impl(const PreparedQuery& q, const WorldView& w, const std::uint32_t* runs, std::size_t n_runs, Partial& out,
+                      const float* weight = nullptr) {
   const AgentView<V> a = make_agent_view<V>(Vec3<float>(q.px, q.py, q.pz), Vec3<float>(q.vx, q.vy, q.vz),
                                             Vec3<float>(q.gx, q.gy, q.gz), q.k_f, q.r_d, q.r_a, q.eps, q.seed, q.k_r);
   // Conservative pre-test on squared centre distance, so packs with no sphere in range skip the
@@ -61,23 +62,38 @@ void reduce_runs_impl(const PreparedQuery& q, const WorldView& w, const std::uin
       near = near && (squared_norm(d) <= lim);
       if (!stdx::any_of(near)) return;
     }
-    if constexpr (H::kUsesNeighbour) s.nn = Vec3<V>(load(w.nnx + i), load(w.nny + i), load(w.nnz + i));
+    // An aggregate (kWeighted) of a heuristic with its own aggregate rule carries, in nn, the mean
+    // of the members' unit vectors that rule needs.
+    constexpr bool kAggregateRule = kWeighted && has_aggregate_force<H>::value;
+    if constexpr (H::kUsesNeighbour || kAggregateRule) s.nn = Vec3<V>(load(w.nnx + i), load(w.nny + i), load(w.nnz + i));
     const PairGeometry<V> g = pair_geometry(a, s);
     const M active = g.active && near;
-    Vec3<V> f = contribution<H>(a, s, g);
-    const M close = active && (g.d_o < V(kDoubleBelow));  // rare: those lanes again, in double
-    if (stdx::any_of(close)) [[unlikely]] {
-      for (int j = 0; j < L; ++j) {
-        if (!close[j]) continue;
-        const Vec3<float> fd = sphere_in_double(q, w, i + static_cast<std::uint32_t>(j));
-        f.x[j] = fd.x;
-        f.y[j] = fd.y;
-        f.z[j] = fd.z;
+    Vec3<V> f;
+    if constexpr (kAggregateRule)
+      f = H::aggregate_force(a, s, g);
+    else
+      f = contribution<H>(a, s, g);
+    if constexpr (!kWeighted) {  // aggregates lie beyond the exact radius: never this close in practice
+      const M close = active && (g.d_o < V(kDoubleBelow));  // rare: those lanes again, in double
+      if (stdx::any_of(close)) [[unlikely]] {
+        for (int j = 0; j < L; ++j) {
+          if (!close[j]) continue;
+          const Vec3<float> fd = sphere_in_double(q, w, i + static_cast<std::uint32_t>(j));
+          f.x[j] = fd.x;
+          f.y[j] = fd.y;
+          f.z[j] = fd.z;
+        }
       }
     }
-    acc_f += select(active, f, Vec3<V>());
-    stdx::where((g.d_o <= dist_reach) && near, acc_min) = stdx::min(acc_min, g.clearance);
-    stdx::where(active, acc_count) += V(1.0f);
+    if constexpr (kWeighted) {
+      const V wt = load(weight + i);
+      acc_f += select(active, f * wt, Vec3<V>());
+      stdx::where(active, acc_count) += wt;
+    } else {
+      acc_f += select(active, f, Vec3<V>());
+      stdx::where((g.d_o <= dist_reach) && near, acc_min) = stdx::min(acc_min, g.clearance);
+      stdx::where(active, acc_count) += V(1.0f);
+    }
   };
 
   const M all(true);
@@ -101,7 +117,12 @@ void reduce_runs(const PreparedQuery& q, const WorldView& w, const std::uint32_t
   visit_heuristic(q.heuristic, [&](auto h) { reduce_runs_impl<decltype(h), true>(q, w, runs, n_runs, out); });
 }
 
-const SimdKernels kKernels{L, &reduce_runs};
+void reduce_weighted(const PreparedQuery& q, const WorldView& w, const float* weight, std::size_t n, Partial& out) {
+  const std::uint32_t run[2] = {0, static_cast<std::uint32_t>(n)};
+  visit_heuristic(q.heuristic, [&](auto h) { reduce_runs_impl<decltype(h), false, true>(q, w, run, 1, out, weight); });
+}
+
+const SimdKernels kKernels{L, &reduce_runs, &reduce_weighted};
 
 }  // namespace
 

@@ -55,6 +55,19 @@ struct Policy {
   /// differ in the last bits. Off by default. The planner's exec::RolloutOptions
   /// (PlannerSettings::gpu) may fix the blocks, the skins and the leads; the tuning leaves those.
   bool tune = false;
+  /// cpu_grid only: the far field of dense worlds (world/far_field.hpp, docs/world.md). With
+  /// far_theta > 0, groups of spheres whose surfaces all lie beyond max(far_exact,
+  /// AgentQuery::distance_cutoff) and within r_d, and that look small from the agent (extent ≤
+  /// far_theta × distance), act through one aggregate sphere: much less work where r_d holds many
+  /// spheres, at a force error that falls with far_theta (docs/benchmarks.md). 0: the exact sum.
+  float far_theta = 0.0f;
+  /// The far field's leaf cell edge, m; 0: five times the world's median sphere radius.
+  float far_cell = 0.0f;
+  float far_exact = 0.1f;  ///< surface distance within which spheres are always summed exactly, m
+  /// Edge of the cells over which a far-field query's interaction list is shared, m: a list is
+  /// chosen for every point of its cell, so queries in one cell sum alike (world/far_field.hpp).
+  /// 0: the leaf cell's edge.
+  float far_list_cell = 0.0f;
 
   /// The same policy on a given CUDA stream.
   Policy on(CudaStream cuda_stream) const {
@@ -75,6 +88,15 @@ struct Policy {
   Policy with_tuning(bool on = true) const {
     Policy p = *this;
     p.tune = on;
+    return p;
+  }
+  /// The same policy with the far field (far_theta = theta; 0 turns it off).
+  Policy with_far_field(float theta, float cell = 0.0f, float exact = 0.1f, float list_cell = 0.0f) const {
+    Policy p = *this;
+    p.far_theta = theta;
+    p.far_cell = cell;
+    p.far_exact = exact;
+    p.far_list_cell = list_cell;
     return p;
   }
   Policy with_simd(SimdTarget t) const {

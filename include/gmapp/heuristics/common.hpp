@@ -125,6 +125,17 @@ struct has_sphere_term : std::false_type {};
 template <class H>
 struct has_sphere_term<H, std::void_t<decltype(H::kSphereTerm)>> : std::bool_constant<H::kSphereTerm> {};
 
+/// A heuristic whose members act unlike one another when many spheres are summed as one far-field
+/// aggregate (world/far_field.hpp) declares aggregate_force(a, s, g): the mean contribution of the
+/// members of an aggregate sphere s whose s.nn carries the mean of the members' unit vectors that
+/// the heuristic turns with (neighbour offsets; the random heuristic's vectors). Its norm, the
+/// members' coherence (1 when they all agree), scales what they do not share; at coherence 1 it
+/// equals force(). Others' aggregates act as one sphere of the members' mean: force().
+template <class H, class = void>
+struct has_aggregate_force : std::false_type {};
+template <class H>
+struct has_aggregate_force<H, std::void_t<decltype(&H::template aggregate_force<float>)>> : std::true_type {};
+
 /// One sphere's repulsive contribution, k_f · CALC_HEURISTIC (Algorithm 1, lines 9-10): each
 /// heuristic's force() applies its own gains. Valid where g.active; callers mask (SIMD, CUDA) or
 /// branch (scalar reference) on it.

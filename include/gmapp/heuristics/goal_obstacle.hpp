@@ -20,6 +20,16 @@ struct GoalObstacleCurrent {
     const Vec3<T> obst_c = soft_unit(-tangential(s.nn, g.n), norm(s.nn));
     return with_repulsion(a, g, circular_field(a, g, current_from(goal_c + obst_c, g.n, T(2))));
   }
+  /// A far-field aggregate (has_aggregate_force): s.nn is the mean unit offset, whose norm scales
+  /// the obstacle current (the members' obstacle currents cancel where their neighbours disagree;
+  /// their goal currents agree).
+  template <class T>
+  GMAPP_HD GMAPP_INLINE static Vec3<T> aggregate_force(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g) {
+    const T k = norm(s.nn);
+    const Vec3<T> goal_c = soft_unit(tangential(a.g - a.p, g.n), a.g_norm);
+    const Vec3<T> obst_c = soft_unit(-tangential(s.nn, g.n), k) * k;
+    return with_repulsion(a, g, circular_field(a, g, current_from(goal_c + obst_c, g.n, T(2))));
+  }
 };
 
 }  // namespace gmapp::heuristics

@@ -19,6 +19,12 @@ struct ObstacleCurrent {
     const Vec3<T> c0 = -tangential(s.nn, g.n);
     return with_repulsion(a, g, circular_field(a, g, current_from(c0, g.n, norm(s.nn))));
   }
+  /// A far-field aggregate (has_aggregate_force): s.nn is the mean unit offset; the currents of
+  /// members whose neighbours lie in other directions cancel, so the force scales with its norm.
+  template <class T>
+  GMAPP_HD GMAPP_INLINE static Vec3<T> aggregate_force(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g) {
+    return force(a, s, g) * norm(s.nn);
+  }
 };
 
 }  // namespace gmapp::heuristics

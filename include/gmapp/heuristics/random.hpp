@@ -57,6 +57,13 @@ struct RandomCurrent {
   GMAPP_HD GMAPP_INLINE static Vec3<T> force(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g) {
     return force_with(a, g, sphere_term(a, s));
   }
+  /// A far-field aggregate (has_aggregate_force): s.nn is the mean of the members' vectors r_i
+  /// (for this agent's seed); the members' currents add as their vectors do.
+  template <class T>
+  GMAPP_HD GMAPP_INLINE static Vec3<T> aggregate_force(const AgentView<T>& a, const SphereView<T>& s, const PairGeometry<T>& g) {
+    const T k = norm(s.nn);
+    return force_with(a, g, s.nn * (T(1) / ops::max(k, tiny<T>()))) * k;
+  }
 };
 
 }  // namespace gmapp::heuristics
