@@ -130,7 +130,7 @@ TEST(Gpu, RolloutOutputsCopiedOrWrittenInPlaceAreTheSameBitsAndHalvesAreReused) 
         s.pose = Motorf(Rotor<float>::from_rotation_vector({0.3f, -0.2f, 0.9f}),
                         scene.start.translation + Vec3<float>(0.01f * i, 0.0f, 0.0f));
         s.twist = Twist<float>({0.0f, 0.0f, 0.1f}, {0.1f + 0.05f * i, 0.3f, 0.0f});
-        out.push_back(gpu.plan(s, scene.goal).rollouts);
+        out.push_back(gpu.plan(s, scene.goal, 0.02 * i).rollouts);  // the same clock for both (the memory's)
       }
     } catch (...) {  // stderr back before the failure is reported
       log = testing::internal::GetCapturedStderr();
