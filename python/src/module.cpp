@@ -338,20 +338,24 @@ The batched force computation. ForceEngine(policy="grid", threads=0): policy is 
 
   py::class_<planner::Planner>(m, "Planner", R"doc(
 The multi-agent planner. Planner(planner="multi", steps=200, dt=0.02, policy="grid", threads=0,
-agents=0, memory=True): planner is apf, mfi or multi; agents the first N of its ensemble (multi 1 to
-4096, the first 16 its default set, then generated agents; apf and mfi 1 or 2; 0: the default,
-multi 16); policy a backend name as for ForceEngine ("cuda": the whole rollouts on the GPU);
-memory the memory of visited places (docs/planner.md; False: memory_weight 0).)doc")
-      .def(py::init(
-               [](const std::string& name, int steps, float dt, const std::string& policy, int threads, int agents, bool memory) {
-                 planner::PlannerSettings ps;
-                 ps.steps = steps;
-                 ps.dt = dt;
-                 if (!memory) ps.memory_weight = 0.0f;
-                 return planner::Planner(planner::ensemble(name, agents), ps, policy_from(policy, threads));
-               }),
+agents=0, memory=True, far_field=0.0): planner is apf, mfi or multi; agents the first N of its
+ensemble (multi 1 to 4096, the first 16 its default set, then generated agents; apf and mfi 1 or
+2; 0: the default, multi 16); policy a backend name as for ForceEngine ("cuda": the whole rollouts
+on the GPU); memory the memory of visited places (docs/planner.md; False: memory_weight 0);
+far_field the opening ratio θ of the grid policy's far field for dense worlds (docs/world.md; 0:
+the exact sums).)doc")
+      .def(py::init([](const std::string& name, int steps, float dt, const std::string& policy, int threads, int agents,
+                       bool memory, float far_field) {
+             planner::PlannerSettings ps;
+             ps.steps = steps;
+             ps.dt = dt;
+             if (!memory) ps.memory_weight = 0.0f;
+             exec::Policy pol = policy_from(policy, threads);
+             if (far_field != 0.0f) pol = pol.with_far_field(far_field);
+             return planner::Planner(planner::ensemble(name, agents), ps, pol);
+           }),
            py::arg("planner") = "multi", py::arg("steps") = 200, py::arg("dt") = 0.02f, py::arg("policy") = "grid",
-           py::arg("threads") = 0, py::arg("agents") = 0, py::arg("memory") = true)
+           py::arg("threads") = 0, py::arg("agents") = 0, py::arg("memory") = true, py::arg("far_field") = 0.0f)
       .def(
           "set_world",
           [](planner::Planner& p, const py::handle& w) -> planner::Planner& {

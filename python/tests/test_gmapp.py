@@ -122,6 +122,26 @@ def test_planner_remembers_where_the_robot_stayed():
     np.testing.assert_array_equal(again["costs"]["total"], off.plan(position=here, goal=goal, time=0.0)["costs"]["total"])
 
 
+def test_planner_far_field_for_dense_worlds():
+    # The far field changes the rollouts of a dense world a little (aggregates of distant spheres),
+    # not at all where every sphere is near; a ratio outside [0, 1) or a non-grid policy is refused.
+    world = gmapp.SphereWorld.from_scene("bookshelf")
+    exact = gmapp.Planner("multi", steps=40).set_world(world)
+    far = gmapp.Planner("multi", steps=40, far_field=0.3).set_world(world)
+    start, goal = (0.3, 0.0, 0.49), (0.75, -0.1, 0.6)
+    a = exact.plan(position=start, goal=goal, time=0.0)
+    b = far.plan(position=start, goal=goal, time=0.0)
+    assert a["positions"].shape == b["positions"].shape
+    d = np.abs(a["positions"] - b["positions"])
+    assert d.max() > 0  # the aggregates changed some rollouts
+    assert np.median(d) < 1e-3  # most samples within a millimetre
+    assert d[:, :10].max() < 0.05  # and the first steps of every rollout within 5 cm
+    with pytest.raises(ValueError, match="theta"):
+        gmapp.Planner("multi", far_field=1.5)
+    with pytest.raises(ValueError, match="grid backend"):
+        gmapp.Planner("multi", policy="simd", far_field=0.3)
+
+
 def test_planner_takes_any_number_of_agents():
     assert gmapp.Planner("multi").agents == 16 and gmapp.Planner("apf", agents=1).agents == 1
     p = gmapp.Planner("multi", steps=20, agents=40).set_world(gmapp.SphereWorld.from_scene("trap"))
