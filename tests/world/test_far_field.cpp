@@ -198,7 +198,8 @@ TEST(FarField, SmoothHeuristicsStayCloseToTheExactSum) {
   for (HeuristicId h : {HeuristicId::apf, HeuristicId::mfi, HeuristicId::goal, HeuristicId::fixed}) {
     const Errors e = relative_errors(h, 1.0f, 0.3f), fine = relative_errors(h, 1.0f, 0.1f);
     SCOPED_TRACE(heuristic_info(h).name);
-    std::printf("%s: p50 %.4f max %.4f; theta 0.1: p50 %.4f max %.4f\n", heuristic_info(h).name, e.p50, e.max, fine.p50, fine.max);
+    std::printf("%s: p50 %.4f max %.4f; theta 0.1: p50 %.4f max %.4f\n", heuristic_info(h).name, e.p50, e.max, fine.p50,
+                fine.max);
     EXPECT_LT(e.p50, 0.03);
     EXPECT_LT(e.max, 0.25);
     EXPECT_LE(fine.p50, e.p50 + 1e-9);
@@ -214,7 +215,8 @@ TEST(FarField, NeighbourHeuristicsAggregateByDirection) {
   for (HeuristicId h : {HeuristicId::obstacle, HeuristicId::goal_obstacle}) {
     const Errors e = relative_errors(h, 1.0f, 0.3f), fine = relative_errors(h, 1.0f, 0.1f);
     SCOPED_TRACE(heuristic_info(h).name);
-    std::printf("%s: p50 %.4f max %.4f; theta 0.1: p50 %.4f max %.4f\n", heuristic_info(h).name, e.p50, e.max, fine.p50, fine.max);
+    std::printf("%s: p50 %.4f max %.4f; theta 0.1: p50 %.4f max %.4f\n", heuristic_info(h).name, e.p50, e.max, fine.p50,
+                fine.max);
     EXPECT_LT(e.p50, 0.10);
     EXPECT_LT(fine.p50, 0.02);
   }
