@@ -106,7 +106,6 @@ class CpuForces final : public ForceBackend {
   struct alignas(64) AggregateBuffer {
     std::vector<float> x, y, z, r, nnx, nny, nnz, w;
     std::size_t n = 0;
-    void clear() { n = 0; }
     void reserve(std::size_t m) {
       if (m <= x.size()) return;
       const std::size_t c = std::max<std::size_t>(m, 2 * x.size());
