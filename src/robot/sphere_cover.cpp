@@ -52,6 +52,9 @@ double farthest(const Cell& c, const V& p) {
 }
 
 constexpr long kMaxCells = 1L << 18;
+/// Containment tests of candidates against cells and bucket lookups (step 2) at most: they grow
+/// with the solid's volume over max_bulge³ (deep candidates reach far), which bounds the time.
+constexpr long kMaxCellTests = 1L << 24;
 
 [[noreturn]] void too_many(const char* what, double max_bulge, const std::string& count) {
   throw Error(std::string("covering the ") + what + " within " + std::to_string(max_bulge) + " m needs more than " + count +
@@ -99,20 +102,39 @@ std::vector<CoverSphere> cover_solid(const SignedDistance& sd, const Cell& box, 
   std::vector<double> dist;
   split_cells(sd, box, max_bulge / 2, max_bulge, what, cells, dist);
   const std::size_t n = cells.size();
-  // Step 2. Cells sorted by centre x, so that a candidate looks only at those within its radius.
-  std::vector<std::size_t> order(n);
-  for (std::size_t i = 0; i < n; ++i) order[i] = i;
-  const auto cx = [&](std::size_t i) { return 0.5 * (cells[i].lo.x + cells[i].hi.x); };
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return cx(a) < cx(b); });
-  std::vector<double> xs(n);
-  for (std::size_t k = 0; k < n; ++k) xs[k] = cx(order[k]);
+  // Step 2. Cells bucketed by centre on a grid of max_bulge (coarser where the box would need
+  // more than 2^20 buckets an axis), sorted by bucket, z fastest: a candidate of radius r looks
+  // only at the columns of buckets its ball overlaps, a range of the sort each (a cell it holds
+  // whole has its centre within r).
+  const V extent = box.hi - box.lo;
+  const double b = std::max({max_bulge, extent.x / (1 << 20), extent.y / (1 << 20), extent.z / (1 << 20)});
+  const auto bucket = [&](double v, double lo) {
+    return static_cast<long>(std::clamp(std::floor((v - lo) / b), 0.0, double((1 << 21) - 1)));
+  };
+  const auto key = [](long ix, long iy, long iz) { return (ix << 42) | (iy << 21) | iz; };
+  std::vector<std::pair<long, std::size_t>> sorted(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const V m = (cells[i].lo + cells[i].hi) * 0.5;
+    sorted[i] = {key(bucket(m.x, box.lo.x), bucket(m.y, box.lo.y), bucket(m.z, box.lo.z)), i};
+  }
+  std::sort(sorted.begin(), sorted.end());
   std::vector<std::vector<std::size_t>> covers(n);  // candidate i → the cells it holds whole
+  long tests = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const V c = (cells[i].lo + cells[i].hi) * 0.5;
     const double r = max_bulge - dist[i];
-    const std::size_t first = static_cast<std::size_t>(std::lower_bound(xs.begin(), xs.end(), c.x - r) - xs.begin());
-    for (std::size_t k = first; k < n && xs[k] <= c.x + r; ++k)
-      if (farthest(cells[order[k]], c) <= r) covers[i].push_back(order[k]);
+    const long x0 = bucket(c.x - r, box.lo.x), x1 = bucket(c.x + r, box.lo.x), y0 = bucket(c.y - r, box.lo.y),
+               y1 = bucket(c.y + r, box.lo.y), z0 = bucket(c.z - r, box.lo.z), z1 = bucket(c.z + r, box.lo.z);
+    for (long ix = x0; ix <= x1; ++ix)
+      for (long iy = y0; iy <= y1; ++iy) {
+        const auto from = std::lower_bound(sorted.begin(), sorted.end(), std::make_pair(key(ix, iy, z0), std::size_t{0}));
+        const auto to = std::lower_bound(from, sorted.end(), std::make_pair(key(ix, iy, z1) + 1, std::size_t{0}));
+        tests += 1 + (to - from);
+        if (tests > kMaxCellTests)
+          too_many(what, max_bulge, std::to_string(kMaxCellTests) + " containment tests of its " + std::to_string(n) + " cells");
+        for (auto it = from; it != to; ++it)
+          if (farthest(cells[it->second], c) <= r) covers[i].push_back(it->second);
+      }
   }
   // Lazy greedy: a candidate's gain only falls as cells get covered.
   std::vector<bool> covered(n, false);

@@ -55,6 +55,31 @@ int flow_depth(const std::string& s) {
   return deepest;
 }
 
+/// Appends the spheres of every link in `all` (the map under collision_spheres) to `out`.
+void read_links(const YAML::Node& all, const std::string& path, std::vector<NamedSphere>& out) {
+  for (const auto& entry : all) {
+    if (!entry.first.IsScalar()) throw Error(path + ": collision_spheres has a key that is not a link name");
+    const std::string link = entry.first.Scalar();
+    const std::string at = path + ": collision_spheres." + link;
+    if (entry.second.IsNull()) continue;  // a link listed without spheres
+    if (!entry.second.IsSequence()) throw Error(at + " is not a list of spheres");
+    for (std::size_t i = 0; i < entry.second.size(); ++i) {
+      const YAML::Node s = entry.second[i];
+      const std::string where = at + "[" + std::to_string(i) + "]";
+      if (!s.IsMap()) throw Error(where + " is not {center: [x, y, z], radius: r}");
+      const YAML::Node c = s["center"];
+      if (!c || !c.IsSequence() || c.size() != 3) throw Error(where + ".center is not [x, y, z]");
+      NamedSphere n;
+      n.link = link;
+      n.centre = Vec3<double>(number(c[0], where + ".center[0]"), number(c[1], where + ".center[1]"),
+                              number(c[2], where + ".center[2]"));
+      n.radius = number(s["radius"], where + ".radius");
+      if (!(n.radius > 0)) throw Error(where + ".radius must be > 0, got " + std::to_string(n.radius));
+      out.push_back(n);
+    }
+  }
+}
+
 constexpr std::uintmax_t kMaxSphereFileBytes = 64u << 20;
 constexpr int kMaxFlowDepth = 64;
 
@@ -79,25 +104,11 @@ std::vector<NamedSphere> read_sphere_file(const std::string& path) {
   if (!all || !all.IsMap())
     throw Error("the sphere file '" + path + "' has no map 'collision_spheres: {LINK: [{center: [x, y, z], radius: r}]}'");
   std::vector<NamedSphere> out;
-  for (const auto& entry : all) {
-    const std::string link = entry.first.as<std::string>();
-    const std::string at = path + ": collision_spheres." + link;
-    if (entry.second.IsNull()) continue;  // a link listed without spheres
-    if (!entry.second.IsSequence()) throw Error(at + " is not a list of spheres");
-    for (std::size_t i = 0; i < entry.second.size(); ++i) {
-      const YAML::Node s = entry.second[i];
-      const std::string where = at + "[" + std::to_string(i) + "]";
-      if (!s.IsMap()) throw Error(where + " is not {center: [x, y, z], radius: r}");
-      const YAML::Node c = s["center"];
-      if (!c || !c.IsSequence() || c.size() != 3) throw Error(where + ".center is not [x, y, z]");
-      NamedSphere n;
-      n.link = link;
-      n.centre = Vec3<double>(number(c[0], where + ".center[0]"), number(c[1], where + ".center[1]"),
-                              number(c[2], where + ".center[2]"));
-      n.radius = number(s["radius"], where + ".radius");
-      if (!(n.radius > 0)) throw Error(where + ".radius must be > 0, got " + std::to_string(n.radius));
-      out.push_back(n);
-    }
+  try {
+    read_links(all, path, out);
+  } catch (const YAML::Exception& e) {
+    // A yaml-cpp conversion that the checks in read_links do not foresee still names the file.
+    throw Error("the sphere file '" + path + "' cannot be read: " + e.what());
   }
   return out;
 }

@@ -307,6 +307,14 @@ TEST(SphereCover, BadArgumentsAreErrors) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("give a larger max_bulge"), std::string::npos) << e.what();
   }
+  // A wide, thin disc at a fine bulge (a fuzzer's input, tests/fuzz/regressions/urdf): refused
+  // for its sphere limit, not after minutes of containment tests.
+  try {
+    cover_cylinder(6.08, 0.3, 0.05, 256, b);
+    FAIL() << "a cover over its limits";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("covering the cylinder within"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Urdf, SupportMatchesTheBuild) {

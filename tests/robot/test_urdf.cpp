@@ -421,6 +421,7 @@ TEST(Urdf, SphereFileInCuroboLayout) {
   fails("collision_spheres:\n  panda_link1:\n    - {center: [0, 0, 0], radius: big}\n", "'big' is not a number");
   fails("collision_spheres:\n  panda_link1:\n    - {center: [0, 0, 0], radius: -0.1}\n", "radius must be > 0");
   fails("spheres: {}\n", "no map 'collision_spheres");
+  fails("collision_spheres:\n  ? {a: 1}\n  : - {center: [0, 0, 0], radius: 0.1}\n", "has a key that is not a link name");
   fails("collision_spheres: [unclosed\n", "is not YAML");
   fails("collision_spheres: " + std::string(10000, '[') + "\n", "nests [ ] or { } deeper than 64");
   o.sphere_file = (tmp.path() / "missing.yml").string();

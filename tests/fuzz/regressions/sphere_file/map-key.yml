@@ -1,0 +1,3 @@
+collision_spheres:
+ ? panœž_lk²k0:
+    - cen0.02
