@@ -85,16 +85,18 @@ __device__ __noinline__ void rollout_costs(const RolloutArgs& P, int agent, Cost
 template <class H, int kThreads, bool kCluster, class Probe>
 __device__ __noinline__ void agent_rollout(const RolloutArgs& P, const typename Probe::Args& probe_args) {
   constexpr int kWarps = kThreads / 32;
-  constexpr int kCapIters = kListSlots / kThreads;
   constexpr int kListUnroll = kThreads == 512 ? 1 : 2;
   // The agent's neighbourhood, gathered into shared memory (a Verlet list with a skin): rebuilt
   // when the agent has moved more than the skin since the last gather, so every step visits a
   // superset of the spheres within its cutoff from shared memory instead of walking the grid.
   // Beside each sphere, its neighbour offset or its sphere term (list_extra).
+  // A heuristic without extras lists spheres in the extras' half too: twice the entries.
   extern __shared__ float4 dyn[];
+  const int slots = P.list_slots;
+  const int cap_iters = (kListExtra<H> ? slots : 2 * slots) / kThreads;
   float4* list = dyn;
-  float4* extra_list = dyn + kListSlots;
-  StepShared<kThreads>& sh = *reinterpret_cast<StepShared<kThreads>*>(dyn + 2 * kListSlots);
+  float4* extra_list = dyn + slots;
+  StepShared<kThreads>& sh = *reinterpret_cast<StepShared<kThreads>*>(dyn + 2 * slots);
   GridTile<kThreads>& tile = sh.tile;
   Cluster cluster;
   const unsigned rank = kCluster ? cluster.rank() : 0u, n_ranks = kCluster ? cluster.size() : 1u;
@@ -172,7 +174,7 @@ __device__ __noinline__ void agent_rollout(const RolloutArgs& P, const typename 
         if (!(isfinite(centre.x) && isfinite(centre.y) && isfinite(centre.z))) centre = a.p;
         iters =
             grid_gather<kThreads>(centre, radius + skin, P.w, tile, rank, n_ranks, list, kListExtra<H> ? extra_list : nullptr,
-                                  kCapIters, [a, &P](std::uint32_t i, const float4& c) { return list_extra<H>(a, P.w, i, c); });
+                                  cap_iters, [a, &P](std::uint32_t i, const float4& c) { return list_extra<H>(a, P.w, i, c); });
         built = centre;
         probe.gather_end();
       }

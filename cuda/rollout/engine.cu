@@ -13,6 +13,7 @@
 #include "cluster_plan.hpp"
 #include "gmapp/heuristics/registry.hpp"
 #include "outputs.cuh"
+#include "shared.cuh"
 #include "probe.cuh"
 #include "profiler.cuh"
 #include "rollout_engine.hpp"
@@ -82,12 +83,13 @@ class CudaRollouts final : public RolloutEngine {
       GMAPP_CUDA(cudaGetDevice(&dev));
       GMAPP_CUDA(cudaDeviceGetAttribute(&cc_major_, cudaDevAttrComputeCapabilityMajor, dev));
       GMAPP_CUDA(cudaDeviceGetAttribute(&sms_, cudaDevAttrMultiProcessorCount, dev));
+      list_slots_ = choose_list_slots(dev, options.list_slots);
       plain_ = &rollout_kernels(policy.fast_math, false);
       timed_ = &rollout_kernels(policy.fast_math, true);
       launched_ = options_.profiler ? &options_.profiler->kernels(policy.fast_math) : plain_;
-      plain_->prepare(cc_major_ >= 9);
-      timed_->prepare(cc_major_ >= 9);
-      if (launched_ != plain_) launched_->prepare(cc_major_ >= 9);
+      plain_->prepare(cc_major_ >= 9, list_slots_);
+      timed_->prepare(cc_major_ >= 9, list_slots_);
+      if (launched_ != plain_) launched_->prepare(cc_major_ >= 9, list_slots_);
       set_agents(agents);
     } catch (...) {
       release();  // no destructor runs for an object whose constructor throws
@@ -159,7 +161,8 @@ class CudaRollouts final : public RolloutEngine {
   void report_profile();
   void print_host_times() const;
 
-  int max_clusters(int blocks) const { return plain_->max_active_clusters(threads_, blocks); }
+  int max_clusters(int blocks) const { return plain_->max_active_clusters(threads_, blocks, list_slots_); }
+  static int choose_list_slots(int dev, int asked);
   ClusterSlots cluster_slots() const {
     ClusterSlots slots;
     for (int e = 0, s = 16; e < 4; ++e, s /= 2) slots.of[e] = max_clusters(s);
@@ -231,6 +234,7 @@ class CudaRollouts final : public RolloutEngine {
   } host_times_;
   DeviceBuffer<unsigned long long> loops_d_;  ///< each agent's loop in cycles (the tuner's timed launches)
   int cc_major_ = 0, sms_ = 1, n_ = 0;
+  int list_slots_ = 0;  ///< RolloutArgs::list_slots (choose_list_slots)
   std::vector<int> plan_;  ///< blocks an agent
   std::vector<Group> groups_;  ///< one launch each
   DeviceBuffer<int> order_d_;  ///< the agents, grouped as groups_
@@ -288,6 +292,7 @@ RolloutArgs CudaRollouts::prepare(const planner::AgentState& start, const Motorf
   outputs_.bind_pinned(a);
   a.halves = halves_d_.p;
   a.walk_ranks = options_.walk_ranks;
+  a.list_slots = list_slots_;
   upload_halves(start, goal);
   // No launch of this object's is in flight (run and tune wait for theirs), so the host may
   // clear the flags the next launch sets.
@@ -350,6 +355,24 @@ void CudaRollouts::apply(const RolloutConfig& c) {
   if (changed)
     GMAPP_CUDA(
         cudaMemcpyAsync(agents_d_.p, agents_h_.data(), agents_h_.size() * sizeof(RolloutAgent), cudaMemcpyHostToDevice, stream_));
+}
+
+/// The list slots of every block (RolloutOptions::list_slots): as many as the device's shared
+/// memory a block allows beside the step's own, or the options' where they fit. A list that
+/// overflows makes its block walk the grid every step until the next gather (4-5x the cycles of a
+/// listed step, `profile` at 64 agents x 200 steps, docs/benchmarks.md), so the default takes all.
+int CudaRollouts::choose_list_slots(int dev, int asked) {
+  int optin = 0;
+  GMAPP_CUDA(cudaDeviceGetAttribute(&optin, cudaDevAttrMaxSharedMemoryPerBlockOptin, dev));
+  const int most = list_slots_for(static_cast<std::size_t>(optin));
+  if (most == 0)
+    throw Error("CUDA rollouts: the device allows " + std::to_string(optin) +
+                " bytes of shared memory a block, too few for a list of " + std::to_string(kMinListSlots) + " spheres");
+  if (asked == 0) return most;
+  if (asked > most)
+    throw Error("GPU rollout options: list_slots " + std::to_string(asked) +
+                " does not fit this device's shared memory (at most " + std::to_string(most) + ")");
+  return asked / kListSlotsQuantum * kListSlotsQuantum;
 }
 
 /// Blocks an agent: without clusters (before sm_90) one block an agent; else the options' plan

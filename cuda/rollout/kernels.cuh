@@ -30,31 +30,31 @@ inline cudaLaunchAttribute cluster_attribute(int blocks) {
 template <class Probe>
 struct KernelsOf {
   template <int kThreads, bool kCluster>
-  static void prepare_one(bool clusters) {
+  static void prepare_one(bool clusters, int slots) {
     GMAPP_CUDA(cudaFuncSetAttribute(rollout_kernel<kThreads, kCluster, Probe>, cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                    int(dynamic_shared<kThreads>())));
+                                    int(dynamic_shared<kThreads>(slots))));
     // Clusters of 16 blocks (more than the portable 8) for the agents with the most spheres.
     if (kCluster && clusters)
       GMAPP_CUDA(
           cudaFuncSetAttribute(rollout_kernel<kThreads, kCluster, Probe>, cudaFuncAttributeNonPortableClusterSizeAllowed, 1));
   }
   template <int kThreads>
-  static void prepare_threads(bool clusters) {
-    prepare_one<kThreads, false>(clusters);
-    prepare_one<kThreads, true>(clusters);
+  static void prepare_threads(bool clusters, int slots) {
+    prepare_one<kThreads, false>(clusters, slots);
+    prepare_one<kThreads, true>(clusters, slots);
   }
-  static void prepare(bool clusters) {
-    prepare_threads<256>(clusters);
-    prepare_threads<384>(clusters);
-    prepare_threads<512>(clusters);
+  static void prepare(bool clusters, int slots) {
+    prepare_threads<256>(clusters, slots);
+    prepare_threads<384>(clusters, slots);
+    prepare_threads<512>(clusters, slots);
   }
 
   template <int kThreads>
-  static int clusters_of(int blocks) {
+  static int clusters_of(int blocks, int slots) {
     cudaLaunchConfig_t cfg = {};
     cfg.gridDim = dim3(static_cast<unsigned>(blocks));
     cfg.blockDim = dim3(kThreads);
-    cfg.dynamicSmemBytes = dynamic_shared<kThreads>();
+    cfg.dynamicSmemBytes = dynamic_shared<kThreads>(slots);
     cudaLaunchAttribute attr = cluster_attribute(blocks);
     cfg.attrs = &attr;
     cfg.numAttrs = 1;
@@ -65,8 +65,10 @@ struct KernelsOf {
     }
     return n;
   }
-  static int max_active_clusters(int threads, int blocks) {
-    return threads == 512 ? clusters_of<512>(blocks) : threads == 384 ? clusters_of<384>(blocks) : clusters_of<256>(blocks);
+  static int max_active_clusters(int threads, int blocks, int slots) {
+    return threads == 512   ? clusters_of<512>(blocks, slots)
+           : threads == 384 ? clusters_of<384>(blocks, slots)
+                            : clusters_of<256>(blocks, slots);
   }
 
   template <int kThreads>
@@ -75,7 +77,7 @@ struct KernelsOf {
     cfg.gridDim = dim3(static_cast<unsigned>(agents * blocks));
     cfg.blockDim = dim3(kThreads);
     cfg.stream = stream;
-    cfg.dynamicSmemBytes = dynamic_shared<kThreads>();
+    cfg.dynamicSmemBytes = dynamic_shared<kThreads>(a.list_slots);
     cudaLaunchAttribute attr = cluster_attribute(blocks);
     cfg.attrs = &attr;
     const bool clustered = blocks > 1;  // one block an agent: no cluster, block barriers only

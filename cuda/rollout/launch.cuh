@@ -55,16 +55,20 @@ struct RolloutArgs {
   /// RolloutOptions::walk_ranks: the cluster ranks (bit r) that walk the grid every step even
   /// where their list holds their share, as a block whose list overflowed does.
   unsigned walk_ranks;
+  /// Spheres a block's list holds, and as many extras beside them (shared.cuh): the engine's
+  /// choice from RolloutOptions::list_slots and the device, the same for every launch.
+  int list_slots;
 };
 
 /// A set of rollout kernels (one probe's instantiations, IEEE or fast-math): its entry points.
 /// `probe` points to the probe's Args (null: default-constructed), passed to the kernel by value.
 struct RolloutKernels {
-  void (*prepare)(bool clusters);  ///< shared-memory and cluster attributes, once per engine
+  /// Shared-memory and cluster attributes for lists of `list_slots` (RolloutArgs), once per engine.
+  void (*prepare)(bool clusters, int list_slots);
   /// agents · blocks blocks of `threads` threads (256, 384 or 512) on `stream`, in clusters of
   /// `blocks` where it is > 1 (else block barriers only): agent order[first + c] for cluster c.
   void (*launch)(int threads, int agents, int blocks, cudaStream_t stream, const RolloutArgs& a, const void* probe);
-  int (*max_active_clusters)(int threads, int blocks);  ///< clusters of `blocks` resident at once
+  int (*max_active_clusters)(int threads, int blocks, int list_slots);  ///< clusters of `blocks` resident at once
 };
 
 /// The library's kernel sets (cuda/rollout/kernels.cu, kernels_fast.cu): `timed` records each

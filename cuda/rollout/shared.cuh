@@ -14,7 +14,11 @@ namespace gmapp::exec::detail {
 namespace {
 
 namespace cg = cooperative_groups;
-constexpr int kListSlots = 4096;  // spheres a block can hold in its list (64 KB, + 64 KB of neighbour offsets)
+/// A block's Verlet list: `slots` spheres (float4) and as many extras beside them (list_extra:
+/// neighbour offsets or sphere terms); a heuristic without extras lists spheres in both halves.
+/// RolloutArgs::list_slots, from the device's shared memory (list_slots_for).
+constexpr int kListSlotsQuantum = 128;
+constexpr int kMinListSlots = 512;
 constexpr int kMaxRanks = 16;  // blocks an agent at most (a cluster of 16: non-portable, sm_90)
 
 /// A block's shared memory besides the lists, in the dynamic allocation after them: one copy for
@@ -33,8 +37,17 @@ struct StepShared {
   std::uint64_t inbox_full[2];
 };
 template <int kThreads>
-constexpr std::size_t dynamic_shared() {
-  return 2 * kListSlots * sizeof(float4) + sizeof(StepShared<kThreads>);
+constexpr std::size_t dynamic_shared(int slots) {
+  return 2 * static_cast<std::size_t>(slots) * sizeof(float4) + sizeof(StepShared<kThreads>);
+}
+/// The most list slots a block of any thread count has beside its step's shared memory within
+/// `bytes` of dynamic shared memory (a multiple of kListSlotsQuantum; 0 where not even
+/// kMinListSlots fit).
+inline int list_slots_for(std::size_t bytes) {
+  const std::size_t step = sizeof(StepShared<512>) > sizeof(StepShared<256>) ? sizeof(StepShared<512>) : sizeof(StepShared<256>);
+  if (bytes <= step) return 0;
+  const int slots = static_cast<int>((bytes - step) / (2 * sizeof(float4))) / kListSlotsQuantum * kListSlotsQuantum;
+  return slots >= kMinListSlots ? slots : 0;
 }
 
 struct Cluster {

@@ -2,7 +2,7 @@
 // benchmarks that scripts/gpu-check drives (the library itself reads no environment variable):
 //   GMAPP_CUDA_THREADS=256|384|512   GMAPP_CUDA_SKIN=m   GMAPP_CUDA_LEAD=skins
 //   GMAPP_CUDA_BLOCKS_PER_AGENT=0|1|2|4|8|16   GMAPP_CUDA_BLOCKS_PLAN=b0,b1,...   GMAPP_CUDA_FAST=0|1
-//   GMAPP_CUDA_WALK_RANKS=mask   GMAPP_CUDA_NO_REGISTER=1   GMAPP_CUDA_HOST_TIMES=1
+//   GMAPP_CUDA_LIST_SLOTS=n   GMAPP_CUDA_WALK_RANKS=mask   GMAPP_CUDA_NO_REGISTER=1   GMAPP_CUDA_HOST_TIMES=1
 //   GMAPP_CUDA_PROFILE=1 [GMAPP_CUDA_ABLATE=mask]   (the tools' phase profile: bench_cycle only)
 // Any other GMAPP_CUDA_ variable is an error, so that a script setting a removed one does not label
 // the default kernel's numbers with it.
@@ -50,7 +50,7 @@ inline bool env_flag(const char* name, const char* v) {
 /// Every GMAPP_CUDA_ variable set must be one of the options'.
 inline void refuse_unknown_variables() {
   static const char* const known[] = {"THREADS",    "SKIN",        "LEAD",       "BLOCKS_PER_AGENT", "BLOCKS_PLAN", "FAST",
-                                      "WALK_RANKS", "NO_REGISTER", "HOST_TIMES", "PROFILE",          "ABLATE"};
+                                      "WALK_RANKS", "NO_REGISTER", "HOST_TIMES", "PROFILE",          "ABLATE",      "LIST_SLOTS"};
   for (char** e = environ; *e; ++e) {
     const std::string kv = *e;
     if (kv.rfind("GMAPP_CUDA_", 0) != 0) continue;
@@ -85,6 +85,8 @@ inline exec::RolloutOptions rollout_options_from_env(exec::Policy& policy) {
     }
   }
   if (const char* v = env("GMAPP_CUDA_FAST")) policy.fast_math = env_flag("GMAPP_CUDA_FAST", v);
+  if (const char* v = env("GMAPP_CUDA_LIST_SLOTS"))
+    o.list_slots = static_cast<int>(env_integer("GMAPP_CUDA_LIST_SLOTS", v, 0, 65536));
   if (const char* v = env("GMAPP_CUDA_WALK_RANKS"))
     o.walk_ranks = static_cast<unsigned>(env_integer("GMAPP_CUDA_WALK_RANKS", v, 0, 0xffff));
   if (const char* v = env("GMAPP_CUDA_NO_REGISTER")) o.register_outputs = !env_flag("GMAPP_CUDA_NO_REGISTER", v);

@@ -31,6 +31,8 @@ void validate(const RolloutOptions& o, std::size_t agents) {
         throw Error(at + "blocks_plan[" + std::to_string(i) + "] must be 1, 2, 4, 8 or 16, got " +
                     std::to_string(o.blocks_plan[i]));
   }
+  if (o.list_slots != 0 && (o.list_slots < 512 || o.list_slots > 65536))
+    throw Error(at + "list_slots must be 0 (as the device allows) or in [512, 65536], got " + std::to_string(o.list_slots));
   if (o.walk_ranks > 0xffffu) throw Error(at + "walk_ranks must be a mask of ranks 0-15 (0 to 0xffff)");
 }
 

@@ -40,6 +40,9 @@ TEST(RolloutOptions, TheDefaultsAreValid) {
   o.lead = 1.0f;
   o.blocks_plan = std::vector<int>(16, 16);
   o.walk_ranks = 0xffff;
+  o.list_slots = 512;
+  EXPECT_NO_THROW(validate(o, 16));
+  o.list_slots = 65536;
   EXPECT_NO_THROW(validate(o, 16));
 }
 
@@ -61,6 +64,9 @@ TEST(RolloutOptions, EachBadFieldIsRefusedByName) {
       {"blocks_plan[15]", [](RolloutOptions& o) { o.blocks_plan = std::vector<int>(16, 8), o.blocks_plan[15] = 3; }},
       {"exclude", [](RolloutOptions& o) { o.blocks_plan = std::vector<int>(16, 8), o.blocks_per_agent = 4; }},
       {"walk_ranks", [](RolloutOptions& o) { o.walk_ranks = 0x10000; }},
+      {"list_slots", [](RolloutOptions& o) { o.list_slots = 511; }},
+      {"list_slots", [](RolloutOptions& o) { o.list_slots = -1; }},
+      {"list_slots", [](RolloutOptions& o) { o.list_slots = 65537; }},
   };
   for (const auto& [field, make] : bad) {
     RolloutOptions o;
@@ -94,7 +100,7 @@ class ScopedEnv {
 TEST(RolloutOptionsFromEnv, TheVariablesSetTheOptions) {
   ScopedEnv t("GMAPP_CUDA_THREADS", "512"), s("GMAPP_CUDA_SKIN", "0.3"), l("GMAPP_CUDA_LEAD", "0.75"),
       p("GMAPP_CUDA_BLOCKS_PLAN", "16,8,4"), f("GMAPP_CUDA_FAST", "1"), w("GMAPP_CUDA_WALK_RANKS", "0x55"),
-      r("GMAPP_CUDA_NO_REGISTER", "1"), h("GMAPP_CUDA_HOST_TIMES", "1");
+      r("GMAPP_CUDA_NO_REGISTER", "1"), h("GMAPP_CUDA_HOST_TIMES", "1"), n("GMAPP_CUDA_LIST_SLOTS", "2048");
   Policy policy = cuda;
   const RolloutOptions o = tools::rollout_options_from_env(policy);
   EXPECT_EQ(o.threads, 512);
@@ -105,17 +111,18 @@ TEST(RolloutOptionsFromEnv, TheVariablesSetTheOptions) {
   EXPECT_EQ(o.walk_ranks, 0x55u);
   EXPECT_FALSE(o.register_outputs);
   EXPECT_TRUE(o.host_times);
+  EXPECT_EQ(o.list_slots, 2048);
   EXPECT_EQ(o.profiler, nullptr);
 }
 
 TEST(RolloutOptionsFromEnv, BadValuesAndUnknownVariablesAreRefusedByName) {
-  for (const auto& [var, value] :
-       {std::pair{"GMAPP_CUDA_THREADS", "1024"}, std::pair{"GMAPP_CUDA_SKIN", "-1"}, std::pair{"GMAPP_CUDA_LEAD", "1.5"},
-        std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16x"}, std::pair{"GMAPP_CUDA_FAST", "yes"},
-        std::pair{"GMAPP_CUDA_WALK_RANKS", "0x10000"}, std::pair{"GMAPP_CUDA_BLOCKS_PLAN", "8,8,"},
-        std::pair{"GMAPP_CUDA_ABLATE", "1"}, std::pair{"GMAPP_CUDA_EXCHANGE", "pull"},
-        std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "8.5"}, std::pair{"GMAPP_CUDA_WALK_RANKS", "0x100000000"},
-        std::pair{"GMAPP_CUDA_THREADS", "1e10"}, std::pair{"GMAPP_CUDA_PROFILE", "1"}}) {
+  for (const auto& [var, value] : {std::pair{"GMAPP_CUDA_THREADS", "1024"}, std::pair{"GMAPP_CUDA_SKIN", "-1"},
+                                   std::pair{"GMAPP_CUDA_LEAD", "1.5"}, std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "16x"},
+                                   std::pair{"GMAPP_CUDA_FAST", "yes"}, std::pair{"GMAPP_CUDA_WALK_RANKS", "0x10000"},
+                                   std::pair{"GMAPP_CUDA_BLOCKS_PLAN", "8,8,"}, std::pair{"GMAPP_CUDA_ABLATE", "1"},
+                                   std::pair{"GMAPP_CUDA_EXCHANGE", "pull"}, std::pair{"GMAPP_CUDA_BLOCKS_PER_AGENT", "8.5"},
+                                   std::pair{"GMAPP_CUDA_WALK_RANKS", "0x100000000"}, std::pair{"GMAPP_CUDA_THREADS", "1e10"},
+                                   std::pair{"GMAPP_CUDA_PROFILE", "1"}, std::pair{"GMAPP_CUDA_LIST_SLOTS", "100"}}) {
     ScopedEnv e(var, value);
     Policy policy = cuda;
     try {

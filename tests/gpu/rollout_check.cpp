@@ -216,6 +216,7 @@ planner::Rollouts gpu_rollouts_with(const KernelShape& k, const std::vector<plan
   ps.gpu.threads = k.threads;
   ps.gpu.walk_ranks = k.walk;
   ps.gpu.blocks_plan = k.plan;
+  ps.gpu.list_slots = k.list_slots;
   auto gpu = std::make_unique<planner::Planner>(agents, ps, cuda.with_fast_math(k.fast));
   gpu->set_world(world::make_snapshot(eval::sample_scene(scene, 0.0f)));
   planner::AgentState s;

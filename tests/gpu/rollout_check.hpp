@@ -59,6 +59,7 @@ struct KernelShape {
   bool fast = false;
   unsigned walk = 0;
   std::vector<int> plan = {};  ///< blocks_plan (with blocks 0)
+  int list_slots = 0;  ///< RolloutOptions::list_slots (0: as the device allows)
 };
 /// The GPU planner's rollouts in a built-in scene with that shape, from a turned, moving start.
 planner::Rollouts gpu_rollouts_with(const KernelShape& k, const std::vector<planner::AgentConfig>& agents,

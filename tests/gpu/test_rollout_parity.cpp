@@ -215,6 +215,36 @@ TEST(Gpu, RolloutBlocksMixingListsAndGridWalksCountEverySphereOnce) {
   EXPECT_LE(switch_steps * 200, steps_checked) << "fast math: more than 0.5% of the steps sit at a force switch";
 }
 
+// The lists' size (RolloutOptions::list_slots) decides only which blocks overflow and walk the
+// grid instead (the walk visits a thread's spheres in its list's order): in the IEEE build the
+// rollouts are the same bits with the fewest slots (most agents' lists overflow at 2 blocks an
+// agent) as with as many as the device allows, for heuristics with extras beside each sphere and
+// those that list spheres in both halves. A size beyond the device's shared memory is refused.
+TEST(Gpu, RolloutListSizeChangesNoBits) {
+  GMAPP_NEED_GPU();
+  const auto agents = planner::multi_ensemble();
+  for (const char* scene : {"complex", "bookshelf"})
+    for (int blocks : {1, 2, 8}) {
+      const planner::Rollouts most = gpu_rollouts_with({blocks, 384, false}, agents, scene);
+      for (int slots : {512, 2048}) {
+        KernelShape small{blocks, 384, false};
+        small.list_slots = slots;
+        const planner::Rollouts r = gpu_rollouts_with(small, agents, scene);
+        const std::string what =
+            std::string(scene) + ", blocks " + std::to_string(blocks) + ", list slots " + std::to_string(slots);
+        ASSERT_EQ(r.poses.size(), most.poses.size()) << what;
+        std::size_t differ = 0;
+        for (std::size_t i = 0; i < most.poses.size(); ++i)
+          differ += std::memcmp(&most.poses[i], &r.poses[i], sizeof(Motorf)) != 0 ||
+                    std::memcmp(&most.clearance[i], &r.clearance[i], sizeof(float)) != 0;
+        EXPECT_EQ(differ, 0u) << what << ": samples that differ from the rollouts with the largest lists";
+      }
+    }
+  KernelShape huge;
+  huge.list_slots = 65536;  // 2 MB of shared memory a block: no device has it
+  EXPECT_THROW(gpu_rollouts_with(huge, agents, "trap"), Error);
+}
+
 // Agents of different cluster sizes run in one launch a size, each on its own stream. An agent's
 // rollout depends on its own cluster size only: those of the agents whose size did not change are
 // the same bits as with one size for all (which catches a launch running the wrong agents or

@@ -38,6 +38,11 @@ struct RolloutOptions {
   /// One count an agent (1, 2, 4, 8 or 16), fixing the plan; empty: blocks_per_agent decides.
   /// Excludes blocks_per_agent > 0.
   std::vector<int> blocks_plan;
+  /// Spheres a block's Verlet list holds (and as many neighbour offsets or sphere terms beside
+  /// them; a heuristic with neither lists twice as many): 0 takes the most the device's shared
+  /// memory a block allows (6784 on an H100); else in [512, 65536], rounded down to a multiple of
+  /// 128, and an error where the device has not the memory for it.
+  int list_slots = 0;
   /// Tests: the cluster ranks (bit r, ranks 0-15) that walk the grid every step beside the
   /// others' lists, as a block whose list overflowed does.
   unsigned walk_ranks = 0;
