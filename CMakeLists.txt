@@ -102,6 +102,7 @@ add_library(gmapp
   src/planner/ensemble.cpp
   src/planner/realtime.cpp
   src/planner/arm_agent.cpp
+  src/robot/chain_arm.cpp
   src/robot/panda.cpp
   src/robot/sphere_cover.cpp
   src/robot/urdf_robot.cpp

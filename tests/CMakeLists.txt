@@ -20,6 +20,7 @@ add_executable(gmapp_tests
   robot/test_panda.cpp
   robot/test_arm_agent.cpp
   robot/test_chain.cpp
+  robot/test_chain_arm.cpp
   perception/test_io.cpp
   perception/test_io_limits.cpp
   perception/test_pipeline.cpp

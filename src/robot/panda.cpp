@@ -5,10 +5,8 @@
 #include <cstdio>
 #include <string>
 
-#include <Eigen/Cholesky>
-#include <Eigen/Core>
-
 #include "gmapp/core/error.hpp"
+#include "joint_resolve.hpp"
 
 namespace gmapp::robot {
 
@@ -94,11 +92,7 @@ Vec6 to_eigen(const Twist<double>& v) {
   return e;
 }
 
-Vec7 dls(const Mat67& j, const Vec6& v, double lambda) {
-  Eigen::Matrix<double, 6, 6> a = j * j.transpose();
-  a.diagonal().array() += lambda * lambda;
-  return j.transpose() * a.ldlt().solve(v);
-}
+Vec7 dls(const Mat67& j, const Vec6& v, double lambda) { return detail::dls<kPandaJoints>(j, v, lambda); }
 
 void check_twist(const Twist<double>& v, const char* who) {
   for (int i = 0; i < 6; ++i)
@@ -172,45 +166,8 @@ JointVector damped_pseudo_inverse(const Jacobian& j, const Twist<double>& v, dou
 namespace {
 
 /// PandaArm::resolve on a body Jacobian already computed (inputs validated by the caller).
-/// `limited` (if not null) tells whether a position or velocity limit changed the solution.
 Vec7 resolve_with(const Mat67& j, const JointVector& q, const Vec6& v6, double dt, double damping, bool* limited = nullptr) {
-  // Joints that would leave their range this step are put exactly onto the limit and taken out of
-  // the solve; the others realise what remains of v. At most one pass per joint.
-  bool fixed[kPandaJoints] = {false, false, false, false, false, false, false};
-  Vec7 dq = Vec7::Zero();
-  for (int pass = 0; pass <= kPandaJoints; ++pass) {
-    Mat67 jm = j;
-    Vec6 rest = v6;
-    for (int i = 0; i < kPandaJoints; ++i) {
-      if (!fixed[i]) continue;
-      rest -= j.col(i) * dq(i);
-      jm.col(i).setZero();
-    }
-    const Vec7 sol = dls(jm, rest, damping);
-    bool changed = false;
-    for (int i = 0; i < kPandaJoints; ++i) {
-      if (fixed[i]) continue;
-      dq(i) = sol(i);
-      const double next = q[i] + dt * dq(i);
-      if (next > M::q_max[i]) {
-        dq(i) = (M::q_max[i] - q[i]) / dt;
-        fixed[i] = changed = true;
-      } else if (next < M::q_min[i]) {
-        dq(i) = (M::q_min[i] - q[i]) / dt;
-        fixed[i] = changed = true;
-      }
-    }
-    if (!changed) break;
-  }
-  // Velocity limits: one common factor keeps the direction of the joint motion (and so of the
-  // task-space motion), and a shorter step stays inside the position limits.
-  double scale = 1.0;
-  for (int i = 0; i < kPandaJoints; ++i) scale = std::max(scale, std::fabs(dq(i)) / M::dq_max[i]);
-  if (limited) {
-    *limited = scale > 1.0;
-    for (int i = 0; i < kPandaJoints; ++i) *limited = *limited || fixed[i];
-  }
-  return dq / scale;
+  return detail::resolve_limited<kPandaJoints>(j, q.data(), v6, dt, damping, {M::q_min, M::q_max, M::dq_max}, limited);
 }
 
 void check_step(const PandaArm& arm, const JointVector& q, const Twist<double>& v, double dt) {

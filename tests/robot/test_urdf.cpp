@@ -22,6 +22,7 @@
 #include <urdf_parser/urdf_parser.h>
 
 #include "gmapp/core/error.hpp"
+#include "gmapp/robot/chain_arm.hpp"
 #include "gmapp/robot/panda.hpp"
 #include "gmapp/robot/urdf.hpp"
 
@@ -118,6 +119,49 @@ TEST(Urdf, PandaEqualsTheBuiltInDhModel) {
     worst = std::max(worst, norm(f[10].translation - panda_tcp(qp).translation));
   }
   std::cout << "[ numbers  ] panda_hand_tcp against panda_tcp: largest |p - p_DH| " << worst << " m over 200 configurations\n";
+}
+
+// The Panda from its URDF as a ChainArm moves as the built-in PandaArm: the same resolution rule
+// (one definition, src/robot/joint_resolve.hpp) on the URDF's chain, to rounding, also where
+// position and velocity limits cut the step.
+TEST(Urdf, PandaChainArmStepsAsThePandaArm) {
+  REQUIRE_ROBOTS();
+  const UrdfRobot r = load_urdf(panda_collision(), options("panda_link0", "panda_hand_tcp", false));
+  const Motorf base = Motorf::from_translation({0.1f, -0.2f, 0.3f});
+  const ChainArm chain(r, base);
+  PandaArm panda;
+  panda.base = base;
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(-0.8, 0.8);
+  double worst_q = 0, worst_dq = 0, worst_twist = 0;
+  int limited_steps = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    std::vector<double> q = random_q(r, rng);
+    if (trial % 3 == 0)
+      q[static_cast<std::size_t>(trial % 7)] = r.joints[static_cast<std::size_t>(trial % 7)].upper;  // on a limit
+    PandaState ps;
+    for (int i = 0; i < 7; ++i) ps.q[i] = q[static_cast<std::size_t>(i)];
+    const Twist<double> v(V(u(rng), u(rng), u(rng)) * (trial % 2 ? 4.0 : 1.0), V(u(rng), u(rng), u(rng)));
+    Twist<double> a_chain, a_panda;
+    bool l_chain = false, l_panda = false;
+    const ChainState n = chain.step({q, {}}, v, 0.02, &a_chain, &l_chain);
+    const PandaState m = panda.step(ps, v, 0.02, &a_panda, &l_panda);
+    EXPECT_EQ(l_chain, l_panda) << "trial " << trial;
+    limited_steps += l_panda;
+    for (int i = 0; i < 7; ++i) {
+      worst_q = std::max(worst_q, std::fabs(n.q[static_cast<std::size_t>(i)] - m.q[i]));
+      worst_dq = std::max(worst_dq, std::fabs(n.dq[static_cast<std::size_t>(i)] - m.dq[i]));
+    }
+    for (int i = 0; i < 6; ++i) worst_twist = std::max(worst_twist, std::fabs(a_chain[i] - a_panda[i]));
+    const Motorf pc = chain.pose(q), pp = panda.pose(ps.q);
+    EXPECT_LT(norm(pc.translation - pp.translation), 1e-6f) << "trial " << trial;
+  }
+  std::cout << "[ numbers  ] ChainArm (URDF) against PandaArm over 300 steps: |q| " << worst_q << ", |dq| " << worst_dq
+            << ", |achieved twist| " << worst_twist << "; " << limited_steps << " steps limited\n";
+  EXPECT_LT(worst_q, 1e-9);
+  EXPECT_LT(worst_dq, 1e-7);
+  EXPECT_LT(worst_twist, 1e-7);
+  EXPECT_GT(limited_steps, 50);
 }
 
 KDL::Frame kdl_frame(const urdf::Pose& p) {

@@ -1,0 +1,141 @@
+#include "gmapp/robot/chain_arm.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "gmapp/core/error.hpp"
+#include "gmapp/robot/urdf.hpp"
+#include "joint_resolve.hpp"
+
+namespace gmapp::robot {
+
+namespace {
+
+constexpr double kLimitTolerance = 1e-9;
+using JacobianX = detail::JacobianN<Eigen::Dynamic>;
+
+std::vector<std::string> names_of(const UrdfRobot& r) {
+  std::vector<std::string> n;
+  for (const UrdfJoint& j : r.joints) n.push_back(j.name);
+  return n;
+}
+
+JacobianX to_eigen(const ChainJacobian<double>& j) {
+  JacobianX m(6, j.cols);
+  for (int r = 0; r < 6; ++r)
+    for (int c = 0; c < j.cols; ++c) m(r, c) = j(r, c);
+  return m;
+}
+
+}  // namespace
+
+ChainArm::ChainArm(const Chain<double>& chain, std::vector<std::string> joint_names, const Motorf& base, double damping)
+    : chain_(chain), names_(std::move(joint_names)), base_(base), damping_(damping) {
+  const int n = chain_.num_joints;
+  if (n < 1 || n > kMaxChainJoints)
+    throw Error("chain arm: the chain must have 1 to " + std::to_string(kMaxChainJoints) + " movable joints, got " +
+                std::to_string(n));
+  if (chain_.num_links < 2 || chain_.num_links > kMaxChainLinks)
+    throw Error("chain arm: the chain must have 2 to " + std::to_string(kMaxChainLinks) + " links, got " +
+                std::to_string(chain_.num_links));
+  if (static_cast<int>(names_.size()) != n)
+    throw Error("chain arm: " + std::to_string(names_.size()) + " joint names for " + std::to_string(n) + " joints");
+  for (int i = 0; i < n; ++i) {
+    const std::string at = "chain arm: joint '" + names_[static_cast<std::size_t>(i)] + "'";
+    if (!(chain_.velocity[i] > 0) || !std::isfinite(chain_.velocity[i]))
+      throw Error(at + " needs a finite velocity limit > 0, got " + std::to_string(chain_.velocity[i]));
+    if (!(chain_.lower[i] <= chain_.upper[i]))
+      throw Error(at + ": its lower limit " + std::to_string(chain_.lower[i]) + " is above its upper " +
+                  std::to_string(chain_.upper[i]));
+  }
+  if (!(damping_ >= 0.0) || !std::isfinite(damping_)) throw Error("chain arm: damping must be finite and >= 0");
+  const float b[7] = {base_.rotor.w,       base_.rotor.x,       base_.rotor.y,      base_.rotor.z,
+                      base_.translation.x, base_.translation.y, base_.translation.z};
+  for (float x : b)
+    if (!std::isfinite(x)) throw Error("chain arm: the base pose is not finite");
+}
+
+ChainArm::ChainArm(const UrdfRobot& robot, const Motorf& base, double damping)
+    : ChainArm(robot.chain, names_of(robot), base, damping) {}
+
+void ChainArm::validate(const std::vector<double>& q, const char* what) const {
+  const int n = chain_.num_joints;
+  if (static_cast<int>(q.size()) != n)
+    throw Error(std::string(what) + ": " + std::to_string(q.size()) + " joint values for " + std::to_string(n) + " joints");
+  for (int i = 0; i < n; ++i) {
+    const double v = q[static_cast<std::size_t>(i)];
+    if (std::isfinite(v) && v >= chain_.lower[i] - kLimitTolerance && v <= chain_.upper[i] + kLimitTolerance) continue;
+    const std::string& name = names_[static_cast<std::size_t>(i)];
+    if (!std::isfinite(v)) throw Error(std::string(what) + ": joint '" + name + "' is not finite");
+    char buf[160];
+    std::snprintf(buf, sizeof buf, " = %.6g is outside its limits [%.6g, %.6g]", v, chain_.lower[i], chain_.upper[i]);
+    throw Error(std::string(what) + ": joint '" + name + "'" + buf);
+  }
+}
+
+Motord ChainArm::tip(const std::vector<double>& q) const {
+  validate(q, "chain arm");
+  Motord frames[kMaxChainLinks];
+  link_frames(chain_, q.data(), frames);
+  return frames[chain_.num_links - 1];
+}
+
+Motorf ChainArm::pose(const std::vector<double>& q) const { return base_ * tip(q).cast<float>(); }
+
+ChainJacobian<double> ChainArm::body_jacobian(const std::vector<double>& q) const {
+  validate(q, "chain arm");
+  Motord frames[kMaxChainLinks];
+  link_frames(chain_, q.data(), frames);
+  const int last = chain_.num_links - 1;
+  ChainJacobian<double> j = point_jacobian(chain_, frames, last, frames[last].translation);
+  const Rotor<double> r_inv = frames[last].rotor.reverse();
+  for (int c = 0; c < j.cols; ++c) {
+    const Vec3<double> w = r_inv.rotate(Vec3<double>(j(0, c), j(1, c), j(2, c)));
+    const Vec3<double> v = r_inv.rotate(Vec3<double>(j(3, c), j(4, c), j(5, c)));
+    j(0, c) = w.x;
+    j(1, c) = w.y;
+    j(2, c) = w.z;
+    j(3, c) = v.x;
+    j(4, c) = v.y;
+    j(5, c) = v.z;
+  }
+  return j;
+}
+
+void ChainArm::check_step(const std::vector<double>& q, const Twist<double>& v, double dt) const {
+  validate(q, "chain arm");
+  for (int i = 0; i < 6; ++i)
+    if (!std::isfinite(v[i])) throw Error("chain arm: the twist is not finite (component " + std::to_string(i) + ")");
+  if (!(dt > 0.0) || !std::isfinite(dt)) throw Error("chain arm: dt must be finite and > 0");
+}
+
+std::vector<double> ChainArm::resolve(const std::vector<double>& q, const Twist<double>& v, double dt) const {
+  ChainState s{q, {}};
+  return step(s, v, dt).dq;
+}
+
+ChainState ChainArm::step(const ChainState& s, const Twist<double>& v, double dt, Twist<double>* achieved, bool* limited) const {
+  check_step(s.q, v, dt);
+  const JacobianX j = to_eigen(body_jacobian(s.q));
+  detail::Vec6 v6;
+  for (int i = 0; i < 6; ++i) v6(i) = v[i];
+  const Eigen::VectorXd dq = detail::resolve_limited<Eigen::Dynamic>(j, s.q.data(), v6, dt, damping_,
+                                                                     {chain_.lower, chain_.upper, chain_.velocity}, limited);
+  const int n = chain_.num_joints;
+  ChainState out;
+  out.q.resize(static_cast<std::size_t>(n));
+  out.dq.resize(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    out.dq[static_cast<std::size_t>(i)] = dq(i);
+    out.q[static_cast<std::size_t>(i)] =
+        std::clamp(s.q[static_cast<std::size_t>(i)] + dt * dq(i), chain_.lower[i], chain_.upper[i]);
+  }
+  if (achieved) {
+    const detail::Vec6 t = j * dq;
+    *achieved = Twist<double>(Vec3<double>(t(0), t(1), t(2)), Vec3<double>(t(3), t(4), t(5)));
+  }
+  return out;
+}
+
+}  // namespace gmapp::robot

@@ -1,0 +1,151 @@
+// robot::ChainArm on a hand-built six-joint arm (no URDF): the resolved step realises the twist,
+// moves the tip along it, keeps the joint limits, and refuses bad input by name. The Panda from
+// its URDF against the built-in PandaArm is in test_urdf.cpp.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "gmapp/core/error.hpp"
+#include "gmapp/robot/chain_arm.hpp"
+
+namespace gmapp::robot {
+namespace {
+
+using V = Vec3<double>;
+
+// Shoulder (z, y), elbow (y), wrist (x, y, x) and a fixed tool frame 5 cm beyond the last joint.
+Chain<double> six_joint_arm(double limit = 2.5, double velocity = 2.0) {
+  struct J {
+    JointType type;
+    V xyz, axis;
+  };
+  const J joints[] = {{JointType::revolute, {0, 0, 0.1}, {0, 0, 1}}, {JointType::revolute, {0, 0, 0.1}, {0, 1, 0}},
+                      {JointType::revolute, {0.4, 0, 0}, {0, 1, 0}}, {JointType::revolute, {0.35, 0, 0}, {1, 0, 0}},
+                      {JointType::revolute, {0.1, 0, 0}, {0, 1, 0}}, {JointType::revolute, {0.08, 0, 0}, {1, 0, 0}},
+                      {JointType::fixed, {0.05, 0, 0}, {0, 0, 1}}};
+  Chain<double> c;
+  for (const J& j : joints) {
+    const int i = c.num_links++;
+    c.origin[i] = Motord::from_translation(j.xyz);
+    c.axis[i] = j.axis;
+    c.type[i] = j.type;
+    c.joint[i] = j.type == JointType::fixed ? -1 : c.num_joints++;
+    if (c.joint[i] >= 0) {
+      c.lower[c.joint[i]] = -limit;
+      c.upper[c.joint[i]] = limit;
+      c.velocity[c.joint[i]] = velocity;
+      c.link_of_joint[c.joint[i]] = i;
+    }
+  }
+  return c;
+}
+const std::vector<std::string> kNames = {"j1", "j2", "j3", "j4", "j5", "j6"};
+const std::vector<double> kQ = {0.3, -0.5, 1.0, 0.2, 0.7, -0.4};  // away from the wrist singularity (j5 = 0)
+
+double twist_gap(const Twist<double>& a, const Twist<double>& b) {
+  double g = 0;
+  for (int i = 0; i < 6; ++i) g = std::max(g, std::fabs(a[i] - b[i]));
+  return g;
+}
+
+TEST(ChainArm, StepRealisesTheTwistAndMovesTheTipAlongIt) {
+  const ChainArm arm(six_joint_arm(), kNames, Motorf(), 0.0);  // no damping: the exact inverse
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  for (int trial = 0; trial < 50; ++trial) {
+    const Twist<double> v(V(u(rng), u(rng), u(rng)), V(u(rng), u(rng), u(rng)));
+    Twist<double> achieved;
+    bool limited = true;
+    const double dt = 1e-4;
+    const ChainState n = arm.step({kQ, {}}, v, dt, &achieved, &limited);
+    EXPECT_FALSE(limited);
+    EXPECT_LT(twist_gap(achieved, v), 1e-9) << "trial " << trial;
+    // The tip moves by its body twist: tip(q + dt q̇) = tip(q) · exp(dt v) + O(dt²).
+    const Motord before = arm.tip(kQ), after = arm.tip(n.q);
+    const V predicted = before.translation + before.rotor.rotate(v.linear) * dt;
+    EXPECT_LT(norm(after.translation - predicted), 1e-6 * dt / 1e-4) << "trial " << trial;
+  }
+  // With damping the step still goes the twist's way, a little short of it.
+  const ChainArm damped(six_joint_arm(), kNames);
+  const Twist<double> v(V(0.1, -0.2, 0.05), V(0.2, 0.1, -0.1));
+  Twist<double> achieved;
+  (void)damped.step({kQ, {}}, v, 0.01, &achieved);
+  double dot_av = 0, dot_vv = 0;
+  for (int i = 0; i < 6; ++i) dot_av += achieved[i] * v[i], dot_vv += v[i] * v[i];
+  EXPECT_GT(dot_av / dot_vv, 0.9);
+  EXPECT_LE(dot_av / dot_vv, 1.0 + 1e-12);
+}
+
+TEST(ChainArm, PositionAndVelocityLimitsHold) {
+  const ChainArm arm(six_joint_arm(1.2, 0.5), kNames);
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> u(-3.0, 3.0), uq(-1.2, 1.2);
+  int limited_steps = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    ChainState s;
+    for (int i = 0; i < 6; ++i) s.q.push_back(uq(rng));
+    const Twist<double> v(V(u(rng), u(rng), u(rng)), V(u(rng), u(rng), u(rng)));
+    bool limited = false;
+    const ChainState n = arm.step(s, v, 0.05, nullptr, &limited);
+    limited_steps += limited;
+    for (int i = 0; i < 6; ++i) {
+      EXPECT_GE(n.q[static_cast<std::size_t>(i)], -1.2);
+      EXPECT_LE(n.q[static_cast<std::size_t>(i)], 1.2);
+      EXPECT_LE(std::fabs(n.dq[static_cast<std::size_t>(i)]), 0.5 * (1 + 1e-12)) << "joint " << i;
+    }
+  }
+  EXPECT_GT(limited_steps, 100) << "twists of up to 3 m/s should meet the 0.5 rad/s limits";
+  // A joint on its upper limit pushed further stays there and the step says so.
+  std::vector<double> q = kQ;
+  q[2] = 1.2;
+  const ChainState n = arm.step({q, {}}, Twist<double>(V(), V(0, 0, -0.3)), 0.05);
+  EXPECT_LE(n.q[2], 1.2);
+  // The velocity limits scale the whole motion: its direction is the unlimited one's.
+  const ChainArm fast(six_joint_arm(1.2, 100.0), kNames), slow(six_joint_arm(1.2, 0.05), kNames);
+  const Twist<double> v(V(0.2, 0.1, -0.1), V(0.1, -0.2, 0.05));
+  const std::vector<double> a = fast.resolve(kQ, v, 0.01), b = slow.resolve(kQ, v, 0.01);
+  double na = 0, nb = 0, ab = 0;
+  for (int i = 0; i < 6; ++i) na += a[i] * a[i], nb += b[i] * b[i], ab += a[i] * b[i];
+  EXPECT_NEAR(ab / std::sqrt(na * nb), 1.0, 1e-12);
+  EXPECT_LT(std::sqrt(nb), std::sqrt(na));
+}
+
+void expect_error(const std::function<void()>& f, const std::string& part) {
+  try {
+    f();
+    ADD_FAILURE() << "no error (expected one naming '" << part << "')";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+  }
+}
+
+TEST(ChainArm, BadInputsAreErrorsNamingTheJoint) {
+  const ChainArm arm(six_joint_arm(), kNames);
+  const Twist<double> v(V(), V(0.1, 0, 0));
+  expect_error([&] { arm.step({{0.1, 0.2}, {}}, v, 0.01); }, "2 joint values for 6 joints");
+  expect_error([&] { arm.step({{0, 0, NAN, 0, 0, 0}, {}}, v, 0.01); }, "joint 'j3' is not finite");
+  expect_error([&] { arm.step({{0, 0, 0, 0, 3.0, 0}, {}}, v, 0.01); }, "joint 'j5' = 3 is outside its limits");
+  expect_error([&] { arm.step({kQ, {}}, v, 0.0); }, "dt must be finite and > 0");
+  expect_error([&] { arm.step({kQ, {}}, Twist<double>(V(NAN, 0, 0), V()), 0.01); }, "twist is not finite");
+  expect_error([&] { arm.tip({0, 0, 0}); }, "3 joint values");
+  Chain<double> slow = six_joint_arm();
+  slow.velocity[3] = 0;
+  expect_error([&] { ChainArm(slow, kNames); }, "joint 'j4' needs a finite velocity limit > 0");
+  Chain<double> crossed = six_joint_arm();
+  crossed.lower[1] = 1, crossed.upper[1] = -1;
+  expect_error([&] { ChainArm(crossed, kNames); }, "joint 'j2': its lower limit");
+  expect_error([&] { ChainArm(six_joint_arm(), {"a"}); }, "1 joint names for 6 joints");
+  expect_error([&] { ChainArm(Chain<double>{}, {}); }, "movable joints");
+  expect_error([&] { ChainArm(six_joint_arm(), kNames, Motorf(), -1.0); }, "damping");
+  expect_error([&] { ChainArm(six_joint_arm(), kNames, Motorf::from_translation({NAN, 0, 0})); }, "base pose is not finite");
+  // A refused step leaves nothing changed: the arm is the same object, and its next step works.
+  EXPECT_NO_THROW(arm.step({kQ, {}}, v, 0.01));
+}
+
+}  // namespace
+}  // namespace gmapp::robot
