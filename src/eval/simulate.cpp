@@ -43,19 +43,31 @@ TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSet
   exec::ForceEngine control(exec::cpu_grid.with_threads(1));
   control.set_world(snap);
 
-  const bool panda = planner.settings().robot.is_panda();
-  const robot::PandaArm& arm = planner.settings().robot.panda;
+  const planner::RobotModel& model = planner.settings().robot;
+  const bool panda = model.is_panda(), chain = model.is_chain();
+  const robot::PandaArm& arm = model.panda;
   planner::RobotState robot;
   robot.agent.pose = scene.start;
-  if (panda) {
-    const Motorf& a = arm.base;
+  if (panda || chain) {
+    const Motorf& a = panda ? arm.base : model.arm->base();
     const Motorf& b = scene.robot_base;
     const float d = std::fabs(a.rotor.w - b.rotor.w) + std::fabs(a.rotor.x - b.rotor.x) + std::fabs(a.rotor.y - b.rotor.y) +
                     std::fabs(a.rotor.z - b.rotor.z) + norm(a.translation - b.translation);
-    if (!(d < 1e-6f)) throw Error("simulate: the planner's Panda base differs from the scene's robot_base");
+    if (!(d < 1e-6f))
+      throw Error(std::string("simulate: the planner's ") + (panda ? "Panda" : "arm") +
+                  " base differs from the scene's robot_base");
+  }
+  if (panda) {
     robot::validate_joints(scene.q_start, "simulate: the scene's q_start");
     robot.joints.q = scene.q_start;
     robot.agent.pose = arm.pose(scene.q_start);
+  }
+  if (chain) {
+    if (scene.arm_q_start.empty()) throw Error("simulate: the scene has no arm_q_start for the planner's chain arm");
+    model.arm->validate(scene.arm_q_start, "simulate: the scene's arm_q_start");
+    robot.chain.q = scene.arm_q_start;
+    robot.agent.pose = model.arm->pose(scene.arm_q_start);
+    res.arm_dof = model.arm->joints();
   }
   int in_control = -1;
   float t = 0.0f, last_sense = 0.0f;
@@ -63,13 +75,14 @@ TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSet
   const float r_a = scene.agent_radius;
   // Whole-arm clearance of the Panda at time ts (per tick: a joint moves at most dq_max·δt).
   auto check_arm = [&](float ts) {
-    for (const world::Sphere& sp : robot::posed_spheres(robot.joints.q, arm.base)) {
+    for (const world::Sphere& sp :
+         panda ? robot::posed_spheres(robot.joints.q, arm.base) : model.arm->posed_spheres(robot.chain.q)) {
       const float c = distance_to_scene(scene, ts, sp.centre) - sp.radius;
       res.arm_clearance = std::min(res.arm_clearance, c);
       if (c < 0.0f) res.arm_contact = true;
     }
   };
-  if (panda) check_arm(0.0f);
+  if (panda || chain) check_arm(0.0f);
   // exec::Policy::tune: before the first timed cycle, so that T_C does not carry it.
   if (planner.tune_pending()) planner.tune(robot, scene.goal);
 
@@ -82,6 +95,8 @@ TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSet
         const exec::ForceResult f = control.reduce_one(q);
         if (panda) {
           robot.agent = planner::step_panda(agents[in_control], robot.agent, robot.joints, arm, scene.goal, f.wrench, dt_c);
+        } else if (chain) {
+          robot.agent = planner::step_chain(agents[in_control], robot.agent, robot.chain, *model.arm, scene.goal, f.wrench, dt_c);
         } else {
           robot.agent = planner::step_point_mass(agents[in_control], robot.agent, scene.goal, f.wrench, dt_c);
         }
@@ -90,6 +105,10 @@ TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSet
       if (panda) {
         check_arm(t);
         res.joints.push_back(robot.joints.q);
+      }
+      if (chain) {
+        check_arm(t);
+        res.arm_joints.insert(res.arm_joints.end(), robot.chain.q.begin(), robot.chain.q.end());
       }
       // Swept collision check of the control point against the true geometry, sub-sampled at r_a / 4.
       const Vec3<float> after = robot.agent.pose.translation;

@@ -38,7 +38,7 @@ std::unique_ptr<RolloutEngine> make_rollout_engine(const Policy& policy, const s
   // The rollout kernel drives the point mass; the Panda's rollouts step the arm on the host and
   // query the force engine (on the GPU: the grid kernel) once per step.
 #if defined(GMAPP_WITH_CUDA)
-  if (policy.backend == Backend::cuda && !spec.robot.is_panda()) return make_cuda_rollouts(policy, agents, spec, gpu);
+  if (policy.backend == Backend::cuda && !spec.robot.is_arm()) return make_cuda_rollouts(policy, agents, spec, gpu);
 #else
   (void)policy;
 #endif

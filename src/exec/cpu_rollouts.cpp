@@ -1,6 +1,7 @@
 // The CPU rollout engine: a step at a time for all agents, one batched force query a step through
 // the ForceEngine (whatever its policy), then each agent's integration (point mass or Panda) and,
 // after the last step, its four costs. The reference every other rollout engine is tested against.
+#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -28,9 +29,9 @@ class CpuRollouts final : public RolloutEngine {
 
   void run(const planner::RobotState& rs, const Motorf& goal, planner::Rollouts& r) override {
     const int n = static_cast<int>(agents_.size()), steps = spec_.steps;
-    const bool panda = spec_.robot.is_panda();
     states_.assign(static_cast<std::size_t>(n), rs.agent);
-    if (panda) arms_.assign(static_cast<std::size_t>(n), rs.joints);
+    if (spec_.robot.is_panda()) arms_.assign(static_cast<std::size_t>(n), rs.joints);
+    if (spec_.robot.is_chain()) chains_.assign(static_cast<std::size_t>(n), rs.chain);
     for (int k = 0; k < steps; ++k) {
       for (int a = 0; a < n; ++a) {
         queries_[a] = planner::make_query(agents_[a], states_[a], goal);
@@ -60,6 +61,10 @@ class CpuRollouts final : public RolloutEngine {
     if (spec_.robot.is_panda()) {
       r.joints[at] = arms_[a].q;
       if (!last) s = planner::step_panda(agents_[a], s, arms_[a], spec_.robot.panda, goal, results_[a].wrench, spec_.dt);
+    } else if (spec_.robot.is_chain()) {
+      const std::vector<double>& q = chains_[a].q;
+      std::copy(q.begin(), q.end(), r.chain_q.begin() + static_cast<std::ptrdiff_t>(at * q.size()));
+      if (!last) s = planner::step_chain(agents_[a], s, chains_[a], *spec_.robot.arm, goal, results_[a].wrench, spec_.dt);
     } else if (!last) {
       s = planner::step_point_mass(agents_[a], s, goal, results_[a].wrench, spec_.dt);
     }
@@ -71,6 +76,7 @@ class CpuRollouts final : public RolloutEngine {
   RolloutOptions options_;
   std::vector<planner::AgentState> states_;
   std::vector<robot::PandaState> arms_;
+  std::vector<robot::ChainState> chains_;
   std::vector<AgentQuery> queries_;
   std::vector<ForceResult> results_;
 };

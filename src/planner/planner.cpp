@@ -67,6 +67,8 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
     for (float x : v)
       if (!std::isfinite(x)) throw Error("planner: the Panda's base pose is not finite");
   }
+  if (settings_.robot.is_chain() && !settings_.robot.arm)
+    throw Error("planner: the robot model is a chain arm but has none (RobotModel::chain_arm(arm))");
   for (std::size_t i = 0; i < agents_.size(); ++i) {
     const AgentConfig& a = agents_[i];
     try {
@@ -87,6 +89,10 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
   r.twists.resize(n * k);
   r.clearance.resize(n * k);
   if (settings_.robot.is_panda()) r.joints.resize(n * k);
+  if (settings_.robot.is_chain()) {
+    r.dof = settings_.robot.arm->joints();
+    r.chain_q.resize(n * k * static_cast<std::size_t>(r.dof));
+  }
   r.costs.resize(n);
   r.stalled.assign(n, 0);
   rollouts_ = make_rollouts(policy, *engine_);
@@ -130,8 +136,9 @@ const PlanResult& Planner::plan(const AgentState& s, const Motorf& goal) { retur
 const PlanResult& Planner::plan(const RobotState& rs, const Motorf& goal) { return plan(rs, goal, steady_now()); }
 
 const PlanResult& Planner::plan(const AgentState& s, const Motorf& goal, double t) {
-  if (settings_.robot.is_panda())
-    throw Error("planner: the Panda robot model plans from its joint state: call plan(RobotState, goal)");
+  if (settings_.robot.is_arm())
+    throw Error(std::string("planner: the ") + (settings_.robot.is_panda() ? "Panda" : "arm") +
+                " robot model plans from its joint state: call plan(RobotState, goal)");
   RobotState rs;
   rs.agent = s;
   return plan(rs, goal, t);
@@ -205,6 +212,11 @@ const PlanResult& Planner::plan(const RobotState& rs, const Motorf& goal, double
   if (!std::isfinite(t)) throw Error("planner: the state's time is not finite");
   const bool panda = settings_.robot.is_panda();
   if (panda) robot::validate_joints(rs.joints.q, "planner: the Panda's joint state");
+  if (settings_.robot.is_chain()) {
+    settings_.robot.arm->validate(rs.chain.q, "planner: the arm's joint state");
+    for (std::size_t i = 0; i < rs.chain.dq.size() && i < rs.chain.q.size(); ++i)
+      if (!std::isfinite(rs.chain.dq[i])) throw Error("planner: the arm's joint velocities are not finite");
+  }
   Rollouts& r = result_.rollouts;
   const int n = r.agents, steps = r.steps;
   if (tune_) tune(rs, goal);

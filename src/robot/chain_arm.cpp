@@ -1,8 +1,10 @@
 #include "gmapp/robot/chain_arm.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <utility>
 
 #include "gmapp/core/error.hpp"
 #include "gmapp/robot/urdf.hpp"
@@ -57,7 +59,37 @@ ChainArm::ChainArm(const Chain<double>& chain, std::vector<std::string> joint_na
 }
 
 ChainArm::ChainArm(const UrdfRobot& robot, const Motorf& base, double damping)
-    : ChainArm(robot.chain, names_of(robot), base, damping) {}
+    : ChainArm(robot.chain, names_of(robot), base, damping) {
+  std::vector<ArmSphere> s;
+  for (const UrdfSphere& u : robot.spheres) s.push_back({u.link, u.centre, u.radius});
+  set_spheres(std::move(s));
+}
+
+void ChainArm::set_spheres(std::vector<ArmSphere> spheres) {
+  for (std::size_t i = 0; i < spheres.size(); ++i) {
+    const ArmSphere& s = spheres[i];
+    const std::string at = "chain arm: sphere " + std::to_string(i);
+    if (s.link < 0 || s.link >= chain_.num_links)
+      throw Error(at + ": link " + std::to_string(s.link) + " is not on the chain (0 to " + std::to_string(chain_.num_links - 1) +
+                  ")");
+    if (!(s.radius > 0) || !std::isfinite(s.radius)) throw Error(at + ": the radius must be a positive finite number");
+    if (!std::isfinite(s.centre.x) || !std::isfinite(s.centre.y) || !std::isfinite(s.centre.z))
+      throw Error(at + ": the centre is not finite");
+  }
+  spheres_ = std::move(spheres);
+}
+
+std::vector<world::Sphere> ChainArm::posed_spheres(const std::vector<double>& q) const {
+  validate(q, "chain arm");
+  Motord frames[kMaxChainLinks];
+  link_frames(chain_, q.data(), frames);
+  const Motord b = base_.cast<double>();
+  std::vector<world::Sphere> out;
+  out.reserve(spheres_.size());
+  for (const ArmSphere& s : spheres_)
+    out.push_back(world::Sphere{Vec3<float>::cast((b * frames[s.link]).act(s.centre)), static_cast<float>(s.radius)});
+  return out;
+}
 
 void ChainArm::validate(const std::vector<double>& q, const char* what) const {
   const int n = chain_.num_joints;

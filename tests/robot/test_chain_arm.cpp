@@ -11,7 +11,10 @@
 #include <vector>
 
 #include "gmapp/core/error.hpp"
+#include "gmapp/planner/planner.hpp"
 #include "gmapp/robot/chain_arm.hpp"
+#include "gmapp/world/primitives.hpp"
+#include "gmapp/world/snapshot.hpp"
 
 namespace gmapp::robot {
 namespace {
@@ -143,8 +146,47 @@ TEST(ChainArm, BadInputsAreErrorsNamingTheJoint) {
   expect_error([&] { ChainArm(Chain<double>{}, {}); }, "movable joints");
   expect_error([&] { ChainArm(six_joint_arm(), kNames, Motorf(), -1.0); }, "damping");
   expect_error([&] { ChainArm(six_joint_arm(), kNames, Motorf::from_translation({NAN, 0, 0})); }, "base pose is not finite");
+  ChainArm with_spheres(six_joint_arm(), kNames);
+  expect_error([&] { with_spheres.set_spheres({{9, {0, 0, 0}, 0.05}}); }, "sphere 0: link 9 is not on the chain");
+  expect_error([&] { with_spheres.set_spheres({{2, {0, 0, 0}, 0.05}, {3, {0, 0, 0}, 0.0}}); }, "sphere 1: the radius");
+  expect_error([&] { with_spheres.set_spheres({{2, {NAN, 0, 0}, 0.05}}); }, "sphere 0: the centre is not finite");
+  EXPECT_TRUE(with_spheres.spheres().empty()) << "a refused set leaves the spheres as they were";
+  with_spheres.set_spheres({{7, {0.01, 0, 0}, 0.03}});
+  const std::vector<world::Sphere> posed = with_spheres.posed_spheres(kQ);
+  ASSERT_EQ(posed.size(), 1u);
+  EXPECT_LT(norm(posed[0].centre - Vec3<float>::cast(with_spheres.tip(kQ).act(V(0.01, 0, 0)))), 1e-6f);
   // A refused step leaves nothing changed: the arm is the same object, and its next step works.
   EXPECT_NO_THROW(arm.step({kQ, {}}, v, 0.01));
+}
+
+// The planner drives a chain arm: every sample's pose is the arm's FK at that sample's joints,
+// within the limits, and the goal agents close in on the goal.
+TEST(ChainArm, PlannerRollsOutTheChain) {
+  const auto arm = std::make_shared<ChainArm>(six_joint_arm(), kNames, Motorf::from_translation({0.0f, 0.0f, 0.2f}));
+  planner::PlannerSettings ps;
+  ps.steps = 60;
+  ps.robot = planner::RobotModel::chain_arm(arm);
+  planner::Planner p(planner::multi_ensemble(), ps);
+  world::SphereWorld w;
+  w.append(world::sample(world::Sphere{{0.6f, 0.3f, 0.5f}, 0.06f}, 0.01f));
+  p.set_world(world::make_snapshot(std::move(w)));
+  planner::RobotState s;
+  s.chain.q = kQ;
+  s.agent.pose = arm->pose(kQ);
+  const Motorf goal(s.agent.pose.rotor, s.agent.pose.translation + Vec3<float>(0.1f, 0.15f, -0.1f));
+  const planner::Rollouts& r = p.plan(s, goal).rollouts;
+  ASSERT_EQ(r.dof, 6);
+  ASSERT_EQ(r.chain_q.size(), r.poses.size() * 6);
+  float worst = 0;
+  for (std::size_t i = 0; i < r.poses.size(); ++i) {
+    const std::vector<double> q(r.chain_q.begin() + static_cast<std::ptrdiff_t>(6 * i),
+                                r.chain_q.begin() + static_cast<std::ptrdiff_t>(6 * i + 6));
+    for (double v : q) ASSERT_TRUE(v >= -2.5 && v <= 2.5) << "sample " << i;
+    worst = std::max(worst, norm(arm->pose(q).translation - r.poses[i].translation));
+  }
+  EXPECT_LT(worst, 1e-5f);
+  const int goal_agent = 4, last = r.steps - 1;  // multi_ensemble's goal agent (r_d 1 m)
+  EXPECT_LT(norm(r.pose(goal_agent, last).translation - goal.translation), norm(s.agent.pose.translation - goal.translation));
 }
 
 }  // namespace

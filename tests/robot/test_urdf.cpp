@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
@@ -22,7 +23,11 @@
 #include <urdf_parser/urdf_parser.h>
 
 #include "gmapp/core/error.hpp"
+#include "gmapp/eval/simulate.hpp"
+#include "gmapp/planner/planner.hpp"
 #include "gmapp/robot/chain_arm.hpp"
+#include "gmapp/world/primitives.hpp"
+#include "gmapp/world/snapshot.hpp"
 #include "gmapp/robot/panda.hpp"
 #include "gmapp/robot/urdf.hpp"
 
@@ -162,6 +167,125 @@ TEST(Urdf, PandaChainArmStepsAsThePandaArm) {
   EXPECT_LT(worst_dq, 1e-7);
   EXPECT_LT(worst_twist, 1e-7);
   EXPECT_GT(limited_steps, 50);
+}
+
+// The planner driving the Panda's URDF as a chain arm plans as it does with the built-in Panda:
+// the same rollouts to rounding (poses, joints, costs, the best agent), and a chain arm plans from
+// its joints, refusing a state of the wrong length by name.
+TEST(Urdf, PlannerWithTheChainArmPlansAsWithThePanda) {
+  REQUIRE_ROBOTS();
+  const UrdfRobot r = load_urdf(panda_collision(), options("panda_link0", "panda_hand_tcp", false));
+  world::SphereWorld w;
+  w.append(world::sample(world::Sphere{{0.5f, 0.1f, 0.35f}, 0.06f}, 0.01f));
+  const world::SnapshotPtr snap = world::make_snapshot(std::move(w));
+  planner::PlannerSettings builtin, chain;
+  builtin.steps = chain.steps = 60;
+  builtin.robot = planner::RobotModel::panda_at(Motorf());
+  chain.robot = planner::RobotModel::chain_arm(std::make_shared<ChainArm>(r));
+  planner::Planner pb(planner::multi_ensemble(), builtin), pc(planner::multi_ensemble(), chain);
+  pb.set_world(snap);
+  pc.set_world(snap);
+  planner::RobotState sb, sc;
+  sb.joints.q = kPandaReady;
+  sb.agent.pose = panda_fk(sb.joints.q);
+  sc.chain.q.assign(kPandaReady.begin(), kPandaReady.end());
+  sc.agent.pose = sb.agent.pose;
+  const Motorf goal(Rotor<float>::from_rotation_vector({3.14159265f, 0, 0}), {0.6f, 0.25f, 0.3f});
+  const planner::PlanResult& b = pb.plan(sb, goal);
+  const planner::PlanResult& c = pc.plan(sc, goal);
+  ASSERT_EQ(c.rollouts.dof, 7);
+  ASSERT_EQ(c.rollouts.chain_q.size(), c.rollouts.poses.size() * 7);
+  EXPECT_TRUE(c.rollouts.joints.empty());
+  double worst_q = 0;
+  float worst_p = 0;
+  for (std::size_t i = 0; i < b.rollouts.poses.size(); ++i) {
+    worst_p = std::max(worst_p, norm(b.rollouts.poses[i].translation - c.rollouts.poses[i].translation));
+    for (int j = 0; j < 7; ++j) worst_q = std::max(worst_q, std::fabs(b.rollouts.joints[i][j] - c.rollouts.chain_q[i * 7 + j]));
+  }
+  std::cout << "[ numbers  ] planner, Panda URDF chain against the built-in Panda: |q| " << worst_q << " rad, |p| " << worst_p
+            << " m over " << b.rollouts.poses.size() << " samples\n";
+  EXPECT_LT(worst_q, 1e-4);
+  EXPECT_LT(worst_p, 1e-4f);
+  EXPECT_EQ(b.best, c.best);
+  for (std::size_t a = 0; a < b.rollouts.costs.size(); ++a)
+    EXPECT_NEAR(b.rollouts.costs[a].total, c.rollouts.costs[a].total, 1e-3 * (1 + std::fabs(b.rollouts.costs[a].total))) << a;
+  // An arm plans from its joints.
+  EXPECT_THROW(pc.plan(sc.agent, goal), Error);
+  planner::RobotState short_q = sc;
+  short_q.chain.q.pop_back();
+  try {
+    pc.plan(short_q, goal);
+    ADD_FAILURE() << "a joint state of the wrong length was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("6 joint values for 7 joints"), std::string::npos) << e.what();
+  }
+  planner::RobotState outside = sc;
+  outside.chain.q[3] = 0.0;  // panda_joint4's range is [-3.0718, -0.0698]
+  try {
+    pc.plan(outside, goal);
+    ADD_FAILURE() << "joints outside the limits were accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("joint 'panda_joint4'"), std::string::npos) << e.what();
+  }
+  planner::PlannerSettings none = chain;
+  none.robot.arm = nullptr;
+  EXPECT_THROW(planner::Planner(planner::apf_pair(), none), Error);
+}
+
+// A closed-loop trial with the Panda's URDF as a chain arm runs as with the built-in Panda (a
+// fixed plan time: the same trial to rounding), and reports the arm's clearance from the URDF's
+// own collision spheres.
+TEST(Urdf, ClosedLoopTrialWithTheChainArmRunsAsWithThePanda) {
+  REQUIRE_ROBOTS();
+  const UrdfRobot r = load_urdf(panda_collision(), options("panda_link0", "panda_hand_tcp"));
+  ASSERT_FALSE(r.spheres.empty());
+  eval::Scene sc;
+  sc.name = "panda_small";
+  sc.robot = "panda";
+  sc.add(world::Sphere{{0.4035f, -0.065f, 0.3135f}, 0.04f});
+  sc.q_start = kPandaReady;
+  sc.arm_q_start.assign(kPandaReady.begin(), kPandaReady.end());
+  sc.start = panda_fk(sc.q_start);
+  sc.goal = Motorf(Rotor<float>::from_rotation_vector({3.14159265f, 0, 0}), {0.5f, -0.25f, 0.3f});
+  sc.time_limit = 20.0f;
+  eval::SimSettings fixed;
+  fixed.fixed_plan_time = 0.004f;
+  planner::PlannerSettings builtin, chain;
+  builtin.steps = chain.steps = 100;
+  builtin.robot = planner::RobotModel::panda_at(sc.robot_base);
+  const auto arm = std::make_shared<ChainArm>(r, sc.robot_base);
+  chain.robot = planner::RobotModel::chain_arm(arm);
+  planner::Planner pb(planner::mfi_pair(), builtin), pc(planner::mfi_pair(), chain);
+  const eval::TrialResult b = eval::simulate(sc, pb, fixed);
+  const eval::TrialResult c = eval::simulate(sc, pc, fixed);
+  EXPECT_TRUE(b.success);
+  EXPECT_EQ(c.success, b.success);
+  EXPECT_EQ(c.collided, b.collided);
+  EXPECT_EQ(c.switches, b.switches);
+  EXPECT_NEAR(c.t_m, b.t_m, 0.02f);
+  ASSERT_EQ(c.arm_dof, 7);
+  ASSERT_EQ(c.arm_joints.size(), 7 * c.path.size());
+  for (std::size_t i = 0; i < c.path.size(); ++i) {
+    const std::vector<double> q(c.arm_joints.begin() + static_cast<std::ptrdiff_t>(7 * i),
+                                c.arm_joints.begin() + static_cast<std::ptrdiff_t>(7 * i + 7));
+    ASSERT_LT(norm(arm->pose(q).translation - c.path[i]), 1e-5f) << "the path is FK of the joints, tick " << i;
+  }
+  EXPECT_TRUE(std::isfinite(c.arm_clearance));
+  EXPECT_FALSE(c.arm_contact);
+  EXPECT_TRUE(c.joints.empty());
+  // The arm's spheres are the URDF's, posed in the world.
+  const std::vector<double> q0 = sc.arm_q_start;
+  const std::vector<world::Sphere> posed = arm->posed_spheres(q0);
+  const std::vector<UrdfSphere> in_base = r.posed_spheres(q0);
+  ASSERT_EQ(posed.size(), in_base.size());
+  for (std::size_t i = 0; i < posed.size(); ++i) {
+    EXPECT_LT(norm(posed[i].centre - sc.robot_base.act(Vec3<float>::cast(in_base[i].centre))), 1e-6f) << i;
+    EXPECT_FLOAT_EQ(posed[i].radius, static_cast<float>(in_base[i].radius)) << i;
+  }
+  // The chain arm needs its start configuration.
+  eval::Scene no_start = sc;
+  no_start.arm_q_start.clear();
+  EXPECT_THROW(eval::simulate(no_start, pc, fixed), Error);
 }
 
 KDL::Frame kdl_frame(const urdf::Pose& p) {

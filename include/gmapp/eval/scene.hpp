@@ -46,6 +46,10 @@ struct Scene {
   /// Built-in Panda scenes set start to that same pose, so both robots start alike.
   Motorf robot_base;
   robot::JointVector q_start = robot::kPandaReady;
+  /// A chain arm's start configuration (one value a movable joint, base to tip), used when a
+  /// trial runs with a chain arm (planner::RobotModel::chain_arm): it starts at robot_base ·
+  /// FK(arm_q_start). Empty: no chain arm start is set.
+  std::vector<double> arm_q_start;
   /// sample_scene refuses a scene whose estimate (estimated_spheres) exceeds this, before any
   /// sampling. A setting of the reader, not a key of the file (gmapp plan/control/forces
   /// --max-spheres).

@@ -44,12 +44,15 @@ struct TrialResult {
   std::vector<double> t_c_ms;  ///< wall time of each planning cycle
   std::vector<Vec3<float>> path;  ///< the executed positions, one per control tick
   std::vector<int> agent;  ///< agent in control at each tick (-1 before the first plan)
-  /// Panda only: the minimum over the control ticks (and the start) of the whole-arm clearance,
+  /// Arms only: the minimum over the control ticks (and the start) of the whole-arm clearance,
   /// min over the posed collision spheres of (distance to the true geometry − radius), m; +inf for
   /// the point mass. Reported, not judged: success and `collided` concern the end-effector sphere.
   float arm_clearance = std::numeric_limits<float>::infinity();
-  bool arm_contact = false;  ///< Panda: some link sphere touched the true geometry
+  bool arm_contact = false;  ///< arms: some link sphere touched the true geometry
   std::vector<robot::JointVector> joints;  ///< Panda: the joint positions, one per control tick
+  /// A chain arm: its joint positions, `arm_dof` a control tick.
+  std::vector<double> arm_joints;
+  int arm_dof = 0;
 };
 
 /// Optional per-cycle record for --trace.

@@ -1,22 +1,29 @@
-// gmapp/planner/arm_agent.hpp — an agent whose body is the Panda arm (paper: "Approach Overview",
-// robotic arm): the point-mass twist update gives the end-effector's body twist v_k, then
+// gmapp/planner/arm_agent.hpp — an agent whose body is an arm, the built-in Panda or any chain from
+// a URDF (paper: "Approach Overview", robotic arm): the point-mass twist update gives the
+// end-effector's body twist v_k, then
 //
 //   q̇_k = J⁺(q_k) v_k,   q_{k+1} = q_k + δt q̇_k,   ξ_{k+1} = base · FK(q_{k+1})
 //
-// with the damped pseudo-inverse and the joint limits of robot::PandaArm (docs/robot.md).
+// with the damped pseudo-inverse and the joint limits of robot::PandaArm or robot::ChainArm (one
+// rule, docs/robot.md).
 #pragma once
 
+#include <memory>
+
 #include "gmapp/planner/agent.hpp"
+#include "gmapp/robot/chain_arm.hpp"
 #include "gmapp/robot/panda.hpp"
 
 namespace gmapp::planner {
 
 /// Which body the agents drive.
-enum class RobotKind { point_mass, panda };
+enum class RobotKind { point_mass, panda, chain };
 
 struct RobotModel {
   RobotKind kind = RobotKind::point_mass;
   robot::PandaArm panda;  ///< base pose and damping; used when kind == panda
+  /// The arm (its chain, base pose and damping); used when kind == chain, where it must be set.
+  std::shared_ptr<const robot::ChainArm> arm;
 
   static RobotModel point_mass() { return RobotModel{}; }
   static RobotModel panda_at(const Motorf& base) {
@@ -25,16 +32,27 @@ struct RobotModel {
     m.panda.base = base;
     return m;
   }
+  /// Any serial arm, e.g. `std::make_shared<robot::ChainArm>(robot::load_urdf(file, options), base)`.
+  static RobotModel chain_arm(std::shared_ptr<const robot::ChainArm> arm) {
+    RobotModel m;
+    m.kind = RobotKind::chain;
+    m.arm = std::move(arm);
+    return m;
+  }
   bool is_panda() const { return kind == RobotKind::panda; }
-  const char* name() const { return is_panda() ? "panda" : "pointmass"; }
+  bool is_chain() const { return kind == RobotKind::chain; }
+  /// Whether the agents drive joints (the Panda or a chain): plans start from a RobotState.
+  bool is_arm() const { return kind != RobotKind::point_mass; }
+  const char* name() const { return is_panda() ? "panda" : is_chain() ? "urdf" : "pointmass"; }
 };
 
 /// The robot's state at the start of a planning cycle or a control tick: the control point's pose
-/// and body twist, and for the Panda its joints (ignored for the point mass). For the Panda,
-/// agent.pose must be base · FK(joints.q).
+/// and body twist, and for an arm its joints (`joints` for the Panda, `chain` for a chain; ignored
+/// otherwise). For an arm, agent.pose must be its base · FK(q).
 struct RobotState {
   AgentState agent;
   robot::PandaState joints;
+  robot::ChainState chain;
 };
 
 /// One arm step: twist_update (as the point mass), q̇ = arm.resolve(q, v, δt) (damped pseudo-inverse,
@@ -43,6 +61,9 @@ struct RobotState {
 /// J_b(q) q̇ (anti-windup: the twist does not grow while the arm is held). `joints` is updated in
 /// place.
 AgentState step_panda(const AgentConfig& a, const AgentState& s, robot::PandaState& joints, const robot::PandaArm& arm,
+                      const Motorf& goal, const Wrench<float>& f_r_world, float dt);
+/// The same step for a chain's arm (robot::ChainArm::step), `joints` updated in place.
+AgentState step_chain(const AgentConfig& a, const AgentState& s, robot::ChainState& joints, const robot::ChainArm& arm,
                       const Motorf& goal, const Wrench<float>& f_r_world, float dt);
 
 }  // namespace gmapp::planner

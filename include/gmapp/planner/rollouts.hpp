@@ -19,6 +19,10 @@ struct Rollouts {
   std::vector<Twist<float>> twists;
   std::vector<float> clearance;  ///< min signed clearance to the sphere world (m, +inf beyond r_obs)
   std::vector<robot::JointVector> joints;  ///< the Panda's joint positions per sample (empty for the point mass)
+  /// A chain arm's joint positions, `dof` a sample (sample i's at i·dof; empty unless the robot is
+  /// a chain).
+  std::vector<double> chain_q;
+  int dof = 0;
   std::vector<Costs> costs;  ///< one per agent (total includes the stall penalty, when applied)
   std::vector<unsigned char> stalled;  ///< one per agent: 1 when the stall rule applied to its rollout
   const Motorf& pose(int a, int k) const { return poses[static_cast<std::size_t>(a) * steps + k]; }

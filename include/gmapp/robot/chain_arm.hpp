@@ -18,6 +18,7 @@
 
 #include "gmapp/math/motor.hpp"
 #include "gmapp/robot/chain.hpp"
+#include "gmapp/world/primitives.hpp"
 
 namespace gmapp::robot {
 
@@ -29,6 +30,13 @@ struct ChainState {
   std::vector<double> dq;  ///< empty reads as zeros
 };
 
+/// A collision sphere of the arm in the frame of chain link `link` (UrdfRobot::spheres).
+struct ArmSphere {
+  int link = 0;
+  Vec3<double> centre;
+  double radius = 0;
+};
+
 class ChainArm {
  public:
   /// The arm of `chain` with its joints named `joint_names` (base to tip; for messages), its base
@@ -37,8 +45,15 @@ class ChainArm {
   /// limits are not ordered, a name list of the wrong length, a non-finite base or damping.
   ChainArm(const Chain<double>& chain, std::vector<std::string> joint_names, const Motorf& base = Motorf(),
            double damping = 0.02);
-  /// The arm of a robot read from its URDF (its chain and joint names).
+  /// The arm of a robot read from its URDF (its chain, joint names and collision spheres).
   explicit ChainArm(const UrdfRobot& robot, const Motorf& base = Motorf(), double damping = 0.02);
+
+  /// The arm's collision spheres (link frames). Throws gmapp::Error for a link not on the chain or
+  /// a radius that is not a positive finite number, naming the sphere.
+  void set_spheres(std::vector<ArmSphere> spheres);
+  const std::vector<ArmSphere>& spheres() const { return spheres_; }
+  /// The spheres in the world at q: base · frame(link) · centre. Throws like validate.
+  std::vector<world::Sphere> posed_spheres(const std::vector<double>& q) const;
 
   int joints() const { return chain_.num_joints; }
   const Chain<double>& chain() const { return chain_; }
@@ -67,6 +82,7 @@ class ChainArm {
   void check_step(const std::vector<double>& q, const Twist<double>& v, double dt) const;
   Chain<double> chain_;
   std::vector<std::string> names_;
+  std::vector<ArmSphere> spheres_;
   Motorf base_;
   double damping_;
 };
