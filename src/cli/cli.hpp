@@ -71,7 +71,13 @@ void add_forces_options(CLI::App& app, ForcesArgs& a);
 nlohmann::json forces_result(const ForcesArgs& a, const world::SphereWorld* world);
 /// gmapp plan's options.
 struct PlanArgs {
-  std::string scene_s, planner_s = "multi", robot = "pointmass", device = "auto", trace_path, report_path;
+  /// --robot: pointmass | panda | urdf (the scene's URDF arm) | FILE.urdf; empty: the scene's URDF
+  /// arm where it names one, else the point mass.
+  std::string scene_s, planner_s = "multi", robot, device = "auto", trace_path, report_path;
+  /// --tip, --base-link, --spheres, --package-path and --q-start: the arm of --robot FILE.urdf.
+  std::string tip, base_link, robot_spheres, q_start_s;
+  std::vector<std::string> package_paths;
+  std::string robot_kind;  ///< what runs, resolved from --robot and the scene: pointmass, panda or urdf
   std::string plan_time = "measured";
   int agents = 0, steps = 200, trials = 1, trace_trial = -1, trace_stride = 0;
   unsigned seed = 0;
@@ -82,6 +88,8 @@ struct PlanArgs {
   CLI::Option* o_agents = nullptr;  ///< whether --agents was given
 };
 void add_plan_options(CLI::App& app, PlanArgs& a);
+/// `paths` followed by ROS_PACKAGE_PATH's folders (the command line is where the environment is read).
+std::vector<std::string> with_ros_package_path(std::vector<std::string> paths);
 /// The trials; what `gmapp plan --json` prints (progress on stderr unless a.quiet; --trace and
 /// --report written).
 nlohmann::json plan_result(PlanArgs a);

@@ -42,7 +42,18 @@ double mean(const std::vector<double>& v) {
 void add_plan_options(CLI::App& app, PlanArgs& a) {
   app.add_option("--scene", a.scene_s, "built-in scene name (gmapp scenes) or scene JSON file")->required();
   app.add_option("--planner", a.planner_s, "apf | mfi | multi (default multi)");
-  app.add_option("--robot", a.robot, "pointmass | panda (default pointmass)");
+  app.add_option("--robot", a.robot,
+                 "pointmass | panda | urdf (the scene's URDF arm) | FILE.urdf (any serial arm, with --tip; docs/robot.md) "
+                 "(default: the scene's URDF arm where it names one, else pointmass)");
+  app.add_option("--tip", a.tip, "--robot FILE.urdf: the arm's last link (its control point)");
+  app.add_option("--base-link", a.base_link, "--robot FILE.urdf: the arm's first link (default: the URDF's root link)");
+  app.add_option("--spheres", a.robot_spheres,
+                 "--robot FILE.urdf: collision spheres in cuRobo's YAML layout (default: cover the URDF's collision geometry)");
+  app.add_option("--package-path", a.package_paths,
+                 "--robot FILE.urdf: a folder that package://NAME/... resolves in, repeatable; then ROS_PACKAGE_PATH's");
+  app.add_option("--q-start", a.q_start_s,
+                 "a URDF arm's start joints q1,...,qn (default: the scene's start configuration where it has one for as many "
+                 "joints, else zeros clamped into the limits)");
   a.o_agents = add_agents_option(app, a.agents);
   app.add_option("--steps", a.steps, "rollout steps N_k (default 200)");
   app.add_option("--device", a.device, "cpu | cuda | auto (default auto)");
@@ -84,13 +95,14 @@ struct PlanSetup {
   eval::Scene base;
   std::size_t spheres = 0;  ///< the base scene's world at t = 0
   float fixed_plan_time = -1.0f;  ///< s, or -1 for the measured time (--plan-time)
+  std::string robot;  ///< what runs: pointmass, panda or urdf (resolve_robot)
 };
+std::string resolve_robot(const PlanArgs& a, eval::Scene& scene);
 PlanSetup check_plan_args(const PlanArgs& a) {
   PlanSetup s;
   if (a.trials < 1 || a.trials > 10000) throw Error("--trials must be in [1, 10000]");
   if (a.steps < 2 || a.steps > 100000) throw Error("--steps must be in [2, 100000]");
   if (!(a.rate >= 1.0f && a.rate <= 100000.0f)) throw Error("--rate must be in [1, 100000] Hz");
-  if (a.robot != "pointmass" && a.robot != "panda") throw Error("--robot must be pointmass or panda");
   s.fixed_plan_time = parse_plan_time(a.plan_time);
   if (a.trace_trial < -1 || a.trace_trial >= a.trials)
     throw Error("--trace-trial must be in [0, " + std::to_string(a.trials - 1) + "] (the trials run), got " +
@@ -106,20 +118,69 @@ PlanSetup check_plan_args(const PlanArgs& a) {
     s.policy = s.policy.with_far_field(a.far_field);
   }
   s.ensemble = ensemble_of(a.planner_s, a.o_agents, a.agents);
-  const auto& names = eval::builtin_scene_names();
   s.base = eval::load_scene(a.scene_s);
   s.base.max_spheres = a.max_spheres;
   s.spheres = eval::sample_scene(s.base, 0).size();  // refuses a scene too large, before the planner is built
-  if (a.robot == "panda" && s.base.robot != "panda") {
-    std::string panda_scenes;
-    for (const auto& n : names)
-      if (eval::builtin_scene(n).robot == "panda") panda_scenes += (panda_scenes.empty() ? "" : ", ") + n;
-    throw Error("--robot panda: scene '" + s.base.name +
-                "' is set up for the point mass (its start and goal are not placed for the arm); Panda scenes: " + panda_scenes +
-                ", or a scene file with \"robot\": \"panda\"");
-  }
+  s.robot = resolve_robot(a, s.base);
   return s;
 }
+
+/// Which robot runs (pointmass, panda or urdf) and, for a URDF arm, the scene set up for it: its
+/// arm, start configuration and start pose (throws gmapp::Error naming the option).
+std::string resolve_robot(const PlanArgs& a, eval::Scene& scene) {
+  const bool file = !a.robot.empty() && a.robot != "pointmass" && a.robot != "panda" && a.robot != "urdf";
+  if (!file && (!a.tip.empty() || !a.base_link.empty() || !a.robot_spheres.empty() || !a.package_paths.empty()))
+    throw Error("--tip, --base-link, --spheres and --package-path name the arm of --robot FILE.urdf");
+  std::string kind = a.robot.empty() ? (scene.robot == "urdf" ? "urdf" : "pointmass") : file ? "urdf" : a.robot;
+  if (kind != "urdf" && !a.q_start_s.empty())
+    throw Error("--q-start sets a URDF arm's start joints: use it with --robot FILE.urdf");
+  const auto arm_scenes = [] {
+    std::string names;
+    for (const auto& n : eval::builtin_scene_names())
+      if (eval::builtin_scene(n).robot == "panda") names += (names.empty() ? "" : ", ") + n;
+    return names;
+  };
+  if (kind == "panda" && scene.robot != "panda")
+    throw Error("--robot panda: scene '" + scene.name +
+                "' is set up for the point mass (its start and goal are not placed for the arm); Panda scenes: " + arm_scenes() +
+                ", or a scene file with \"robot\": \"panda\"");
+  if (a.robot == "urdf" && scene.robot != "urdf")
+    throw Error("--robot urdf: scene '" + scene.name +
+                "' names no URDF arm (\"robot\": {\"urdf\": FILE, ...}); give --robot FILE.urdf");
+  if (file) {
+    if (scene.robot == "pointmass")
+      throw Error("--robot " + a.robot + ": scene '" + scene.name +
+                  "' is set up for the point mass (its start and goal are not placed for an arm); arm scenes: " + arm_scenes() +
+                  ", or a scene file with \"robot\"");
+    if (a.tip.empty()) throw Error("--robot " + a.robot + " needs --tip LINK (the arm's last link)");
+    const std::vector<double> panda_q(scene.q_start.begin(), scene.q_start.end());
+    const bool had_arm = scene.robot == "urdf";
+    const std::vector<double> scene_q = had_arm ? scene.arm_q_start : panda_q;
+    scene.arm = eval::load_scene_arm(a.robot, a.tip, a.base_link, a.robot_spheres, with_ros_package_path(a.package_paths),
+                                     scene.robot_base);
+    scene.robot = "urdf";
+    const robot::Chain<double>& c = scene.arm.arm->chain();
+    scene.arm_q_start.clear();
+    bool fits = static_cast<int>(scene_q.size()) == c.num_joints;
+    for (int i = 0; fits && i < c.num_joints; ++i)
+      fits = scene_q[static_cast<std::size_t>(i)] >= c.lower[i] && scene_q[static_cast<std::size_t>(i)] <= c.upper[i];
+    if (fits)
+      scene.arm_q_start = scene_q;
+    else
+      for (int i = 0; i < c.num_joints; ++i) scene.arm_q_start.push_back(std::clamp(0.0, c.lower[i], c.upper[i]));
+  }
+  if (kind == "urdf") {
+    if (!a.q_start_s.empty()) {
+      scene.arm_q_start = parse_numbers("--q-start", a.q_start_s, {static_cast<std::size_t>(scene.arm.arm->joints())});
+      scene.arm.arm->validate(scene.arm_q_start, "--q-start");
+    }
+    scene.start = scene.arm.arm->pose(scene.arm_q_start);
+  }
+  return kind;
+}
+
+/// Whether an arm runs (the Panda or a URDF arm): its whole-arm clearance is reported.
+bool arm_runs(const PlanArgs& a) { return a.robot_kind == "panda" || a.robot_kind == "urdf"; }
 
 nlohmann::json finite_or_null(float v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
@@ -146,7 +207,7 @@ nlohmann::json trial_json(const PlanArgs& a, const eval::Scene& sc, std::uint32_
                        {"l_min_m", finite_or_null(r.l_min)},
                        {"switches", r.switches},
                        {"cycles", r.cycles}};
-  if (a.robot == "panda") {
+  if (arm_runs(a)) {
     tj["arm_l_min_m"] = finite_or_null(r.arm_clearance);
     tj["arm_contact"] = r.arm_contact;
   }
@@ -155,7 +216,7 @@ nlohmann::json trial_json(const PlanArgs& a, const eval::Scene& sc, std::uint32_
 
 /// Adds trial k's result to the summary and prints its line.
 void add_trial(const PlanArgs& a, planner::Planner& pl, int k, const eval::TrialResult& r, nlohmann::json tj, PlanSummary& sum) {
-  const bool panda = a.robot == "panda";
+  const bool panda = arm_runs(a);
   sum.success += r.success;
   sum.collisions += r.collided;
   sum.arm_contacts += r.arm_contact;
@@ -194,7 +255,12 @@ nlohmann::json plan_json(const PlanArgs& a, const PlanSetup& s, const std::strin
   j["far_field"] = s.policy.far_theta;
   j["tune"] = s.policy.tune;
   if (!tuning.empty() && measured) j["tuning"] = tuning;
-  j["robot"] = a.robot;
+  j["robot"] = a.robot_kind;
+  if (a.robot_kind == "urdf") {
+    j["urdf"] = s.base.arm.urdf;
+    j["tip"] = s.base.arm.tip;
+    j["joints"] = s.base.arm.arm->joints();
+  }
   j["trials"] = a.trials;
   j["seed"] = a.seed;
   j["plan_time"] = a.plan_time;
@@ -212,7 +278,7 @@ nlohmann::json plan_json(const PlanArgs& a, const PlanSetup& s, const std::strin
   j["t_m_s"] = {{"mean", mean(sum.t_m)}, {"std", t_m_std(sum.t_m)}};
   j["l_min_m"] = std::isfinite(sum.l_min) ? nlohmann::json(sum.l_min) : nlohmann::json(nullptr);
   j["switches"] = {{"mean", mean(sum.switches)}};
-  if (a.robot == "panda") {
+  if (arm_runs(a)) {
     j["arm_l_min_m"] = finite_or_null(sum.arm_l_min);
     j["arm_contacts"] = sum.arm_contacts;
   }
@@ -230,7 +296,7 @@ void print_plan_table(const PlanArgs& a, const PlanSummary& sum) {
       sum.success, a.trials, 100.0 * sum.success / a.trials, 100.0 * ci.lo, 100.0 * ci.hi, sum.collisions, mean(sum.t_c),
       percentile(sum.t_c, 0.5), percentile(sum.t_c, 0.99), 1e3 * mean(sum.t_c) / a.steps, mean(sum.t_m), t_m_std(sum.t_m),
       sum.l_min, mean(sum.switches));
-  if (a.robot == "panda")
+  if (arm_runs(a))
     std::printf("whole arm (collision spheres, reported, not judged): L_min %.4f m, trials with arm contact %d/%d\n",
                 sum.arm_l_min, sum.arm_contacts, a.trials);
 }
@@ -251,10 +317,11 @@ struct PlanRun {
   PlanSummary sum;
   std::string tuning;
 };
-PlanRun run_trials(const PlanArgs& a) {
+PlanRun run_trials(PlanArgs& a) {
   PlanRun run;
   PlanSetup& s = run.setup;
   s = check_plan_args(a);
+  a.robot_kind = s.robot;
   std::ofstream trace_file, report_file;
   if (!a.trace_path.empty()) trace_file = open_output("--trace", a.trace_path);
   if (!a.report_path.empty()) {
@@ -265,7 +332,8 @@ PlanRun run_trials(const PlanArgs& a) {
   planner::PlannerSettings ps;
   ps.steps = a.steps;
   ps.gpu = s.gpu;
-  if (a.robot == "panda") ps.robot = planner::RobotModel::panda_at(s.base.robot_base);
+  if (a.robot_kind == "panda") ps.robot = planner::RobotModel::panda_at(s.base.robot_base);
+  if (a.robot_kind == "urdf") ps.robot = planner::RobotModel::chain_arm(s.base.arm.arm);
   if (a.no_stall) ps.stall_penalty = 0.0f;
   if (a.no_memory) ps.memory_weight = 0.0f;
   eval::SimSettings ss;
@@ -277,7 +345,7 @@ PlanRun run_trials(const PlanArgs& a) {
     std::printf(
         "scene %s (%zu spheres%s), robot %s, planner %s (%zu agents), N_k %d, device %s, control %.0f Hz, plan time %s, "
         "collisions: %s\n",
-        s.base.name.c_str(), s.spheres, s.base.dynamic() ? ", dynamic" : "", a.robot.c_str(), a.planner_s.c_str(),
+        s.base.name.c_str(), s.spheres, s.base.dynamic() ? ", dynamic" : "", a.robot_kind.c_str(), a.planner_s.c_str(),
         s.ensemble.size(), a.steps, exec::is_cuda(s.policy.backend) ? "cuda" : "cpu", a.rate, a.plan_time.c_str(),
         eval::collision_checker());
   // On a terminal the text lines are the progress; elsewhere (and with --json) stderr has it.

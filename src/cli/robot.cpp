@@ -31,6 +31,18 @@ void add_robot_options(CLI::App& app, RobotArgs& a) {
   app.add_flag("--json", a.json, "print one JSON object");
 }
 
+std::vector<std::string> with_ros_package_path(std::vector<std::string> paths) {
+  if (const char* env = std::getenv("ROS_PACKAGE_PATH")) {
+    const std::string s = env;
+    for (std::size_t start = 0; start <= s.size();) {
+      const std::size_t end = std::min(s.find(':', start), s.size());
+      if (end > start) paths.push_back(s.substr(start, end - start));
+      start = end + 1;
+    }
+  }
+  return paths;
+}
+
 namespace {
 
 nlohmann::json limit(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
@@ -130,15 +142,7 @@ int run_robot(int argc, char** argv) {
   bool done = false;
   const int rc = parse_or_exit(app, argc, argv, done);
   if (done) return rc;
-  // The command line is where the environment is read: ROS_PACKAGE_PATH after --package-path.
-  if (const char* env = std::getenv("ROS_PACKAGE_PATH")) {
-    std::string s = env;
-    for (std::size_t start = 0; start <= s.size();) {
-      const std::size_t end = std::min(s.find(':', start), s.size());
-      if (end > start) a.package_paths.push_back(s.substr(start, end - start));
-      start = end + 1;
-    }
-  }
+  a.package_paths = with_ros_package_path(a.package_paths);
   try {
     if (a.json) {
       std::cout << robot_result(a).dump() << "\n";

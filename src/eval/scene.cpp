@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <new>
@@ -12,6 +13,7 @@
 
 #include "fcl_check.hpp"
 #include "gmapp/core/error.hpp"
+#include "gmapp/robot/urdf.hpp"
 #include "gmapp/world/world_io.hpp"
 
 namespace gmapp::eval {
@@ -272,6 +274,20 @@ Scene varied_scene(const Scene& base, std::uint32_t variation) {
       s.start.translation.z += u(rng);
       s.goal.translation.x += u(rng);
       s.goal.translation.z += u(rng);
+    } else if (s.robot == "urdf") {
+      // URDF arms as the Panda: another start configuration near arm_q_start, within the limits.
+      std::uniform_real_distribution<double> dq(-0.15, 0.15);
+      std::uniform_real_distribution<float> u(-0.05f, 0.05f);
+      const robot::Chain<double>& c = s.arm.arm->chain();
+      for (int i = 0; i < c.num_joints; ++i) {
+        double& q = s.arm_q_start[static_cast<std::size_t>(i)];
+        q += dq(rng);
+        if (std::isfinite(c.lower[i])) q = std::max(q, c.lower[i] + std::min(0.01, 0.5 * (c.upper[i] - c.lower[i])));
+        if (std::isfinite(c.upper[i])) q = std::min(q, c.upper[i] - std::min(0.01, 0.5 * (c.upper[i] - c.lower[i])));
+      }
+      s.start = s.arm.arm->pose(s.arm_q_start);
+      s.goal.translation.y += u(rng);
+      s.goal.translation.z += u(rng);
     } else {
       // Panda scenes: another start configuration near q_start, the goal moved a little within
       // its free space.
@@ -405,6 +421,7 @@ constexpr double kMaxTimeLimit = 3600.0;
 const Keys kSceneKeys{"name",  "robot", "robot_base", "q_start", "r_o",       "agent_radius", "time_limit",
                       "start", "goal",  "boxes",      "balls",   "cylinders", "spheres"};
 const Keys kPoseKeys{"position", "orientation"};
+const Keys kRobotKeys{"urdf", "tip", "base_link", "base", "q_start", "spheres", "package_paths"};
 const Keys kBoxKeys{"centre", "size", "orientation", "velocity", "angular_velocity"};
 const Keys kBallKeys{"centre", "radius", "velocity", "angular_velocity"};
 const Keys kCylinderKeys{"centre", "radius", "height", "orientation", "velocity", "angular_velocity"};
@@ -503,6 +520,63 @@ json motion_json(json o, const Motion& m) {
   return o;
 }
 
+/// "robot": {"urdf": FILE, "tip": LINK, "base_link"?, "base"?, "q_start"?, "spheres"?,
+/// "package_paths"?}: the arm read (relative paths against the scene file's folder), its base (the
+/// object's "base", else the scene's robot_base), its start configuration (default: zeros clamped
+/// into the limits).
+void read_scene_arm(const json& o, const std::string& source, const Reader& rd, Scene& s) {
+  rd.keys(o, kRobotKeys, "robot");
+  const auto text = [&](const char* key, bool required) {
+    const auto it = o.find(key);
+    if (it == o.end()) {
+      if (required) throw Error(source + ": robot needs \"" + key + "\"");
+      return std::string();
+    }
+    if (!it->is_string() || it->get<std::string>().empty())
+      throw Error(source + ": robot." + key + " must be a non-empty string");
+    return it->get<std::string>();
+  };
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path dir = fs::is_regular_file(source, ec) ? fs::path(source).parent_path() : fs::path();
+  const auto resolved = [&](const std::string& p) {
+    if (p.empty() || fs::path(p).is_absolute() || p.rfind("package://", 0) == 0 || dir.empty()) return p;
+    return (dir / p).string();
+  };
+  std::vector<std::string> packages;
+  if (o.contains("package_paths")) {
+    const json& a = o["package_paths"];
+    if (!a.is_array()) throw Error(source + ": robot.package_paths must be an array of folders");
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      if (!a[i].is_string()) throw Error(source + ": robot.package_paths[" + std::to_string(i) + "] must be a string");
+      packages.push_back(resolved(a[i].get<std::string>()));
+    }
+  }
+  s.robot = "urdf";
+  s.robot_base = rd.pose(o, "base", s.robot_base);
+  try {
+    s.arm = load_scene_arm(resolved(text("urdf", true)), text("tip", true), text("base_link", false),
+                           resolved(text("spheres", false)), packages, s.robot_base);
+  } catch (const Error& e) {
+    throw Error(source + ": robot: " + e.what());
+  }
+  const robot::Chain<double>& c = s.arm.arm->chain();
+  s.arm_q_start.clear();
+  if (o.contains("q_start")) {
+    const json& q = o["q_start"];
+    if (!q.is_array() || static_cast<int>(q.size()) != c.num_joints)
+      throw Error(source + ": robot.q_start must be an array of " + std::to_string(c.num_joints) + " joint values (the arm's)");
+    for (std::size_t i = 0; i < q.size(); ++i) {
+      if (!q[i].is_number() || !std::isfinite(q[i].get<double>()))
+        throw Error(source + ": robot.q_start[" + std::to_string(i) + "] must be a finite number");
+      s.arm_q_start.push_back(q[i].get<double>());
+    }
+    s.arm.arm->validate(s.arm_q_start, (source + ": robot.q_start").c_str());
+  } else {
+    for (int i = 0; i < c.num_joints; ++i) s.arm_q_start.push_back(std::clamp(0.0, c.lower[i], c.upper[i]));
+  }
+}
+
 Scene read_scene(const json& j, const std::string& source, bool require_world) {
   if (!j.is_object()) throw Error(source + ": a scene must be a JSON object");
   const Reader rd{source};
@@ -520,13 +594,20 @@ Scene read_scene(const json& j, const std::string& source, bool require_world) {
   if (j.contains("r_o")) s.r_o = rd.positive(j, "r_o", "scene");
   if (j.contains("agent_radius")) s.agent_radius = rd.positive(j, "agent_radius", "scene");
   if (j.contains("time_limit")) s.time_limit = rd.positive(j, "time_limit", "scene", kMaxTimeLimit, " s");
-  if (j.contains("robot")) {
-    if (!j["robot"].is_string()) throw Error(source + ": robot must be a string");
-    s.robot = j["robot"].get<std::string>();
-    if (s.robot != "pointmass" && s.robot != "panda") throw Error(source + ": robot must be \"pointmass\" or \"panda\"");
-  }
   s.robot_base = rd.pose(j, "robot_base", s.robot_base);
+  if (j.contains("robot")) {
+    if (j["robot"].is_object()) {
+      read_scene_arm(j["robot"], source, rd, s);
+    } else {
+      if (!j["robot"].is_string())
+        throw Error(source + ": robot must be \"pointmass\", \"panda\" or {\"urdf\": FILE, \"tip\": LINK, ...}");
+      s.robot = j["robot"].get<std::string>();
+      if (s.robot != "pointmass" && s.robot != "panda")
+        throw Error(source + ": robot must be \"pointmass\", \"panda\" or {\"urdf\": FILE, \"tip\": LINK, ...}");
+    }
+  }
   if (j.contains("q_start")) {
+    if (s.robot == "urdf") throw Error(source + ": a URDF robot's q_start goes inside \"robot\": {..., \"q_start\": [...]}");
     const json& q = j["q_start"];
     if (!q.is_array() || q.size() != robot::kPandaJoints)
       throw Error(source + ": q_start must be an array of 7 joint angles (rad)");
@@ -538,8 +619,11 @@ Scene read_scene(const json& j, const std::string& source, bool require_world) {
     }
     robot::validate_joints(s.q_start, (source + ": q_start").c_str());
   }
-  // A Panda scene without a start starts where the arm is.
-  s.start = rd.pose(j, "start", s.robot == "panda" ? s.robot_base * robot::panda_fk(s.q_start) : s.start);
+  // An arm scene without a start starts where the arm is.
+  const Motorf arm_at = s.robot == "panda"  ? s.robot_base * robot::panda_fk(s.q_start)
+                        : s.robot == "urdf" ? s.arm.arm->pose(s.arm_q_start)
+                                            : s.start;
+  s.start = rd.pose(j, "start", arm_at);
   s.goal = rd.pose(j, "goal", s.goal);
   auto list = [&](const char* key) -> const json* {
     const auto it = j.find(key);
@@ -609,6 +693,18 @@ Scene parse_scene_json(const std::string& text, const std::string& source, bool 
   }
 }
 
+SceneArm load_scene_arm(const std::string& urdf, const std::string& tip, const std::string& base_link, const std::string& spheres,
+                        const std::vector<std::string>& package_paths, const Motorf& base) {
+  robot::UrdfOptions o;
+  o.tip = tip;
+  o.base = base_link;
+  o.sphere_file = spheres;
+  o.package_paths = package_paths;
+  SceneArm a{urdf, tip, base_link, spheres, package_paths, nullptr};
+  a.arm = std::make_shared<const robot::ChainArm>(robot::load_urdf(urdf, o), base);
+  return a;
+}
+
 Scene load_scene(const std::string& name_or_path) {
   const auto& names = builtin_scene_names();
   if (std::find(names.begin(), names.end(), name_or_path) != names.end()) return builtin_scene(name_or_path);
@@ -636,6 +732,16 @@ std::string to_scene_json(const Scene& s) {
   if (s.robot == "panda") {
     j["robot_base"] = {{"position", vec_json(s.robot_base.translation)}, {"orientation", quat_json(s.robot_base.rotor)}};
     j["q_start"] = s.q_start;
+  }
+  if (s.robot == "urdf") {
+    json r = {{"urdf", s.arm.urdf},
+              {"tip", s.arm.tip},
+              {"base", {{"position", vec_json(s.robot_base.translation)}, {"orientation", quat_json(s.robot_base.rotor)}}},
+              {"q_start", s.arm_q_start}};
+    if (!s.arm.base_link.empty()) r["base_link"] = s.arm.base_link;
+    if (!s.arm.spheres.empty()) r["spheres"] = s.arm.spheres;
+    if (!s.arm.package_paths.empty()) r["package_paths"] = s.arm.package_paths;
+    j["robot"] = r;
   }
   json boxes = json::array(), balls = json::array(), cyl = json::array(), raw = json::array();
   for (std::size_t i = 0; i < s.boxes.size(); ++i)

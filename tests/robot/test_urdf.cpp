@@ -23,6 +23,7 @@
 #include <urdf_parser/urdf_parser.h>
 
 #include "gmapp/core/error.hpp"
+#include "gmapp/eval/scene.hpp"
 #include "gmapp/eval/simulate.hpp"
 #include "gmapp/planner/planner.hpp"
 #include "gmapp/robot/chain_arm.hpp"
@@ -286,6 +287,43 @@ TEST(Urdf, ClosedLoopTrialWithTheChainArmRunsAsWithThePanda) {
   eval::Scene no_start = sc;
   no_start.arm_q_start.clear();
   EXPECT_THROW(eval::simulate(no_start, pc, fixed), Error);
+}
+
+// A scene naming a URDF arm: read, written back and read again to the same arm, start
+// configuration and start pose; its variations turn the joints within the limits and start where
+// the arm is.
+TEST(Urdf, SceneWithAUrdfArmRoundTripsAndVaries) {
+  REQUIRE_ROBOTS();
+  const std::string text = R"({"robot": {"urdf": ")" + panda_collision() +
+                           R"(", "tip": "panda_hand_tcp", "base": {"position": [0.1, 0, 0]},
+      "q_start": [0, -0.785398, 0, -2.356194, 0, 1.570796, 0.785398]},
+      "goal": {"position": [0.5, 0.1, 0.3]}, "balls": [{"centre": [0.6, -0.3, 0.2], "radius": 0.05}]})";
+  const eval::Scene a = eval::parse_scene_json(text);
+  ASSERT_EQ(a.robot, "urdf");
+  ASSERT_NE(a.arm.arm, nullptr);
+  EXPECT_EQ(a.arm.tip, "panda_hand_tcp");
+  EXPECT_EQ(a.arm_q_start.size(), 7u);
+  EXPECT_LT(norm(a.start.translation - a.arm.arm->pose(a.arm_q_start).translation), 1e-6f);
+  EXPECT_LT(norm(a.robot_base.translation - Vec3<float>(0.1f, 0, 0)), 1e-7f);
+  const eval::Scene b = eval::parse_scene_json(eval::to_scene_json(a));
+  EXPECT_EQ(b.robot, "urdf");
+  EXPECT_EQ(b.arm.urdf, a.arm.urdf);
+  EXPECT_EQ(b.arm_q_start, a.arm_q_start);
+  EXPECT_LT(norm(b.start.translation - a.start.translation), 1e-6f);
+  for (std::uint32_t k = 1; k <= 5; ++k) {
+    const eval::Scene v = eval::varied_scene(a, k);
+    ASSERT_EQ(v.arm_q_start.size(), 7u);
+    EXPECT_NO_THROW(v.arm.arm->validate(v.arm_q_start)) << k;
+    EXPECT_NE(v.arm_q_start, a.arm_q_start) << k;
+    EXPECT_LT(norm(v.start.translation - v.arm.arm->pose(v.arm_q_start).translation), 1e-6f) << k;
+  }
+  // Without q_start the arm starts at zeros clamped into its limits.
+  const eval::Scene z = eval::parse_scene_json(R"({"robot": {"urdf": ")" + panda_collision() + R"(", "tip": "panda_hand_tcp"}})");
+  EXPECT_EQ(z.arm_q_start[3], -0.0698);
+  EXPECT_EQ(z.arm_q_start[0], 0.0);
+  EXPECT_THROW(eval::parse_scene_json(R"({"robot": {"urdf": ")" + panda_collision() +
+                                      R"(", "tip": "panda_hand_tcp"}, "q_start": [0, 0, 0, -1, 0, 1, 0]})"),
+               Error);
 }
 
 KDL::Frame kdl_frame(const urdf::Pose& p) {

@@ -5,9 +5,11 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "gmapp/robot/chain_arm.hpp"
 #include "gmapp/robot/panda.hpp"
 #include "gmapp/world/primitives.hpp"
 #include "gmapp/world/sphere_world.hpp"
@@ -26,6 +28,20 @@ struct Motion {
 /// 111 848.
 constexpr std::size_t kDefaultMaxSpheres = 10'000'000;
 
+/// A URDF arm a scene names ("robot": {"urdf": FILE, "tip": LINK, ...}, docs/scenes.md): what it
+/// was read from, and the arm (at the scene's robot_base).
+struct SceneArm {
+  std::string urdf;  ///< the URDF file (a scene file's relative paths resolved against its folder)
+  std::string tip, base_link;  ///< the chain's last and first link (base_link empty: the URDF's root)
+  std::string spheres;  ///< a sphere file (cuRobo's layout), or empty: covers of the URDF's geometry
+  std::vector<std::string> package_paths;  ///< where package:// URIs resolve
+  std::shared_ptr<const robot::ChainArm> arm;
+};
+/// Reads the arm's URDF (robot::load_urdf) and builds its ChainArm at `base`. Throws gmapp::Error
+/// naming the file and the element.
+SceneArm load_scene_arm(const std::string& urdf, const std::string& tip, const std::string& base_link, const std::string& spheres,
+                        const std::vector<std::string>& package_paths, const Motorf& base);
+
 struct Scene {
   std::string name;
   std::vector<world::Box> boxes;
@@ -40,7 +56,8 @@ struct Scene {
   float r_o = 0.02f;  ///< sphere radius of the sampled world, m (lattice 2·r_o)
   float agent_radius = 0.02f;  ///< m
   float time_limit = 120.0f;  ///< s
-  std::string robot = "pointmass";  ///< the robot the scene is meant for ("pointmass" or "panda")
+  std::string robot = "pointmass";  ///< the robot the scene is meant for ("pointmass", "panda" or "urdf")
+  SceneArm arm;  ///< robot == "urdf": the arm (its start configuration is arm_q_start)
   /// The Panda's base frame in the world and its start configuration (used when a trial runs with
   /// the Panda: it starts at robot_base · FK(q_start), and `start` is the point mass's start).
   /// Built-in Panda scenes set start to that same pose, so both robots start alike.
