@@ -115,8 +115,10 @@ def forces(world, heuristic, pose, **options):
 def plan(scene, **options):
     """``gmapp plan``: closed-loop planning trials in a scene.
 
-    scene: a built-in scene name or a scene file; options: planner, robot, agents, steps, device,
-    fast_math, tune, trials, seed, rate, realtime, no_stall, no_memory, max_spheres.
+    scene: a built-in scene name or a scene file; options: planner, robot ("pointmass", "panda",
+    "urdf" or a URDF file, with tip, base_link, spheres, package_path and q_start: docs/robot.md),
+    agents, steps, device, fast_math, tune, trials, seed, rate, plan_time, realtime, no_stall,
+    no_memory, far_field, max_spheres.
     """
     options["scene"] = str(scene)
     return _arrays(_json.loads(_gmapp._command("plan", _args(options))))

@@ -408,3 +408,22 @@ def test_robot_is_the_command_line_s_json():
     assert len(gmapp.robot(ur5, "tool0", base="base_link", package_path=ROBOTS, max_bulge=0.05)["joints"]) == 6
     with pytest.raises(ValueError, match="outside its limits"):
         gmapp.robot(PANDA_URDF, "panda_hand_tcp", joints=[0] * 7)
+
+
+@pytest.mark.skipif(not os.path.isfile(PANDA_URDF), reason="no robot descriptions in " + ROBOTS)
+def test_plan_takes_an_arm_from_its_urdf():
+    scene = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tests", "cli", "panda_near_goal.json")
+    common = dict(planner="mfi", trials=1, plan_time="fixed:5")
+    try:
+        urdf = gmapp.plan(scene, robot=PANDA_URDF, tip="panda_hand_tcp", **common)
+    except ValueError as e:
+        if "without URDF support" in str(e):
+            pytest.skip("gmapp built without URDF support")
+        raise
+    builtin = gmapp.plan(scene, robot="panda", **common)
+    assert urdf["robot"] == "urdf" and urdf["joints"] == 7 and builtin["robot"] == "panda"
+    assert urdf["per_trial"][0]["t_m_s"] == builtin["per_trial"][0]["t_m_s"]
+    assert urdf["success_rate"] == builtin["success_rate"] == 1.0
+    with pytest.raises(ValueError, match="needs --tip"):
+        gmapp.plan(scene, robot=PANDA_URDF, **common)
+
