@@ -84,6 +84,7 @@ struct PlanArgs {
   float rate = 100.0f;
   float far_field = 0.0f;  ///< --far-field THETA (exec::Policy::far_theta; 0: exact)
   bool json = false, realtime = false, no_stall = false, no_memory = false, fast_math = false, tune = false, quiet = false;
+  bool no_whole_body = false;  ///< --no-whole-body: a URDF arm's links reported, not repelled
   std::size_t max_spheres = eval::kDefaultMaxSpheres;
   CLI::Option* o_agents = nullptr;  ///< whether --agents was given
 };

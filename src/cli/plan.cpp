@@ -51,6 +51,8 @@ void add_plan_options(CLI::App& app, PlanArgs& a) {
                  "--robot FILE.urdf: collision spheres in cuRobo's YAML layout (default: cover the URDF's collision geometry)");
   app.add_option("--package-path", a.package_paths,
                  "--robot FILE.urdf: a folder that package://NAME/... resolves in, repeatable; then ROS_PACKAGE_PATH's");
+  app.add_flag("--no-whole-body", a.no_whole_body,
+               "a URDF arm's link spheres are reported, not repelled (the ablation of whole-body avoidance, docs/robot.md)");
   app.add_option("--q-start", a.q_start_s,
                  "a URDF arm's start joints q1,...,qn (default: the scene's start configuration where it has one for as many "
                  "joints, else zeros clamped into the limits)");
@@ -134,6 +136,7 @@ std::string resolve_robot(const PlanArgs& a, eval::Scene& scene) {
   std::string kind = a.robot.empty() ? (scene.robot == "urdf" ? "urdf" : "pointmass") : file ? "urdf" : a.robot;
   if (kind != "urdf" && !a.q_start_s.empty())
     throw Error("--q-start sets a URDF arm's start joints: use it with --robot FILE.urdf");
+  if (kind != "urdf" && a.no_whole_body) throw Error("--no-whole-body is an option of a URDF arm (--robot FILE.urdf)");
   const auto arm_scenes = [] {
     std::string names;
     for (const auto& n : eval::builtin_scene_names())
@@ -260,6 +263,7 @@ nlohmann::json plan_json(const PlanArgs& a, const PlanSetup& s, const std::strin
     j["urdf"] = s.base.arm.urdf;
     j["tip"] = s.base.arm.tip;
     j["joints"] = s.base.arm.arm->joints();
+    j["whole_body"] = !a.no_whole_body;
   }
   j["trials"] = a.trials;
   j["seed"] = a.seed;
@@ -333,7 +337,10 @@ PlanRun run_trials(PlanArgs& a) {
   ps.steps = a.steps;
   ps.gpu = s.gpu;
   if (a.robot_kind == "panda") ps.robot = planner::RobotModel::panda_at(s.base.robot_base);
-  if (a.robot_kind == "urdf") ps.robot = planner::RobotModel::chain_arm(s.base.arm.arm);
+  if (a.robot_kind == "urdf") {
+    ps.robot = planner::RobotModel::chain_arm(s.base.arm.arm);
+    ps.robot.whole_body.enabled = !a.no_whole_body;
+  }
   if (a.no_stall) ps.stall_penalty = 0.0f;
   if (a.no_memory) ps.memory_weight = 0.0f;
   eval::SimSettings ss;

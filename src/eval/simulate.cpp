@@ -80,12 +80,17 @@ TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSet
       const float c = distance_to_scene(scene, ts, sp.centre) - sp.radius;
       res.arm_clearance = std::min(res.arm_clearance, c);
       if (c < 0.0f) res.arm_contact = true;
+      // With whole-body avoidance the links are the planner's too: their contact fails the trial.
+      if (c < 0.0f && chain && model.whole_body.enabled) res.collided = true;
     }
   };
   if (panda || chain) check_arm(0.0f);
   // exec::Policy::tune: before the first timed cycle, so that T_C does not carry it.
   if (planner.tune_pending()) planner.tune(robot, scene.goal);
 
+  std::vector<exec::AgentQuery> link_queries;  // whole-body avoidance of a chain arm
+  std::vector<exec::ForceResult> link_answers;
+  std::vector<robot::AvoidRow> rows;
   // Advances the controller from t to t_end with agent `a` (-1: hold still).
   auto control_until = [&](float t_end) {
     while (t + 0.5f * dt_c < t_end && !res.collided && !res.success) {
@@ -95,6 +100,14 @@ TrialResult simulate(const Scene& scene, planner::Planner& planner, const SimSet
         const exec::ForceResult f = control.reduce_one(q);
         if (panda) {
           robot.agent = planner::step_panda(agents[in_control], robot.agent, robot.joints, arm, scene.goal, f.wrench, dt_c);
+        } else if (chain && model.whole_body.enabled) {
+          link_queries.clear();
+          planner::add_sphere_queries(*model.arm, robot.chain.q, model.whole_body, link_queries);
+          link_answers.resize(link_queries.size());
+          if (!link_queries.empty()) control.reduce(link_queries.data(), link_queries.size(), link_answers.data());
+          planner::avoid_rows(*model.arm, model.whole_body, link_answers.data(), rows);
+          robot.agent =
+              planner::step_chain(agents[in_control], robot.agent, robot.chain, *model.arm, scene.goal, f.wrench, dt_c, &rows);
         } else if (chain) {
           robot.agent = planner::step_chain(agents[in_control], robot.agent, robot.chain, *model.arm, scene.goal, f.wrench, dt_c);
         } else {

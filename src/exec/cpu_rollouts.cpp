@@ -38,6 +38,7 @@ class CpuRollouts final : public RolloutEngine {
         queries_[a].distance_cutoff = spec_.cost.r_obs;
       }
       forces_.reduce(queries_.data(), queries_.size(), results_.data());  // one batched call per step
+      if (whole_body()) query_link_spheres(n);
       for (int a = 0; a < n; ++a) record_and_step(a, k, goal, r);
     }
     for (int a = 0; a < n; ++a) {
@@ -58,16 +59,36 @@ class CpuRollouts final : public RolloutEngine {
     r.twists[at] = s.twist;
     r.clearance[at] = results_[a].min_distance;
     const bool last = k + 1 >= spec_.steps;
+    const std::vector<robot::AvoidRow>* avoid = nullptr;
+    if (whole_body()) {
+      // The obstacle cost sees every link sphere: the sample's clearance is the nearest of all.
+      const float links = planner::avoid_rows(*spec_.robot.arm, spec_.robot.whole_body,
+                                              link_results_.data() + static_cast<std::size_t>(a) * link_count_, rows_);
+      r.clearance[at] = std::min(r.clearance[at], links);
+      avoid = &rows_;
+    }
     if (spec_.robot.is_panda()) {
       r.joints[at] = arms_[a].q;
       if (!last) s = planner::step_panda(agents_[a], s, arms_[a], spec_.robot.panda, goal, results_[a].wrench, spec_.dt);
     } else if (spec_.robot.is_chain()) {
       const std::vector<double>& q = chains_[a].q;
       std::copy(q.begin(), q.end(), r.chain_q.begin() + static_cast<std::ptrdiff_t>(at * q.size()));
-      if (!last) s = planner::step_chain(agents_[a], s, chains_[a], *spec_.robot.arm, goal, results_[a].wrench, spec_.dt);
+      if (!last) s = planner::step_chain(agents_[a], s, chains_[a], *spec_.robot.arm, goal, results_[a].wrench, spec_.dt, avoid);
     } else if (!last) {
       s = planner::step_point_mass(agents_[a], s, goal, results_[a].wrench, spec_.dt);
     }
+  }
+
+  bool whole_body() const { return spec_.robot.is_chain() && spec_.robot.whole_body.enabled; }
+  /// Whole-body avoidance: one batched query of every agent's link spheres (agent a's at
+  /// a · link_count_), after the agents' own.
+  void query_link_spheres(int n) {
+    link_queries_.clear();
+    for (int a = 0; a < n; ++a)
+      planner::add_sphere_queries(*spec_.robot.arm, chains_[a].q, spec_.robot.whole_body, link_queries_);
+    link_count_ = spec_.robot.arm->spheres().size();
+    link_results_.resize(link_queries_.size());
+    if (!link_queries_.empty()) forces_.reduce(link_queries_.data(), link_queries_.size(), link_results_.data());
   }
 
   std::vector<planner::AgentConfig> agents_;
@@ -79,6 +100,10 @@ class CpuRollouts final : public RolloutEngine {
   std::vector<robot::ChainState> chains_;
   std::vector<AgentQuery> queries_;
   std::vector<ForceResult> results_;
+  std::vector<AgentQuery> link_queries_;
+  std::vector<ForceResult> link_results_;
+  std::size_t link_count_ = 0;
+  std::vector<robot::AvoidRow> rows_;
 };
 
 }  // namespace

@@ -69,6 +69,10 @@ Planner::Planner(std::vector<AgentConfig> agents, const PlannerSettings& setting
   }
   if (settings_.robot.is_chain() && !settings_.robot.arm)
     throw Error("planner: the robot model is a chain arm but has none (RobotModel::chain_arm(arm))");
+  const WholeBody& wb = settings_.robot.whole_body;
+  if (!(wb.reach > 0.0f) || !std::isfinite(wb.reach) || !(wb.speed >= 0.0f) || !std::isfinite(wb.speed) || !(wb.weight >= 0.0f) ||
+      !std::isfinite(wb.weight))
+    throw Error("planner: whole_body.reach must be finite and > 0, whole_body.speed and whole_body.weight finite and >= 0");
   for (std::size_t i = 0; i < agents_.size(); ++i) {
     const AgentConfig& a = agents_[i];
     try {

@@ -170,4 +170,61 @@ ChainState ChainArm::step(const ChainState& s, const Twist<double>& v, double dt
   return out;
 }
 
+ChainState ChainArm::step(const ChainState& s, const Twist<double>& v, double dt, const std::vector<AvoidRow>& avoid,
+                          Twist<double>* achieved, bool* limited) const {
+  std::size_t active = 0;
+  for (std::size_t r = 0; r < avoid.size(); ++r) {
+    const AvoidRow& a = avoid[r];
+    const std::string at = "chain arm: avoid[" + std::to_string(r) + "]";
+    if (a.sphere < 0 || static_cast<std::size_t>(a.sphere) >= spheres_.size())
+      throw Error(at + " names sphere " + std::to_string(a.sphere) + " of " + std::to_string(spheres_.size()));
+    if (!std::isfinite(a.velocity.x) || !std::isfinite(a.velocity.y) || !std::isfinite(a.velocity.z))
+      throw Error(at + ": the velocity is not finite");
+    if (!(a.weight >= 0) || !std::isfinite(a.weight)) throw Error(at + ": the weight must be finite and >= 0");
+    active += a.weight > 0;
+  }
+  if (active == 0) return step(s, v, dt, achieved, limited);
+  check_step(s.q, v, dt);
+  const int n = chain_.num_joints;
+  Motord frames[kMaxChainLinks];
+  link_frames(chain_, s.q.data(), frames);
+  const JacobianX jb = to_eigen(body_jacobian(s.q));
+  const Eigen::Index rows = 6 + 3 * static_cast<Eigen::Index>(active);
+  Eigen::MatrixXd a(rows, n);
+  Eigen::VectorXd b(rows), w(rows);
+  a.topRows(6) = jb;
+  for (int i = 0; i < 6; ++i) b(i) = v[i];
+  w.head(6).setOnes();
+  Eigen::Index row = 6;
+  for (const AvoidRow& r : avoid) {
+    if (!(r.weight > 0)) continue;
+    const ArmSphere& sp = spheres_[static_cast<std::size_t>(r.sphere)];
+    const Vec3<double> p = frames[sp.link].act(sp.centre);
+    const ChainJacobian<double> jp = point_jacobian(chain_, frames, sp.link, p);
+    for (int k = 0; k < 3; ++k) {
+      for (int c = 0; c < n; ++c) a(row + k, c) = jp(3 + k, c);
+      w(row + k) = r.weight;
+    }
+    b(row) = r.velocity.x;
+    b(row + 1) = r.velocity.y;
+    b(row + 2) = r.velocity.z;
+    row += 3;
+  }
+  const Eigen::VectorXd dq =
+      detail::resolve_weighted(a, b, w, s.q.data(), dt, damping_, {chain_.lower, chain_.upper, chain_.velocity}, limited);
+  ChainState out;
+  out.q.resize(static_cast<std::size_t>(n));
+  out.dq.resize(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    out.dq[static_cast<std::size_t>(i)] = dq(i);
+    out.q[static_cast<std::size_t>(i)] =
+        std::clamp(s.q[static_cast<std::size_t>(i)] + dt * dq(i), chain_.lower[i], chain_.upper[i]);
+  }
+  if (achieved) {
+    const detail::Vec6 t = jb * dq;
+    *achieved = Twist<double>(Vec3<double>(t(0), t(1), t(2)), Vec3<double>(t(3), t(4), t(5)));
+  }
+  return out;
+}
+
 }  // namespace gmapp::robot

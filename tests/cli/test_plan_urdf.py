@@ -43,9 +43,11 @@ def same_trials(a, b):
 
 def test_the_pandas_urdf_runs_the_built_in_pandas_trials():
     builtin = plan("--scene", SCENE, "--robot", "panda", *COMMON)
-    urdf = plan("--scene", SCENE, "--robot", PANDA, "--tip", "panda_hand_tcp", *COMMON)
+    # --no-whole-body: the built-in Panda's links are reported, not repelled.
+    urdf = plan("--scene", SCENE, "--robot", PANDA, "--tip", "panda_hand_tcp", "--no-whole-body", *COMMON)
     assert builtin["robot"] == "panda" and urdf["robot"] == "urdf"
     assert urdf["urdf"] == PANDA and urdf["tip"] == "panda_hand_tcp" and urdf["joints"] == 7
+    assert urdf["whole_body"] is False
     assert urdf["success_rate"] == builtin["success_rate"] == 1.0
     assert same_trials(urdf, builtin)
     # The whole arm's clearance is reported for the URDF arm too (its own spheres: the URDF's covers).
@@ -59,12 +61,15 @@ def test_a_scene_file_names_the_arm_and_runs_it_by_default(tmp_path):
     scene["robot"] = {"urdf": os.path.relpath(PANDA, tmp_path), "tip": "panda_hand_tcp", "q_start": READY}
     path = tmp_path / "urdf_scene.json"
     path.write_text(json.dumps(scene))
-    by_default = plan("--scene", str(path), *COMMON)
+    by_default = plan("--scene", str(path), "--no-whole-body", *COMMON)
     builtin = plan("--scene", SCENE, "--robot", "panda", *COMMON)
     assert by_default["robot"] == "urdf" and by_default["joints"] == 7
     assert os.path.samefile(by_default["urdf"], PANDA)
     assert same_trials(by_default, builtin)
-    assert same_trials(plan("--scene", str(path), "--robot", "urdf", *COMMON), by_default)
+    assert same_trials(plan("--scene", str(path), "--robot", "urdf", "--no-whole-body", *COMMON), by_default)
+    # Whole-body avoidance is a URDF arm's default; here no link comes near the ball.
+    whole = plan("--scene", str(path), *COMMON)
+    assert whole["whole_body"] is True and whole["success_rate"] == 1.0 and whole["arm_contacts"] == 0
     # --robot pointmass still runs the point mass from the arm's start.
     assert plan("--scene", str(path), "--robot", "pointmass", *COMMON)["robot"] == "pointmass"
 
@@ -81,6 +86,7 @@ def test_the_ur5_plans_from_its_urdf_with_its_meshes():
     (["--robot", PANDA], "needs --tip LINK"),
     (["--tip", "panda_hand_tcp"], "name the arm of --robot FILE.urdf"),
     (["--robot", "panda", "--q-start", "0,0,0"], "--q-start sets a URDF arm's start joints"),
+    (["--robot", "panda", "--no-whole-body"], "--no-whole-body is an option of a URDF arm"),
     (["--robot", "urdf"], "names no URDF arm"),
     (["--robot", PANDA, "--tip", "panda_hand_tcp", "--q-start", "0,0,0"], "--q-start"),
     (["--robot", PANDA, "--tip", "panda_hand_tcp", "--q-start", "0,0,0,0,0,0,0"], "panda_joint4"),

@@ -159,6 +159,50 @@ TEST(ChainArm, BadInputsAreErrorsNamingTheJoint) {
   EXPECT_NO_THROW(arm.step({kQ, {}}, v, 0.01));
 }
 
+// The avoidance step: rows of weight 0 change nothing (bit for bit the plain step); an active row
+// moves its sphere its way, the tool still mostly on its task; bad rows are refused by index.
+TEST(ChainArm, AvoidanceRowsPushTheirSphereAndOnlyThen) {
+  ChainArm arm(six_joint_arm(), kNames);
+  arm.set_spheres({{3, {0.2, 0, 0}, 0.05}, {5, {0.05, 0, 0}, 0.04}});
+  const Twist<double> v(V(0.1, 0, 0), V(0.05, -0.1, 0.02));
+  const ChainState plain = arm.step({kQ, {}}, v, 0.01);
+  const ChainState zero = arm.step({kQ, {}}, v, 0.01, {{0, V(0, 0, 0.3), 0.0}, {1, V(0.3, 0, 0), 0.0}});
+  EXPECT_EQ(zero.q, plain.q);
+  EXPECT_EQ(zero.dq, plain.dq);
+  // Sphere 0 (on the elbow's link) asked to move up at 0.3 m/s with weight 1.
+  const V up(0, 0, 1);
+  const auto sphere_velocity = [&](const ChainState& n) {
+    const Vec3<float> a = arm.posed_spheres(kQ)[0].centre, b = arm.posed_spheres(n.q)[0].centre;
+    return Vec3<double>::cast(b - a) * 100.0;
+  };
+  // The weight trades the tool's task against the push: a heavier row pushes more and follows the
+  // tool's twist less (a six-joint arm has no null space to spare).
+  const auto task_gap = [&](const Twist<double>& a) {
+    double g = 0;
+    for (int i = 0; i < 6; ++i) g += (a[i] - v[i]) * (a[i] - v[i]);
+    return std::sqrt(g);
+  };
+  Twist<double> light_twist, heavy_twist;
+  const ChainState light = arm.step({kQ, {}}, v, 0.01, {{0, up * 0.3, 0.1}}, &light_twist);
+  const ChainState heavy = arm.step({kQ, {}}, v, 0.01, {{0, up * 0.3, 1.0}}, &heavy_twist);
+  EXPECT_GT(dot(sphere_velocity(light), up), dot(sphere_velocity(plain), up));
+  EXPECT_GT(dot(sphere_velocity(heavy), up), dot(sphere_velocity(light), up) + 0.05);
+  EXPECT_LT(task_gap(light_twist), task_gap(heavy_twist));
+  expect_error([&] { arm.step({kQ, {}}, v, 0.01, {{2, up, 1.0}}); }, "avoid[0] names sphere 2 of 2");
+  expect_error(
+      [&] {
+        arm.step({kQ, {}}, v, 0.01, {{0, up, 1.0}, {1, V(NAN, 0, 0), 1.0}});
+      },
+      "avoid[1]: the velocity is not finite");
+  expect_error([&] { arm.step({kQ, {}}, v, 0.01, {{0, up, -1.0}}); }, "avoid[0]: the weight must be finite and >= 0");
+  // The limits still hold with avoidance.
+  const ChainArm slow(six_joint_arm(1.2, 0.05), kNames);
+  ChainArm slow_spheres = slow;
+  slow_spheres.set_spheres({{3, {0.2, 0, 0}, 0.05}});
+  const ChainState lim = slow_spheres.step({kQ, {}}, v, 0.01, {{0, up * 3.0, 10.0}});
+  for (double d : lim.dq) EXPECT_LE(std::fabs(d), 0.05 * (1 + 1e-12));
+}
+
 // The planner drives a chain arm: every sample's pose is the arm's FK at that sample's joints,
 // within the limits, and the goal agents close in on the goal.
 TEST(ChainArm, PlannerRollsOutTheChain) {

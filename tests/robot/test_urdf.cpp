@@ -256,6 +256,7 @@ TEST(Urdf, ClosedLoopTrialWithTheChainArmRunsAsWithThePanda) {
   builtin.robot = planner::RobotModel::panda_at(sc.robot_base);
   const auto arm = std::make_shared<ChainArm>(r, sc.robot_base);
   chain.robot = planner::RobotModel::chain_arm(arm);
+  chain.robot.whole_body.enabled = false;  // the built-in Panda's links are reported only
   planner::Planner pb(planner::mfi_pair(), builtin), pc(planner::mfi_pair(), chain);
   const eval::TrialResult b = eval::simulate(sc, pb, fixed);
   const eval::TrialResult c = eval::simulate(sc, pc, fixed);
@@ -324,6 +325,69 @@ TEST(Urdf, SceneWithAUrdfArmRoundTripsAndVaries) {
   EXPECT_THROW(eval::parse_scene_json(R"({"robot": {"urdf": ")" + panda_collision() +
                                       R"(", "tip": "panda_hand_tcp"}, "q_start": [0, 0, 0, -1, 0, 1, 0]})"),
                Error);
+}
+
+// Whole-body avoidance: a ball where a link sphere of the arm passes on its way (found from a
+// trial in the free scene: the sphere of links 2-5 that has moved most halfway through it, the
+// ball just ahead of its position then, clear of every sphere at the start). Without whole-body avoidance the
+// links touch the ball (reported, not judged); with it they keep clear, and the tool still
+// reaches the goal.
+TEST(Urdf, WholeBodyAvoidanceKeepsTheLinksClear) {
+  REQUIRE_ROBOTS();
+  const UrdfRobot r = load_urdf(panda_collision(), options("panda_link0", "panda_hand_tcp"));
+  const auto arm = std::make_shared<ChainArm>(r);
+  const std::vector<double> q0(kPandaReady.begin(), kPandaReady.end());
+  eval::Scene sc;
+  sc.name = "link_ball";
+  sc.robot = "panda";
+  sc.arm_q_start = q0;
+  sc.start = arm->pose(q0);
+  sc.goal = Motorf(Rotor<float>::from_rotation_vector({3.14159265f, 0, 0}), {0.2f, -0.45f, 0.35f});
+  sc.time_limit = 20.0f;
+  sc.add(world::Sphere{{5.0f, 5.0f, 5.0f}, 0.01f});  // out of reach: the free scene
+  eval::SimSettings fixed;
+  fixed.fixed_plan_time = 0.004f;
+  planner::PlannerSettings off, on;
+  off.steps = on.steps = 100;
+  on.robot = planner::RobotModel::chain_arm(arm);
+  EXPECT_TRUE(on.robot.whole_body.enabled) << "whole-body avoidance is a chain arm's default";
+  off.robot = on.robot;
+  off.robot.whole_body.enabled = false;
+  planner::Planner p_off(planner::mfi_pair(), off), p_on(planner::mfi_pair(), on);
+  const eval::TrialResult free = eval::simulate(sc, p_off, fixed);
+  ASSERT_TRUE(free.success);
+  const std::size_t tick = free.path.size() / 2;
+  const std::vector<double> qt(free.arm_joints.begin() + static_cast<std::ptrdiff_t>(7 * tick),
+                               free.arm_joints.begin() + static_cast<std::ptrdiff_t>(7 * tick + 7));
+  const std::vector<world::Sphere> s0 = arm->posed_spheres(q0), st = arm->posed_spheres(qt);
+  std::size_t most = 0;
+  float moved = -1;
+  for (std::size_t i = 0; i < s0.size(); ++i) {
+    const int link = r.spheres[i].link;
+    if (link < 2 || link > 5) continue;
+    const float m = norm(st[i].centre - s0[i].centre);
+    if (m > moved) moved = m, most = i;
+  }
+  std::cout << "[ numbers  ] free trial: T_M " << free.t_m << " s, sphere " << most << " moved " << moved << " m by tick " << tick
+            << "\n";
+  ASSERT_GT(moved, 0.03f);
+  const world::Sphere ball{st[most].centre + (st[most].centre - s0[most].centre) * (0.02f / moved), 0.03f};
+  float start_clear = 1e9f;
+  for (const world::Sphere& sp : s0) start_clear = std::min(start_clear, norm(sp.centre - ball.centre) - sp.radius - ball.radius);
+  ASSERT_GT(start_clear, 0.0f) << "the ball must not touch the arm at the start";
+  ASSERT_GT(norm(sc.start.translation - ball.centre), 0.2f);
+  sc.add(ball);
+  const eval::TrialResult a = eval::simulate(sc, p_off, fixed);
+  const eval::TrialResult b = eval::simulate(sc, p_on, fixed);
+  std::cout << "[ numbers  ] link ball (sphere " << most << " on link " << r.links[static_cast<std::size_t>(r.spheres[most].link)]
+            << ", start clearance " << start_clear << " m): arm L_min " << a.arm_clearance
+            << " m without whole-body avoidance (success " << a.success << ", T_M " << a.t_m << " s), " << b.arm_clearance
+            << " m with it (success " << b.success << ", collided " << b.collided << ", T_M " << b.t_m << " s)\n";
+  EXPECT_TRUE(a.arm_contact);
+  EXPECT_FALSE(b.arm_contact);
+  EXPECT_GT(b.arm_clearance, 0.0f);
+  EXPECT_TRUE(b.success);
+  EXPECT_FALSE(b.collided);
 }
 
 KDL::Frame kdl_frame(const urdf::Pose& p) {

@@ -9,7 +9,9 @@
 #pragma once
 
 #include <memory>
+#include <vector>
 
+#include "gmapp/exec/query.hpp"
 #include "gmapp/planner/agent.hpp"
 #include "gmapp/robot/chain_arm.hpp"
 #include "gmapp/robot/panda.hpp"
@@ -19,8 +21,22 @@ namespace gmapp::planner {
 /// Which body the agents drive.
 enum class RobotKind { point_mass, panda, chain };
 
+/// Whole-body avoidance of a chain arm (docs/robot.md, "Whole-body avoidance"): each collision
+/// sphere nearer the sphere world than `reach` is pushed away from it, at `speed` · h along the
+/// sphere's APF repulsion, with weight `weight` · h², h = 1 − clearance / reach (0 at `reach`, 1 at
+/// contact), in one weighted least-squares step with the tool's task; the obstacle cost and the
+/// trial's collision judge then see every link sphere too. On by default (the built-in Panda's
+/// model, kind == panda, has none: its spheres are reported only).
+struct WholeBody {
+  bool enabled = true;
+  float reach = 0.15f;  ///< m, > 0
+  float speed = 0.3f;  ///< m/s at contact, >= 0
+  float weight = 1.0f;  ///< at contact, >= 0
+};
+
 struct RobotModel {
   RobotKind kind = RobotKind::point_mass;
+  WholeBody whole_body;  ///< used when kind == chain
   robot::PandaArm panda;  ///< base pose and damping; used when kind == panda
   /// The arm (its chain, base pose and damping); used when kind == chain, where it must be set.
   std::shared_ptr<const robot::ChainArm> arm;
@@ -62,8 +78,19 @@ struct RobotState {
 /// place.
 AgentState step_panda(const AgentConfig& a, const AgentState& s, robot::PandaState& joints, const robot::PandaArm& arm,
                       const Motorf& goal, const Wrench<float>& f_r_world, float dt);
-/// The same step for a chain's arm (robot::ChainArm::step), `joints` updated in place.
+/// The same step for a chain's arm (robot::ChainArm::step), `joints` updated in place; with
+/// `avoid` (whole-body avoidance rows, avoid_rows) the weighted step.
 AgentState step_chain(const AgentConfig& a, const AgentState& s, robot::ChainState& joints, const robot::ChainArm& arm,
-                      const Motorf& goal, const Wrench<float>& f_r_world, float dt);
+                      const Motorf& goal, const Wrench<float>& f_r_world, float dt,
+                      const std::vector<robot::AvoidRow>* avoid = nullptr);
+
+/// Whole-body avoidance: the force queries of the arm's collision spheres posed at q (APF, r_d =
+/// wb.reach, the sphere's radius as r_a), appended to `out`; and, from their answers (one per
+/// sphere, in that order), the avoidance rows (spheres nearer than wb.reach) and the smallest
+/// clearance of any sphere (+inf where none is within reach).
+void add_sphere_queries(const robot::ChainArm& arm, const std::vector<double>& q, const WholeBody& wb,
+                        std::vector<exec::AgentQuery>& out);
+float avoid_rows(const robot::ChainArm& arm, const WholeBody& wb, const exec::ForceResult* answers,
+                 std::vector<robot::AvoidRow>& rows);
 
 }  // namespace gmapp::planner

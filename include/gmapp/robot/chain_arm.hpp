@@ -37,6 +37,15 @@ struct ArmSphere {
   double radius = 0;
 };
 
+/// What whole-body avoidance asks of one collision sphere (ChainArm::step): sphere `sphere` (an
+/// index into ChainArm::spheres()) should move with `velocity` (base frame, m/s), a wish of
+/// `weight` (>= 0) beside the tool's task, whose rows weigh 1.
+struct AvoidRow {
+  int sphere = 0;
+  Vec3<double> velocity;
+  double weight = 0;
+};
+
 class ChainArm {
  public:
   /// The arm of `chain` with its joints named `joint_names` (base to tip; for messages), its base
@@ -77,6 +86,14 @@ class ChainArm {
   /// body twist J_b(q) q̇, `limited` (if not null) whether a position or velocity limit cut it.
   ChainState step(const ChainState& s, const Twist<double>& v, double dt, Twist<double>* achieved = nullptr,
                   bool* limited = nullptr) const;
+  /// The step with whole-body avoidance (docs/robot.md, "Whole-body avoidance"): one weighted
+  /// least-squares problem over the tool's body twist (six rows, weight 1) and each row of
+  /// `avoid` (three rows: the sphere centre's velocity through its point Jacobian, at its
+  /// weight), damped by λ, under the same limit rule. Rows of weight 0 drop out; with none left it
+  /// is step() above, bit for bit. Throws like step() and for a row naming no sphere, a non-finite
+  /// velocity or a weight that is not finite and >= 0.
+  ChainState step(const ChainState& s, const Twist<double>& v, double dt, const std::vector<AvoidRow>& avoid,
+                  Twist<double>* achieved = nullptr, bool* limited = nullptr) const;
 
  private:
   void check_step(const std::vector<double>& q, const Twist<double>& v, double dt) const;
