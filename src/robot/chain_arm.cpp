@@ -189,7 +189,9 @@ ChainState ChainArm::step(const ChainState& s, const Twist<double>& v, double dt
   Motord frames[kMaxChainLinks];
   link_frames(chain_, s.q.data(), frames);
   const JacobianX jb = to_eigen(body_jacobian(s.q));
-  const Eigen::Index rows = 6 + 3 * static_cast<Eigen::Index>(active);
+  // One row a sphere: its velocity along the pushed direction, so that it stays free to slide
+  // along the obstacle (three rows asking for the whole velocity would hold that still too).
+  const Eigen::Index rows = 6 + static_cast<Eigen::Index>(active);
   Eigen::MatrixXd a(rows, n);
   Eigen::VectorXd b(rows), w(rows);
   a.topRows(6) = jb;
@@ -201,14 +203,12 @@ ChainState ChainArm::step(const ChainState& s, const Twist<double>& v, double dt
     const ArmSphere& sp = spheres_[static_cast<std::size_t>(r.sphere)];
     const Vec3<double> p = frames[sp.link].act(sp.centre);
     const ChainJacobian<double> jp = point_jacobian(chain_, frames, sp.link, p);
-    for (int k = 0; k < 3; ++k) {
-      for (int c = 0; c < n; ++c) a(row + k, c) = jp(3 + k, c);
-      w(row + k) = r.weight;
-    }
-    b(row) = r.velocity.x;
-    b(row + 1) = r.velocity.y;
-    b(row + 2) = r.velocity.z;
-    row += 3;
+    const double speed = norm(r.velocity);
+    const Vec3<double> dir = speed > 0 ? r.velocity * (1.0 / speed) : Vec3<double>();
+    for (int c = 0; c < n; ++c) a(row, c) = dir.x * jp(3, c) + dir.y * jp(4, c) + dir.z * jp(5, c);
+    b(row) = speed;
+    w(row) = r.weight;
+    ++row;
   }
   const Eigen::VectorXd dq =
       detail::resolve_weighted(a, b, w, s.q.data(), dt, damping_, {chain_.lower, chain_.upper, chain_.velocity}, limited);

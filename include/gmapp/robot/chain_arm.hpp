@@ -38,8 +38,9 @@ struct ArmSphere {
 };
 
 /// What whole-body avoidance asks of one collision sphere (ChainArm::step): sphere `sphere` (an
-/// index into ChainArm::spheres()) should move with `velocity` (base frame, m/s), a wish of
-/// `weight` (>= 0) beside the tool's task, whose rows weigh 1.
+/// index into ChainArm::spheres()) should move along `velocity`'s direction at its length (base
+/// frame, m/s; along the obstacle it stays free), a wish of `weight` (>= 0) beside the tool's
+/// task, whose rows weigh 1.
 struct AvoidRow {
   int sphere = 0;
   Vec3<double> velocity;
@@ -88,8 +89,8 @@ class ChainArm {
                   bool* limited = nullptr) const;
   /// The step with whole-body avoidance (docs/robot.md, "Whole-body avoidance"): one weighted
   /// least-squares problem over the tool's body twist (six rows, weight 1) and each row of
-  /// `avoid` (three rows: the sphere centre's velocity through its point Jacobian, at its
-  /// weight), damped by λ, under the same limit rule. Rows of weight 0 drop out; with none left it
+  /// `avoid` (one row: the sphere centre's velocity along the row's direction through its point
+  /// Jacobian, at its weight), damped by λ, under the same limit rule. Rows of weight 0 drop out; with none left it
   /// is step() above, bit for bit. Throws like step() and for a row naming no sphere, a non-finite
   /// velocity or a weight that is not finite and >= 0.
   ChainState step(const ChainState& s, const Twist<double>& v, double dt, const std::vector<AvoidRow>& avoid,
