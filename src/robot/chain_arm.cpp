@@ -30,6 +30,23 @@ JacobianX to_eigen(const ChainJacobian<double>& j) {
   return m;
 }
 
+/// Both steps' end: q ← clamp(q + dt q̇) and the achieved body twist J_b q̇ (jb: 6 × joints).
+ChainState integrate(const Chain<double>& c, const std::vector<double>& q, const Eigen::VectorXd& dq, const JacobianX& jb,
+                     double dt, Twist<double>* achieved) {
+  ChainState out;
+  out.q.resize(static_cast<std::size_t>(c.num_joints));
+  out.dq.resize(static_cast<std::size_t>(c.num_joints));
+  for (int i = 0; i < c.num_joints; ++i) {
+    out.dq[static_cast<std::size_t>(i)] = dq(i);
+    out.q[static_cast<std::size_t>(i)] = std::clamp(q[static_cast<std::size_t>(i)] + dt * dq(i), c.lower[i], c.upper[i]);
+  }
+  if (achieved) {
+    const detail::Vec6 t = jb * dq;
+    *achieved = Twist<double>(Vec3<double>(t(0), t(1), t(2)), Vec3<double>(t(3), t(4), t(5)));
+  }
+  return out;
+}
+
 }  // namespace
 
 ChainArm::ChainArm(const Chain<double>& chain, std::vector<std::string> joint_names, const Motorf& base, double damping)
@@ -154,20 +171,7 @@ ChainState ChainArm::step(const ChainState& s, const Twist<double>& v, double dt
   for (int i = 0; i < 6; ++i) v6(i) = v[i];
   const Eigen::VectorXd dq = detail::resolve_limited<Eigen::Dynamic>(j, s.q.data(), v6, dt, damping_,
                                                                      {chain_.lower, chain_.upper, chain_.velocity}, limited);
-  const int n = chain_.num_joints;
-  ChainState out;
-  out.q.resize(static_cast<std::size_t>(n));
-  out.dq.resize(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) {
-    out.dq[static_cast<std::size_t>(i)] = dq(i);
-    out.q[static_cast<std::size_t>(i)] =
-        std::clamp(s.q[static_cast<std::size_t>(i)] + dt * dq(i), chain_.lower[i], chain_.upper[i]);
-  }
-  if (achieved) {
-    const detail::Vec6 t = j * dq;
-    *achieved = Twist<double>(Vec3<double>(t(0), t(1), t(2)), Vec3<double>(t(3), t(4), t(5)));
-  }
-  return out;
+  return integrate(chain_, s.q, dq, j, dt, achieved);
 }
 
 ChainState ChainArm::step(const ChainState& s, const Twist<double>& v, double dt, const std::vector<AvoidRow>& avoid,
@@ -212,19 +216,7 @@ ChainState ChainArm::step(const ChainState& s, const Twist<double>& v, double dt
   }
   const Eigen::VectorXd dq =
       detail::resolve_weighted(a, b, w, s.q.data(), dt, damping_, {chain_.lower, chain_.upper, chain_.velocity}, limited);
-  ChainState out;
-  out.q.resize(static_cast<std::size_t>(n));
-  out.dq.resize(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) {
-    out.dq[static_cast<std::size_t>(i)] = dq(i);
-    out.q[static_cast<std::size_t>(i)] =
-        std::clamp(s.q[static_cast<std::size_t>(i)] + dt * dq(i), chain_.lower[i], chain_.upper[i]);
-  }
-  if (achieved) {
-    const detail::Vec6 t = jb * dq;
-    *achieved = Twist<double>(Vec3<double>(t(0), t(1), t(2)), Vec3<double>(t(3), t(4), t(5)));
-  }
-  return out;
+  return integrate(chain_, s.q, dq, jb, dt, achieved);
 }
 
 }  // namespace gmapp::robot
